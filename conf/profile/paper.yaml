@@ -1,0 +1,3 @@
+# The budgets of a full reproduction.
+name: paper
+realizations: 500

@@ -1,0 +1,3 @@
+# Small budgets for a first look and for CI.
+name: quick
+realizations: 32

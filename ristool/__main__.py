@@ -1,0 +1,3 @@
+from ristool.cli import main
+
+main()

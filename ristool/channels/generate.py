@@ -1,0 +1,202 @@
+"""Draw channel realizations from the config: geometry -> large-scale gains -> small-scale fading.
+
+Each link between a transmitting node (centre c_t, element offsets p_t, [N_t, 3]) and a receiving node
+(c_r, p_r, [N_r, 3]) at distance d = |c_r - c_t| is an [N_r, N_t] matrix whose mean power per entry is the
+link's large-scale gain beta (`ristool.physics.link_budget.link_gain`). The small-scale model is one of
+
+    rayleigh : H = sqrt(beta) X, X_nm ~ CN(0, 1) i.i.d. (the paper's simulations)
+    los      : H = sqrt(beta) (sqrt(K/(K+1)) L(u) + sqrt(1/(K+1)) X), Rician with K-factor K
+    multiray : H = sqrt(beta) L(u) + sum_s sqrt(beta_s Gamma) L_s   (the paper's eq. 1 at the carrier)
+
+with the plane-wave LOS matrix L(u)_nm = exp(-j 2 pi d / lambda) conj(a_r(u))_n a_t(u)_m, u the unit vector from
+transmitter to receiver and a(u)_n = exp(j 2 pi / lambda p_n . u) (`geometry.array_response`). A NLOS ray s
+bounces off a scattering point z_s, travels d_s = |z_s - c_t| + |c_r - z_s| and loses Gamma (reflection loss).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ristool.channels.channel_set import ChannelSet
+from ristool.channels.geometry import (
+    array_response,
+    ris_positions_m,
+    ula_offsets_m,
+    upa_offsets_m,
+    user_positions_m,
+)
+from ristool.config.schema import LosConfig, MultirayConfig, RootConfig
+from ristool.physics.absorption import Atmosphere, absorption_coefficient_per_m
+from ristool.physics.link_budget import (
+    db_to_linear,
+    link_gain,
+    ris_element_gain,
+    thermal_noise_w,
+    wavelength_m,
+)
+
+
+@dataclass(frozen=True)
+class Node:
+    """Transmitting or receiving end of links: centres [R, L, 3] (L nodes) and element offsets [N, 3]."""
+
+    centres_m: np.ndarray
+    offsets_m: np.ndarray
+    gain: float
+
+
+@dataclass(frozen=True)
+class Propagation:
+    frequency_hz: float
+    absorption_per_m: float
+    model: object  # RayleighConfig | LosConfig | MultirayConfig
+
+    @property
+    def wavelength_m(self) -> float:
+        return wavelength_m(self.frequency_hz)
+
+
+def _cn(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
+    """CN(0, 1) samples."""
+    return (rng.standard_normal(shape) + 1j * rng.standard_normal(shape)) / math.sqrt(2.0)
+
+
+def _unit(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    norm = np.linalg.norm(v, axis=-1, keepdims=True)
+    return v / norm, norm[..., 0]
+
+
+def _plane_wave(
+    tx: Node, rx: Node, direction: np.ndarray, length_m: np.ndarray, wavelength: float
+) -> np.ndarray:
+    """L [R, L, N_r, N_t] for rays leaving tx along `direction` and reaching rx along it ([R, L, 3])."""
+    a_t = array_response(tx.offsets_m, direction, wavelength)  # [R, L, N_t]
+    a_r = array_response(rx.offsets_m, direction, wavelength)  # [R, L, N_r]
+    phase = np.exp(-2j * math.pi * length_m / wavelength)[..., None, None]
+    return phase * np.conj(a_r)[..., :, None] * a_t[..., None, :]
+
+
+def link_channel(
+    tx: Node,
+    rx: Node,
+    propagation: Propagation,
+    rng: np.random.Generator,
+    clutter_db_per_m: float = 0.0,
+    extra_loss_db: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Channel matrices [R, L, N_r, N_t] from `tx` (one node per realization) to each of the L nodes of `rx`,
+    and their large-scale gains beta [R, L]."""
+    direction, distance = _unit(rx.centres_m - tx.centres_m)  # [R, L, 3], [R, L]
+
+    def gain(d: np.ndarray) -> np.ndarray:
+        return link_gain(
+            d,
+            propagation.frequency_hz,
+            propagation.absorption_per_m,
+            tx.gain,
+            rx.gain,
+            clutter_db_per_m,
+            extra_loss_db,
+        )
+
+    beta = gain(distance)
+    shape = (*distance.shape, rx.offsets_m.shape[0], tx.offsets_m.shape[0])
+    model = propagation.model
+    amplitude = np.sqrt(beta)[..., None, None]
+    if isinstance(model, LosConfig):
+        los = _plane_wave(tx, rx, direction, distance, propagation.wavelength_m)
+        if model.k_factor_db is None:
+            return amplitude * los, beta
+        k = db_to_linear(model.k_factor_db)
+        return amplitude * (math.sqrt(k / (k + 1)) * los + math.sqrt(1 / (k + 1)) * _cn(rng, shape)), beta
+    if isinstance(model, MultirayConfig):
+        h = amplitude * _plane_wave(tx, rx, direction, distance, propagation.wavelength_m)
+        if model.rays == 0:
+            return h, beta
+        low = np.minimum(tx.centres_m, rx.centres_m) - model.scatter_margin_m
+        high = np.maximum(tx.centres_m, rx.centres_m) + model.scatter_margin_m
+        reflection = db_to_linear(-model.reflection_loss_db)
+        for _ in range(model.rays):
+            point = rng.uniform(low, high)  # [R, L, 3]
+            out_dir, out_len = _unit(point - tx.centres_m)
+            in_dir, in_len = _unit(rx.centres_m - point)
+            length = out_len + in_len
+            a_t = array_response(tx.offsets_m, out_dir, propagation.wavelength_m)
+            a_r = array_response(rx.offsets_m, in_dir, propagation.wavelength_m)
+            phase = np.exp(-2j * math.pi * length / propagation.wavelength_m)
+            ray_amp = np.sqrt(gain(length) * reflection) * phase
+            h = h + ray_amp[..., None, None] * np.conj(a_r)[..., :, None] * a_t[..., None, :]
+        return h, beta
+    return amplitude * _cn(rng, shape), beta
+
+
+def generate_channels(cfg: RootConfig, realizations: int | None = None) -> ChannelSet:
+    """R = `realizations` (default `cfg.profile.realizations`) channel draws of the configured system.
+
+    Reproducible: the draws depend only on `cfg` and `cfg.seed`, through one numpy Generator.
+    """
+    s, sc = cfg.system, cfg.scenario
+    R = cfg.profile.realizations if realizations is None else realizations
+    rng = np.random.default_rng(cfg.seed)
+    lam = wavelength_m(s.frequency_hz)
+    atmosphere = Atmosphere(
+        s.atmosphere.temperature_k, s.atmosphere.pressure_hpa, s.atmosphere.water_vapour_g_m3
+    )
+    propagation = Propagation(
+        s.frequency_hz, absorption_coefficient_per_m(s.frequency_hz, atmosphere), cfg.channel
+    )
+    g_bs = db_to_linear(s.bs_antenna_gain_dbi)
+    g_user = db_to_linear(s.user_antenna_gain_dbi)
+    g_cell = (
+        ris_element_gain(s.ris_spacing_wavelengths)
+        if s.ris_element_gain_dbi is None
+        else db_to_linear(s.ris_element_gain_dbi)
+    )
+
+    users_m = user_positions_m(R, s.users, sc.distance_m, sc.user_spread_deg, rng)
+    ris_m = ris_positions_m(s.hop, sc.distance_m, sc.ris_offset_m, sc.first_ris_x_m)
+    bs = Node(np.zeros((R, 1, 3)), ula_offsets_m(s.antennas, s.bs_spacing_wavelengths * lam), g_bs)
+    users = Node(users_m, np.zeros((1, 3)), g_user)
+    cell_offsets = upa_offsets_m(s.elements, s.ris_spacing_wavelengths * lam)
+    ris = [Node(np.broadcast_to(p, (R, 1, 3)), cell_offsets, g_cell) for p in ris_m]
+    clutter = sc.user_clutter_db_per_m
+
+    w, beta_w = link_channel(bs, users, propagation, rng, clutter, sc.direct_blockage_db)
+    extras: dict[str, np.ndarray] = {
+        "distance_m": np.asarray(sc.distance_m),
+        "seed": np.asarray(cfg.seed),
+        "user_positions_m": users_m,
+        "ris_positions_m": ris_m,
+        "gain_W": beta_w,
+    }
+    H: list[np.ndarray] = []
+    G: list[np.ndarray | None] = []
+    previous = bs
+    for i, node in enumerate(ris, start=1):
+        h, beta_h = link_channel(previous, node, propagation, rng)
+        H.append(h[:, 0])
+        extras[f"gain_H{i}"] = beta_h[:, 0]
+        previous = node
+    hops = [s.hop] * s.users if sc.user_hops is None else list(sc.user_hops)
+    for i, node in enumerate(ris, start=1):
+        served = np.array([h == i for h in hops])
+        if not served.any():
+            G.append(None)
+            continue
+        g, beta_g = link_channel(node, users, propagation, rng, clutter)
+        G.append(g[:, :, 0, :] * served[None, :, None])
+        extras[f"gain_G{i}"] = beta_g * served[None, :]
+    noise_w = thermal_noise_w(s.bandwidth_hz, s.noise_figure_db, s.noise_temperature_k)
+    dtype = np.complex64 if cfg.precision.value == "complex64" else np.complex128
+    return ChannelSet(
+        W=w[:, :, 0, :].astype(dtype),
+        H=[h.astype(dtype) for h in H],
+        G=[None if g is None else g.astype(dtype) for g in G],
+        pt_w=s.pt_w,
+        noise_w=noise_w,
+        bandwidth_hz=s.bandwidth_hz,
+        extras=extras,
+    )

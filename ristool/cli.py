@@ -1,0 +1,117 @@
+"""ristool's command line: parse, compose the config, dispatch to a job, print its summary.
+
+    ristool evaluate method=zf distance=10 pt=10
+    ristool generate system=fig3 profile.realizations=100
+
+Everything after the job name is a Hydra override (key=value, group=option). Bad input ends in one line on
+stderr and exit code 2.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import typer
+
+from ristool import __version__
+from ristool.errors import RistoolError
+
+EXIT_BAD_INPUT = 2
+
+
+def _groups_epilog() -> str:
+    from ristool.config.compose import group_options
+
+    try:
+        groups = group_options()
+    except RistoolError as error:
+        return str(error)
+    lines = ["Config groups (choose with GROUP=OPTION):"]
+    lines += [f"  {group:<9} {' | '.join(options)}" for group, options in groups.items()]
+    lines += [
+        "Top-level keys: hop, pt, distance, seed, method, device, precision, output_dir, antennas, users,",
+        "elements, channels. Nested keys by their path, e.g. system.noise_figure_db=7 scenario.user_spread_deg=20.",
+    ]
+    return "\n\n".join(["\b\n" + "\n".join(lines)])
+
+
+EPILOG = _groups_epilog()
+OVERRIDES = typer.Argument(None, help="Hydra overrides: key=value or group=option.", show_default=False)
+
+app = typer.Typer(
+    name="ristool",
+    help="Hybrid beamforming experiments for RIS-empowered multi-hop THz links (DDPG and classical benchmarks).",
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    rich_markup_mode=None,
+)
+
+
+def _fail(message: str) -> typer.Exit:
+    typer.echo(f"error: {' '.join(message.split())}", err=True)
+    return typer.Exit(EXIT_BAD_INPUT)
+
+
+def _load(overrides: list[str] | None):  # type: ignore[no-untyped-def]
+    from ristool.config.compose import load_config
+
+    return load_config(overrides or [])
+
+
+@app.command(epilog=EPILOG)
+def evaluate(overrides: list[str] = OVERRIDES) -> None:
+    """Run a beamformer back end (method=zf|random) on channel realizations; writes metrics.csv, solution.npz."""
+    from ristool.jobs.evaluate import evaluate as run_evaluate
+    from ristool.report import print_summary
+
+    try:
+        cfg = _load(overrides)
+        result = run_evaluate(cfg, overrides or [])
+    except RistoolError as error:
+        raise _fail(str(error)) from None
+    print_summary(result.summary, title=f"evaluate: {cfg.method.name}")
+
+
+@app.command(epilog=EPILOG)
+def generate(overrides: list[str] = OVERRIDES) -> None:
+    """Draw the channel realizations the config describes and write them to channels.npz."""
+    from ristool.jobs.generate import generate as run_generate
+    from ristool.report import print_generation
+
+    try:
+        cfg = _load(overrides)
+        result = run_generate(cfg, overrides or [])
+    except RistoolError as error:
+        raise _fail(str(error)) from None
+    print_generation(result)
+
+
+def _version(value: bool) -> None:
+    if value:
+        typer.echo(f"ristool {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: bool = typer.Option(
+        False, "--version", callback=_version, is_eager=True, help="Print the version."
+    ),
+) -> None:
+    """Hybrid beamforming experiments for RIS-empowered multi-hop THz links."""
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Console entry point: usage errors (unknown job, bad option) become one line and exit code 2."""
+    try:
+        code = app(args=argv, prog_name="ristool", standalone_mode=False)
+    except typer.Exit as stop:
+        sys.exit(stop.exit_code)
+    except typer.TyperException as error:  # usage errors: unknown command, unknown option
+        typer.echo(f"error: {' '.join(error.format_message().split())} (see 'ristool --help')", err=True)
+        sys.exit(max(int(getattr(error, "exit_code", EXIT_BAD_INPUT)), 1))
+    except (typer.Abort, KeyboardInterrupt):
+        typer.echo("error: interrupted", err=True)
+        sys.exit(130)
+    sys.exit(code if isinstance(code, int) else 0)

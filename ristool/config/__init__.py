@@ -1,0 +1,1 @@
+"""Typed configuration: dataclass schemas behind `conf/`, and composition through Hydra's compose API."""

@@ -1,0 +1,215 @@
+"""Compose the config with Hydra's compose API and check it against the schemas.
+
+`load_config(overrides)` returns a typed `RootConfig` (plain dataclasses, no OmegaConf nodes), or raises
+`RistoolError` with a one-line message naming the key and what was expected.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any
+
+from hydra import compose, initialize_config_dir
+from hydra.errors import HydraException, MissingConfigException
+from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
+
+from ristool.config.schema import GROUP_OPTION_SCHEMAS, RootConfig
+from ristool.errors import RistoolError
+
+CONF_ENV = "RISTOOL_CONF_DIR"
+
+
+def config_dir() -> Path:
+    """The `conf/` folder: $RISTOOL_CONF_DIR if set, else the one beside the package (the repository's)."""
+    if os.environ.get(CONF_ENV):
+        path = Path(os.environ[CONF_ENV]).expanduser().resolve()
+    else:
+        path = Path(__file__).resolve().parents[2] / "conf"
+    if not (path / "config.yaml").is_file():
+        raise RistoolError(f"config folder {path}: no config.yaml there (set {CONF_ENV} to ristool's conf/)")
+    return path
+
+
+def group_options() -> dict[str, list[str]]:
+    """Each config group of `conf/` and its options, e.g. {"method": ["random", "zf"], ...}."""
+    root = config_dir()
+    return {
+        group.name: sorted(p.stem for p in group.glob("*.yaml"))
+        for group in sorted(root.iterdir())
+        if group.is_dir() and any(group.glob("*.yaml"))
+    }
+
+
+def _one_line(message: str) -> str:
+    return " ".join(message.split())
+
+
+def _hydra_message(error: Exception) -> str:
+    text = str(error)
+    missing = re.search(r"Could not find '([^/']+)/([^']+)'", text)
+    if isinstance(error, MissingConfigException) and missing:
+        group, option = missing.groups()
+        options = ", ".join(group_options().get(group, []))
+        return f"{group}={option}: unknown {group}; expected one of: {options}"
+    unknown = re.search(r"Could not override '([^']+)'", text)
+    if unknown:
+        return f"{unknown.group(1)}: unknown config key (run 'ristool <job> --help' for the keys and groups)"
+    first = text.strip().splitlines()[0] if text.strip() else type(error).__name__
+    return _one_line(first)
+
+
+def _typed_node(node: Any, schema: type, where: str) -> Any:
+    try:
+        merged = OmegaConf.merge(OmegaConf.structured(schema), node)
+    except OmegaConfBaseException as error:
+        raise RistoolError(_schema_message(error, where)) from None
+    return merged
+
+
+def _schema_message(error: OmegaConfBaseException, where: str = "") -> str:
+    key = getattr(error, "full_key", None) or ""
+    full_key = ".".join(part for part in (where, str(key)) if part)
+    message = _one_line(str(error).split("\n")[0])
+    if "not in" in message and "Key" in message:
+        return f"{full_key}: unknown config key"
+    message = re.sub(r"\s*full_key:.*$", "", message)
+    return f"{full_key}: {message}" if full_key else message
+
+
+def compose_raw(overrides: list[str] | tuple[str, ...] = ()) -> DictConfig:
+    """The composed (not yet validated) config, overrides applied."""
+    for item in overrides:
+        if not isinstance(item, str) or "=" not in item or item.startswith("="):
+            raise RistoolError(f"override {item!r}: expected key=value (for example pt=10)")
+    try:
+        with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3", job_name="ristool"):
+            return compose(config_name="config", overrides=list(overrides))
+    except (HydraException, OmegaConfBaseException, ValueError) as error:
+        raise RistoolError(_hydra_message(error)) from None
+
+
+def validate(raw: DictConfig) -> RootConfig:
+    """Merge `raw` into the schemas, resolve interpolations and check values; returns plain dataclasses."""
+    node = OmegaConf.create(OmegaConf.to_container(raw, resolve=False))
+    groups: dict[str, Any] = {}
+    for group, schemas in GROUP_OPTION_SCHEMAS.items():
+        sub = node.pop(group, None)
+        name = sub.get("name") if isinstance(sub, DictConfig) else None
+        if name not in schemas:
+            raise RistoolError(f"{group}.name: expected one of {', '.join(schemas)}, got {name!r}")
+        groups[group] = (sub, schemas[name])
+    try:
+        OmegaConf.resolve(node)
+    except OmegaConfBaseException as error:
+        raise RistoolError(_schema_message(error)) from None
+    typed = _typed_node(node, RootConfig, "")
+    cfg: RootConfig = OmegaConf.to_object(typed)  # type: ignore[assignment]
+    top = OmegaConf.create(asdict(cfg))
+    for group, (sub, schema) in groups.items():
+        # group nodes may interpolate top-level keys: resolve them against the root
+        holder = OmegaConf.merge(top, {group: sub})
+        OmegaConf.resolve(holder)
+        setattr(cfg, group, OmegaConf.to_object(_typed_node(holder[group], schema, group)))
+    check_values(cfg)
+    return cfg
+
+
+def load_config(overrides: list[str] | tuple[str, ...] = ()) -> RootConfig:
+    """Compose `conf/config.yaml` with `overrides` and return the checked, typed config."""
+    return validate(compose_raw(overrides))
+
+
+def _require(condition: bool, key: str, expected: str, value: Any) -> None:
+    if not condition:
+        raise RistoolError(f"{key}: expected {expected}, got {value!r}")
+
+
+def check_values(cfg: RootConfig) -> None:
+    """Range checks the schemas cannot express. Raises `RistoolError` naming the key."""
+    s, sc = cfg.system, cfg.scenario
+    _require(s.pt_w > 0, "pt", "a positive transmit power in W", s.pt_w)
+    _require(sc.distance_m > 0, "distance", "a positive distance in m", sc.distance_m)
+    _require(s.bandwidth_hz > 0, "system.bandwidth_hz", "a positive bandwidth in Hz", s.bandwidth_hz)
+    _require(s.frequency_hz > 0, "system.frequency_hz", "a positive frequency in Hz", s.frequency_hz)
+    _require(s.hop >= 0, "hop", "an integer >= 0 (0 = no RIS)", s.hop)
+    _require(s.antennas >= 1, "antennas", "an integer >= 1", s.antennas)
+    _require(s.users >= 1, "users", "an integer >= 1", s.users)
+    _require(s.elements >= 1, "elements", "an integer >= 1", s.elements)
+    _require(
+        s.noise_temperature_k > 0,
+        "system.noise_temperature_k",
+        "a positive temperature in K",
+        s.noise_temperature_k,
+    )
+    _require(
+        s.bs_spacing_wavelengths > 0,
+        "system.bs_spacing_wavelengths",
+        "a positive spacing",
+        s.bs_spacing_wavelengths,
+    )
+    _require(
+        s.ris_spacing_wavelengths > 0,
+        "system.ris_spacing_wavelengths",
+        "a positive spacing",
+        s.ris_spacing_wavelengths,
+    )
+    atm = s.atmosphere
+    _require(
+        atm.temperature_k > 0,
+        "system.atmosphere.temperature_k",
+        "a positive temperature in K",
+        atm.temperature_k,
+    )
+    _require(
+        atm.pressure_hpa > 0, "system.atmosphere.pressure_hpa", "a positive pressure in hPa", atm.pressure_hpa
+    )
+    _require(
+        atm.water_vapour_g_m3 >= 0,
+        "system.atmosphere.water_vapour_g_m3",
+        "a density >= 0",
+        atm.water_vapour_g_m3,
+    )
+    _require(
+        s.hop <= sc.max_ris,
+        "hop",
+        f"at most the {sc.max_ris} RISs that scenario {sc.name} deploys (scenario.max_ris)",
+        s.hop,
+    )
+    _require(sc.user_spread_deg >= 0, "scenario.user_spread_deg", "an angle >= 0", sc.user_spread_deg)
+    _require(sc.ris_offset_m > 0, "scenario.ris_offset_m", "a positive offset in m", sc.ris_offset_m)
+    _require(
+        sc.user_clutter_db_per_m >= 0,
+        "scenario.user_clutter_db_per_m",
+        "a loss >= 0",
+        sc.user_clutter_db_per_m,
+    )
+    if sc.user_hops is not None:
+        _require(
+            len(sc.user_hops) == s.users,
+            "scenario.user_hops",
+            f"a list of {s.users} hop counts",
+            sc.user_hops,
+        )
+        _require(
+            all(0 <= h <= s.hop for h in sc.user_hops),
+            "scenario.user_hops",
+            f"hop counts in 0..{s.hop}",
+            sc.user_hops,
+        )
+    _require(
+        cfg.profile.realizations >= 1, "profile.realizations", "an integer >= 1", cfg.profile.realizations
+    )
+    channel = cfg.channel
+    if getattr(channel, "name", None) == "multiray":
+        _require(channel.rays >= 0, "channel.rays", "an integer >= 0", channel.rays)
+    if cfg.output_dir is not None:
+        _require(cfg.output_dir.strip() != "", "output_dir", "a folder path or null", cfg.output_dir)
+
+
+def to_yaml(cfg: RootConfig) -> str:
+    """The resolved config as YAML (enums as their values)."""
+    return OmegaConf.to_yaml(OmegaConf.structured(cfg))

@@ -1,0 +1,159 @@
+"""Dataclass schemas mirroring `conf/`. A composed config is merged into these, so that a misspelt key or a
+value of the wrong type is refused with its name before any work starts.
+
+Groups whose options carry different keys (`channel`, `method`) have one schema per option, chosen by the
+option's `name`; see `GROUP_OPTION_SCHEMAS`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import Any
+
+
+class Device(str, Enum):
+    auto = "auto"
+    cpu = "cpu"
+    cuda = "cuda"
+
+
+class Precision(str, Enum):
+    complex64 = "complex64"
+    complex128 = "complex128"
+
+
+class PowerAllocation(str, Enum):
+    waterfilling = "waterfilling"
+    equal = "equal"
+
+
+class Precoder(str, Enum):
+    zf = "zf"
+    rzf = "rzf"
+
+
+@dataclass
+class AtmosphereConfig:
+    """ITU-R P.676 atmosphere: temperature (K), total pressure (hPa), water-vapour density (g/m^3)."""
+
+    temperature_k: float = 288.15
+    pressure_hpa: float = 1013.25
+    water_vapour_g_m3: float = 7.5
+
+
+@dataclass
+class SystemConfig:
+    """Radio system: array sizes, carrier, band, power and the gains the paper leaves open (docs/model.md)."""
+
+    name: str = "fig2"
+    antennas: int = 8  # M, BS antennas (ULA)
+    users: int = 8  # K, single-antenna users
+    elements: int = 128  # N_i, elements of every RIS (UPA)
+    hop: int = 2  # I, RISs in the chain
+    pt_w: float = 10.0  # P_t, total transmit power (W)
+    frequency_hz: float = 0.12e12
+    bandwidth_hz: float = 12e9
+    bs_spacing_wavelengths: float = 0.5
+    ris_spacing_wavelengths: float = 2.0
+    bs_antenna_gain_dbi: float = 0.0
+    user_antenna_gain_dbi: float = 0.0
+    ris_element_gain_dbi: float | None = None  # None: 10 log10(4 pi dx dy / lambda^2)
+    noise_figure_db: float = 10.0
+    noise_temperature_k: float = 290.0
+    atmosphere: AtmosphereConfig = field(default_factory=AtmosphereConfig)
+
+
+@dataclass
+class ScenarioConfig:
+    """Geometry of BS, RIS chain and users (docs/model.md, "Geometry")."""
+
+    name: str = "chain"
+    distance_m: float = 10.0  # BS to every user
+    user_spread_deg: float = 5.0  # users at angles uniform in [-spread, spread] seen from the BS
+    ris_offset_m: float = (
+        1.5  # the RISs hang on the walls of a corridor along the BS-user axis, this far to each side
+    )
+    first_ris_x_m: float = 0.5  # RIS 1 of a chain of 2 or more stands beside the BS, this far along the axis
+    max_ris: int = 64  # RISs deployed (the paper's N = 64): a chain cannot be longer
+    user_clutter_db_per_m: float = 1.0  # loss per metre of every link that ends at a user
+    direct_blockage_db: float = 0.0  # extra loss on the BS -> user links
+    user_hops: list[int] | None = None  # I_k per user (0 = direct only); None: every user at the chain's end
+
+
+@dataclass
+class RayleighConfig:
+    """Every link CN(0, beta) per element pair (the paper's simulations)."""
+
+    name: str = "rayleigh"
+
+
+@dataclass
+class LosConfig:
+    """Rician: a plane-wave LOS ray with array responses plus Rayleigh scatter; k_factor_db None = pure LOS."""
+
+    name: str = "los"
+    k_factor_db: float | None = 10.0
+
+
+@dataclass
+class MultirayConfig:
+    """The paper's eq. 1 at the carrier: a LOS ray plus `rays` single-bounce NLOS rays with reflection loss."""
+
+    name: str = "multiray"
+    rays: int = 4
+    reflection_loss_db: float = 10.0
+    scatter_margin_m: float = 2.0  # scattering points uniform in the link's bounding box grown by this margin
+
+
+@dataclass
+class ZfConfig:
+    """Zero forcing on the direct channel W only (no RIS): the paper's ideal benchmark."""
+
+    name: str = "zf"
+    power_allocation: PowerAllocation = PowerAllocation.waterfilling
+
+
+@dataclass
+class RandomConfig:
+    """Random unit-modulus phases on every RIS of the chain, then ZF or regularised ZF on h_k."""
+
+    name: str = "random"
+    precoder: Precoder = Precoder.zf
+    power_allocation: PowerAllocation = PowerAllocation.waterfilling
+
+
+@dataclass
+class ProfileConfig:
+    """Budgets: how many channel realizations an evaluation averages over."""
+
+    name: str = "quick"
+    realizations: int = 32
+
+
+@dataclass
+class RootConfig:
+    """The whole config. Top-level keys are the ones users override; the groups interpolate them."""
+
+    hop: int = 2
+    pt: float = 10.0
+    distance: float = 10.0
+    seed: int = 0
+    device: Device = Device.auto
+    precision: Precision = Precision.complex64
+    output_dir: str | None = None
+    antennas: int = 8
+    users: int = 8
+    elements: int = 128
+    channels: str | None = None
+    system: SystemConfig = field(default_factory=SystemConfig)
+    scenario: ScenarioConfig = field(default_factory=ScenarioConfig)
+    channel: Any = None  # one of GROUP_OPTION_SCHEMAS["channel"]
+    method: Any = None  # one of GROUP_OPTION_SCHEMAS["method"]
+    profile: ProfileConfig = field(default_factory=ProfileConfig)
+
+
+GROUP_OPTION_SCHEMAS: dict[str, dict[str, type]] = {
+    "channel": {"rayleigh": RayleighConfig, "los": LosConfig, "multiray": MultirayConfig},
+    "method": {"zf": ZfConfig, "random": RandomConfig},
+}

@@ -1,0 +1,93 @@
+"""Run folders: `output_dir` or `results/<job>/<timestamp>`, holding `config.yaml` and the job's files.
+
+The folder is assembled under a hidden temporary name beside its final place and renamed only when every file
+is written, so a failed or killed job leaves no partial run folder. When `output_dir` names a folder that already
+exists, its files are replaced one by one, each atomically.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import os
+import platform
+import shutil
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+import yaml
+
+from ristool import __version__
+from ristool.config.compose import to_yaml
+from ristool.config.schema import RootConfig
+from ristool.io_atomic import atomic_write_text
+
+Writer = Callable[[Path], None]  # writes one file to the given path
+
+
+def default_run_dir(job: str, now: dt.datetime | None = None) -> Path:
+    stamp = (now or dt.datetime.now()).strftime("%Y-%m-%d_%H-%M-%S")
+    base = Path("results") / job / stamp
+    candidate, n = base, 1
+    while candidate.exists():
+        candidate = base.with_name(f"{stamp}_{n}")
+        n += 1
+    return candidate
+
+
+def provenance(device: str) -> dict[str, str]:
+    import numpy
+    import torch
+
+    return {
+        "ristool_version": __version__,
+        "python": platform.python_version(),
+        "numpy": str(numpy.__version__),
+        "torch": str(torch.__version__),
+        "device": device,
+    }
+
+
+def config_document(cfg: RootConfig, overrides: list[str], device: str) -> str:
+    """config.yaml: the resolved config, then the overrides and the versions it ran with."""
+    extra = {"overrides": list(overrides), "provenance": provenance(device)}
+    return to_yaml(cfg) + yaml.safe_dump(extra, sort_keys=False)
+
+
+def _fsync(path: Path) -> None:
+    with open(path, "rb") as f:
+        os.fsync(f.fileno())
+
+
+def _replace_file(writer: Writer, target: Path) -> None:
+    """Write `target` through a temporary sibling (same suffix, for writers that add one) and rename it."""
+    tmp = target.with_name(f".{target.stem}.partial{target.suffix}")
+    try:
+        writer(tmp)
+        _fsync(tmp)
+        os.replace(tmp, target)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+
+
+def write_run_folder(run_dir: Path, files: dict[str, Writer], config_text: str) -> Path:
+    """Write `config.yaml` and `files` (name -> writer) into `run_dir`; all or nothing for a new folder."""
+    run_dir = Path(run_dir)
+    if run_dir.exists():
+        atomic_write_text(run_dir / "config.yaml", config_text)
+        for name, writer in files.items():
+            _replace_file(writer, run_dir / name)
+        return run_dir
+    run_dir.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{run_dir.name}.", suffix=".tmp", dir=run_dir.parent))
+    try:
+        atomic_write_text(staging / "config.yaml", config_text)
+        for name, writer in files.items():
+            writer(staging / name)
+            _fsync(staging / name)
+        os.replace(staging, run_dir)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    return run_dir

@@ -1,0 +1,50 @@
+"""The interface every back end implements, and the registry that `method=NAME` selects from."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import torch
+
+from ristool.system_model import Channels
+
+
+@dataclass
+class Solution:
+    """One solution per realization.
+
+    F: [R, M, K] complex precoder, tr(F F^H) <= P_t; thetas[i]: [R, N_i] complex, |theta| = 1, for the
+    RISs the method used (an empty list for a method without RIS; then h = W).
+    """
+
+    F: torch.Tensor
+    thetas: list[torch.Tensor]
+
+    @property
+    def hop(self) -> int:
+        return len(self.thetas)
+
+
+Solver = Callable[[Any, Channels, torch.Generator], Solution]
+_REGISTRY: dict[str, Solver] = {}
+
+
+def register(name: str) -> Callable[[Solver], Solver]:
+    def decorate(solver: Solver) -> Solver:
+        _REGISTRY[name] = solver
+        return solver
+
+    return decorate
+
+
+def get_method(name: str) -> Solver:
+    """The solver registered as `name`: solve(method_cfg, channels, generator) -> Solution."""
+    from ristool.methods import random_phase, zero_forcing  # noqa: F401  (registration)
+
+    if name not in _REGISTRY:
+        from ristool.errors import RistoolError
+
+        raise RistoolError(f"method={name}: unknown method; expected one of: {', '.join(sorted(_REGISTRY))}")
+    return _REGISTRY[name]

@@ -1,0 +1,17 @@
+"""`method=zf`: the paper's ideal benchmark without RIS (I = 0): zero forcing on the direct channel W only."""
+
+from __future__ import annotations
+
+import torch
+
+from ristool.config.schema import ZfConfig
+from ristool.methods.base import Solution, register
+from ristool.methods.precoding import zf_precoder
+from ristool.system_model import Channels
+
+
+@register("zf")
+def solve_zf(cfg: ZfConfig, channels: Channels, generator: torch.Generator) -> Solution:
+    """F = ZF(W) with water-filling (or equal) power; no RIS takes part, whatever `hop` is."""
+    F = zf_precoder(channels.W, channels.pt_w, channels.noise_w, cfg.power_allocation.value)
+    return Solution(F=F, thetas=[])

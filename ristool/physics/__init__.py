@@ -1,0 +1,1 @@
+"""Large-scale terahertz propagation: spreading, molecular absorption, antenna and RIS gains, noise."""

@@ -1,0 +1,79 @@
+"""Molecular (gaseous) absorption from ITU-R P.676 (Annex 1, line by line), through the `itur` package.
+
+The specific attenuation gamma(f, atmosphere) in dB/km is computed once per frequency and atmosphere and cached;
+the absorption of a link of length d is then exp(-k d) with k = gamma * ln(10) / 10 / 1000 in 1/m, so arrays of
+distances never reach `itur` (which is slow per call and re-runs its line sum for every array element).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Atmosphere:
+    """The gas the link crosses.
+
+    temperature_k: absolute temperature T (K).
+    pressure_hpa: total barometric pressure (hPa); P.676 takes the dry-air part p = P - e.
+    water_vapour_g_m3: water-vapour density rho (g/m^3); its partial pressure is e = rho T / 216.7 (hPa).
+    """
+
+    temperature_k: float = 288.15
+    pressure_hpa: float = 1013.25
+    water_vapour_g_m3: float = 7.5
+
+    @property
+    def vapour_pressure_hpa(self) -> float:
+        """e = rho T / 216.7 (ITU-R P.453)."""
+        return self.water_vapour_g_m3 * self.temperature_k / 216.7
+
+    @property
+    def dry_pressure_hpa(self) -> float:
+        return self.pressure_hpa - self.vapour_pressure_hpa
+
+
+@lru_cache(maxsize=256)
+def _specific_attenuation_parts_db_km(
+    frequency_ghz: float, dry_pressure_hpa: float, water_vapour_g_m3: float, temperature_k: float
+) -> tuple[float, float]:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        import itur.models.itu676 as p676
+
+        oxygen = p676.gamma0_exact(frequency_ghz, dry_pressure_hpa, water_vapour_g_m3, temperature_k)
+        water = p676.gammaw_exact(frequency_ghz, dry_pressure_hpa, water_vapour_g_m3, temperature_k)
+    return float(oxygen.value), float(water.value)
+
+
+def specific_attenuation_db_km(frequency_hz: float, atmosphere: Atmosphere) -> tuple[float, float]:
+    """(gamma_oxygen, gamma_water) in dB/km at `frequency_hz`, ITU-R P.676 Annex 1.
+
+    At 120 GHz, 288.15 K, 7.5 g/m^3, 1013.25 hPa: 0.880 + 0.625 = 1.505 dB/km.
+    """
+    if not 1e9 <= frequency_hz <= 1e12:
+        from ristool.errors import RistoolError
+
+        raise RistoolError(f"system.frequency_hz: ITU-R P.676 covers 1 GHz to 1 THz, got {frequency_hz:g} Hz")
+    return _specific_attenuation_parts_db_km(
+        frequency_hz / 1e9,
+        atmosphere.dry_pressure_hpa,
+        atmosphere.water_vapour_g_m3,
+        atmosphere.temperature_k,
+    )
+
+
+def absorption_coefficient_per_m(frequency_hz: float, atmosphere: Atmosphere) -> float:
+    """k(f) in 1/m such that the absorption gain of a link of length d is exp(-k d)."""
+    gamma_db_km = sum(specific_attenuation_db_km(frequency_hz, atmosphere))
+    return gamma_db_km * math.log(10.0) / 10.0 / 1000.0
+
+
+def absorption_gain(distance_m: np.ndarray | float, k_per_m: float) -> np.ndarray:
+    """Power gain exp(-k d) of molecular absorption over `distance_m`; same shape as `distance_m`."""
+    return np.exp(-k_per_m * np.asarray(distance_m, dtype=float))

@@ -1,0 +1,38 @@
+"""Terminal summaries of a job's results (the jobs return data; this module only formats it)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from rich.console import Console
+from rich.table import Table
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return str(value)
+
+
+def print_summary(summary: dict[str, Any], title: str) -> None:
+    table = Table(title=title, show_header=True, header_style="bold")
+    table.add_column("quantity")
+    table.add_column("value", justify="right")
+    for key, value in summary.items():
+        table.add_row(key, _fmt(value))
+    Console().print(table)
+
+
+def print_generation(result: Any) -> None:
+    channels = result.channels
+    summary: dict[str, Any] = {
+        "realizations": channels.realizations,
+        "antennas (M)": channels.antennas,
+        "users (K)": channels.users,
+        "RIS elements": ", ".join(map(str, channels.elements)) or "-",
+        "noise_w": channels.noise_w,
+    }
+    summary.update({f"mean gain {link} (dB)": value for link, value in result.link_gains_db.items()})
+    summary["direct SNR, 1 antenna (dB)"] = result.direct_snr_db
+    summary["file"] = str(result.run_dir / "channels.npz")
+    print_summary(summary, title="generate")

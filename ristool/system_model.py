@@ -1,0 +1,118 @@
+r"""The multi-hop RIS system model in torch, batched over realizations (CPU or CUDA).
+
+Shapes: R realizations, M BS antennas, K users, I RISs with N_1..N_I elements.
+
+Effective channel of user k (the paper's eq. 2, with the first hop rightmost):
+
+    h_k = w_k + sum_i g_(k,i)^T Phi_i H_i ... Phi_2 H_2 Phi_1 H_1,     Phi_i = diag(theta_i), |theta_in| = 1
+
+computed as the running cascade C_1 = theta_1 * H_1, C_i = theta_i * (H_i C_(i-1)) ([R, N_i, M]), with the
+phases applied element-wise on rows (never as dense N x N matrices): O(M sum_i N_i N_(i-1)) per realization.
+
+SINR (eq. 4, with the interference sum read as sum over j != k of |h_k f_j|^2):
+
+    rho_k = |h_k f_k|^2 / (sum_{j != k} |h_k f_j|^2 + sigma^2)
+
+sum rate C = sum_k log2(1 + rho_k) in bit/s/Hz, throughput B C in bit/s.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from ristool.channels.channel_set import ChannelSet
+
+DTYPES = {"complex64": torch.complex64, "complex128": torch.complex128}
+
+
+def resolve_device(name: str) -> torch.device:
+    """`auto` -> CUDA when available, else CPU; `cuda` without a GPU is an error."""
+    from ristool.errors import RistoolError
+
+    if name == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    if name == "cuda" and not torch.cuda.is_available():
+        raise RistoolError("device=cuda: no CUDA device is available here (use device=cpu or device=auto)")
+    return torch.device(name)
+
+
+@dataclass
+class Channels:
+    """A `ChannelSet` as torch tensors on one device: W [R, K, M]; H[i] [R, N_i, N_(i-1)]; G[i] [R, K, N_i]|None."""
+
+    W: torch.Tensor
+    H: list[torch.Tensor]
+    G: list[torch.Tensor | None]
+    pt_w: float
+    noise_w: float
+    bandwidth_hz: float
+
+    @classmethod
+    def from_set(cls, channels: ChannelSet, device: torch.device, dtype: torch.dtype) -> Channels:
+        def put(a: np.ndarray) -> torch.Tensor:
+            return torch.as_tensor(np.ascontiguousarray(a)).to(device=device, dtype=dtype)
+
+        return cls(
+            W=put(channels.W),
+            H=[put(h) for h in channels.H],
+            G=[None if g is None else put(g) for g in channels.G],
+            pt_w=channels.pt_w,
+            noise_w=channels.noise_w,
+            bandwidth_hz=channels.bandwidth_hz,
+        )
+
+    @property
+    def hop(self) -> int:
+        return len(self.H)
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        """(R, K, M)."""
+        R, K, M = self.W.shape
+        return int(R), int(K), int(M)
+
+    def subset(self, hop: int) -> Channels:
+        return Channels(self.W, self.H[:hop], self.G[:hop], self.pt_w, self.noise_w, self.bandwidth_hz)
+
+
+def effective_channel(
+    W: torch.Tensor,
+    H: Sequence[torch.Tensor],
+    G: Sequence[torch.Tensor | None],
+    thetas: Sequence[torch.Tensor],
+) -> torch.Tensor:
+    """h [R, K, M] = W + sum_i G_i diag(theta_i) H_i ... diag(theta_1) H_1.
+
+    W: [R, K, M]; H[i]: [R, N_i, N_(i-1)] (N_0 = M); G[i]: [R, K, N_i] or None; thetas[i]: [R, N_i].
+    Only the first len(thetas) RISs take part (so `thetas=[]` gives h = W).
+    """
+    h = W
+    cascade: torch.Tensor | None = None
+    for H_i, G_i, theta in zip(H, G, thetas, strict=False):
+        cascade = H_i if cascade is None else H_i @ cascade
+        cascade = theta.unsqueeze(-1) * cascade
+        if G_i is not None:
+            h = h + G_i @ cascade
+    return h
+
+
+def sinr(h: torch.Tensor, F: torch.Tensor, noise_w: float) -> torch.Tensor:
+    """rho [R, K]: h [R, K, M] effective channel rows, F [R, M, K] precoder columns f_k, noise power (W)."""
+    gains = (h @ F).abs().square()  # [R, K, K], entry (k, j) = |h_k f_j|^2
+    signal = torch.diagonal(gains, dim1=-2, dim2=-1)
+    interference = gains.sum(-1) - signal
+    return signal / (interference + noise_w)
+
+
+def sum_rate(h: torch.Tensor, F: torch.Tensor, noise_w: float) -> torch.Tensor:
+    """C [R] = sum_k log2(1 + rho_k) in bit/s/Hz."""
+    return torch.log2(1.0 + sinr(h, F, noise_w)).sum(-1)
+
+
+def transmit_power(F: torch.Tensor) -> torch.Tensor:
+    """tr(F F^H) [R] for F [R, M, K]."""
+    return F.abs().square().sum((-2, -1))
