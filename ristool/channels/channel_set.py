@@ -46,6 +46,4 @@ class ChannelSet:
 
     def subset(self, hop: int) -> ChannelSet:
         """The same realizations seen through the first `hop` RISs only (hop = 0: the direct channel)."""
-        return ChannelSet(
-            self.W, self.H[:hop], self.G[:hop], self.pt_w, self.noise_w, self.bandwidth_hz, self.extras
-        )
+        return ChannelSet(self.W, self.H[:hop], self.G[:hop], self.pt_w, self.noise_w, self.bandwidth_hz, self.extras)

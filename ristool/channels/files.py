@@ -82,9 +82,7 @@ def _complex(path: Path, key: str, value: np.ndarray, ndim: int) -> np.ndarray:
     if not np.iscomplexobj(value):
         raise RistoolError(f"channel file {path}: key {key} is {value.dtype}; expected a complex array")
     if value.ndim != ndim:
-        raise RistoolError(
-            f"channel file {path}: key {key} has shape {value.shape}; expected {ndim} dimensions"
-        )
+        raise RistoolError(f"channel file {path}: key {key} has shape {value.shape}; expected {ndim} dimensions")
     if not np.isfinite(value).all():
         raise RistoolError(f"channel file {path}: key {key} holds non-finite values (NaN or Inf)")
     if value.dtype not in (np.complex64, np.complex128):
@@ -136,13 +134,9 @@ def load_channels(path: str | Path) -> ChannelSet:
             expected = (R, K, H[i - 1].shape[1])
             raise RistoolError(f"channel file {path}: key G{i} has shape {g.shape}; expected {expected}")
         G.append(g)
-    extra_g = sorted(
-        k for k in arrays if (m := _LINK_KEY.match(k)) and k.startswith("G") and int(m.group(1)) > hop
-    )
+    extra_g = sorted(k for k in arrays if (m := _LINK_KEY.match(k)) and k.startswith("G") and int(m.group(1)) > hop)
     if extra_g:
-        raise RistoolError(
-            f"channel file {path}: key {extra_g[0]} has no matching H (the file has {hop} RISs)"
-        )
+        raise RistoolError(f"channel file {path}: key {extra_g[0]} has no matching H (the file has {hop} RISs)")
     pt_w, noise_w, bandwidth_hz = (_scalar(path, key, arrays.get(key)) for key in SCALARS)
     known = {"W", *SCALARS, *(f"H{i}" for i in range(1, hop + 1)), *(f"G{i}" for i in range(1, hop + 1))}
     extras = {k: v for k, v in arrays.items() if k not in known}

@@ -69,9 +69,7 @@ def _unit(v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return v / norm, norm[..., 0]
 
 
-def _plane_wave(
-    tx: Node, rx: Node, direction: np.ndarray, length_m: np.ndarray, wavelength: float
-) -> np.ndarray:
+def _plane_wave(tx: Node, rx: Node, direction: np.ndarray, length_m: np.ndarray, wavelength: float) -> np.ndarray:
     """L [R, L, N_r, N_t] for rays leaving tx along `direction` and reaching rx along it ([R, L, 3])."""
     a_t = array_response(tx.offsets_m, direction, wavelength)  # [R, L, N_t]
     a_r = array_response(rx.offsets_m, direction, wavelength)  # [R, L, N_r]
@@ -142,12 +140,8 @@ def generate_channels(cfg: RootConfig, realizations: int | None = None) -> Chann
     R = cfg.profile.realizations if realizations is None else realizations
     rng = np.random.default_rng(cfg.seed)
     lam = wavelength_m(s.frequency_hz)
-    atmosphere = Atmosphere(
-        s.atmosphere.temperature_k, s.atmosphere.pressure_hpa, s.atmosphere.water_vapour_g_m3
-    )
-    propagation = Propagation(
-        s.frequency_hz, absorption_coefficient_per_m(s.frequency_hz, atmosphere), cfg.channel
-    )
+    atmosphere = Atmosphere(s.atmosphere.temperature_k, s.atmosphere.pressure_hpa, s.atmosphere.water_vapour_g_m3)
+    propagation = Propagation(s.frequency_hz, absorption_coefficient_per_m(s.frequency_hz, atmosphere), cfg.channel)
     g_bs = db_to_linear(s.bs_antenna_gain_dbi)
     g_user = db_to_linear(s.user_antenna_gain_dbi)
     g_cell = (

@@ -164,9 +164,7 @@ def check_values(cfg: RootConfig) -> None:
         "a positive temperature in K",
         atm.temperature_k,
     )
-    _require(
-        atm.pressure_hpa > 0, "system.atmosphere.pressure_hpa", "a positive pressure in hPa", atm.pressure_hpa
-    )
+    _require(atm.pressure_hpa > 0, "system.atmosphere.pressure_hpa", "a positive pressure in hPa", atm.pressure_hpa)
     _require(
         atm.water_vapour_g_m3 >= 0,
         "system.atmosphere.water_vapour_g_m3",
@@ -200,9 +198,7 @@ def check_values(cfg: RootConfig) -> None:
             f"hop counts in 0..{s.hop}",
             sc.user_hops,
         )
-    _require(
-        cfg.profile.realizations >= 1, "profile.realizations", "an integer >= 1", cfg.profile.realizations
-    )
+    _require(cfg.profile.realizations >= 1, "profile.realizations", "an integer >= 1", cfg.profile.realizations)
     channel = cfg.channel
     if getattr(channel, "name", None) == "multiray":
         _require(channel.rays >= 0, "channel.rays", "an integer >= 0", channel.rays)

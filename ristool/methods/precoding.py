@@ -47,9 +47,7 @@ def waterfilling(gains: torch.Tensor, pt_w: float, noise_w: float) -> torch.Tens
     counts = torch.arange(1, K + 1, device=gains.device, dtype=gains.dtype)
     levels = (pt_w + torch.cumsum(sorted_floors, dim=-1)) / counts  # water level mu_n if n users are active
     active = (levels > sorted_floors).to(gains.dtype)
-    n_active = (
-        active.sum(-1, keepdim=True).clamp_min(1).long()
-    )  # the floors are sorted: active users form a prefix
+    n_active = active.sum(-1, keepdim=True).clamp_min(1).long()  # the floors are sorted: active users form a prefix
     mu = torch.gather(levels, -1, n_active - 1)
     return (mu - floors).clamp_min(0.0)
 
@@ -59,9 +57,7 @@ def equal_power(gains: torch.Tensor, pt_w: float) -> torch.Tensor:
     return torch.full_like(gains, pt_w / K)
 
 
-def zf_precoder(
-    h: torch.Tensor, pt_w: float, noise_w: float, power_allocation: str = "waterfilling"
-) -> torch.Tensor:
+def zf_precoder(h: torch.Tensor, pt_w: float, noise_w: float, power_allocation: str = "waterfilling") -> torch.Tensor:
     """F [R, M, K]: ZF directions scaled by the chosen power allocation; tr(F F^H) = P_t."""
     U, gains = zf_directions(h)
     if power_allocation == "waterfilling":

@@ -13,9 +13,7 @@ from ristool.methods.precoding import rzf_precoder, zf_precoder
 from ristool.system_model import Channels, effective_channel
 
 
-def random_phases(
-    R: int, elements: list[int], generator: torch.Generator, like: torch.Tensor
-) -> list[torch.Tensor]:
+def random_phases(R: int, elements: list[int], generator: torch.Generator, like: torch.Tensor) -> list[torch.Tensor]:
     """Unit-modulus phases [R, N_i] for each RIS, drawn on the CPU (same numbers on every device)."""
     thetas = []
     for n in elements:

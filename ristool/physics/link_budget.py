@@ -66,11 +66,7 @@ def link_gain(
     d = np.asarray(distance_m, dtype=float)
     loss_db = clutter_db_per_m * d + extra_loss_db
     return (
-        gain_tx
-        * gain_rx
-        * spreading_gain(d, frequency_hz)
-        * np.exp(-absorption_per_m * d)
-        * 10.0 ** (-loss_db / 10.0)
+        gain_tx * gain_rx * spreading_gain(d, frequency_hz) * np.exp(-absorption_per_m * d) * 10.0 ** (-loss_db / 10.0)
     )
 
 

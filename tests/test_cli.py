@@ -1,0 +1,175 @@
+"""The command line through Typer's CliRunner and the real entry point: jobs, run folders, errors."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+import yaml
+from typer.testing import CliRunner
+
+from ristool.cli import app
+from ristool.system_model import effective_channel, sum_rate
+
+runner = CliRunner()
+SMALL = ["antennas=4", "users=3", "elements=16", "profile.realizations=6"]
+
+
+def invoke(*args: str):
+    return runner.invoke(app, list(args))
+
+
+def recompute_sum_rate(channels: dict, solution: dict, noise_w: float) -> np.ndarray:
+    """Sum rate of `solution.npz` on `channels.npz`, from the files alone."""
+    hop = int(solution["hop"])
+    W = torch.as_tensor(channels["W"]).to(torch.complex128)
+    H = [torch.as_tensor(channels[f"H{i}"]).to(torch.complex128) for i in range(1, hop + 1)]
+    G = [
+        torch.as_tensor(channels[f"G{i}"]).to(torch.complex128) if f"G{i}" in channels else None
+        for i in range(1, hop + 1)
+    ]
+    thetas = [torch.as_tensor(solution[f"theta{i}"]).to(torch.complex128) for i in range(1, hop + 1)]
+    h = effective_channel(W, H, G, thetas)
+    return sum_rate(h, torch.as_tensor(solution["F"]).to(torch.complex128), noise_w).numpy()
+
+
+def foreign_channel_file(path, rng, R=5, K=3, M=4, N=(6, 5)):
+    """A channel file as another program (a MATLAB or numpy script) would write it."""
+
+    def cn(*shape):
+        return ((rng.standard_normal(shape) + 1j * rng.standard_normal(shape)) * 1e-4).astype(np.complex128)
+
+    arrays = {"W": cn(R, K, M) * 0.1, "H1": cn(R, N[0], M), "H2": cn(R, N[1], N[0]), "G2": cn(R, K, N[1])}
+    arrays.update(pt_w=2.0, noise_w=1e-9, bandwidth_hz=5e9)
+    if str(path).endswith(".mat"):
+        from scipy.io import savemat
+
+        savemat(path, arrays)
+    else:
+        np.savez(path, **arrays)
+    return arrays
+
+
+@pytest.mark.parametrize("method", ["zf", "random"])
+@pytest.mark.parametrize("suffix", [".npz", ".mat"])
+def test_evaluate_on_a_foreign_channel_file(tmp_path, method, suffix):
+    channels = foreign_channel_file(tmp_path / f"theirs{suffix}", np.random.default_rng(0))
+    out = tmp_path / "run"
+    result = invoke("evaluate", f"method={method}", f"channels={tmp_path / f'theirs{suffix}'}", f"output_dir={out}")
+    assert result.exit_code == 0, result.output
+    metrics = pd.read_csv(out / "metrics.csv")
+    with np.load(out / "solution.npz", allow_pickle=False) as data:
+        solution = {k: data[k] for k in data.files}
+    assert {"realization", "method", "sum_rate_bps_hz", "throughput_bps"} <= set(metrics.columns)
+    assert len(metrics) == 5 and (metrics["method"] == method).all()
+    F = solution["F"]
+    assert F.shape == (5, 4, 3)
+    assert np.all(np.abs(F) ** 2 @ np.ones(3) @ np.ones(4) <= 2.0 * (1 + 1e-5))  # tr(F F^H) <= Pt from the file
+    if method == "random":
+        for i, n in ((1, 6), (2, 5)):
+            assert solution[f"theta{i}"].shape == (5, n)
+            np.testing.assert_allclose(np.abs(solution[f"theta{i}"]), 1.0, atol=1e-6)
+    recomputed = recompute_sum_rate(channels, solution, noise_w=1e-9)
+    np.testing.assert_allclose(metrics["sum_rate_bps_hz"], recomputed, rtol=1e-4)
+    np.testing.assert_allclose(metrics["throughput_bps"], recomputed * 5e9, rtol=1e-4)
+    config = yaml.safe_load((out / "config.yaml").read_text())
+    assert config["method"]["name"] == method and config["provenance"]["ristool_version"]
+    assert f"method={method}" in config["overrides"]
+
+
+def test_generate_then_evaluate_reproduces_the_same_numbers(tmp_path):
+    gen = invoke("generate", *SMALL, "seed=3", f"output_dir={tmp_path / 'gen'}")
+    assert gen.exit_code == 0, gen.output
+    channel_file = tmp_path / "gen" / "channels.npz"
+    from_file = invoke(
+        "evaluate", "method=random", f"channels={channel_file}", "seed=3", f"output_dir={tmp_path / 'a'}"
+    )
+    direct = invoke("evaluate", "method=random", *SMALL, "seed=3", f"output_dir={tmp_path / 'b'}")
+    again = invoke("evaluate", "method=random", *SMALL, "seed=3", f"output_dir={tmp_path / 'c'}")
+    other = invoke("evaluate", "method=random", *SMALL, "seed=4", f"output_dir={tmp_path / 'd'}")
+    assert all(r.exit_code == 0 for r in (from_file, direct, again, other))
+    rates = {k: pd.read_csv(tmp_path / k / "metrics.csv")["sum_rate_bps_hz"].to_numpy() for k in "abcd"}
+    np.testing.assert_array_equal(rates["b"], rates["c"])
+    np.testing.assert_allclose(rates["a"], rates["b"], rtol=1e-6)
+    assert not np.allclose(rates["b"], rates["d"])
+
+
+def test_default_run_folder_is_under_results(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    result = invoke("evaluate", *SMALL)
+    assert result.exit_code == 0, result.output
+    (run,) = (tmp_path / "results" / "evaluate").iterdir()
+    assert {p.name for p in run.iterdir()} == {"config.yaml", "metrics.csv", "solution.npz"}
+    assert "sum_rate_bps_hz" in result.output
+
+
+def test_summary_reports_zf_power_and_modulus(tmp_path):
+    result = invoke("evaluate", "method=random", *SMALL, f"output_dir={tmp_path / 'r'}")
+    assert result.exit_code == 0
+    assert "max_power_over_pt" in result.output and "max_modulus_error" in result.output
+
+
+def test_help_lists_the_groups_and_options():
+    for job in ("evaluate", "generate"):
+        result = invoke(job, "--help")
+        assert result.exit_code == 0
+        for text in ("method", "random | zf", "fig2 | fig3", "los | multiray | rayleigh", "paper | quick"):
+            assert text in result.output, (job, text)
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["evaluate", "method=ddpgx"], "method=ddpgx: unknown method"),
+        (["evaluate", "colour=blue"], "colour: unknown config key"),
+        (["evaluate", "users=9", "antennas=8"], "zero forcing needs K <= M"),
+        (["evaluate", "hop=65"], "hop: expected at most"),
+        (["evaluate", "distance=0"], "distance: expected a positive"),
+        (["evaluate", "pt=-2"], "pt: expected a positive"),
+        (["evaluate", "system.bandwidth_hz=0"], "bandwidth_hz"),
+        (["evaluate", "system.frequency_hz=0"], "frequency_hz"),
+        (["evaluate", "channels=/no/such/file.npz"], "no such file"),
+        (["generate", "profile.realizations=0"], "profile.realizations"),
+    ],
+)
+def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, args, message):
+    out = tmp_path / "run"
+    result = invoke(*args, f"output_dir={out}")
+    assert result.exit_code == 2, result.output
+    lines = [line for line in result.output.splitlines() if line.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0]
+    assert "Traceback" not in result.output
+    assert not out.exists() and not list(tmp_path.iterdir())
+
+
+def test_broken_channel_file_writes_nothing(tmp_path):
+    bad = tmp_path / "bad.npz"
+    np.savez(bad, W=np.ones((2, 2, 2)))  # real, and no H or scalars
+    result = invoke("evaluate", f"channels={bad}", f"output_dir={tmp_path / 'run'}")
+    assert result.exit_code == 2 and "expected a complex array" in result.output
+    assert not (tmp_path / "run").exists()
+
+
+def test_entry_point_unknown_job_and_option_are_one_line(tmp_path):
+    for args, text in ((["frobnicate"], "No such command"), (["evaluate", "--bogus"], "No such option")):
+        proc = subprocess.run(
+            [sys.executable, "-m", "ristool", *args], capture_output=True, text=True, cwd=tmp_path, check=False
+        )
+        assert proc.returncode == 2
+        assert proc.stderr.strip().count("\n") == 0 and text in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_entry_point_runs_from_any_directory(tmp_path):
+    proc = subprocess.run(
+        [sys.executable, "-m", "ristool", "evaluate", *SMALL, f"output_dir={tmp_path / 'x'}"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "x" / "metrics.csv").is_file()
