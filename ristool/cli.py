@@ -30,7 +30,7 @@ def _groups_epilog() -> str:
     lines += [f"  {group:<9} {' | '.join(options)}" for group, options in groups.items()]
     lines += [
         "Top-level keys: hop, pt, distance, seed, method, device, precision, output_dir, antennas, users,",
-        "elements, channels. Nested keys by their path, e.g. system.noise_figure_db=7 scenario.user_spread_deg=20.",
+        "elements, channels. Nested keys by their path, e.g. system.noise_figure_db=7 scenario.user_half_width_m=2.",
     ]
     return "\n\n".join(["\b\n" + "\n".join(lines)])
 

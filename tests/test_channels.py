@@ -59,9 +59,9 @@ def test_multiray_rays_add_power_weakened_by_reflection(small_overrides):
     base = small_overrides + ["channel=multiray", "profile.realizations=200"]
     weak = generate_channels(load_config(base + ["channel.reflection_loss_db=40"]))
     strong = generate_channels(load_config(base + ["channel.reflection_loss_db=0"]))
-    beta = np.asarray(weak.extras["gain_H1"]).mean()
-    assert np.mean(np.abs(weak.H[0]) ** 2) == pytest.approx(beta, rel=0.05)
-    assert np.mean(np.abs(strong.H[0]) ** 2) > 1.5 * beta
+    beta = np.asarray(weak.extras["gain_H2"]).mean()  # the 10 m RIS-RIS link: rays only slightly longer
+    assert np.mean(np.abs(weak.H[1]) ** 2) == pytest.approx(beta, rel=0.05)
+    assert np.mean(np.abs(strong.H[1]) ** 2) > 1.5 * beta
 
 
 def test_per_user_hop_masks_route_each_user_through_its_last_ris(small_overrides):
@@ -72,18 +72,21 @@ def test_per_user_hop_masks_route_each_user_through_its_last_ris(small_overrides
     assert np.all(ch.G[2][:, [0, 1]] == 0) and np.all(ch.G[2][:, 2] != 0)
 
 
-def test_users_stand_at_the_configured_distance(small_overrides):
-    ch = generate_channels(load_config(small_overrides + ["distance=7.5"]))
-    np.testing.assert_allclose(np.linalg.norm(ch.extras["user_positions_m"], axis=-1), 7.5)
+@pytest.mark.parametrize("distance_m, half_width_m", [(7.5, 1.0), (1.0, 0.5)])
+def test_users_stand_at_the_configured_distance(small_overrides, distance_m, half_width_m):
+    ch = generate_channels(load_config(small_overrides + [f"distance={distance_m}"]))
+    positions = ch.extras["user_positions_m"]
+    np.testing.assert_allclose(np.linalg.norm(positions, axis=-1), distance_m)
+    assert np.abs(positions[..., 1]).max() <= half_width_m and positions[..., 0].min() > 0
 
 
 def test_chain_geometry():
-    one = ris_positions_m(1, 12.0, 1.5, 0.5)
-    np.testing.assert_allclose(one, [[12.0, -1.5, 0.0]])
-    three = ris_positions_m(3, 12.0, 1.5, 0.5)
-    np.testing.assert_allclose(three[:, 0], [0.5, 6.25, 12.0])
-    np.testing.assert_allclose(three[:, 1], [-1.5, 1.5, -1.5])  # zig-zag across the corridor
-    assert ris_positions_m(0, 12.0, 1.5, 0.5).shape == (0, 3)
+    one = ris_positions_m(1, 12.0, 1.5, 0.5, -0.5)
+    np.testing.assert_allclose(one, [[0.5, -0.5, 0.0]])  # RIS 1 always beside the BS
+    three = ris_positions_m(3, 12.0, 1.5, 0.5, -0.5)
+    np.testing.assert_allclose(three[:, 0], [0.5, 6.25, 12.0])  # the last one beside the users
+    np.testing.assert_allclose(three[:, 1], [-0.5, 1.5, -1.5])  # then zig-zag across the corridor
+    assert ris_positions_m(0, 12.0, 1.5, 0.5, -0.5).shape == (0, 3)
     assert upa_shape(128) == (8, 16) and upa_shape(64) == (8, 8) and upa_shape(7) == (1, 7)
 
 

@@ -150,8 +150,8 @@ def generate_channels(cfg: RootConfig, realizations: int | None = None) -> Chann
         else db_to_linear(s.ris_element_gain_dbi)
     )
 
-    users_m = user_positions_m(R, s.users, sc.distance_m, sc.user_spread_deg, rng)
-    ris_m = ris_positions_m(s.hop, sc.distance_m, sc.ris_offset_m, sc.first_ris_x_m)
+    users_m = user_positions_m(R, s.users, sc.distance_m, sc.user_half_width_m, rng)
+    ris_m = ris_positions_m(s.hop, sc.distance_m, sc.ris_offset_m, sc.first_ris_x_m, sc.first_ris_y_m)
     bs = Node(np.zeros((R, 1, 3)), ula_offsets_m(s.antennas, s.bs_spacing_wavelengths * lam), g_bs)
     users = Node(users_m, np.zeros((1, 3)), g_user)
     cell_offsets = upa_offsets_m(s.elements, s.ris_spacing_wavelengths * lam)

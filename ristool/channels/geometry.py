@@ -2,13 +2,13 @@
 
 Coordinates in metres, z = 0 plane for the nodes:
     BS at the origin, its M-antenna ULA along the y axis, facing +x.
-    User k at distance d from the BS, at angle phi_k ~ U[-spread, spread] from the x axis (drawn per
-    realization): p_k = d (cos phi_k, sin phi_k, 0).
-    The RISs hang on the two walls of a corridor y = -offset and y = +offset, each a UPA in the wall's
-    x-z plane facing the corridor, so that each RIS sees the next one across it:
-        I = 1: RIS 1 beside the users, at (d, -offset).
-        I >= 2: RIS 1 beside the BS at (first_ris_x_m, -offset), RIS I beside the users at x = d, the
-                others evenly spaced in x between them; RIS i on the wall y = (-1)^i offset.
+    User k at distance d from the BS, in a cluster of fixed lateral extent: y_k ~ U[-w, w] with
+    w = min(user_half_width_m, d / 2), p_k = (sqrt(d^2 - y_k^2), y_k, 0) (drawn per realization).
+    RIS 1 stands beside the BS at (first_ris_x_m, first_ris_y_m), as the BS's external analog precoder.
+    A chain of I >= 2 continues along the two walls of a corridor y = +-ris_offset_m: RIS i (i >= 2) at
+    x_i = x_1 + (i - 1) / (I - 1) (d - x_1), on the wall y = (-1)^i ris_offset_m, so that the last RIS stands
+    beside the users and each RIS sees the next across the corridor. Every RIS is a UPA in a vertical plane
+    (x-z) facing the corridor.
 """
 
 from __future__ import annotations
@@ -18,24 +18,26 @@ import math
 import numpy as np
 
 
-def ris_positions_m(hop: int, distance_m: float, ris_offset_m: float, first_ris_x_m: float) -> np.ndarray:
+def ris_positions_m(
+    hop: int, distance_m: float, ris_offset_m: float, first_ris_x_m: float, first_ris_y_m: float
+) -> np.ndarray:
     """Centres of the chain's RISs, [I, 3]."""
     if hop == 0:
         return np.zeros((0, 3))
-    if hop == 1:
-        return np.array([[distance_m, -ris_offset_m, 0.0]])
-    x = np.linspace(first_ris_x_m, distance_m, hop)
-    y = np.where(np.arange(1, hop + 1) % 2 == 1, -ris_offset_m, ris_offset_m)
+    x = np.linspace(first_ris_x_m, distance_m, hop) if hop > 1 else np.array([first_ris_x_m])
+    index = np.arange(1, hop + 1)
+    y = np.where(index % 2 == 1, -ris_offset_m, ris_offset_m)
+    y[0] = first_ris_y_m
     return np.stack([x, y, np.zeros(hop)], axis=-1)
 
 
 def user_positions_m(
-    realizations: int, users: int, distance_m: float, spread_deg: float, rng: np.random.Generator
+    realizations: int, users: int, distance_m: float, half_width_m: float, rng: np.random.Generator
 ) -> np.ndarray:
-    """User positions [R, K, 3] on the arc of radius `distance_m` around the BS."""
-    spread = math.radians(spread_deg)
-    phi = rng.uniform(-spread, spread, size=(realizations, users))
-    return np.stack([distance_m * np.cos(phi), distance_m * np.sin(phi), np.zeros_like(phi)], axis=-1)
+    """User positions [R, K, 3] on the arc of radius `distance_m` around the BS, |y| <= min(w, d / 2)."""
+    width = min(half_width_m, distance_m / 2)
+    y = rng.uniform(-width, width, size=(realizations, users))
+    return np.stack([np.sqrt(distance_m**2 - y**2), y, np.zeros_like(y)], axis=-1)
 
 
 def upa_shape(elements: int) -> tuple[int, int]:

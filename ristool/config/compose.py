@@ -177,7 +177,7 @@ def check_values(cfg: RootConfig) -> None:
         f"at most the {sc.max_ris} RISs that scenario {sc.name} deploys (scenario.max_ris)",
         s.hop,
     )
-    _require(sc.user_spread_deg >= 0, "scenario.user_spread_deg", "an angle >= 0", sc.user_spread_deg)
+    _require(sc.user_half_width_m >= 0, "scenario.user_half_width_m", "a width >= 0 in m", sc.user_half_width_m)
     _require(sc.ris_offset_m > 0, "scenario.ris_offset_m", "a positive offset in m", sc.ris_offset_m)
     _require(
         sc.user_clutter_db_per_m >= 0,

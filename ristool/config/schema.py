@@ -70,11 +70,12 @@ class ScenarioConfig:
 
     name: str = "chain"
     distance_m: float = 10.0  # BS to every user
-    user_spread_deg: float = 5.0  # users at angles uniform in [-spread, spread] seen from the BS
-    ris_offset_m: float = 1.5  # the RISs hang on the walls of a corridor along the BS-user axis, this far to each side
-    first_ris_x_m: float = 0.5  # RIS 1 of a chain of 2 or more stands beside the BS, this far along the axis
+    user_half_width_m: float = 1.0  # users spread across the corridor, |y| <= min(this, distance / 2)
+    ris_offset_m: float = 1.5  # RISs 2..I hang on the walls of a corridor along the BS-user axis, this far to each side
+    first_ris_x_m: float = 0.5  # RIS 1 stands beside the BS, here
+    first_ris_y_m: float = -0.5
     max_ris: int = 64  # RISs deployed (the paper's N = 64): a chain cannot be longer
-    user_clutter_db_per_m: float = 1.0  # loss per metre of every link that ends at a user
+    user_clutter_db_per_m: float = 2.0  # loss per metre of every link that ends at a user
     direct_blockage_db: float = 0.0  # extra loss on the BS -> user links
     user_hops: list[int] | None = None  # I_k per user (0 = direct only); None: every user at the chain's end
 
