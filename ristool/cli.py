@@ -14,6 +14,7 @@ import sys
 import typer
 
 from ristool import __version__
+from ristool.config.schema import RootConfig
 from ristool.errors import RistoolError
 
 EXIT_BAD_INPUT = 2
@@ -53,7 +54,7 @@ def _fail(message: str) -> typer.Exit:
     return typer.Exit(EXIT_BAD_INPUT)
 
 
-def _load(overrides: list[str] | None):  # type: ignore[no-untyped-def]
+def _load(overrides: list[str] | None) -> RootConfig:
     from ristool.config.compose import load_config
 
     return load_config(overrides or [])

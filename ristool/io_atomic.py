@@ -11,6 +11,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import IO, Any
 
+import numpy as np
+
 
 def atomic_write(path: str | Path, write: Callable[[IO[bytes]], Any]) -> Path:
     """Call `write(f)` on a binary temporary file in `path`'s folder and rename it to `path` when it succeeds."""
@@ -31,3 +33,8 @@ def atomic_write(path: str | Path, write: Callable[[IO[bytes]], Any]) -> Path:
 
 def atomic_write_text(path: str | Path, text: str) -> Path:
     return atomic_write(path, lambda f: f.write(text.encode("utf-8")))
+
+
+def save_npz(path: str | Path, arrays: dict[str, np.ndarray]) -> Path:
+    """`np.savez` of `arrays` to `path`, atomically (never pickles: object arrays are refused by the readers)."""
+    return atomic_write(path, lambda f: np.savez(f, **arrays))  # type: ignore[arg-type]

@@ -19,7 +19,7 @@ import numpy as np
 
 from ristool.channels.channel_set import ChannelSet
 from ristool.errors import RistoolError
-from ristool.io_atomic import atomic_write
+from ristool.io_atomic import atomic_write, save_npz
 
 SCALARS = ("pt_w", "noise_w", "bandwidth_hz")
 _LINK_KEY = re.compile(r"^[HG](\d+)$")
@@ -48,7 +48,7 @@ def save_channels(channels: ChannelSet, path: str | Path) -> Path:
 
         atomic_write(path, lambda f: savemat(f, arrays, do_compression=False, oned_as="column"))
     elif path.suffix == ".npz":
-        atomic_write(path, lambda f: np.savez(f, **arrays))
+        save_npz(path, arrays)
     else:
         raise RistoolError(f"channel file {path}: expected a .npz or .mat name")
     return path

@@ -95,6 +95,7 @@ def compose_raw(overrides: list[str] | tuple[str, ...] = ()) -> DictConfig:
 def validate(raw: DictConfig) -> RootConfig:
     """Merge `raw` into the schemas, resolve interpolations and check values; returns plain dataclasses."""
     node = OmegaConf.create(OmegaConf.to_container(raw, resolve=False))
+    assert isinstance(node, DictConfig)
     groups: dict[str, Any] = {}
     for group, schemas in GROUP_OPTION_SCHEMAS.items():
         sub = node.pop(group, None)
@@ -112,6 +113,7 @@ def validate(raw: DictConfig) -> RootConfig:
     for group, (sub, schema) in groups.items():
         # group nodes may interpolate top-level keys: resolve them against the root
         holder = OmegaConf.merge(top, {group: sub})
+        assert isinstance(holder, DictConfig)
         OmegaConf.resolve(holder)
         setattr(cfg, group, OmegaConf.to_object(_typed_node(holder[group], schema, group)))
     check_values(cfg)

@@ -17,7 +17,7 @@ from ristool.channels.channel_set import ChannelSet
 from ristool.channels.files import load_channels
 from ristool.channels.generate import generate_channels
 from ristool.config.schema import RootConfig
-from ristool.io_atomic import atomic_write
+from ristool.io_atomic import save_npz
 from ristool.jobs.run_folder import config_document, default_run_dir, write_run_folder
 from ristool.methods import Solution, get_method
 from ristool.system_model import DTYPES, Channels, effective_channel, resolve_device, sinr, transmit_power
@@ -82,7 +82,7 @@ def evaluate(cfg: RootConfig, overrides: list[str]) -> Evaluation:
     run_dir = Path(cfg.output_dir) if cfg.output_dir else default_run_dir("evaluate")
     files = {
         "metrics.csv": lambda p: metrics.to_csv(p, index=False),
-        "solution.npz": lambda p: atomic_write(p, lambda f: np.savez(f, **arrays)),
+        "solution.npz": lambda p: save_npz(p, arrays),
     }
     write_run_folder(run_dir, files, config_document(cfg, overrides, str(device)))
     rate = metrics["sum_rate_bps_hz"]

@@ -22,7 +22,7 @@ from ristool.config.compose import to_yaml
 from ristool.config.schema import RootConfig
 from ristool.io_atomic import atomic_write_text
 
-Writer = Callable[[Path], None]  # writes one file to the given path
+Writer = Callable[[Path], object]  # writes one file to the given path (its return value is ignored)
 
 
 def default_run_dir(job: str, now: dt.datetime | None = None) -> Path:
