@@ -116,3 +116,36 @@ def sum_rate(h: torch.Tensor, F: torch.Tensor, noise_w: float) -> torch.Tensor:
 def transmit_power(F: torch.Tensor) -> torch.Tensor:
     """tr(F F^H) [R] for F [R, M, K]."""
     return F.abs().square().sum((-2, -1))
+
+
+def ris_linear_form(
+    W: torch.Tensor,
+    H: Sequence[torch.Tensor],
+    G: Sequence[torch.Tensor | None],
+    thetas: Sequence[torch.Tensor],
+    i: int,
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """The effective channel as an affine function of RIS i's phases (0-based i), the others held fixed:
+
+        h = c + (D ⊙ theta_i) U,   i.e.  h_k = c_k + sum_n D_kn theta_in U_n
+
+    U [R, N_i, M] = H_i Phi_(i-1) H_(i-1) ... Phi_1 H_1 is what reaches RIS i (upstream),
+    D [R, K, N_i] = G_i + sum_(l > i) G_l Phi_l H_l ... Phi_(i+1) H_(i+1) is how RIS i reaches the users (downstream),
+    c [R, K, M] collects every term without theta_i.
+    """
+    upstream = H[0]
+    for H_l, theta in zip(H[1 : i + 1], thetas[:i], strict=True):
+        upstream = H_l @ (theta.unsqueeze(-1) * upstream)
+    R, K, _ = W.shape
+    downstream = torch.zeros((R, K, H[-1].shape[1]), dtype=W.dtype, device=W.device)
+    for j in range(len(H) - 1, i, -1):  # from the last RIS back to RIS i + 1
+        G_j = G[j]
+        if G_j is not None:
+            downstream = downstream + G_j
+        downstream = (downstream * thetas[j].unsqueeze(-2)) @ H[j]
+    G_i = G[i]
+    if G_i is not None:
+        downstream = downstream + G_i
+    h = effective_channel(W, H, G, thetas)
+    c = h - (downstream * thetas[i].unsqueeze(-2)) @ upstream
+    return c, downstream, upstream

@@ -117,7 +117,7 @@ def test_help_lists_the_groups_and_options():
     for job in ("evaluate", "generate"):
         result = invoke(job, "--help")
         assert result.exit_code == 0
-        for text in ("method", "random | zf", "fig2 | fig3", "los | multiray | rayleigh", "paper | quick"):
+        for text in ("method", "ao | manifold | random | zf", "fig2 | fig3", "los | multiray | rayleigh", "paper | quick"):
             assert text in result.output, (job, text)
 
 

@@ -200,6 +200,12 @@ def check_values(cfg: RootConfig) -> None:
             f"hop counts in 0..{s.hop}",
             sc.user_hops,
         )
+    _require(cfg.csi_error >= 0, "csi_error", "a relative error variance >= 0", cfg.csi_error)
+    bits = cfg.ris.phase_bits
+    _require(bits is None or 1 <= bits <= 16, "ris.phase_bits", "null (continuous) or 1..16 bits", bits)
+    _require(
+        cfg.ris.local_search_sweeps >= 1, "ris.local_search_sweeps", "an integer >= 1", cfg.ris.local_search_sweeps
+    )
     _require(cfg.profile.realizations >= 1, "profile.realizations", "an integer >= 1", cfg.profile.realizations)
     channel = cfg.channel
     if getattr(channel, "name", None) == "multiray":

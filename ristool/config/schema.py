@@ -123,11 +123,48 @@ class RandomConfig:
 
 
 @dataclass
+class ManifoldConfig:
+    """WMMSE precoding alternating with Riemannian ascent on each RIS's phases (any number of hops)."""
+
+    name: str = "manifold"
+    max_iterations: int = 200  # outer iterations (one WMMSE step, then every RIS in turn)
+    tolerance: float = 1e-5  # stop when an outer iteration raises the sum rate by less than this fraction
+    restarts: int = 1  # random phase initialisations per realization; the best is kept
+    phase_steps: int = 2  # Riemannian gradient steps per RIS per outer iteration
+    wmmse_steps: int = 1  # WMMSE updates of F per outer iteration
+    step_rad: float = 0.5  # initial largest per-element phase move of a gradient step (rad)
+
+
+@dataclass
+class AoConfig:
+    """Wu & Zhang's alternating optimisation (single hop): SDR on the phases, Gaussian randomisation, precoder."""
+
+    name: str = "ao"
+    randomizations: int = 100  # Gaussian randomisation draws per SDR solve
+    max_iterations: int = 3  # K > 1: SDR phase steps alternating with WMMSE (each solves one SDR)
+    tolerance: float = 1e-4  # stop when an iteration raises the sum rate by less than this fraction
+    wmmse_steps: int = 30  # K > 1: WMMSE updates of F after each phase step
+    refinements: int = 50  # K = 1: closed-form phase / MRT alternations after the SDR
+    sdr_eps: float = 1e-4  # K = 1: SCS's eps_abs and eps_rel for the SDR whose value is the reported bound
+    surrogate_eps: float = 1e-3  # K > 1: the same for the surrogate SDR, which only proposes candidates
+    surrogate_max_iters: int = 200  # K > 1: cap on SCS iterations per surrogate SDR
+
+
+@dataclass
 class ProfileConfig:
     """Budgets: how many channel realizations an evaluation averages over."""
 
     name: str = "quick"
     realizations: int = 32
+
+
+@dataclass
+class RisConfig:
+    """Practical RIS phase control, applied to any method's solution."""
+
+    phase_bits: int | None = None  # None: continuous phases; b: 2^b levels
+    local_search: bool = False  # after quantising, an element-wise search over the 2^b levels
+    local_search_sweeps: int = 2  # passes over every element of every RIS
 
 
 @dataclass
@@ -145,6 +182,8 @@ class RootConfig:
     users: int = 8
     elements: int = 128
     channels: str | None = None
+    csi_error: float = 0.0  # methods design on H + E, E ~ CN(0, csi_error x the link's mean power); rates use H
+    ris: RisConfig = field(default_factory=RisConfig)
     system: SystemConfig = field(default_factory=SystemConfig)
     scenario: ScenarioConfig = field(default_factory=ScenarioConfig)
     channel: Any = None  # one of GROUP_OPTION_SCHEMAS["channel"]
@@ -154,5 +193,5 @@ class RootConfig:
 
 GROUP_OPTION_SCHEMAS: dict[str, dict[str, type]] = {
     "channel": {"rayleigh": RayleighConfig, "los": LosConfig, "multiray": MultirayConfig},
-    "method": {"zf": ZfConfig, "random": RandomConfig},
+    "method": {"zf": ZfConfig, "random": RandomConfig, "ao": AoConfig, "manifold": ManifoldConfig},
 }

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
 import torch
 
 from ristool.system_model import Channels
@@ -17,10 +18,14 @@ class Solution:
 
     F: [R, M, K] complex precoder, tr(F F^H) <= P_t; thetas[i]: [R, N_i] complex, |theta| = 1, for the
     RISs the method used (an empty list for a method without RIS; then h = W).
+    history: [R, T] objective (sum rate, bit/s/Hz) after each outer iteration, for iterative methods.
+    extras: per-realization columns [R] for metrics.csv (an SDR bound, iteration counts).
     """
 
     F: torch.Tensor
     thetas: list[torch.Tensor]
+    history: torch.Tensor | None = None
+    extras: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def hop(self) -> int:
@@ -41,7 +46,7 @@ def register(name: str) -> Callable[[Solver], Solver]:
 
 def get_method(name: str) -> Solver:
     """The solver registered as `name`: solve(method_cfg, channels, generator) -> Solution."""
-    from ristool.methods import random_phase, zero_forcing  # noqa: F401  (registration)
+    from ristool.methods import alternating, manifold, random_phase, zero_forcing  # noqa: F401  (registration)
 
     if name not in _REGISTRY:
         from ristool.errors import RistoolError

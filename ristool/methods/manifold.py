@@ -1,0 +1,169 @@
+r"""`method=manifold`: WMMSE precoding alternating with Riemannian ascent on each RIS's phases, for any chain.
+
+After Guo et al., "Weighted Sum-Rate Maximization for Reconfigurable Intelligent Surface Aided Wireless
+Networks", IEEE TWC 2020 (single hop), extended here to a chain of RISs and to per-user hop masks: RIS i's phases
+are updated with every other RIS and F fixed, through the affine form h = c + (D ⊙ theta_i) U
+(`ristool.system_model.ris_linear_form`).
+
+One outer iteration:
+    F <- WMMSE step(s) on h(theta)                            (Shi et al. 2011; never lowers the sum rate)
+    for i = 1..I:  `phase_steps` Riemannian gradient steps on the complex circle {|theta_in| = 1}:
+        g   = Euclidean gradient of C(theta_i) = sum_k log2(1 + rho_k)           (autograd)
+        xi  = g - Re(g ⊙ conj(theta_i)) ⊙ theta_i                               (tangent projection)
+        theta_i <- (theta_i + a xi) / |theta_i + a xi|                           (retraction)
+      with a backtracking (Armijo) step per realization, so no step lowers the sum rate.
+
+Batched over realizations x restarts, on the CPU or a GPU. Restart 0 starts from the phases `method=random`
+draws with the same seed, and the best of the final point, the final point with ZF water-filling, and the random
+start with ZF water-filling is returned: the result is never below `method=random`.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from ristool.config.schema import ManifoldConfig
+from ristool.methods.base import Solution, register
+from ristool.methods.precoding import rzf_precoder, zf_precoder
+from ristool.methods.random_phase import random_phases
+from ristool.methods.wmmse import wmmse
+from ristool.system_model import Channels, effective_channel, ris_linear_form, sum_rate
+
+ARMIJO = 1e-4
+BACKTRACKS = 8
+
+
+def _rate_of_phase(
+    c: torch.Tensor, D: torch.Tensor, U: torch.Tensor, theta: torch.Tensor, F: torch.Tensor, noise_w: float
+) -> torch.Tensor:
+    return sum_rate(c + (D * theta.unsqueeze(-2)) @ U, F, noise_w)
+
+
+def riemannian_ascent(
+    c: torch.Tensor,
+    D: torch.Tensor,
+    U: torch.Tensor,
+    theta: torch.Tensor,
+    F: torch.Tensor,
+    noise_w: float,
+    steps: int,
+    step_size: torch.Tensor,
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """`steps` monotone gradient steps on one RIS's phases theta [R, N]; returns (theta, step_size [R, 1]).
+
+    `step_size` is in radians of the largest per-element move and adapts per realization (doubled after an
+    accepted step, halved on each backtrack)."""
+    for _ in range(steps):
+        leaf = theta.detach().requires_grad_(True)
+        rate = _rate_of_phase(c, D, U, leaf, F, noise_w)
+        (gradient,) = torch.autograd.grad(rate.sum(), leaf)
+        with torch.no_grad():
+            tangent = gradient - (gradient * theta.conj()).real * theta
+            largest = tangent.abs().amax(-1, keepdim=True).clamp_min(1e-30)
+            slope = tangent.abs().square().sum(-1, keepdim=True)
+            accepted = torch.zeros_like(step_size, dtype=torch.bool)
+            new_theta = theta
+            alpha = step_size
+            for _ in range(BACKTRACKS):
+                a = alpha / largest
+                trial = theta + a * tangent
+                trial = trial / trial.abs()
+                trial_rate = _rate_of_phase(c, D, U, trial, F, noise_w).unsqueeze(-1)
+                ok = (trial_rate >= rate.detach().unsqueeze(-1) + ARMIJO * a * slope) & ~accepted
+                new_theta = torch.where(ok, trial, new_theta)
+                step_size = torch.where(ok, (2 * alpha).clamp_max(3.0), step_size)
+                accepted = accepted | ok
+                if bool(accepted.all()):
+                    break
+                alpha = torch.where(accepted, alpha, alpha / 2)
+            step_size = torch.where(accepted, step_size, alpha.clamp_min(1e-6))
+            theta = new_theta
+    return theta.detach(), step_size
+
+
+def _initial_precoder(h: torch.Tensor, pt_w: float, noise_w: float) -> torch.Tensor:
+    return rzf_precoder(h, pt_w, noise_w)
+
+
+def _best_precoder_candidate(h: torch.Tensor, F: torch.Tensor, pt_w: float, noise_w: float) -> torch.Tensor:
+    """F or ZF water-filling on h, whichever gives the higher sum rate (per realization)."""
+    R, K, M = h.shape
+    if K > M:
+        return F
+    F_zf = zf_precoder(h, pt_w, noise_w)
+    better = (sum_rate(h, F_zf, noise_w) > sum_rate(h, F, noise_w))[:, None, None]
+    return torch.where(better, F_zf, F)
+
+
+def _repeat(channels: Channels, times: int) -> Channels:
+    """The channels stacked `times` times along the realization axis (restart s of realization r at s R + r)."""
+
+    def rep(x: torch.Tensor) -> torch.Tensor:
+        return x.repeat((times,) + (1,) * (x.ndim - 1))
+
+    return Channels(
+        rep(channels.W),
+        [rep(h) for h in channels.H],
+        [None if g is None else rep(g) for g in channels.G],
+        channels.pt_w,
+        channels.noise_w,
+        channels.bandwidth_hz,
+    )
+
+
+@register("manifold")
+def solve_manifold(cfg: ManifoldConfig, channels: Channels, generator: torch.Generator) -> Solution:
+    R, K, M = channels.shape
+    S = max(1, cfg.restarts)
+    batch = _repeat(channels, S)
+    pt_w, noise_w = channels.pt_w, channels.noise_w
+    elements = [h.shape[1] for h in channels.H]
+    start = random_phases(R, elements, generator, channels.W)  # restart 0: method=random's phases
+    extra = [random_phases(R * (S - 1), elements, generator, channels.W)] if S > 1 else []
+    thetas = [torch.cat([s] + [e[i] for e in extra]) for i, s in enumerate(start)]
+
+    h = effective_channel(batch.W, batch.H, batch.G, thetas)
+    F = _initial_precoder(h, pt_w, noise_w)
+    steps = [
+        torch.full((R * S, 1), cfg.step_rad, dtype=channels.W.real.dtype, device=channels.W.device) for _ in elements
+    ]
+    history = [sum_rate(h, F, noise_w)]
+    iterations = torch.zeros(R * S, dtype=torch.long)
+    active = torch.ones(R * S, dtype=torch.bool, device=channels.W.device)
+    for _ in range(cfg.max_iterations):
+        F = wmmse(h, F, pt_w, noise_w, cfg.wmmse_steps)
+        for i in range(len(elements)):
+            c, D, U = ris_linear_form(batch.W, batch.H, batch.G, thetas, i)
+            thetas[i], steps[i] = riemannian_ascent(c, D, U, thetas[i], F, noise_w, cfg.phase_steps, steps[i])
+        h = effective_channel(batch.W, batch.H, batch.G, thetas)
+        rate = sum_rate(h, F, noise_w)
+        gain = rate - history[-1]
+        history.append(rate)
+        iterations += active.cpu().long()
+        active = active & (gain > cfg.tolerance * history[-2].abs().clamp_min(1e-12))
+        if not bool(active.any()):
+            break
+
+    F = _best_precoder_candidate(h, F, pt_w, noise_w)
+    rate = sum_rate(h, F, noise_w)
+    # the random start with ZF water-filling, so that manifold is never below method=random
+    h0 = effective_channel(
+        batch.W[:R], [x[:R] for x in batch.H], [None if g is None else g[:R] for g in batch.G], start
+    )
+    F0 = _best_precoder_candidate(h0, _initial_precoder(h0, pt_w, noise_w), pt_w, noise_w)
+    rate0 = sum_rate(h0, F0, noise_w)
+
+    rate_rs = rate.reshape(S, R)
+    best = rate_rs.argmax(0)  # restart with the highest rate, per realization
+    pick = best * R + torch.arange(R, device=best.device)
+    F_best, thetas_best = F[pick], [t[pick] for t in thetas]
+    use_start = (rate0 > rate_rs.max(0).values)[:, None]
+    F_best = torch.where(use_start[..., None], F0, F_best)
+    thetas_best = [torch.where(use_start, s, t) for s, t in zip(start, thetas_best, strict=True)]
+    trace = torch.stack(history, -1)[pick]
+    return Solution(
+        F=F_best,
+        thetas=thetas_best,
+        history=trace,
+        extras={"iterations": iterations[pick.cpu()].numpy().astype(float)},
+    )
