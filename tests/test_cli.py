@@ -38,12 +38,16 @@ def recompute_sum_rate(channels: dict, solution: dict, noise_w: float) -> np.nda
 
 
 def foreign_channel_file(path, rng, R=5, K=3, M=4, N=(6, 5)):
-    """A channel file as another program (a MATLAB or numpy script) would write it."""
+    """A channel file as another program (a MATLAB or numpy script) would write it; one hop when len(N) == 1."""
 
     def cn(*shape):
         return ((rng.standard_normal(shape) + 1j * rng.standard_normal(shape)) * 1e-4).astype(np.complex128)
 
-    arrays = {"W": cn(R, K, M) * 0.1, "H1": cn(R, N[0], M), "H2": cn(R, N[1], N[0]), "G2": cn(R, K, N[1])}
+    arrays = {"W": cn(R, K, M) * 0.1, "H1": cn(R, N[0], M)}
+    if len(N) == 1:
+        arrays["G1"] = cn(R, K, N[0])
+    else:
+        arrays.update(H2=cn(R, N[1], N[0]), G2=cn(R, K, N[1]))
     arrays.update(pt_w=2.0, noise_w=1e-9, bandwidth_hz=5e9)
     if str(path).endswith(".mat"):
         from scipy.io import savemat
@@ -54,10 +58,12 @@ def foreign_channel_file(path, rng, R=5, K=3, M=4, N=(6, 5)):
     return arrays
 
 
-@pytest.mark.parametrize("method", ["zf", "random"])
+@pytest.mark.parametrize(
+    "method, elements", [("zf", (6, 5)), ("random", (6, 5)), ("manifold", (6, 5)), ("ao", (6,)), ("manifold", (6,))]
+)
 @pytest.mark.parametrize("suffix", [".npz", ".mat"])
-def test_evaluate_on_a_foreign_channel_file(tmp_path, method, suffix):
-    channels = foreign_channel_file(tmp_path / f"theirs{suffix}", np.random.default_rng(0))
+def test_evaluate_on_a_foreign_channel_file(tmp_path, method, elements, suffix):
+    channels = foreign_channel_file(tmp_path / f"theirs{suffix}", np.random.default_rng(0), N=elements)
     out = tmp_path / "run"
     result = invoke("evaluate", f"method={method}", f"channels={tmp_path / f'theirs{suffix}'}", f"output_dir={out}")
     assert result.exit_code == 0, result.output
@@ -69,8 +75,9 @@ def test_evaluate_on_a_foreign_channel_file(tmp_path, method, suffix):
     F = solution["F"]
     assert F.shape == (5, 4, 3)
     assert np.all(np.abs(F) ** 2 @ np.ones(3) @ np.ones(4) <= 2.0 * (1 + 1e-5))  # tr(F F^H) <= Pt from the file
-    if method == "random":
-        for i, n in ((1, 6), (2, 5)):
+    if method != "zf":
+        assert int(solution["hop"]) == len(elements)
+        for i, n in enumerate(elements, start=1):
             assert solution[f"theta{i}"].shape == (5, n)
             np.testing.assert_allclose(np.abs(solution[f"theta{i}"]), 1.0, atol=1e-6)
     recomputed = recompute_sum_rate(channels, solution, noise_w=1e-9)
@@ -98,6 +105,27 @@ def test_generate_then_evaluate_reproduces_the_same_numbers(tmp_path):
     assert not np.allclose(rates["b"], rates["d"])
 
 
+def test_imperfect_csi_costs_rate_and_is_recorded(tmp_path):
+    small = [*SMALL, "method=manifold", "profile.realizations=8"]
+    perfect = invoke("evaluate", *small, f"output_dir={tmp_path / 'p'}")
+    noisy = invoke("evaluate", *small, "csi_error=0.5", f"output_dir={tmp_path / 'n'}")
+    assert perfect.exit_code == 0 and noisy.exit_code == 0
+    a, b = (pd.read_csv(tmp_path / k / "metrics.csv") for k in "pn")
+    assert (a["csi_error"] == 0).all() and (b["csi_error"] == 0.5).all()
+    assert b["sum_rate_bps_hz"].mean() < a["sum_rate_bps_hz"].mean()
+
+
+def test_phase_bits_report_rates_before_and_after(tmp_path):
+    result = invoke("evaluate", *SMALL, "method=manifold", "ris.phase_bits=2", f"output_dir={tmp_path / 'q'}")
+    assert result.exit_code == 0, result.output
+    metrics = pd.read_csv(tmp_path / "q" / "metrics.csv")
+    assert (metrics["phase_bits"] == 2).all()
+    assert (metrics["sum_rate_bps_hz"] <= metrics["sum_rate_continuous_bps_hz"] + 1e-6).all()
+    with np.load(tmp_path / "q" / "solution.npz") as data:
+        levels = np.angle(data["theta1"]) / (np.pi / 2)
+    np.testing.assert_allclose(levels, np.round(levels), atol=1e-5)
+
+
 def test_default_run_folder_is_under_results(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     result = invoke("evaluate", *SMALL)
@@ -117,7 +145,13 @@ def test_help_lists_the_groups_and_options():
     for job in ("evaluate", "generate"):
         result = invoke(job, "--help")
         assert result.exit_code == 0
-        for text in ("method", "ao | manifold | random | zf", "fig2 | fig3", "los | multiray | rayleigh", "paper | quick"):
+        for text in (
+            "method",
+            "ao | manifold | random | zf",
+            "fig2 | fig3",
+            "los | multiray | rayleigh",
+            "paper | quick",
+        ):
             assert text in result.output, (job, text)
 
 
@@ -125,6 +159,9 @@ def test_help_lists_the_groups_and_options():
     "args, message",
     [
         (["evaluate", "method=ddpgx"], "method=ddpgx: unknown method"),
+        (["evaluate", "method=ao", "hop=2", *SMALL], "single-hop, got hop=2; use method=manifold"),
+        (["evaluate", "csi_error=-1"], "csi_error: expected"),
+        (["evaluate", "ris.phase_bits=0"], "ris.phase_bits: expected"),
         (["evaluate", "colour=blue"], "colour: unknown config key"),
         (["evaluate", "users=9", "antennas=8"], "zero forcing needs K <= M"),
         (["evaluate", "hop=65"], "hop: expected at most"),

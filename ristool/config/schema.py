@@ -129,7 +129,7 @@ class ManifoldConfig:
     name: str = "manifold"
     max_iterations: int = 200  # outer iterations (one WMMSE step, then every RIS in turn)
     tolerance: float = 1e-5  # stop when an outer iteration raises the sum rate by less than this fraction
-    restarts: int = 1  # random phase initialisations per realization; the best is kept
+    restarts: int = 2  # starts per realization (spectral, random, more random); the best is kept
     phase_steps: int = 2  # Riemannian gradient steps per RIS per outer iteration
     wmmse_steps: int = 1  # WMMSE updates of F per outer iteration
     step_rad: float = 0.5  # initial largest per-element phase move of a gradient step (rad)

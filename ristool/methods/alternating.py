@@ -145,7 +145,7 @@ def solve_ao(cfg: AoConfig, channels: Channels, generator: torch.Generator) -> S
     precoders: list[torch.Tensor] = []
     bounds: list[float] = []
     histories: list[list[float]] = []
-    for r in tqdm(range(R), desc="ao", unit="realization", leave=False, disable=R < 4):
+    for r in tqdm(range(R), desc="ao", unit="realization", leave=False, disable=None if R >= 4 else True):
         if K == 1:
             Q = (G[r, 0][:, None] * H[r]).numpy()
             phases, f, bound, history = _single_user(W[r, 0].numpy(), Q, channels.pt_w, channels.noise_w, cfg, rng)

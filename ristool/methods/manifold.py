@@ -13,9 +13,15 @@ One outer iteration:
         theta_i <- (theta_i + a xi) / |theta_i + a xi|                           (retraction)
       with a backtracking (Armijo) step per realization, so no step lowers the sum rate.
 
-Batched over realizations x restarts, on the CPU or a GPU. Restart 0 starts from the phases `method=random`
-draws with the same seed, and the best of the final point, the final point with ZF water-filling, and the random
-start with ZF water-filling is returned: the result is never below `method=random`.
+Batched over realizations x restarts, on the CPU or a GPU. Restart 0 starts from spectral phases: RIS by RIS,
+the principal eigenvector of the homogenised total channel gain sum_k ||h_k||^2 = z^H Psi z + 2 Re(b^H z) + const,
+
+    Psi = (D^H D) ⊙ conj(U U^H),   b_n = sum_k conj(D_kn) (c U^H)_kn,   P = [[Psi, b], [b^H, 0]]
+
+(the rank-one counterpart of Wu & Zhang's SDR, exact for one user up to the relaxation gap). Restart 1 starts
+from the phases `method=random` draws with the same seed, later restarts from further random draws. The best
+of every restart's final point (with its WMMSE or a ZF water-filling precoder) and of the random start with
+ZF water-filling is returned, so the result is never below `method=random`.
 """
 
 from __future__ import annotations
@@ -81,6 +87,26 @@ def riemannian_ascent(
     return theta.detach(), step_size
 
 
+def spectral_phases(channels: Channels, thetas: list[torch.Tensor]) -> list[torch.Tensor]:
+    """Phases maximising the total channel gain of each RIS in turn (the others as they stand); [R, N_i] each."""
+    thetas = list(thetas)
+    for i in range(len(thetas)):
+        c, D, U = ris_linear_form(channels.W, channels.H, channels.G, thetas, i)
+        work = torch.complex128
+        c, D, U = c.to(work), D.to(work), U.to(work)
+        psi = (D.mH @ D) * (U @ U.mH).conj()  # [R, N, N]
+        b = (D.conj() * (c @ U.mH)).sum(-2)  # [R, N]
+        R, N = b.shape
+        P = torch.zeros((R, N + 1, N + 1), dtype=work, device=b.device)
+        P[:, :N, :N], P[:, :N, N], P[:, N, :N] = psi, b, b.conj()
+        scale = P.abs().amax((-2, -1), keepdim=True).clamp_min(1e-300)
+        vector = torch.linalg.eigh(P / scale).eigenvectors[..., -1]  # principal eigenvector [R, N + 1]
+        ratio = vector[:, :N] * vector[:, N:].conj()
+        phases = torch.where(ratio.abs() > 0, ratio / ratio.abs().clamp_min(1e-300), torch.ones_like(ratio))
+        thetas[i] = phases.to(thetas[i].dtype)
+    return thetas
+
+
 def _initial_precoder(h: torch.Tensor, pt_w: float, noise_w: float) -> torch.Tensor:
     return rzf_precoder(h, pt_w, noise_w)
 
@@ -118,9 +144,13 @@ def solve_manifold(cfg: ManifoldConfig, channels: Channels, generator: torch.Gen
     batch = _repeat(channels, S)
     pt_w, noise_w = channels.pt_w, channels.noise_w
     elements = [h.shape[1] for h in channels.H]
-    start = random_phases(R, elements, generator, channels.W)  # restart 0: method=random's phases
-    extra = [random_phases(R * (S - 1), elements, generator, channels.W)] if S > 1 else []
-    thetas = [torch.cat([s] + [e[i] for e in extra]) for i, s in enumerate(start)]
+    start = random_phases(R, elements, generator, channels.W)  # method=random's phases
+    inits = [spectral_phases(channels, start)]  # restart 0
+    if S > 1:
+        inits.append(start)  # restart 1
+    if S > 2:
+        inits.append(random_phases(R * (S - 2), elements, generator, channels.W))
+    thetas = [torch.cat([init[i] for init in inits]) for i in range(len(elements))]
 
     h = effective_channel(batch.W, batch.H, batch.G, thetas)
     F = _initial_precoder(h, pt_w, noise_w)

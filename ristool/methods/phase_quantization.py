@@ -7,8 +7,10 @@ power (0.405, 0.81, 0.95 for b = 1, 2, 3), the mean of cos^2 of a phase error un
 
 After quantising, the precoder is refitted to the new effective channel: the better of the method's F and ZF
 water-filling (regularised ZF when K > M) is kept, per realization. The local search then visits every element
-of every RIS in turn and sets it to the level with the highest sum rate with F fixed (batched over realizations
-and levels through the affine form of `ris_linear_form`), then refits F again; it never lowers the sum rate.
+of every RIS in turn and tries each of the 2^b levels, judging each candidate with the better of the current F
+and its own refitted ZF water-filling precoder (batched over realizations and levels through the affine form of
+`ris_linear_form`; a ZF precoder held fixed would make every single change look worse, a WMMSE one would not).
+A change is kept only when it raises the sum rate.
 """
 
 from __future__ import annotations
@@ -36,38 +38,57 @@ def plain_quantization_power_factor(bits: int) -> float:
     return (levels / math.pi * math.sin(math.pi / levels)) ** 2
 
 
+def _precoder(h: torch.Tensor, pt_w: float, noise_w: float) -> torch.Tensor:
+    """ZF water-filling (regularised ZF when K > M) on effective channels h [B, K, M]."""
+    K, M = h.shape[-2:]
+    return zf_precoder(h, pt_w, noise_w) if K <= M else rzf_precoder(h, pt_w, noise_w)
+
+
 def _refit(channels: Channels, thetas: list[torch.Tensor], F: torch.Tensor) -> torch.Tensor:
+    """F or a fresh precoder on h(thetas), whichever gives the higher sum rate, per realization."""
     h = effective_channel(channels.W, channels.H, channels.G, thetas)
-    R, K, M = h.shape
-    fresh = (
-        zf_precoder(h, channels.pt_w, channels.noise_w) if K <= M else rzf_precoder(h, channels.pt_w, channels.noise_w)
-    )
+    fresh = _precoder(h, channels.pt_w, channels.noise_w)
     better = sum_rate(h, fresh, channels.noise_w) > sum_rate(h, F, channels.noise_w)
     return torch.where(better[:, None, None], fresh, F)
 
 
 def local_search(
     channels: Channels, thetas: list[torch.Tensor], F: torch.Tensor, bits: int, sweeps: int
-) -> list[torch.Tensor]:
-    """Element-wise search over the 2^bits levels, F fixed; returns the new phases (never a lower sum rate)."""
-    levels = torch.polar(torch.ones(2**bits, dtype=torch.float64), torch.arange(2**bits) * 2 * math.pi / 2**bits)
-    levels = levels.to(device=F.device, dtype=F.dtype)
+) -> tuple[list[torch.Tensor], torch.Tensor]:
+    """Element-wise search over the 2^bits levels; each candidate is judged with the better of the current F and
+    its own refitted ZF precoder.
+
+    A change is kept only when it raises the sum rate, so the result is never worse. Returns (thetas, F)."""
+    angles = torch.arange(2**bits, dtype=torch.float64) * (2 * math.pi / 2**bits)
+    levels = torch.polar(torch.ones_like(angles), angles).to(device=F.device, dtype=F.dtype)
+    noise_w, pt_w = channels.noise_w, channels.pt_w
     thetas = [t.clone() for t in thetas]
+    h = effective_channel(channels.W, channels.H, channels.G, thetas)
+    rate = sum_rate(h, F, noise_w)
     for _ in range(sweeps):
         for i in range(len(thetas)):
             c, D, U = ris_linear_form(channels.W, channels.H, channels.G, thetas, i)
-            h = c + (D * thetas[i].unsqueeze(-2)) @ U
             for n in range(thetas[i].shape[1]):
                 # h as a function of element n's phase z: h + (z - theta_n) D[:, :, n] U[:, n, :]
                 direction = D[:, :, n, None] * U[:, None, n, :]  # [R, K, M]
                 change = levels[None, :] - thetas[i][:, n, None]  # [R, L]
-                candidates = h[:, None] + change[:, :, None, None] * direction[:, None]  # [R, L, K, M]
                 R, L = change.shape
-                rates = sum_rate(candidates.reshape(R * L, *h.shape[1:]), F.repeat_interleave(L, 0), channels.noise_w)
-                best = rates.reshape(R, L).argmax(-1)
-                thetas[i][:, n] = levels[best]
-                h = h + change.gather(1, best[:, None])[:, :, None] * direction
-    return thetas
+                candidates = (h[:, None] + change[:, :, None, None] * direction[:, None]).reshape(R * L, *h.shape[1:])
+                fixed = F.repeat_interleave(L, 0)
+                refitted = _precoder(candidates, pt_w, noise_w)
+                rate_fixed = sum_rate(candidates, fixed, noise_w)
+                rate_refitted = sum_rate(candidates, refitted, noise_w)
+                use_refit = (rate_refitted > rate_fixed)[:, None, None]
+                precoders = torch.where(use_refit, refitted, fixed)
+                rates = torch.maximum(rate_fixed, rate_refitted).reshape(R, L)
+                best_rate, best = rates.max(-1)
+                take = best_rate > rate
+                pick = torch.arange(R, device=best.device) * L + best
+                thetas[i][:, n] = torch.where(take, levels[best], thetas[i][:, n])
+                F = torch.where(take[:, None, None], precoders[pick], F)
+                h = torch.where(take[:, None, None], candidates[pick], h)
+                rate = torch.where(take, best_rate, rate)
+    return thetas, F
 
 
 def apply_phase_bits(solution: Solution, channels: Channels, bits: int, search: bool, sweeps: int) -> Solution:
@@ -77,6 +98,5 @@ def apply_phase_bits(solution: Solution, channels: Channels, bits: int, search: 
     thetas = [quantize(t, bits) for t in solution.thetas]
     F = _refit(channels, thetas, solution.F)
     if search:
-        thetas = local_search(channels, thetas, F, bits, sweeps)
-        F = _refit(channels, thetas, F)
+        thetas, F = local_search(channels, thetas, F, bits, sweeps)
     return Solution(F=F, thetas=thetas, history=solution.history, extras=solution.extras)

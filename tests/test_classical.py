@@ -1,0 +1,155 @@
+"""Classical back ends: AO against its SDR bound, manifold against AO and random, monotone objectives, discrete
+phases against the known quantisation loss, imperfect CSI."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from conftest import random_channels
+
+from ristool.config.compose import load_config
+from ristool.errors import RistoolError
+from ristool.methods import get_method
+from ristool.methods.phase_quantization import apply_phase_bits, plain_quantization_power_factor, quantize
+from ristool.system_model import Channels, effective_channel, sum_rate, transmit_power
+
+
+def solve(method: str, channels: Channels, seed: int = 0, overrides: tuple[str, ...] = ()):
+    cfg = load_config([f"method={method}", *overrides]).method
+    return get_method(method)(cfg, channels, torch.Generator().manual_seed(seed))
+
+
+def rates(channels: Channels, solution) -> np.ndarray:
+    h = effective_channel(channels.W, channels.H, channels.G, solution.thetas)
+    return sum_rate(h, solution.F, channels.noise_w).numpy()
+
+
+def thz_like(seed: int, R: int, K: int, M: int, elements: list[int], direct: float = 0.1) -> Channels:
+    """Unit-variance CN channels with a weak direct link, noise set for a moderate SNR."""
+    ch = random_channels(np.random.default_rng(seed), R, K, M, elements)
+    ch.W = ch.W * direct
+    ch.noise_w = 5.0
+    return ch
+
+
+@pytest.fixture(scope="module")
+def single_user():
+    return thz_like(0, R=12, K=1, M=4, elements=[16])
+
+
+@pytest.fixture(scope="module")
+def single_user_ao(single_user):
+    return solve("ao", single_user)
+
+
+def test_ao_single_user_reaches_its_sdr_bound(single_user, single_user_ao):
+    achieved = rates(single_user, single_user_ao)
+    bound = single_user_ao.extras["sdr_bound_bps_hz"]
+    assert np.all(achieved <= bound * (1 + 1e-3))  # a relaxation bounds from above (up to SCS's tolerance)
+    assert achieved.mean() >= 0.99 * bound.mean()
+
+
+def test_manifold_equals_ao_for_one_user(single_user, single_user_ao):
+    manifold = rates(single_user, solve("manifold", single_user))
+    ao = rates(single_user, single_user_ao)
+    assert manifold.mean() == pytest.approx(ao.mean(), rel=0.01)
+
+
+@pytest.mark.parametrize("elements", [[12], [8, 10], [6, 8, 6]])
+def test_manifold_objective_never_decreases(elements):
+    ch = thz_like(1, R=6, K=3, M=4, elements=elements)
+    solution = solve("manifold", ch, overrides=("method.max_iterations=60",))
+    history = solution.history.numpy()
+    assert history.shape[1] > 2
+    assert np.all(np.diff(history, axis=1) >= -1e-9 * np.abs(history[:, :-1]))
+
+
+def test_ao_objective_never_decreases():
+    ch = thz_like(2, R=4, K=3, M=4, elements=[12])
+    history = solve("ao", ch).history.numpy()
+    assert np.all(np.diff(history, axis=1) >= -1e-9)
+
+
+@pytest.fixture(scope="module")
+def multi_user():
+    return thz_like(3, R=8, K=3, M=4, elements=[16])
+
+
+@pytest.mark.parametrize("method", ["zf", "random", "ao", "manifold"])
+def test_every_method_meets_unit_modulus_and_power(multi_user, method):
+    solution = solve(method, multi_user)
+    assert solution.F.shape == (8, 4, 3)
+    assert float(transmit_power(solution.F).max()) <= multi_user.pt_w * (1 + 1e-9)
+    for theta in solution.thetas:
+        np.testing.assert_allclose(theta.abs().numpy(), 1.0, atol=1e-12)
+    assert np.all(np.isfinite(rates(multi_user, solution)))
+
+
+def test_manifold_beats_random_everywhere_and_ao_on_average(multi_user):
+    manifold = rates(multi_user, solve("manifold", multi_user))
+    random = rates(multi_user, solve("random", multi_user))
+    ao = rates(multi_user, solve("ao", multi_user))
+    assert np.all(manifold >= random - 1e-9)
+    assert manifold.mean() >= ao.mean() * (1 - 1e-3)
+    assert ao.mean() > random.mean()
+
+
+def test_manifold_restarts_do_not_hurt(multi_user):
+    one = rates(multi_user, solve("manifold", multi_user))
+    three = rates(multi_user, solve("manifold", multi_user, overrides=("method.restarts=3",)))
+    assert np.all(three >= one - 1e-9)
+
+
+def test_manifold_serves_per_user_hop_masks():
+    ch = thz_like(4, R=4, K=3, M=4, elements=[8, 8, 8])
+    hops = [1, 2, 3]
+    for i, G_i in enumerate(ch.G, start=1):
+        ch.G[i - 1] = G_i * torch.tensor([h == i for h in hops], dtype=G_i.dtype)[None, :, None]
+    manifold = rates(ch, solve("manifold", ch))
+    assert np.all(manifold >= rates(ch, solve("random", ch)) - 1e-9)
+
+
+def test_ao_refuses_a_chain(multi_user):
+    chain = thz_like(5, R=2, K=2, M=4, elements=[8, 8])
+    with pytest.raises(RistoolError, match="single-hop, got hop=2; use method=manifold"):
+        solve("ao", chain)
+
+
+def test_plain_quantisation_loss_matches_the_asymptotic_factor():
+    """Co-phased elements of random amplitude: quantising b bits keeps (2^b / pi sin(pi / 2^b))^2 of the power."""
+    rng = np.random.default_rng(6)
+    amplitude = np.abs(rng.standard_normal((64, 4096)) + 1j * rng.standard_normal((64, 4096)))
+    channel_phase = rng.uniform(0, 2 * np.pi, amplitude.shape)
+    optimal = torch.as_tensor(np.exp(-1j * channel_phase))  # co-phasing: theta_n = exp(-j arg a_n)
+    a = amplitude * np.exp(1j * channel_phase)
+    ideal = np.abs((a * optimal.numpy()).sum(-1)) ** 2
+    for bits, factor in [(1, 0.405), (2, 0.81), (3, 0.95)]:
+        assert plain_quantization_power_factor(bits) == pytest.approx(factor, abs=0.005)
+        kept = np.abs((a * quantize(optimal, bits).numpy()).sum(-1)) ** 2 / ideal
+        assert kept.mean() == pytest.approx(plain_quantization_power_factor(bits), abs=0.01)
+
+
+def test_quantised_manifold_solution_follows_the_factor_for_one_user():
+    """The pipeline on a single-antenna, single-user link without direct path, N = 512."""
+    rng = np.random.default_rng(7)
+    ch = random_channels(rng, R=16, K=1, M=1, elements=[512])
+    ch.W = ch.W * 0
+    ch.noise_w = 1e3  # low SNR: the rate is proportional to the received power
+    solution = solve("manifold", ch)
+    h = effective_channel(ch.W, ch.H, ch.G, solution.thetas)
+    before = (h.abs().square().sum((-2, -1))).numpy()
+    for bits in (1, 2, 3):
+        quantised = apply_phase_bits(solution, ch, bits, search=False, sweeps=1)
+        hq = effective_channel(ch.W, ch.H, ch.G, quantised.thetas)
+        after = hq.abs().square().sum((-2, -1)).numpy()
+        assert (after / before).mean() == pytest.approx(plain_quantization_power_factor(bits), abs=0.04)
+        levels = np.angle(quantised.thetas[0].numpy()) / (2 * np.pi / 2**bits)
+        np.testing.assert_allclose(levels, np.round(levels), atol=1e-6)
+
+
+def test_local_search_never_lowers_the_rate(multi_user):
+    solution = solve("manifold", multi_user)
+    plain = rates(multi_user, apply_phase_bits(solution, multi_user, 1, search=False, sweeps=1))
+    searched = rates(multi_user, apply_phase_bits(solution, multi_user, 1, search=True, sweeps=2))
+    assert np.all(searched >= plain - 1e-9) and searched.mean() > plain.mean()
