@@ -8,7 +8,7 @@ TORCH_VERSION := 2.13.0
 PROFILE ?= quick
 
 .DEFAULT_GOAL := help
-.PHONY: help install test test-all lint reproduce clean
+.PHONY: help install test test-all lint bench reproduce clean
 
 help: ## list the targets
 	@grep -hE '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-10s %s\n", $$1, $$2}'
@@ -32,6 +32,9 @@ lint: $(STAMP) ## ruff and mypy
 	$(BIN)/ruff check ristool tests
 	$(BIN)/ruff format --check ristool tests
 	$(BIN)/mypy ristool
+
+bench: $(STAMP) ## speed of the batched paths on this machine: prints a table, writes results/bench/bench.csv
+	$(BIN)/python -m ristool.bench
 
 reproduce: $(STAMP) ## the main job (PROFILE=quick|paper): for now, ZF and random-RIS evaluations of the Fig. 2 setting
 	$(BIN)/ristool evaluate method=zf profile=$(PROFILE) output_dir=results/reproduce/zf

@@ -71,6 +71,7 @@ def test_group_schemas_are_typed():
         (["hop=99"], r"^hop: expected at most the 64 RISs"),
         (["scenario.user_hops=[1]"], r"scenario.user_hops: expected a list of 8"),
         (["pt"], r"override 'pt': expected key=value"),
+        (["output_dir=/tmp/a=b"], r"override 'output_dir=/tmp/a=b': not valid override syntax .* quote a value"),
     ],
 )
 def test_bad_overrides_are_refused_by_name(overrides, message):

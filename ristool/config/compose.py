@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from hydra import compose, initialize_config_dir
-from hydra.errors import HydraException, MissingConfigException
+from hydra.errors import HydraException, MissingConfigException, OverrideParseException
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
@@ -50,6 +50,12 @@ def _one_line(message: str) -> str:
 
 def _hydra_message(error: Exception) -> str:
     text = str(error)
+    if isinstance(error, OverrideParseException):
+        reason = _one_line(text.split("\n")[0])
+        return (
+            f"override {error.override!r}: not valid override syntax ({reason}); quote a value that holds "
+            "'=', spaces or brackets, e.g. output_dir='runs/hop=2'"
+        )
     missing = re.search(r"Could not find '([^/']+)/([^']+)'", text)
     if isinstance(error, MissingConfigException) and missing:
         group, option = missing.groups()

@@ -107,10 +107,6 @@ def spectral_phases(channels: Channels, thetas: list[torch.Tensor]) -> list[torc
     return thetas
 
 
-def _initial_precoder(h: torch.Tensor, pt_w: float, noise_w: float) -> torch.Tensor:
-    return rzf_precoder(h, pt_w, noise_w)
-
-
 def _best_precoder_candidate(h: torch.Tensor, F: torch.Tensor, pt_w: float, noise_w: float) -> torch.Tensor:
     """F or ZF water-filling on h, whichever gives the higher sum rate (per realization)."""
     R, K, M = h.shape
@@ -153,7 +149,7 @@ def solve_manifold(cfg: ManifoldConfig, channels: Channels, generator: torch.Gen
     thetas = [torch.cat([init[i] for init in inits]) for i in range(len(elements))]
 
     h = effective_channel(batch.W, batch.H, batch.G, thetas)
-    F = _initial_precoder(h, pt_w, noise_w)
+    F = rzf_precoder(h, pt_w, noise_w)
     steps = [
         torch.full((R * S, 1), cfg.step_rad, dtype=channels.W.real.dtype, device=channels.W.device) for _ in elements
     ]
@@ -177,10 +173,8 @@ def solve_manifold(cfg: ManifoldConfig, channels: Channels, generator: torch.Gen
     F = _best_precoder_candidate(h, F, pt_w, noise_w)
     rate = sum_rate(h, F, noise_w)
     # the random start with ZF water-filling, so that manifold is never below method=random
-    h0 = effective_channel(
-        batch.W[:R], [x[:R] for x in batch.H], [None if g is None else g[:R] for g in batch.G], start
-    )
-    F0 = _best_precoder_candidate(h0, _initial_precoder(h0, pt_w, noise_w), pt_w, noise_w)
+    h0 = effective_channel(channels.W, channels.H, channels.G, start)
+    F0 = _best_precoder_candidate(h0, rzf_precoder(h0, pt_w, noise_w), pt_w, noise_w)
     rate0 = sum_rate(h0, F0, noise_w)
 
     rate_rs = rate.reshape(S, R)

@@ -1,0 +1,141 @@
+"""`make bench`: speed of ristool's batched paths on this machine, written to results/bench/bench.csv.
+
+Rows: benchmark, size, metric, value, unit (interface.md). Each timing is the best of a few repeats after a
+warm-up, so start-up and one-time compilation are excluded; the machine's measured complex matrix-multiply
+throughput is recorded too, so that the other figures can be read as a share of what the machine can do.
+
+    python -m ristool.bench [--quick] [--device cpu|cuda] [--out results/bench/bench.csv]
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import pandas as pd
+import torch
+
+from ristool.channels.generate import generate_channels
+from ristool.config.compose import load_config
+from ristool.io_atomic import atomic_write_text
+from ristool.methods import get_method
+from ristool.system_model import DTYPES, Channels, effective_channel, resolve_device, sum_rate
+
+Row = dict[str, object]
+
+
+def best_time(run: Callable[[], object], repeats: int = 3, device: torch.device | None = None) -> float:
+    """Best wall time of `repeats` calls after one warm-up call (seconds)."""
+
+    def timed() -> float:
+        if device is not None and device.type == "cuda":
+            torch.cuda.synchronize(device)
+        start = time.perf_counter()
+        run()
+        if device is not None and device.type == "cuda":
+            torch.cuda.synchronize(device)
+        return time.perf_counter() - start
+
+    timed()
+    return min(timed() for _ in range(repeats))
+
+
+def channels_for(overrides: list[str], device: torch.device) -> Channels:
+    cfg = load_config(overrides)
+    return Channels.from_set(generate_channels(cfg), device, DTYPES[cfg.precision.value])
+
+
+def matmul_gflops(device: torch.device) -> float:
+    """Measured complex64 batched matrix-multiply throughput, 8 real flops per complex multiply-add."""
+    a = torch.randn(64, 128, 128, dtype=torch.complex64, device=device)
+    b = torch.randn(64, 128, 128, dtype=torch.complex64, device=device)
+    seconds = best_time(lambda: a @ b, repeats=5, device=device)
+    return 8 * 64 * 128**3 / seconds / 1e9
+
+
+def bench_method(name: str, size: str, overrides: list[str], device: torch.device, repeats: int) -> list[Row]:
+    overrides = [f"method={name}", *overrides]
+    channels = channels_for(overrides, device)
+    cfg = load_config(overrides).method
+    solver = get_method(name)
+    R = channels.shape[0]
+    seconds = best_time(lambda: solver(cfg, channels, torch.Generator().manual_seed(0)), repeats, device)
+    return [
+        {"benchmark": name, "size": size, "metric": "s_per_realization", "value": seconds / R, "unit": "s"},
+        {"benchmark": name, "size": size, "metric": "realizations_per_s", "value": R / seconds, "unit": "1/s"},
+    ]
+
+
+def bench_sum_rate(size: str, overrides: list[str], device: torch.device) -> Row:
+    channels = channels_for(overrides, device)
+    R, K, M = channels.shape
+    generator = torch.Generator().manual_seed(0)
+    thetas = [
+        torch.polar(torch.ones(R, h.shape[1]), 6.283 * torch.rand(R, h.shape[1], generator=generator)).to(
+            device=device, dtype=channels.W.dtype
+        )
+        for h in channels.H
+    ]
+    F = torch.randn(R, M, K, dtype=channels.W.dtype, device=device)
+
+    def run() -> torch.Tensor:
+        return sum_rate(effective_channel(channels.W, channels.H, channels.G, thetas), F, channels.noise_w)
+
+    seconds = best_time(run, 5, device)
+    return {"benchmark": "sum_rate", "size": size, "metric": "realizations_per_s", "value": R / seconds, "unit": "1/s"}
+
+
+def run_benchmarks(device: torch.device, quick: bool) -> list[Row]:
+    rows: list[Row] = [
+        {
+            "benchmark": "matmul_c64",
+            "size": "64x128x128",
+            "metric": "gflops",
+            "value": matmul_gflops(device),
+            "unit": "GFLOP/s",
+        }
+    ]
+    batch = 8 if quick else 32
+    common = [f"device={device.type}", f"profile.realizations={batch}"]
+    fig3 = ["system=fig3", *common]
+    fig2 = ["system=fig2", *common]
+    rows.append(bench_sum_rate("fig3", [*fig3, "profile.realizations=256"], device))
+    rows.append(bench_sum_rate("fig2", [*fig2, "profile.realizations=256"], device))
+    repeats = 1 if quick else 2
+    rows += bench_method("manifold", "fig3", fig3, device, repeats)
+    rows += bench_method("manifold", "fig2", fig2, device, repeats)
+    fixed = ["method.max_iterations=30", "method.tolerance=0", "method.restarts=1"]
+    for n in (16, 32, 64, 128, 256):
+        size = f"hop2_n{n}_k4"
+        overrides = ["system=fig3", *common, f"elements={n}", *fixed]
+        rows += [r for r in bench_method("manifold", size, overrides, device, 1) if r["metric"] == "s_per_realization"]
+    for hop in (1, 2, 3, 4):
+        size = f"hop{hop}_n64_k4"
+        overrides = ["system=fig3", *common, f"hop={hop}", *fixed]
+        rows += [r for r in bench_method("manifold", size, overrides, device, 1) if r["metric"] == "s_per_realization"]
+    ao_batch = ["profile.realizations=2" if quick else "profile.realizations=3", "device=cpu", "hop=1"]
+    rows += bench_method("ao", "fig3_hop1", ["system=fig3", *ao_batch], torch.device("cpu"), 1)
+    rows += bench_method("ao", "hop1_n128_k8", ["system=fig2", *ao_batch], torch.device("cpu"), 1)
+    return rows
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="smaller batches, one repeat (a smoke run)")
+    parser.add_argument("--device", default="cpu", choices=["cpu", "cuda", "auto"])
+    parser.add_argument("--out", default="results/bench/bench.csv")
+    args = parser.parse_args(argv)
+    device = resolve_device(args.device)
+    table = pd.DataFrame(run_benchmarks(device, args.quick), columns=["benchmark", "size", "metric", "value", "unit"])
+    atomic_write_text(Path(args.out), table.to_csv(index=False))
+    cpu = platform.processor() or platform.machine()
+    print(f"device {device} ({cpu}, {torch.get_num_threads()} threads), torch {torch.__version__}")
+    print(table.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+    print(f"written to {args.out}")
+
+
+if __name__ == "__main__":
+    main()
