@@ -88,6 +88,34 @@ def bench_sum_rate(size: str, overrides: list[str], device: torch.device) -> Row
     return {"benchmark": "sum_rate", "size": size, "metric": "realizations_per_s", "value": R / seconds, "unit": "1/s"}
 
 
+def bench_ddpg_step(size: str, overrides: list[str], device: torch.device, steps: int) -> Row:
+    """Environment steps per second of Algorithm 1, each with one minibatch update, default widths."""
+    from ristool.rl.agent import DdpgAgent
+    from ristool.rl.env import BatchedEnv, initial_action
+    from ristool.rl.spaces import Layout
+
+    cfg = load_config([*overrides, "method=ddpg", "profile.realizations=1"])
+    channels = channels_for([*overrides, "profile.realizations=1"], device)
+    env = BatchedEnv(channels)
+    layout = Layout.of(channels)
+    generator = torch.Generator().manual_seed(0)
+    agent = DdpgAgent(cfg.method, layout, steps, 1, device, generator)
+    slot = agent.buffer.add_channels(env.features)
+    state = {"previous": initial_action(channels, layout, "maxmin", generator).float()}
+
+    def run(n: int) -> None:
+        for _ in range(n):
+            action = agent.act(state["previous"], env.features, explore=True)
+            agent.buffer.add(state["previous"], action, env.reward(action, state["previous"]), slot)
+            if agent.buffer.size >= 16:
+                agent.update()
+            state["previous"] = action
+
+    run(20)
+    seconds = best_time(lambda: run(steps), 1, device)
+    return {"benchmark": "ddpg_step", "size": size, "metric": "steps_per_s", "value": steps / seconds, "unit": "1/s"}
+
+
 def run_benchmarks(device: torch.device, quick: bool) -> list[Row]:
     rows: list[Row] = [
         {
@@ -116,6 +144,8 @@ def run_benchmarks(device: torch.device, quick: bool) -> list[Row]:
         size = f"hop{hop}_n64_k4"
         overrides = ["system=fig3", *common, f"hop={hop}", *fixed]
         rows += [r for r in bench_method("manifold", size, overrides, device, 1) if r["metric"] == "s_per_realization"]
+    for size, overrides in (("fig3", fig3), ("fig2", fig2)):
+        rows.append(bench_ddpg_step(size, overrides, device, steps=100 if quick else 300))
     ao_batch = ["profile.realizations=2" if quick else "profile.realizations=3", "device=cpu", "hop=1"]
     rows += bench_method("ao", "fig3_hop1", ["system=fig3", *ao_batch], torch.device("cpu"), 1)
     rows += bench_method("ao", "hop1_n128_k8", ["system=fig2", *ao_batch], torch.device("cpu"), 1)

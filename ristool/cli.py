@@ -88,6 +88,26 @@ def generate(overrides: list[str] = OVERRIDES) -> None:
     print_generation(result)
 
 
+@app.command(epilog=EPILOG)
+def train(overrides: list[str] = OVERRIDES) -> None:
+    """Train the DDPG agent (Algorithm 1); writes rewards.csv and checkpoint.pt, resume=true continues a run."""
+    from ristool.jobs.train import train as run_train
+    from ristool.report import print_summary
+
+    try:
+        cfg = _load(["method=ddpg", *(overrides or [])])
+        result = run_train(cfg, overrides or [])
+    except RistoolError as error:
+        raise _fail(str(error)) from None
+    summary = {
+        "steps": result.steps,
+        "final episode's average reward (bit/s/Hz)": result.final_average_reward,
+        "best reward (bit/s/Hz)": result.best_reward,
+        "run_dir": str(result.run_dir),
+    }
+    print_summary(summary, title="train: ddpg")
+
+
 def _version(value: bool) -> None:
     if value:
         typer.echo(f"ristool {__version__}")

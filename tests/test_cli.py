@@ -147,7 +147,7 @@ def test_help_lists_the_groups_and_options():
         assert result.exit_code == 0
         for text in (
             "method",
-            "ao | manifold | random | zf",
+            "ao | ddpg | manifold | random | zf",
             "fig2 | fig3",
             "los | multiray | rayleigh",
             "paper | quick",

@@ -15,7 +15,7 @@ def test_the_groups_the_interface_names_exist():
     groups = group_options()
     assert {"fig2", "fig3"} <= set(groups["system"])
     assert {"rayleigh", "los", "multiray"} <= set(groups["channel"])
-    assert {"zf", "random", "ao", "manifold"} <= set(groups["method"])
+    assert {"zf", "random", "ao", "manifold", "ddpg"} <= set(groups["method"])
     assert {"quick", "paper"} <= set(groups["profile"])
     assert groups["scenario"]
     for group, schemas in GROUP_OPTION_SCHEMAS.items():
@@ -55,7 +55,7 @@ def test_group_schemas_are_typed():
 @pytest.mark.parametrize(
     "overrides, message",
     [
-        (["method=nope"], r"method=nope: unknown method; expected one of: ao, manifold, random, zf"),
+        (["method=nope"], r"method=nope: unknown method; expected one of: ao, ddpg, manifold, random, zf"),
         (["system=fig9"], r"system=fig9: unknown system"),
         (["nope=1"], r"nope: unknown config key"),
         (["system.nope=1"], r"system.nope: unknown config key"),

@@ -131,14 +131,15 @@ def link_channel(
     return amplitude * _cn(rng, shape), beta
 
 
-def generate_channels(cfg: RootConfig, realizations: int | None = None) -> ChannelSet:
+def generate_channels(cfg: RootConfig, realizations: int | None = None, stream: tuple[int, ...] = ()) -> ChannelSet:
     """R = `realizations` (default `cfg.profile.realizations`) channel draws of the configured system.
 
-    Reproducible: the draws depend only on `cfg` and `cfg.seed`, through one numpy Generator.
+    Reproducible: the draws depend only on `cfg`, `cfg.seed` and `stream` (e.g. an episode number, for one draw
+    per training episode), through one numpy Generator seeded by (seed, *stream).
     """
     s, sc = cfg.system, cfg.scenario
     R = cfg.profile.realizations if realizations is None else realizations
-    rng = np.random.default_rng(cfg.seed)
+    rng = np.random.default_rng((cfg.seed, *stream) if stream else cfg.seed)
     lam = wavelength_m(s.frequency_hz)
     atmosphere = Atmosphere(s.atmosphere.temperature_k, s.atmosphere.pressure_hpa, s.atmosphere.water_vapour_g_m3)
     propagation = Propagation(s.frequency_hz, absorption_coefficient_per_m(s.frequency_hz, atmosphere), cfg.channel)

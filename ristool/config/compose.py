@@ -212,6 +212,26 @@ def check_values(cfg: RootConfig) -> None:
     _require(
         cfg.ris.local_search_sweeps >= 1, "ris.local_search_sweeps", "an integer >= 1", cfg.ris.local_search_sweeps
     )
+    p = cfg.profile
+    _require(p.episodes >= 1, "profile.episodes", "an integer >= 1", p.episodes)
+    _require(p.steps_per_episode >= 1, "profile.steps_per_episode", "an integer >= 1", p.steps_per_episode)
+    _require(p.checkpoint_every >= 1, "profile.checkpoint_every", "an integer >= 1", p.checkpoint_every)
+    method = cfg.method
+    if getattr(method, "name", None) == "ddpg":
+        _require(method.batch_size >= 1, "method.batch_size", "an integer >= 1", method.batch_size)
+        _require(
+            method.buffer_size >= method.batch_size,
+            "method.buffer_size",
+            "at least method.batch_size",
+            method.buffer_size,
+        )
+        _require(
+            len(method.hidden) == 2 and min(method.hidden) >= 1, "method.hidden", "two positive widths", method.hidden
+        )
+        _require(0 <= method.gamma < 1, "method.gamma", "a discount in [0, 1)", method.gamma)
+        _require(0 < method.tau <= 1, "method.tau", "a soft-update rate in (0, 1]", method.tau)
+        _require(method.target_every >= 1, "method.target_every", "an integer >= 1", method.target_every)
+        _require(method.noise_std >= 0, "method.noise_std", "a standard deviation >= 0", method.noise_std)
     _require(cfg.profile.realizations >= 1, "profile.realizations", "an integer >= 1", cfg.profile.realizations)
     channel = cfg.channel
     if getattr(channel, "name", None) == "multiray":

@@ -150,12 +150,57 @@ class AoConfig:
     surrogate_max_iters: int = 200  # K > 1: cap on SCS iterations per surrogate SDR
 
 
+class Activation(str, Enum):
+    relu = "relu"
+    tanh = "tanh"
+
+
+class DecayMode(str, Enum):
+    weight_decay = "weight_decay"
+    per_episode = "per_episode"
+    none = "none"
+
+
+class InitMethod(str, Enum):
+    svd = "svd"
+    maxmin = "maxmin"
+    random = "random"
+
+
+@dataclass
+class DdpgConfig:
+    """The paper's DDPG agent (Algorithm 1, Table I); docs/model.md gives each reading of the paper."""
+
+    name: str = "ddpg"
+    gamma: float = 0.99  # beta, discount of future rewards
+    actor_lr: float = 1e-3  # mu_a
+    critic_lr: float = 1e-3  # mu_c
+    tau: float = 1e-3  # tau_a = tau_c, soft target update
+    decay: float = 0.005  # lambda_a = lambda_c, read by decay_mode
+    decay_mode: DecayMode = DecayMode.weight_decay
+    buffer_size: int = 100_000  # D
+    batch_size: int = 16  # W
+    target_every: int = 1  # U, steps between soft target updates
+    hidden: list[int] = field(default_factory=lambda: [256, 256])
+    critic_activation: Activation = Activation.relu
+    noise_std: float = 0.1  # Gaussian exploration noise on the (whitened) action
+    noise_decay: float = 1.0  # multiplies noise_std after every episode
+    init: InitMethod = InitMethod.maxmin  # the first previous action: the paper's max-min SINR or SVD
+    penalty: float = 0.0  # weight of the beam-change penalty ||a_t - a_(t-1)||^2 / D_a (off by default)
+    warmup: int = 16  # transitions before the first update (at least batch_size)
+    checkpoint: str | None = None  # evaluate: start the agent from this trained checkpoint
+    steps_per_episode: int = 500  # evaluate: T per realization (conf: the profile's)
+
+
 @dataclass
 class ProfileConfig:
-    """Budgets: how many channel realizations an evaluation averages over."""
+    """Budgets: channel realizations an evaluation averages over; DDPG's episodes Z and steps T."""
 
     name: str = "quick"
     realizations: int = 32
+    episodes: int = 4  # Z
+    steps_per_episode: int = 500  # T
+    checkpoint_every: int = 500  # training steps between checkpoints
 
 
 @dataclass
@@ -182,6 +227,7 @@ class RootConfig:
     users: int = 8
     elements: int = 128
     channels: str | None = None
+    resume: bool = False  # train: continue the run in output_dir from its last checkpoint
     csi_error: float = 0.0  # methods design on H + E, E ~ CN(0, csi_error x the link's mean power); rates use H
     ris: RisConfig = field(default_factory=RisConfig)
     system: SystemConfig = field(default_factory=SystemConfig)
@@ -193,5 +239,5 @@ class RootConfig:
 
 GROUP_OPTION_SCHEMAS: dict[str, dict[str, type]] = {
     "channel": {"rayleigh": RayleighConfig, "los": LosConfig, "multiray": MultirayConfig},
-    "method": {"zf": ZfConfig, "random": RandomConfig, "ao": AoConfig, "manifold": ManifoldConfig},
+    "method": {"zf": ZfConfig, "random": RandomConfig, "ao": AoConfig, "manifold": ManifoldConfig, "ddpg": DdpgConfig},
 }

@@ -46,7 +46,7 @@ def register(name: str) -> Callable[[Solver], Solver]:
 
 def get_method(name: str) -> Solver:
     """The solver registered as `name`: solve(method_cfg, channels, generator) -> Solution."""
-    from ristool.methods import alternating, manifold, random_phase, zero_forcing  # noqa: F401  (registration)
+    from ristool.methods import alternating, ddpg, manifold, random_phase, zero_forcing  # noqa: F401  (registration)
 
     if name not in _REGISTRY:
         from ristool.errors import RistoolError

@@ -1,0 +1,169 @@
+"""`ristool train`: Algorithm 1. Z episodes of T steps, one channel realization per episode, one minibatch update
+per step; writes rewards.csv (one row per step) and checkpoints atomically so that `resume=true` continues.
+
+The checkpoint holds the networks, optimisers, replay buffer, random-generator state, step counters and the
+episode's current action. rewards.csv is appended at every checkpoint, and the checkpoint records how many rows
+it covers: a resumed run truncates the file to that count, so the curve has neither gaps nor repeated steps.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+from tqdm import tqdm
+
+from ristool.channels.generate import generate_channels
+from ristool.config.schema import DdpgConfig, RootConfig
+from ristool.errors import RistoolError
+from ristool.io_atomic import atomic_write, atomic_write_text
+from ristool.jobs.run_folder import config_document, default_run_dir
+from ristool.rl.agent import DdpgAgent
+from ristool.rl.env import BatchedEnv, initial_action
+from ristool.rl.spaces import Layout
+from ristool.system_model import DTYPES, Channels, resolve_device
+
+CHECKPOINT = "checkpoint.pt"
+REWARDS = "rewards.csv"
+COLUMNS = ["episode", "step", "episode_step", "reward", "average_reward", "pt_w", "seed"]
+
+
+@dataclass
+class Training:
+    run_dir: Path
+    steps: int
+    final_average_reward: float
+    best_reward: float
+
+
+def episode_channels(cfg: RootConfig, episode: int, device: torch.device) -> Channels:
+    return Channels.from_set(generate_channels(cfg, 1, stream=(episode,)), device, DTYPES[cfg.precision.value])
+
+
+def save_checkpoint(path: Path, payload: dict) -> None:
+    atomic_write(path, lambda f: torch.save(payload, f))
+
+
+def load_checkpoint(path: Path) -> dict:
+    try:
+        return torch.load(path, map_location="cpu", weights_only=True)
+    except Exception as error:  # a truncated or foreign file
+        raise RistoolError(
+            f"checkpoint {path}: unreadable ({type(error).__name__}: {' '.join(str(error).split())[:120]})"
+        ) from None
+
+
+def check_compatible(state: dict, layout: Layout, cfg: DdpgConfig, path: Path) -> None:
+    saved = state.get("layout")
+    if saved != layout.describe() or state.get("hidden") != list(cfg.hidden):
+        raise RistoolError(
+            f"checkpoint {path}: made for {saved} with hidden widths {state.get('hidden')}, "
+            f"but this config has {layout.describe()} with hidden widths {list(cfg.hidden)}"
+        )
+
+
+def _append_rows(path: Path, rows: list[list[object]]) -> None:
+    new = not path.exists()
+    with open(path, "a", newline="") as f:
+        writer = csv.writer(f)
+        if new:
+            writer.writerow(COLUMNS)
+        writer.writerows(rows)
+        f.flush()
+        os.fsync(f.fileno())
+
+
+def _truncate_rows(path: Path, rows: int) -> None:
+    """Keep the header and the first `rows` data rows of rewards.csv (those a checkpoint covers)."""
+    if not path.exists():
+        return
+    lines = path.read_text().splitlines(keepends=True)
+    atomic_write_text(path, "".join(lines[: rows + 1]))
+
+
+def train(cfg: RootConfig, overrides: list[str]) -> Training:
+    if cfg.method.name != "ddpg":
+        raise RistoolError(f"method={cfg.method.name}: train runs the DDPG agent, use method=ddpg (the default)")
+    mcfg: DdpgConfig = cfg.method
+    device = resolve_device(cfg.device.value)
+    run_dir = Path(cfg.output_dir) if cfg.output_dir else default_run_dir("train")
+    checkpoint_path, rewards_path = run_dir / CHECKPOINT, run_dir / REWARDS
+    if cfg.resume and not checkpoint_path.is_file():
+        raise RistoolError(f"resume=true: no {CHECKPOINT} in {run_dir} (set output_dir to the run to resume)")
+    if not cfg.resume and checkpoint_path.exists():
+        raise RistoolError(f"output_dir {run_dir} already holds a training run; use resume=true or another output_dir")
+
+    Z, T = cfg.profile.episodes, cfg.profile.steps_per_episode
+    channels = episode_channels(cfg, 0, device)
+    layout = Layout.of(channels)
+    generator = torch.Generator().manual_seed(cfg.seed)
+    agent = DdpgAgent(mcfg, layout, T, 1, device, generator)
+    episode, episode_step, rows_written, reward_sum, best = 0, 0, 0, 0.0, float("-inf")
+    previous: torch.Tensor | None = None
+    if cfg.resume:
+        state = load_checkpoint(checkpoint_path)
+        check_compatible(state, layout, mcfg, checkpoint_path)
+        agent.load_state_dict(state["agent"])
+        episode, episode_step = int(state["episode"]), int(state["episode_step"])
+        rows_written, reward_sum, best = int(state["rows"]), float(state["reward_sum"]), float(state["best"])
+        previous = state["previous"].to(device)
+        _truncate_rows(rewards_path, rows_written)
+    else:
+        run_dir.mkdir(parents=True, exist_ok=True)
+        atomic_write_text(run_dir / "config.yaml", config_document(cfg, overrides, str(device)))
+
+    def checkpoint(rows: list[list[object]]) -> None:
+        nonlocal rows_written
+        _append_rows(rewards_path, rows)
+        rows_written += len(rows)
+        rows.clear()
+        payload = {
+            "agent": agent.state_dict(),
+            "layout": layout.describe(),
+            "hidden": list(mcfg.hidden),
+            "episode": episode,
+            "episode_step": episode_step,
+            "rows": rows_written,
+            "reward_sum": reward_sum,
+            "best": best,
+            "previous": previous.cpu() if previous is not None else torch.zeros(0),
+        }
+        save_checkpoint(checkpoint_path, payload)
+
+    rows: list[list[object]] = []
+    total = Z * T
+    progress = tqdm(total=total, initial=episode * T + episode_step, desc="train", unit="step", disable=None)
+    while episode < Z:
+        channels = episode_channels(cfg, episode, device)
+        env = BatchedEnv(channels, mcfg.penalty)
+        slot = agent.buffer.add_channels(env.features)
+        if episode_step == 0 or previous is None or previous.numel() == 0:
+            previous = initial_action(channels, layout, mcfg.init.value, generator).float()
+            reward_sum = 0.0
+        while episode_step < T:
+            action = agent.act(previous, env.features, explore=True)
+            reward = env.reward(action, previous)
+            agent.buffer.add(previous, action, reward, slot)
+            if agent.buffer.size >= max(mcfg.warmup, mcfg.batch_size):
+                agent.update()
+            r = float(reward[0])
+            if not torch.isfinite(reward).all() or not all(torch.isfinite(p).all() for p in agent.actor.parameters()):
+                raise RistoolError(f"training diverged at episode {episode}, step {episode_step}: non-finite values")
+            reward_sum += r
+            best = max(best, r)
+            step = episode * T + episode_step
+            rows.append([episode, step, episode_step, r, reward_sum / (episode_step + 1), channels.pt_w, cfg.seed])
+            previous = action
+            episode_step += 1
+            progress.update(1)
+            if (step + 1) % cfg.profile.checkpoint_every == 0:
+                checkpoint(rows)
+        agent.end_episode()
+        episode, episode_step, previous = episode + 1, 0, None
+    progress.close()
+    checkpoint(rows)
+    average = reward_sum / T
+    return Training(run_dir=run_dir, steps=total, final_average_reward=average, best_reward=best)

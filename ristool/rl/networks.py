@@ -1,0 +1,69 @@
+r"""Actor and critic of Algorithm 1: fully connected, two hidden layers with batch normalisation between them.
+
+Both take the state as its two parts, the previous action s_a [B, D_a] and the channel features s_c [B, D_ch],
+and their first layer is split accordingly, W_1 s = W_a s_a + W_c s_c: the same function as one layer on the
+concatenated state, but the channel term can be computed once for each distinct channel in a batch (the channel
+part is constant within an episode, so a minibatch holds few distinct ones).
+
+    actor:  x = W_1 s + b_1 -> BN -> ReLU -> Linear -> ReLU -> Linear(D_a) -> constraint layer (`spaces.project`)
+    critic: x = W_1 [s, a] + b_1 -> BN -> act -> Linear -> act -> Linear(1),  act = ReLU or tanh (configurable)
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from ristool.rl.spaces import Layout, project
+
+
+class SplitInput(nn.Module):
+    """y = W_d x_d + W_c c[index] + b, with the channel term computed once per distinct channel row."""
+
+    def __init__(self, dynamic_dim: int, channel_dim: int, width: int) -> None:
+        super().__init__()
+        self.dynamic = nn.Linear(dynamic_dim, width)
+        self.channel = nn.Linear(channel_dim, width, bias=False)
+
+    def forward(self, dynamic: torch.Tensor, channels: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
+        """dynamic [B, D_d]; channels [E, D_ch] the distinct channel features; index [B] into them."""
+        return self.dynamic(dynamic) + self.channel(channels)[index]
+
+
+def _activation(name: str) -> nn.Module:
+    return nn.Tanh() if name == "tanh" else nn.ReLU()
+
+
+class Actor(nn.Module):
+    def __init__(self, layout: Layout, hidden: list[int]) -> None:
+        super().__init__()
+        self.layout = layout
+        self.inp = SplitInput(layout.action_dim, layout.channel_dim, hidden[0])
+        self.body = nn.Sequential(
+            nn.BatchNorm1d(hidden[0]),
+            nn.ReLU(),
+            nn.Linear(hidden[0], hidden[1]),
+            nn.ReLU(),
+            nn.Linear(hidden[1], layout.action_dim),
+        )
+
+    def forward(self, previous: torch.Tensor, channels: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
+        return project(self.body(self.inp(previous, channels, index)), self.layout)
+
+
+class Critic(nn.Module):
+    def __init__(self, layout: Layout, hidden: list[int], activation: str = "relu") -> None:
+        super().__init__()
+        self.inp = SplitInput(2 * layout.action_dim, layout.channel_dim, hidden[0])
+        self.body = nn.Sequential(
+            nn.BatchNorm1d(hidden[0]),
+            _activation(activation),
+            nn.Linear(hidden[0], hidden[1]),
+            _activation(activation),
+            nn.Linear(hidden[1], 1),
+        )
+
+    def forward(
+        self, previous: torch.Tensor, channels: torch.Tensor, index: torch.Tensor, action: torch.Tensor
+    ) -> torch.Tensor:
+        return self.body(self.inp(torch.cat([previous, action], -1), channels, index)).squeeze(-1)

@@ -1,0 +1,140 @@
+"""The DDPG agent: environment API, exact output constraints, replay memory, learning, checkpoints, determinism."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+from gymnasium.utils.env_checker import check_env
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from typer.testing import CliRunner
+
+from ristool.channels.generate import generate_channels
+from ristool.cli import app
+from ristool.config.compose import load_config
+from ristool.rl.buffer import ReplayBuffer
+from ristool.rl.env import RisBeamformingEnv
+from ristool.rl.spaces import Layout, action_to_solution, project
+from ristool.system_model import Channels, transmit_power
+
+SMALL = ["antennas=4", "users=2", "elements=8", "hop=2", "method=ddpg"]
+TRAIN = [
+    *SMALL,
+    "profile.episodes=2",
+    "profile.steps_per_episode=40",
+    "profile.checkpoint_every=20",
+    "method.buffer_size=1000",
+]
+runner = CliRunner()
+
+
+def small_channels(R: int = 3) -> Channels:
+    cfg = load_config([*SMALL, f"profile.realizations={R}"])
+    return Channels.from_set(generate_channels(cfg), torch.device("cpu"), torch.complex64)
+
+
+def test_gymnasium_env_checker_passes():
+    env = RisBeamformingEnv(small_channels(), steps=5)
+    check_env(env, skip_render_check=True)
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (env.layout.state_dim,)
+    # the paper's D_a = 2MK + 2 sum N_i; the state adds the whitened W, H1, H2, G2
+    assert env.layout.action_dim == 2 * 4 * 2 + 2 * (8 + 8)
+    assert env.layout.channel_dim == 2 * (2 * 4 + 8 * 4 + 8 * 8 + 2 * 8)
+
+
+LAYOUT = Layout(antennas=4, users=2, elements=(8, 8), links=("W", "H1", "H2", "G2"), channel_dim=240)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(st.floats(-1e3, 1e3, allow_nan=False), min_size=48, max_size=48), st.floats(0.1, 50.0))
+def test_output_layer_meets_the_constraints_exactly(values, pt_w):
+    layout = LAYOUT
+    raw = torch.tensor(values, dtype=torch.float64)[None]
+    F, thetas = action_to_solution(project(raw, layout), layout, pt_w, torch.complex128)
+    assert float(transmit_power(F)[0]) == pytest.approx(pt_w, rel=1e-9)
+    for theta in thetas:
+        np.testing.assert_allclose(theta.abs().numpy(), 1.0, atol=1e-9)
+
+
+def test_buffer_memory_per_transition_does_not_grow_with_the_channel():
+    small = ReplayBuffer(1000, 48, 100, 100, 1, torch.device("cpu"))
+    large = ReplayBuffer(1000, 48, 100_000, 100, 1, torch.device("cpu"))
+    assert small.bytes_per_transition() == large.bytes_per_transition() == (2 * 48 + 1) * 4 + 8
+    assert large.slots == 12  # one channel row per episode still referenced, not one per transition
+
+
+def run_train(tmp_path, name, *extra):
+    out = tmp_path / name
+    result = runner.invoke(app, ["train", *TRAIN, f"output_dir={out}", *extra])
+    assert result.exit_code == 0, result.output
+    return out, pd.read_csv(out / "rewards.csv")
+
+
+def test_training_is_deterministic_and_complete(tmp_path):
+    _, a = run_train(tmp_path, "a")
+    _, b = run_train(tmp_path, "b")
+    assert list(a["step"]) == list(range(80)) and list(a["episode"].unique()) == [0, 1]
+    np.testing.assert_array_equal(a["reward"].to_numpy(), b["reward"].to_numpy())
+    assert {"episode", "step", "reward", "average_reward"} <= set(a.columns)
+
+
+def test_resume_continues_without_gap_or_repeat(tmp_path):
+    _, full = run_train(tmp_path, "full")
+    out, first = run_train(tmp_path, "part", "profile.episodes=1")  # stops after episode 0 (40 steps)
+    assert len(first) == 40
+    # pretend the process died after the checkpoint at step 20: extra rows past it must be dropped on resume
+    lines = (out / "rewards.csv").read_text().splitlines(keepends=True)
+    (out / "rewards.csv").write_text("".join(lines[:41] + lines[21:41]))
+    result = runner.invoke(app, ["train", *TRAIN, f"output_dir={out}", "resume=true"])
+    assert result.exit_code == 0, result.output
+    resumed = pd.read_csv(out / "rewards.csv")
+    assert list(resumed["step"]) == list(range(80))
+    np.testing.assert_allclose(resumed["reward"].to_numpy(), full["reward"].to_numpy(), rtol=1e-5, atol=1e-7)
+
+
+@pytest.mark.slow
+def test_reward_rises_over_training_at_the_fig3_size(tmp_path):
+    out = tmp_path / "fig3"
+    args = [
+        "train",
+        "system=fig3",
+        "profile.episodes=1",
+        "profile.steps_per_episode=400",
+        "profile.checkpoint_every=400",
+    ]
+    result = runner.invoke(app, [*args, f"output_dir={out}"])
+    assert result.exit_code == 0, result.output
+    rewards = pd.read_csv(out / "rewards.csv")["reward"].to_numpy()
+    assert rewards[-50:].mean() > 1.5 * rewards[:50].mean()
+
+
+def test_train_refuses_bad_runs(tmp_path):
+    result = runner.invoke(app, ["train", *TRAIN, f"output_dir={tmp_path / 'none'}", "resume=true"])
+    assert result.exit_code == 2 and "no checkpoint.pt" in result.output
+    run_train(tmp_path, "done")
+    again = runner.invoke(app, ["train", *TRAIN, f"output_dir={tmp_path / 'done'}"])
+    assert again.exit_code == 2 and "already holds a training run" in again.output
+    other = runner.invoke(app, ["train", *TRAIN, "elements=16", f"output_dir={tmp_path / 'done'}", "resume=true"])
+    assert other.exit_code == 2 and "made for" in other.output
+    (tmp_path / "bad").mkdir()
+    (tmp_path / "bad" / "checkpoint.pt").write_bytes(b"garbage")
+    broken = runner.invoke(app, ["train", *TRAIN, f"output_dir={tmp_path / 'bad'}", "resume=true"])
+    assert broken.exit_code == 2 and "unreadable" in broken.output
+
+
+def test_evaluate_ddpg_writes_feasible_solutions_and_loads_checkpoints(tmp_path):
+    trained, _ = run_train(tmp_path, "trained")
+    for name, extra in (("fresh", []), ("warm", [f"method.checkpoint={trained / 'checkpoint.pt'}"])):
+        out = tmp_path / name
+        args = ["evaluate", *SMALL, "profile.steps_per_episode=20", "profile.realizations=3", f"output_dir={out}"]
+        result = runner.invoke(app, [*args, *extra])
+        assert result.exit_code == 0, result.output
+        metrics = pd.read_csv(out / "metrics.csv")
+        with np.load(out / "solution.npz") as data:
+            np.testing.assert_allclose(np.abs(data["theta1"]), 1.0, atol=1e-5)
+            np.testing.assert_allclose(np.abs(data["theta2"]), 1.0, atol=1e-5)
+        np.testing.assert_allclose(metrics["power_w"], metrics["pt_w"], rtol=1e-5)
+        assert (metrics["sum_rate_bps_hz"] > 0).all()
