@@ -116,6 +116,47 @@ def bench_ddpg_step(size: str, overrides: list[str], device: torch.device, steps
     return {"benchmark": "ddpg_step", "size": size, "metric": "steps_per_s", "value": steps / seconds, "unit": "1/s"}
 
 
+MEMORY_PROBE = """
+import resource, sys, torch
+from ristool.bench import channels_for
+from ristool.config.compose import load_config
+from ristool.rl.agent import DdpgAgent
+from ristool.rl.env import BatchedEnv, initial_action
+from ristool.rl.spaces import Layout
+overrides = sys.argv[1:]
+cfg = load_config([*overrides, "method=ddpg", "profile.realizations=1"])
+channels = channels_for([*overrides, "profile.realizations=1"], torch.device("cpu"))
+env, layout, generator = BatchedEnv(channels), Layout.of(channels), torch.Generator().manual_seed(0)
+agent = DdpgAgent(cfg.method, layout, cfg.profile.steps_per_episode, 1, torch.device("cpu"), generator)
+slot = agent.buffer.add_channels(env.features)
+previous = initial_action(channels, layout, "maxmin", generator).float()
+for name in ("previous", "action", "reward", "slot", "channels"):
+    getattr(agent.buffer, name).fill_(1)  # a full buffer: every page touched
+agent.buffer.size = agent.buffer.capacity
+for _ in range(30):
+    action = agent.act(previous, env.features, explore=True)
+    agent.buffer.add(previous, action, env.reward(action, previous), slot)
+    agent.update()
+    previous = action
+print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
+"""
+
+
+def bench_ddpg_memory(size: str, overrides: list[str]) -> Row:
+    """Peak resident memory (MiB) of a DDPG process at `size` with a full replay buffer of the paper's 100,000."""
+    import subprocess
+    import sys
+
+    probe = subprocess.run([sys.executable, "-c", MEMORY_PROBE, *overrides], capture_output=True, text=True, check=True)
+    return {
+        "benchmark": "ddpg_memory",
+        "size": size,
+        "metric": "peak_rss_mib",
+        "value": float(probe.stdout.split()[-1]),
+        "unit": "MiB",
+    }
+
+
 def run_benchmarks(device: torch.device, quick: bool) -> list[Row]:
     rows: list[Row] = [
         {
@@ -146,6 +187,7 @@ def run_benchmarks(device: torch.device, quick: bool) -> list[Row]:
         rows += [r for r in bench_method("manifold", size, overrides, device, 1) if r["metric"] == "s_per_realization"]
     for size, overrides in (("fig3", fig3), ("fig2", fig2)):
         rows.append(bench_ddpg_step(size, overrides, device, steps=100 if quick else 300))
+    rows.append(bench_ddpg_memory("fig2", ["system=fig2", "profile=paper", "device=cpu"]))
     ao_batch = ["profile.realizations=2" if quick else "profile.realizations=3", "device=cpu", "hop=1"]
     rows += bench_method("ao", "fig3_hop1", ["system=fig3", *ao_batch], torch.device("cpu"), 1)
     rows += bench_method("ao", "hop1_n128_k8", ["system=fig2", *ao_batch], torch.device("cpu"), 1)

@@ -138,3 +138,64 @@ def test_evaluate_ddpg_writes_feasible_solutions_and_loads_checkpoints(tmp_path)
             np.testing.assert_allclose(np.abs(data["theta2"]), 1.0, atol=1e-5)
         np.testing.assert_allclose(metrics["power_w"], metrics["pt_w"], rtol=1e-5)
         assert (metrics["sum_rate_bps_hz"] > 0).all()
+
+
+def test_resume_after_sigkill_gives_the_uninterrupted_curve(tmp_path):
+    """Kill `ristool train` with SIGKILL at several moments, resume each time; the curve equals one uninterrupted run."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    args = [
+        *SMALL,
+        "profile.episodes=3",
+        "profile.steps_per_episode=60",
+        "profile.checkpoint_every=7",
+        "method.buffer_size=1000",
+    ]
+    _, reference = run_train(tmp_path, "reference", *args[len(SMALL) :])
+    out = tmp_path / "killed"
+    command = [sys.executable, "-m", "ristool", "train", *args, f"output_dir={out}"]
+    kills = 0
+    for delay in (4.5, 5.5, 6.5):
+        resume = ["resume=true"] if (out / "checkpoint.pt").exists() else []
+        proc = subprocess.Popen([*command, *resume], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        time.sleep(delay)
+        if proc.poll() is None:
+            os.kill(proc.pid, signal.SIGKILL)
+            kills += 1
+        proc.wait()
+    final = subprocess.run([*command, "resume=true"], capture_output=True, text=True, check=False)
+    assert final.returncode == 0, final.stderr
+    curve = pd.read_csv(out / "rewards.csv")
+    assert kills >= 1
+    assert list(curve["step"]) == list(range(180))
+    np.testing.assert_allclose(curve["reward"].to_numpy(), reference["reward"].to_numpy(), rtol=1e-5, atol=1e-7)
+    assert not list(out.glob(".*tmp")) and not list(out.glob(".*partial*"))
+
+
+TINY = ["antennas=2", "users=1", "elements=8", "hop=1", "profile.steps_per_episode=2000"]
+
+
+def test_ddpg_beats_random_phases_on_a_small_seeded_case(tmp_path):
+    rates = {}
+    for method in ("random", "ddpg"):
+        out = tmp_path / method
+        result = runner.invoke(
+            app, ["evaluate", f"method={method}", *TINY, "profile.realizations=4", f"output_dir={out}"]
+        )
+        assert result.exit_code == 0, result.output
+        rates[method] = pd.read_csv(out / "metrics.csv")["sum_rate_bps_hz"].mean()
+    assert rates["ddpg"] > rates["random"]
+
+
+def test_reward_rises_over_training_on_a_small_seeded_case(tmp_path):
+    out = tmp_path / "tiny"
+    result = runner.invoke(
+        app, ["train", *TINY, "profile.episodes=1", "profile.checkpoint_every=2000", f"output_dir={out}"]
+    )
+    assert result.exit_code == 0, result.output
+    rewards = pd.read_csv(out / "rewards.csv")["reward"].to_numpy()
+    assert rewards[-250:].mean() > 1.5 * rewards[:250].mean()

@@ -103,6 +103,7 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
     agent = DdpgAgent(mcfg, layout, T, 1, device, generator)
     episode, episode_step, rows_written, reward_sum, best = 0, 0, 0, 0.0, float("-inf")
     previous: torch.Tensor | None = None
+    slot: torch.Tensor | None = None  # the current episode's row in the buffer's channel table
     if cfg.resume:
         state = load_checkpoint(checkpoint_path)
         check_compatible(state, layout, mcfg, checkpoint_path)
@@ -110,6 +111,7 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
         episode, episode_step = int(state["episode"]), int(state["episode_step"])
         rows_written, reward_sum, best = int(state["rows"]), float(state["reward_sum"]), float(state["best"])
         previous = state["previous"].to(device)
+        slot = state["slot"].to(device) if state["slot"].numel() else None
         _truncate_rows(rewards_path, rows_written)
     else:
         run_dir.mkdir(parents=True, exist_ok=True)
@@ -130,6 +132,7 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
             "reward_sum": reward_sum,
             "best": best,
             "previous": previous.cpu() if previous is not None else torch.zeros(0),
+            "slot": slot.cpu() if slot is not None else torch.zeros(0, dtype=torch.long),
         }
         save_checkpoint(checkpoint_path, payload)
 
@@ -139,7 +142,8 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
     while episode < Z:
         channels = episode_channels(cfg, episode, device)
         env = BatchedEnv(channels, mcfg.penalty)
-        slot = agent.buffer.add_channels(env.features)
+        if episode_step == 0 or slot is None:  # a resumed episode keeps its slot: minibatches see the same rows
+            slot = agent.buffer.add_channels(env.features)
         if episode_step == 0 or previous is None or previous.numel() == 0:
             previous = initial_action(channels, layout, mcfg.init.value, generator).float()
             reward_sum = 0.0
@@ -162,7 +166,7 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
             if (step + 1) % cfg.profile.checkpoint_every == 0:
                 checkpoint(rows)
         agent.end_episode()
-        episode, episode_step, previous = episode + 1, 0, None
+        episode, episode_step, previous, slot = episode + 1, 0, None, None
     progress.close()
     checkpoint(rows)
     average = reward_sum / T
