@@ -16,6 +16,7 @@ precision: complex64  # complex64 | complex128
 output_dir: null      # the run folder; null: results/<job>/<timestamp>
 channels: null        # a channel file (.npz or .mat) to read instead of generating
 resume: false         # train: continue the run in output_dir from its last checkpoint
+logger: none          # train: none | tb (TensorBoard scalars in output_dir/tb; needs the tensorboard package)
 csi_error: 0.0        # methods design on H + E, E ~ CN(0, csi_error x each link's mean power); rates use H
 ris:
   phase_bits: null         # null: continuous phases; b: quantise every method's phases to 2^b levels

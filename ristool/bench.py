@@ -116,6 +116,28 @@ def bench_ddpg_step(size: str, overrides: list[str], device: torch.device, steps
     return {"benchmark": "ddpg_step", "size": size, "metric": "steps_per_s", "value": steps / seconds, "unit": "1/s"}
 
 
+def ddpg_step_flops(size: str, overrides: list[str]) -> float:
+    """Real flops of one step's matrix multiplies (2 per multiply-add), from the layer shapes.
+
+    Per step: one actor forward to act (1 row); the update on a minibatch of B rows with E = 1 distinct channel
+    (one environment): target actor and target critic forwards, critic forward and backward (x3), actor
+    forward and backward through the critic (x3 for both). The channel layers see E rows, the others B."""
+    from ristool.rl.spaces import Layout
+
+    cfg = load_config([*overrides, "method=ddpg", "profile.realizations=1"])
+    layout = Layout.of(channels_for([*overrides, "profile.realizations=1"], torch.device("cpu")))
+    B, E = cfg.method.batch_size, 1
+    h1, h2 = cfg.method.hidden
+    actor_rows = layout.action_dim * h1 + h1 * h2 + h2 * layout.action_dim
+    critic_rows = 2 * layout.action_dim * h1 + h1 * h2 + h2
+    channel = layout.channel_dim * h1
+    act = actor_rows + channel
+    target = B * (actor_rows + critic_rows) + E * 2 * channel
+    critic = 3 * (B * critic_rows + E * channel)
+    actor = 3 * (B * (actor_rows + critic_rows) + E * 2 * channel)
+    return 2.0 * (act + target + critic + actor)
+
+
 MEMORY_PROBE = """
 import resource, sys, torch
 from ristool.bench import channels_for
@@ -185,8 +207,11 @@ def run_benchmarks(device: torch.device, quick: bool) -> list[Row]:
         size = f"hop{hop}_n64_k4"
         overrides = ["system=fig3", *common, f"hop={hop}", *fixed]
         rows += [r for r in bench_method("manifold", size, overrides, device, 1) if r["metric"] == "s_per_realization"]
+    gflops = float(rows[0]["value"])  # type: ignore[arg-type]
     for size, overrides in (("fig3", fig3), ("fig2", fig2)):
-        rows.append(bench_ddpg_step(size, overrides, device, steps=100 if quick else 300))
+        step = bench_ddpg_step(size, overrides, device, steps=100 if quick else 300)
+        share = ddpg_step_flops(size, overrides) * float(step["value"]) / (gflops * 1e9)  # type: ignore[arg-type]
+        rows += [step, {"benchmark": "ddpg_step", "size": size, "metric": "matmul_share", "value": share, "unit": "1"}]
     rows.append(bench_ddpg_memory("fig2", ["system=fig2", "profile=paper", "device=cpu"]))
     ao_batch = ["profile.realizations=2" if quick else "profile.realizations=3", "device=cpu", "hop=1"]
     rows += bench_method("ao", "fig3_hop1", ["system=fig3", *ao_batch], torch.device("cpu"), 1)

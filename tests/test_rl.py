@@ -199,3 +199,14 @@ def test_reward_rises_over_training_on_a_small_seeded_case(tmp_path):
     assert result.exit_code == 0, result.output
     rewards = pd.read_csv(out / "rewards.csv")["reward"].to_numpy()
     assert rewards[-250:].mean() > 1.5 * rewards[:250].mean()
+
+
+def test_tensorboard_logger(tmp_path):
+    try:
+        import tensorboard  # noqa: F401
+    except ImportError:
+        result = runner.invoke(app, ["train", *TRAIN, "logger=tb", f"output_dir={tmp_path / 'tb'}"])
+        assert result.exit_code == 2 and "tensorboard package is not installed" in result.output
+        return
+    out, _ = run_train(tmp_path, "tb", "logger=tb")
+    assert list((out / "tb").glob("events.out.tfevents.*"))

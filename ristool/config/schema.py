@@ -150,6 +150,11 @@ class AoConfig:
     surrogate_max_iters: int = 200  # K > 1: cap on SCS iterations per surrogate SDR
 
 
+class Logger(str, Enum):
+    none = "none"
+    tb = "tb"
+
+
 class Activation(str, Enum):
     relu = "relu"
     tanh = "tanh"
@@ -228,6 +233,7 @@ class RootConfig:
     elements: int = 128
     channels: str | None = None
     resume: bool = False  # train: continue the run in output_dir from its last checkpoint
+    logger: Logger = Logger.none  # train: tb also writes TensorBoard scalars to output_dir/tb
     csi_error: float = 0.0  # methods design on H + E, E ~ CN(0, csi_error x the link's mean power); rates use H
     ris: RisConfig = field(default_factory=RisConfig)
     system: SystemConfig = field(default_factory=SystemConfig)

@@ -12,6 +12,7 @@ import csv
 import os
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import torch
 from tqdm import tqdm
@@ -84,6 +85,17 @@ def _truncate_rows(path: Path, rows: int) -> None:
     atomic_write_text(path, "".join(lines[: rows + 1]))
 
 
+def tensorboard_writer(cfg: RootConfig, run_dir: Path) -> Any:
+    """A TensorBoard SummaryWriter under run_dir/tb for logger=tb, else None."""
+    if cfg.logger.value != "tb":
+        return None
+    try:
+        from torch.utils.tensorboard import SummaryWriter
+    except ImportError:
+        raise RistoolError("logger=tb: the tensorboard package is not installed (pip install 'ristool[tb]')") from None
+    return SummaryWriter(log_dir=str(run_dir / "tb"))
+
+
 def train(cfg: RootConfig, overrides: list[str]) -> Training:
     if cfg.method.name != "ddpg":
         raise RistoolError(f"method={cfg.method.name}: train runs the DDPG agent, use method=ddpg (the default)")
@@ -136,6 +148,7 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
         }
         save_checkpoint(checkpoint_path, payload)
 
+    writer = tensorboard_writer(cfg, run_dir)
     rows: list[list[object]] = []
     total = Z * T
     progress = tqdm(total=total, initial=episode * T + episode_step, desc="train", unit="step", disable=None)
@@ -160,6 +173,9 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
             best = max(best, r)
             step = episode * T + episode_step
             rows.append([episode, step, episode_step, r, reward_sum / (episode_step + 1), channels.pt_w, cfg.seed])
+            if writer is not None:
+                writer.add_scalar("reward", r, step)
+                writer.add_scalar("average_reward", reward_sum / (episode_step + 1), step)
             previous = action
             episode_step += 1
             progress.update(1)
@@ -169,5 +185,7 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
         episode, episode_step, previous, slot = episode + 1, 0, None, None
     progress.close()
     checkpoint(rows)
+    if writer is not None:
+        writer.close()
     average = reward_sum / T
     return Training(run_dir=run_dir, steps=total, final_average_reward=average, best_reward=best)
