@@ -159,10 +159,15 @@ def test_resume_after_sigkill_gives_the_uninterrupted_curve(tmp_path):
     out = tmp_path / "killed"
     command = [sys.executable, "-m", "ristool", "train", *args, f"output_dir={out}"]
     kills = 0
-    for delay in (4.5, 5.5, 6.5):
+    for target_rows in (14, 70, 133):  # kill soon after these many rows are on disk (checkpoints every 7 steps)
         resume = ["resume=true"] if (out / "checkpoint.pt").exists() else []
         proc = subprocess.Popen([*command, *resume], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        time.sleep(delay)
+        deadline = time.monotonic() + 120
+        while proc.poll() is None and time.monotonic() < deadline:
+            rewards = out / "rewards.csv"
+            if rewards.exists() and len(rewards.read_text().splitlines()) - 1 >= target_rows:
+                break
+            time.sleep(0.02)
         if proc.poll() is None:
             os.kill(proc.pid, signal.SIGKILL)
             kills += 1
@@ -170,10 +175,11 @@ def test_resume_after_sigkill_gives_the_uninterrupted_curve(tmp_path):
     final = subprocess.run([*command, "resume=true"], capture_output=True, text=True, check=False)
     assert final.returncode == 0, final.stderr
     curve = pd.read_csv(out / "rewards.csv")
-    assert kills >= 1
+    assert kills == 3
     assert list(curve["step"]) == list(range(180))
     np.testing.assert_allclose(curve["reward"].to_numpy(), reference["reward"].to_numpy(), rtol=1e-5, atol=1e-7)
-    assert not list(out.glob(".*tmp")) and not list(out.glob(".*partial*"))
+    leftovers = [p.name for p in out.iterdir() if p.name.startswith(".")]
+    assert not leftovers, leftovers
 
 
 TINY = ["antennas=2", "users=1", "elements=8", "hop=1", "profile.steps_per_episode=2000"]

@@ -9,6 +9,7 @@ it covers: a resumed run truncates the file to that count, so the curve has neit
 from __future__ import annotations
 
 import csv
+import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -108,6 +109,8 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
     if not cfg.resume and checkpoint_path.exists():
         raise RistoolError(f"output_dir {run_dir} already holds a training run; use resume=true or another output_dir")
 
+    for stale in run_dir.glob(".*.tmp") if run_dir.is_dir() else []:
+        stale.unlink(missing_ok=True)  # a temporary file of a write that a kill interrupted
     Z, T = cfg.profile.episodes, cfg.profile.steps_per_episode
     channels = episode_channels(cfg, 0, device)
     layout = Layout.of(channels)
@@ -164,11 +167,15 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
             action = agent.act(previous, env.features, explore=True)
             reward = env.reward(action, previous)
             agent.buffer.add(previous, action, reward, slot)
+            losses = (0.0, 0.0)
             if agent.buffer.size >= max(mcfg.warmup, mcfg.batch_size):
-                agent.update()
+                losses = agent.update()
             r = float(reward[0])
-            if not torch.isfinite(reward).all() or not all(torch.isfinite(p).all() for p in agent.actor.parameters()):
-                raise RistoolError(f"training diverged at episode {episode}, step {episode_step}: non-finite values")
+            if not all(math.isfinite(x) for x in (r, *losses)):  # a non-finite weight shows in the next loss
+                raise RistoolError(
+                    f"training diverged at episode {episode}, step {episode_step}: non-finite reward or loss "
+                    f"(last checkpoint kept in {run_dir})"
+                )
             reward_sum += r
             best = max(best, r)
             step = episode * T + episode_step
