@@ -36,9 +36,31 @@ lint: $(STAMP) ## ruff and mypy
 bench: $(STAMP) ## speed of the batched paths on this machine: prints a table, writes results/bench/bench.csv
 	$(BIN)/python -m ristool.bench
 
-reproduce: $(STAMP) ## the main job (PROFILE=quick|paper): for now, ZF and random-RIS evaluations of the Fig. 2 setting
-	$(BIN)/ristool evaluate method=zf profile=$(PROFILE) output_dir=results/reproduce/zf
-	$(BIN)/ristool evaluate method=random profile=$(PROFILE) output_dir=results/reproduce/random
+# Budgets of `make reproduce` beyond the profile's: the quick profile shortens AO (one SDR step, 4 draws per
+# distance) and DDPG's Fig. 2 runs (100 steps, 4 draws) so that both figures take minutes; paper runs them whole.
+ifeq ($(PROFILE),paper)
+FIG2_AO :=
+FIG2_DDPG :=
+FIG3_SEEDS := 0:4
+else
+FIG2_AO := profile.realizations=4 method.max_iterations=1
+FIG2_DDPG := profile.realizations=4 method.steps_per_episode=100
+FIG3_SEEDS := 0:2
+endif
+SWEEP = $(BIN)/ristool sweep profile=$(PROFILE)
+TIMES := results/reproduce_times.csv
+TIMED = start=$$SECONDS; set -e; stage() { echo "$$1,$$((SECONDS - start))" >> $(TIMES); start=$$SECONDS; }
+
+reproduce: $(STAMP) ## both figures from nothing (PROFILE=quick|paper): sweeps into results/fig2 and results/fig3, then plots
+	@mkdir -p results && echo "stage,wall_s" > $(TIMES)
+	@$(TIMED); \
+	$(SWEEP) method=zf distance=1:20 output_dir=results/fig2; stage fig2_zf; \
+	$(SWEEP) method=manifold hop=1,2 distance=1:20 output_dir=results/fig2; stage fig2_manifold; \
+	$(SWEEP) method=ao hop=1 distance=1:20 $(FIG2_AO) output_dir=results/fig2; stage fig2_ao; \
+	$(SWEEP) method=ddpg hop=1,2 distance=1:20 $(FIG2_DDPG) output_dir=results/fig2; stage fig2_ddpg; \
+	$(SWEEP) job=train system=fig3 pt=5,20,30 seed=$(FIG3_SEEDS) output_dir=results/fig3; stage fig3_train; \
+	$(BIN)/ristool plot fig2; $(BIN)/ristool plot fig3; stage plots
+	@cat $(TIMES)
 
 clean: ## remove .venv, caches and everything under results/ except its README
 	rm -rf $(VENV) .pytest_cache .ruff_cache .mypy_cache .hypothesis *.egg-info

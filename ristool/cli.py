@@ -2,6 +2,8 @@
 
     ristool evaluate method=zf distance=10 pt=10
     ristool generate system=fig3 profile.realizations=100
+    ristool sweep method=zf,manifold distance=1:20 output_dir=results/fig2
+    ristool plot fig2
 
 Everything after the job name is a Hydra override (key=value, group=option). Bad input ends in one line on
 stderr and exit code 2.
@@ -18,6 +20,7 @@ from ristool.config.schema import RootConfig
 from ristool.errors import RistoolError
 
 EXIT_BAD_INPUT = 2
+EXIT_FAILED = 1  # a job or the launcher failed (the input was fine)
 
 
 def _groups_epilog() -> str:
@@ -28,10 +31,12 @@ def _groups_epilog() -> str:
     except RistoolError as error:
         return str(error)
     lines = ["Config groups (choose with GROUP=OPTION):"]
+    groups.update(group_options(sweep=True))
     lines += [f"  {group:<9} {' | '.join(options)}" for group, options in groups.items()]
     lines += [
         "Top-level keys: hop, pt, distance, seed, method, device, precision, output_dir, antennas, users,",
         "elements, channels. Nested keys by their path, e.g. system.noise_figure_db=7 scenario.user_half_width_m=2.",
+        "launcher: sweep only (ristool sweep launcher=slurm launcher.partition=gpu ...).",
     ]
     return "\n\n".join(["\b\n" + "\n".join(lines)])
 
@@ -62,7 +67,7 @@ def _load(overrides: list[str] | None) -> RootConfig:
 
 @app.command(epilog=EPILOG)
 def evaluate(overrides: list[str] = OVERRIDES) -> None:
-    """Run a beamformer back end (method=zf|random) on channel realizations; writes metrics.csv, solution.npz."""
+    """Run a beamformer (method=zf|random|ao|manifold|ddpg) on channel realizations: metrics.csv, solution.npz."""
     from ristool.jobs.evaluate import evaluate as run_evaluate
     from ristool.report import print_summary
 
@@ -106,6 +111,50 @@ def train(overrides: list[str] = OVERRIDES) -> None:
         "run_dir": str(result.run_dir),
     }
     print_summary(summary, title="train: ddpg")
+
+
+@app.command(epilog=EPILOG)
+def sweep(overrides: list[str] = OVERRIDES) -> None:
+    """Run a grid of jobs through a Hydra launcher and aggregate them into results.parquet and results.csv.
+
+    \b
+    Values: a:b (inclusive, step 1), a:b:step, x,y,z. Sweep keys: job=evaluate|train,
+    launcher=basic|joblib|submitit_local|slurm (settings launcher.KEY=VALUE), output_dir (the sweep folder).
+    A rerun with the same output_dir skips finished jobs and redoes unfinished ones.
+      ristool sweep method=zf,manifold hop=1,2 distance=1:20 output_dir=results/fig2
+      ristool sweep job=train system=fig3 pt=5,20,30 seed=0:2 launcher=slurm launcher.partition=gpu
+    """
+    from ristool.jobs.sweep import LaunchError
+    from ristool.jobs.sweep import sweep as run_sweep
+    from ristool.report import print_sweep
+
+    try:
+        result = run_sweep(overrides or [])
+    except RistoolError as error:
+        raise _fail(str(error)) from None
+    except LaunchError as error:
+        typer.echo(f"error: {error}", err=True)
+        raise typer.Exit(EXIT_FAILED) from None
+    print_sweep(result)
+    if result.failures:
+        raise typer.Exit(EXIT_FAILED)
+
+
+@app.command()
+def plot(
+    figure: str = typer.Argument(..., help="fig2 (throughput versus distance) or fig3 (reward versus step)."),
+    results_dir: str = typer.Option(None, "--results", help="The sweep folder to read (default results/FIGURE)."),
+    figures_dir: str = typer.Option("results/figures", "--out", help="Where FIGURE.png and FIGURE.pdf go."),
+) -> None:
+    """Render a figure from saved sweep results (never recomputes): PNG and PDF in results/figures/."""
+    from ristool.jobs.plot import plot as run_plot
+
+    try:
+        written = run_plot(figure, results_dir, figures_dir)
+    except RistoolError as error:
+        raise _fail(str(error)) from None
+    for path in written:
+        typer.echo(str(path))
 
 
 def _version(value: bool) -> None:

@@ -36,3 +36,40 @@ def print_generation(result: Any) -> None:
     summary["direct SNR, 1 antenna (dB)"] = result.direct_snr_db
     summary["file"] = str(result.run_dir / "channels.npz")
     print_summary(summary, title="generate")
+
+
+MAX_ROWS = 40
+
+
+def sweep_summary(results: Any, swept: list[str]) -> Any:
+    """Per combination of the swept keys: mean sum rate and throughput (evaluate) or rewards (train)."""
+    keys = [key for key in swept if key in results.columns] or ["job"]
+    if "sum_rate_bps_hz" in results.columns:
+        table = results.groupby(keys, sort=True, dropna=False).agg(
+            rows=("sum_rate_bps_hz", "size"),
+            sum_rate_bps_hz=("sum_rate_bps_hz", "mean"),
+            throughput_gbps=("throughput_bps", lambda x: x.mean() / 1e9),
+        )
+    else:
+        table = results.groupby(keys, sort=True, dropna=False)[["final_average_reward", "best_reward"]].mean()
+    return table.reset_index()
+
+
+def print_sweep(result: Any) -> None:
+    console = Console()
+    if result.tables is not None:
+        summary = sweep_summary(result.tables.results, result.swept)
+        table = Table(title=f"sweep: {result.sweep_dir}", header_style="bold")
+        for column in summary.columns:
+            table.add_column(str(column), justify="left" if summary[column].dtype == object else "right")
+        for row in summary.head(MAX_ROWS).itertuples(index=False):
+            table.add_row(*(_fmt(value) for value in row))
+        console.print(table)
+        if len(summary) > MAX_ROWS:
+            console.print(f"... {len(summary) - MAX_ROWS} more rows")
+        console.print("tables: " + ", ".join(str(path) for path in result.tables.files))
+    console.print(
+        f"{result.jobs} jobs: {result.done} run, {result.skipped} already finished, {len(result.failures)} failed"
+    )
+    for failure in result.failures:
+        console.print(f"failed: {' '.join(failure.overrides)}: {failure.error}", soft_wrap=True, highlight=False)

@@ -19,3 +19,4 @@ penalty: 0.0         # beam-change penalty weight (off by default)
 warmup: 16
 checkpoint: null     # evaluate: start from a trained checkpoint
 steps_per_episode: ${profile.steps_per_episode}   # evaluate: T steps per realization
+reference: manifold  # train: manifold's sum rate on each episode's channel, a column of rewards.csv (null: off)

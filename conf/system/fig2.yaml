@@ -24,6 +24,7 @@ system:
   ris_element_gain_dbi: null     # null: 4 pi dx dy / lambda^2 = 17.0 dBi at 2 lambda spacing
   noise_figure_db: 10.0
   noise_temperature_k: 290.0
+  scheduling: round_robin        # users > antennas: round-robin slots of at most M users (decision 1)
   atmosphere:
     temperature_k: 288.15
     pressure_hpa: 1013.25

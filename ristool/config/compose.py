@@ -34,13 +34,17 @@ def config_dir() -> Path:
     return path
 
 
-def group_options() -> dict[str, list[str]]:
-    """Each config group of `conf/` and its options, e.g. {"method": ["random", "zf"], ...}."""
+SWEEP_GROUPS = ("launcher",)  # read by `ristool sweep` itself, not part of a job's config
+
+
+def group_options(sweep: bool = False) -> dict[str, list[str]]:
+    """Each config group of a job's config in `conf/` and its options, e.g. {"method": ["random", "zf"], ...};
+    with `sweep`, the groups of `ristool sweep` itself (launcher) instead."""
     root = config_dir()
     return {
         group.name: sorted(p.stem for p in group.glob("*.yaml"))
         for group in sorted(root.iterdir())
-        if group.is_dir() and any(group.glob("*.yaml"))
+        if group.is_dir() and any(group.glob("*.yaml")) and (group.name in SWEEP_GROUPS) == sweep
     }
 
 
@@ -232,6 +236,13 @@ def check_values(cfg: RootConfig) -> None:
         _require(0 < method.tau <= 1, "method.tau", "a soft-update rate in (0, 1]", method.tau)
         _require(method.target_every >= 1, "method.target_every", "an integer >= 1", method.target_every)
         _require(method.noise_std >= 0, "method.noise_std", "a standard deviation >= 0", method.noise_std)
+        classical = [name for name in GROUP_OPTION_SCHEMAS["method"] if name != "ddpg"]
+        _require(
+            method.reference is None or method.reference in classical,
+            "method.reference",
+            f"null or one of {', '.join(classical)}",
+            method.reference,
+        )
     _require(cfg.profile.realizations >= 1, "profile.realizations", "an integer >= 1", cfg.profile.realizations)
     channel = cfg.channel
     if getattr(channel, "name", None) == "multiray":

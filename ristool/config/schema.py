@@ -28,6 +28,11 @@ class PowerAllocation(str, Enum):
     equal = "equal"
 
 
+class Scheduling(str, Enum):
+    round_robin = "round_robin"
+    none = "none"
+
+
 class Precoder(str, Enum):
     zf = "zf"
     rzf = "rzf"
@@ -61,6 +66,7 @@ class SystemConfig:
     ris_element_gain_dbi: float | None = None  # None: 10 log10(4 pi dx dy / lambda^2)
     noise_figure_db: float = 10.0
     noise_temperature_k: float = 290.0
+    scheduling: Scheduling = Scheduling.round_robin  # K > M: serve the users in slots of at most M (evaluate)
     atmosphere: AtmosphereConfig = field(default_factory=AtmosphereConfig)
 
 
@@ -195,6 +201,7 @@ class DdpgConfig:
     warmup: int = 16  # transitions before the first update (at least batch_size)
     checkpoint: str | None = None  # evaluate: start the agent from this trained checkpoint
     steps_per_episode: int = 500  # evaluate: T per realization (conf: the profile's)
+    reference: str | None = "manifold"  # train: this method's sum rate on each episode's channel, per row; None: off
 
 
 @dataclass
@@ -246,4 +253,53 @@ class RootConfig:
 GROUP_OPTION_SCHEMAS: dict[str, dict[str, type]] = {
     "channel": {"rayleigh": RayleighConfig, "los": LosConfig, "multiray": MultirayConfig},
     "method": {"zf": ZfConfig, "random": RandomConfig, "ao": AoConfig, "manifold": ManifoldConfig, "ddpg": DdpgConfig},
+}
+
+
+@dataclass
+class BasicLauncherConfig:
+    """Hydra's basic launcher: the jobs one after another in this process's child."""
+
+    name: str = "basic"
+
+
+@dataclass
+class JoblibLauncherConfig:
+    """hydra-joblib-launcher: local worker processes."""
+
+    name: str = "joblib"
+    n_jobs: int | None = None  # jobs at once; None: this machine's cores
+
+
+@dataclass
+class SubmititLocalLauncherConfig:
+    """hydra-submitit-launcher's local executor: the SLURM code path, run as local processes."""
+
+    name: str = "submitit_local"
+    n_jobs: int | None = None  # tasks at once (the jobs are shared among them); None: this machine's cores
+    timeout_min: int = 60  # per task
+
+
+@dataclass
+class SlurmLauncherConfig:
+    """hydra-submitit-launcher on a SLURM cluster: one array task per `jobs_per_task` jobs."""
+
+    name: str = "slurm"
+    partition: str | None = None
+    account: str | None = None
+    qos: str | None = None
+    timeout_min: int = 60  # per task
+    gpus_per_node: int = 0
+    cpus_per_task: int = 2
+    mem_gb: int = 8
+    array_parallelism: int = 256  # tasks running at once
+    jobs_per_task: int = 1  # small jobs packed into one task, run one after another
+    setup: list[str] = field(default_factory=list)  # shell lines run before each task (module load ..., source ...)
+
+
+LAUNCHER_SCHEMAS: dict[str, type] = {
+    "basic": BasicLauncherConfig,
+    "joblib": JoblibLauncherConfig,
+    "submitit_local": SubmititLocalLauncherConfig,
+    "slurm": SlurmLauncherConfig,
 }

@@ -1,7 +1,9 @@
 """`ristool evaluate`: run one beamformer back end on channel realizations and record its sum rates.
 
 Writes `config.yaml`, `metrics.csv` (one row per realization) and `solution.npz` (F [R, M, K], theta_i [R, N_i])
-to the run folder, and returns the per-realization table and its summary.
+to the run folder, and returns the per-realization table and its summary. With more users than antennas and
+`system.scheduling=round_robin`, the users are served in slots (`ristool.scheduling`); theta_i is then
+[R, S, N_i] and `slot` [K] says which slot serves each user.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from ristool.io_atomic import save_npz
 from ristool.jobs.run_folder import config_document, default_run_dir, write_run_folder
 from ristool.methods import Solution, get_method
 from ristool.methods.phase_quantization import apply_phase_bits
+from ristool.scheduling import user_slots, users_of
 from ristool.system_model import DTYPES, Channels, effective_channel, resolve_device, sinr, transmit_power
 
 CSI_SEED_OFFSET = 7_919  # the estimation error's generator: seed + this, apart from the method's
@@ -46,10 +49,17 @@ def achieved_sinr(channels: Channels, solution: Solution) -> torch.Tensor:
 
 
 def metrics_table(
-    cfg: RootConfig, channels: ChannelSet, rho: torch.Tensor, solution: Solution, continuous: torch.Tensor | None
+    cfg: RootConfig,
+    channels: ChannelSet,
+    rho: torch.Tensor,
+    share: torch.Tensor,
+    power_w: torch.Tensor,
+    solution: Solution,
+    continuous: torch.Tensor | None,
 ) -> pd.DataFrame:
-    """One row per realization: rates from the per-user SINRs rho [R, K], the power, the method's own columns."""
-    rate = torch.log2(1.0 + rho).sum(-1).double().cpu().numpy()
+    """One row per realization: rates from the per-user SINRs rho [R, K] served a time share [K] each, the
+    transmit power [R] (the largest of any slot), the method's own columns."""
+    rate = (torch.log2(1.0 + rho.double()) * share.double().to(rho.device)).sum(-1).cpu().numpy()
     mean_sinr = rho.double().mean(-1).cpu().numpy()
     distance = channels.extras.get("distance_m")
     table = pd.DataFrame(
@@ -60,11 +70,12 @@ def metrics_table(
             "distance_m": float(np.asarray(distance).reshape(-1)[0]) if distance is not None else np.nan,
             "pt_w": channels.pt_w,
             "seed": cfg.seed,
+            "users": channels.users,
             "csi_error": cfg.csi_error,
             "phase_bits": cfg.ris.phase_bits if cfg.ris.phase_bits is not None else np.nan,
             "sum_rate_bps_hz": rate,
             "throughput_bps": rate * channels.bandwidth_hz,
-            "power_w": transmit_power(solution.F).double().cpu().numpy(),
+            "power_w": power_w.double().cpu().numpy(),
             "mean_sinr_db": 10.0 * np.log10(np.maximum(mean_sinr, 1e-300)),
         }
     )
@@ -73,6 +84,44 @@ def metrics_table(
     for key, values in solution.extras.items():
         table[key] = np.asarray(values)
     return table
+
+
+@dataclass
+class SlotResult:
+    solution: Solution
+    rho: torch.Tensor  # [R, K_s] on the true channels
+    continuous: torch.Tensor | None  # [R] sum rate before phase quantisation
+
+
+def solve_slot(cfg: RootConfig, true: Channels, known: Channels, generator: torch.Generator) -> SlotResult:
+    """The configured method (and phase quantisation) on one slot's users."""
+    solution = get_method(cfg.method.name)(cfg.method, known, generator)
+    continuous = None
+    ris = cfg.ris
+    if ris.phase_bits is not None:
+        continuous = torch.log2(1.0 + achieved_sinr(true, solution)).sum(-1)
+        solution = apply_phase_bits(solution, known, ris.phase_bits, ris.local_search, ris.local_search_sweeps)
+    return SlotResult(solution, achieved_sinr(true, solution), continuous)
+
+
+def combine_slots(results: list[SlotResult], slots: list[torch.Tensor], users: int) -> SlotResult:
+    """One solution for all K users: F [R, M, K] holds each user's beam in its slot; with S > 1 slots each
+    theta_i is [R, S, N_i] (the phases of each slot) and the extras are slot means."""
+    if len(results) == 1:
+        return results[0]
+    first = results[0].solution
+    R, M = first.F.shape[0], first.F.shape[1]
+    F = first.F.new_zeros(R, M, users)
+    rho = results[0].rho.new_zeros(R, users)
+    for result, index in zip(results, slots, strict=True):
+        F[:, :, index.to(F.device)] = result.solution.F
+        rho[:, index.to(rho.device)] = result.rho
+    thetas = [torch.stack([r.solution.thetas[i] for r in results], 1) for i in range(first.hop)]
+    extras = {key: np.mean([np.asarray(r.solution.extras[key]) for r in results], 0) for key in first.extras}
+    continuous = None
+    if results[0].continuous is not None:
+        continuous = torch.stack([r.continuous for r in results if r.continuous is not None]).mean(0)
+    return SlotResult(Solution(F=F, thetas=thetas, extras=extras), rho, continuous)
 
 
 def solution_arrays(solution: Solution, method: str, rate: np.ndarray) -> dict[str, np.ndarray]:
@@ -87,18 +136,21 @@ def evaluate(cfg: RootConfig, overrides: list[str]) -> Evaluation:
     device = resolve_device(cfg.device.value)
     channel_set = prepare_channels(cfg)
     channels = Channels.from_set(channel_set, device, DTYPES[cfg.precision.value])
-    solver = get_method(cfg.method.name)
     generator = torch.Generator().manual_seed(cfg.seed)
     known = estimated_channels(channels, cfg.csi_error, torch.Generator().manual_seed(cfg.seed + CSI_SEED_OFFSET))
-    solution = solver(cfg.method, known, generator)
-    continuous = None
-    if cfg.ris.phase_bits is not None:
-        continuous = torch.log2(1.0 + achieved_sinr(channels, solution)).sum(-1)
-        ris = cfg.ris
-        solution = apply_phase_bits(solution, known, cfg.ris.phase_bits, ris.local_search, ris.local_search_sweeps)
-    rho = achieved_sinr(channels, solution)
-    metrics = metrics_table(cfg, channel_set, rho, solution, continuous)
+    _, K, M = channels.shape
+    slots = user_slots(K, M, cfg.system.scheduling.value)
+    results = [solve_slot(cfg, users_of(channels, s), users_of(known, s), generator) for s in slots]
+    combined = combine_slots(results, slots, K)
+    solution, rho, continuous = combined.solution, combined.rho, combined.continuous
+    share = torch.full((K,), 1.0 / len(slots))
+    power_w = torch.stack([transmit_power(r.solution.F) for r in results]).amax(0)
+    metrics = metrics_table(cfg, channel_set, rho, share, power_w, solution, continuous)
     arrays = solution_arrays(solution, cfg.method.name, metrics["sum_rate_bps_hz"].to_numpy())
+    if len(slots) > 1:
+        arrays["slot"] = np.zeros(K, dtype=np.int64)
+        for i, users in enumerate(slots):
+            arrays["slot"][users.numpy()] = i
     modulus_error = max((float((t.abs() - 1).abs().max()) for t in solution.thetas), default=0.0)
 
     run_dir = Path(cfg.output_dir) if cfg.output_dir else default_run_dir("evaluate")
@@ -111,6 +163,7 @@ def evaluate(cfg: RootConfig, overrides: list[str]) -> Evaluation:
     summary = {
         "method": cfg.method.name,
         "hop": solution.hop,
+        "slots": len(slots),
         "realizations": len(metrics),
         "sum_rate_bps_hz": float(rate.mean()),
         "sum_rate_std": float(rate.std(ddof=0)),

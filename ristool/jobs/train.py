@@ -2,7 +2,8 @@
 per step; writes rewards.csv (one row per step) and checkpoints atomically so that `resume=true` continues.
 
 The checkpoint holds the networks, optimisers, replay buffer, random-generator state, step counters and the
-episode's current action. rewards.csv is appended at every checkpoint, and the checkpoint records how many rows
+episode's current action. Each row of rewards.csv also holds `method.reference`'s sum rate on that episode's
+channel (manifold by default), the line a learning curve is judged against. rewards.csv is appended at every checkpoint, and the checkpoint records how many rows
 it covers: a resumed run truncates the file to that count, so the curve has neither gaps nor repeated steps.
 """
 
@@ -26,11 +27,12 @@ from ristool.jobs.run_folder import config_document, default_run_dir
 from ristool.rl.agent import DdpgAgent
 from ristool.rl.env import BatchedEnv, initial_action
 from ristool.rl.spaces import Layout
-from ristool.system_model import DTYPES, Channels, resolve_device
+from ristool.system_model import DTYPES, Channels, effective_channel, resolve_device
 
 CHECKPOINT = "checkpoint.pt"
 REWARDS = "rewards.csv"
-COLUMNS = ["episode", "step", "episode_step", "reward", "average_reward", "pt_w", "seed"]
+COLUMNS = ["episode", "step", "episode_step", "reward", "average_reward", "pt_w", "seed", "reference_bps_hz"]
+REFERENCE_SEED_OFFSET = 104_729  # the reference method's generator: seed + this + episode
 
 
 @dataclass
@@ -43,6 +45,21 @@ class Training:
 
 def episode_channels(cfg: RootConfig, episode: int, device: torch.device) -> Channels:
     return Channels.from_set(generate_channels(cfg, 1, stream=(episode,)), device, DTYPES[cfg.precision.value])
+
+
+def reference_rate(cfg: RootConfig, channels: Channels, episode: int) -> float:
+    """`method.reference`'s sum rate (bit/s/Hz) on the episode's channel, with its default settings; NaN if none."""
+    name = cfg.method.reference
+    if name is None:
+        return float("nan")
+    from ristool.config.schema import GROUP_OPTION_SCHEMAS
+    from ristool.methods import get_method
+    from ristool.system_model import sum_rate
+
+    generator = torch.Generator().manual_seed(cfg.seed + REFERENCE_SEED_OFFSET + episode)
+    solution = get_method(name)(GROUP_OPTION_SCHEMAS["method"][name](), channels, generator)
+    h = effective_channel(channels.W, channels.H, channels.G, solution.thetas)
+    return float(sum_rate(h, solution.F, channels.noise_w)[0])
 
 
 def save_checkpoint(path: Path, payload: dict) -> None:
@@ -130,6 +147,7 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
         _truncate_rows(rewards_path, rows_written)
     else:
         run_dir.mkdir(parents=True, exist_ok=True)
+        rewards_path.unlink(missing_ok=True)  # rows of a run killed before its first checkpoint: none is covered
         atomic_write_text(run_dir / "config.yaml", config_document(cfg, overrides, str(device)))
 
     def checkpoint(rows: list[list[object]]) -> None:
@@ -158,6 +176,7 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
     while episode < Z:
         channels = episode_channels(cfg, episode, device)
         env = BatchedEnv(channels, mcfg.penalty)
+        reference = reference_rate(cfg, channels, episode)
         if episode_step == 0 or slot is None:  # a resumed episode keeps its slot: minibatches see the same rows
             slot = agent.buffer.add_channels(env.features)
         if episode_step == 0 or previous is None or previous.numel() == 0:
@@ -179,10 +198,11 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
             reward_sum += r
             best = max(best, r)
             step = episode * T + episode_step
-            rows.append([episode, step, episode_step, r, reward_sum / (episode_step + 1), channels.pt_w, cfg.seed])
+            average = reward_sum / (episode_step + 1)
+            rows.append([episode, step, episode_step, r, average, channels.pt_w, cfg.seed, reference])
             if writer is not None:
                 writer.add_scalar("reward", r, step)
-                writer.add_scalar("average_reward", reward_sum / (episode_step + 1), step)
+                writer.add_scalar("average_reward", average, step)
             previous = action
             episode_step += 1
             progress.update(1)

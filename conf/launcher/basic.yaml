@@ -1,0 +1,2 @@
+# Hydra's basic launcher: the sweep's jobs one after another.
+name: basic

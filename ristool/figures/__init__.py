@@ -1,0 +1,1 @@
+"""The paper's figures, drawn from saved tables (matplotlib's object API: no global pyplot state)."""

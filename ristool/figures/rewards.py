@@ -1,0 +1,56 @@
+"""Fig. 3: DDPG's reward versus training step for each transmit power.
+
+Input: the rows of a Fig. 3 training sweep (`rewards.parquet`), columns pt_w, seed, step, reward, average_reward
+and, where the training computed it, reference_bps_hz (manifold's sum rate on the episode's channel). Left: the
+instant reward; right: the running average reward of the episode. Lines are means over seeds, bands span the
+seeds' minimum to maximum; the dashed lines are the manifold reference on the same channels.
+"""
+
+from __future__ import annotations
+
+import pandas as pd
+from matplotlib.figure import Figure
+
+COLUMNS = ("pt_w", "seed", "step", "reward", "average_reward")
+
+
+def reference_table(table: pd.DataFrame) -> pd.DataFrame:
+    """Per transmit power: seeds, steps, mean reward over the last 10 % of steps, manifold's mean value."""
+    rows = []
+    for pt_w, group in table.groupby("pt_w"):
+        last = group[group["step"] >= group["step"].max() * 0.9]
+        rows.append(
+            {
+                "pt_w": pt_w,
+                "seeds": group["seed"].nunique(),
+                "steps": int(group["step"].max()) + 1,
+                "final_reward": float(last["reward"].mean()),
+                "manifold_bps_hz": float(group["reference_bps_hz"].mean())
+                if "reference_bps_hz" in group
+                else float("nan"),
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def render(table: pd.DataFrame) -> tuple[Figure, pd.DataFrame]:
+    figure = Figure(figsize=(10.0, 4.2), layout="constrained")
+    axes = figure.subplots(1, 2, sharey=True)
+    reference = reference_table(table).set_index("pt_w")
+    for (pt_w, group), color in zip(table.groupby("pt_w"), ("C0", "C1", "C2", "C3", "C4", "C5") * 4, strict=False):
+        per_step = group.groupby("step")
+        for ax, column in zip(axes, ("reward", "average_reward"), strict=True):
+            stats = per_step[column].agg(["mean", "min", "max"])
+            ax.plot(stats.index, stats["mean"], color=color, linewidth=0.8, label=f"Pt = {pt_w:g} W")
+            ax.fill_between(stats.index, stats["min"], stats["max"], color=color, alpha=0.15, linewidth=0)
+            value = reference.loc[pt_w, "manifold_bps_hz"]
+            if pd.notna(value):
+                ax.axhline(value, color=color, linestyle="--", linewidth=1, label=f"manifold, Pt = {pt_w:g} W")
+    seeds = int(reference["seeds"].min())
+    for ax, what in zip(axes, ("instant reward", "average reward"), strict=True):
+        ax.set_xlabel("training step")
+        ax.set_title(f"{what}: mean over {seeds} seeds, band min-max", fontsize=9)
+        ax.grid(True, alpha=0.3)
+    axes[0].set_ylabel("reward = sum rate (bit/s/Hz)")
+    axes[1].legend(fontsize=8)
+    return figure, reference.reset_index()

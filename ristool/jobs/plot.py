@@ -1,0 +1,56 @@
+"""`ristool plot fig2|fig3`: read a sweep's saved table, draw the figure, write PNG and PDF (and the figure's
+numbers as a CSV beside them). Nothing is recomputed; a missing or malformed table is a one-line error and
+nothing is written.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import IO
+
+import pandas as pd
+
+from ristool.errors import RistoolError
+from ristool.figures import rewards, throughput
+from ristool.io_atomic import atomic_write
+
+FIGURES = {
+    "fig2": ("results", throughput.COLUMNS, throughput.render, "fig2_reach.csv", "job=evaluate (the default)"),
+    "fig3": ("rewards", rewards.COLUMNS, rewards.render, "fig3_rewards.csv", "job=train"),
+}
+
+
+def load_table(folder: Path, stem: str) -> pd.DataFrame:
+    """`stem.parquet` in `folder`, else `stem.csv`."""
+    for path in (folder / f"{stem}.parquet", folder / f"{stem}.csv"):
+        if path.is_file():
+            try:
+                return pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
+            except Exception as error:  # pyarrow and pandas raise many types for a damaged file
+                raise RistoolError(f"{path}: unreadable table ({' '.join(str(error).split())[:100]})") from None
+    raise RistoolError(f"{folder}: no {stem}.parquet or {stem}.csv yet; run the figure's sweep first")
+
+
+def plot(figure: str, results_dir: str | None, figures_dir: str) -> list[Path]:
+    if figure not in FIGURES:
+        raise RistoolError(f"figure {figure!r}: expected one of {', '.join(FIGURES)}")
+    stem, columns, render, numbers_name, job = FIGURES[figure]
+    folder = Path(results_dir) if results_dir else Path("results") / figure
+    table = load_table(folder, stem)
+    missing = [column for column in columns if column not in table.columns]
+    if missing or table.empty:
+        what = f"lacks the columns {', '.join(missing)}" if missing else "has no rows"
+        raise RistoolError(f"{folder / stem}: {what}; is it a {figure} sweep ({job})?")
+    drawn, numbers = render(table)
+    out = Path(figures_dir)
+    written = []
+    for suffix in ("png", "pdf"):
+        path = out / f"{figure}.{suffix}"
+
+        def save(f: IO[bytes], file_format: str = suffix) -> None:
+            drawn.savefig(f, format=file_format, dpi=150)
+
+        atomic_write(path, save)
+        written.append(path)
+    written.append(atomic_write(out / numbers_name, lambda f: f.write(numbers.to_csv(index=False).encode())))
+    return written

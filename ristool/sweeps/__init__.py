@@ -1,0 +1,1 @@
+"""Sweeps: value ranges, launchers, the task that runs jobs, and the aggregated tables."""

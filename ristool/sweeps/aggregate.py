@@ -1,0 +1,113 @@
+"""One tidy table from every finished job of a sweep folder.
+
+    results.parquet / results.csv   evaluate jobs: one row per (job, realization), the job's metrics.csv;
+                                    train jobs: one row per job, its final and best reward
+    rewards.parquet / rewards.csv   train jobs: one row per (job, step), the job's rewards.csv
+
+Each row carries the job's name and its override keys as columns (`distance`, `method.max_iterations`, ...),
+except where the job's own file already holds that column (`method`, `hop`, `seed`: the resolved values win).
+Every finished job in `jobs/` is read, whichever sweep ran it, so sweeps that share a folder share one table.
+The tables are written atomically under a lock.
+"""
+
+from __future__ import annotations
+
+import fcntl
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import pandas as pd
+
+from ristool.errors import RistoolError
+from ristool.io_atomic import atomic_write
+from ristool.sweeps.runner import RESULT
+
+RESULTS, REWARDS = "results", "rewards"
+
+
+@dataclass
+class Aggregate:
+    results: pd.DataFrame
+    rewards: pd.DataFrame | None
+    files: list[Path]
+
+
+def _read_csv(path: Path) -> pd.DataFrame:
+    try:
+        return pd.read_csv(path)
+    except (OSError, ValueError, pd.errors.ParserError) as error:
+        raise RistoolError(f"{path}: unreadable table ({' '.join(str(error).split())[:100]})") from None
+
+
+def _read_result(path: Path) -> dict:
+    try:
+        result = json.loads(path.read_text())
+        assert isinstance(result, dict) and {"name", "job", "params"} <= result.keys()
+        return result
+    except (OSError, ValueError, AssertionError):
+        raise RistoolError(f"{path}: corrupted job record (delete it to rerun the job)") from None
+
+
+def _typed(values: pd.Series) -> pd.Series:
+    numeric = pd.to_numeric(values, errors="coerce")
+    return numeric if numeric.notna().all() else values.astype(str)
+
+
+def _with_params(table: pd.DataFrame, result: dict) -> pd.DataFrame:
+    table = table.copy()
+    table.insert(0, "job", result["name"])
+    for key, value in result["params"].items():
+        if key not in table.columns:
+            table[key] = value
+    return table
+
+
+def _concat(tables: list[pd.DataFrame], param_keys: set[str]) -> pd.DataFrame:
+    table = pd.concat(tables, ignore_index=True, sort=False)
+    for key in param_keys & set(table.columns):
+        table[key] = _typed(table[key])
+    return table
+
+
+def _write(table: pd.DataFrame, folder: Path, stem: str) -> list[Path]:
+    parquet, csv = folder / f"{stem}.parquet", folder / f"{stem}.csv"
+    atomic_write(parquet, lambda f: table.to_parquet(f, index=False))
+    atomic_write(csv, lambda f: f.write(table.to_csv(index=False).encode()))
+    return [parquet, csv]
+
+
+def read_job_tables(sweep_dir: Path) -> Aggregate:
+    """The tables of every finished job under `sweep_dir/jobs`, without writing anything."""
+    results, rewards, param_keys = [], [], set()
+    jobs = Path(sweep_dir) / "jobs"
+    for folder in sorted(p for p in jobs.iterdir() if p.is_dir()) if jobs.is_dir() else []:
+        if not (folder / RESULT).is_file():
+            continue
+        result = _read_result(folder / RESULT)
+        param_keys |= set(result["params"])
+        if result["job"] == "evaluate":
+            results.append(_with_params(_read_csv(folder / "metrics.csv"), result))
+        else:
+            rewards.append(_with_params(_read_csv(folder / "rewards.csv"), result))
+            summary = {"method": "ddpg", **result.get("summary", {})}
+            results.append(_with_params(pd.DataFrame([summary]), result))
+    if not results:
+        raise RistoolError(f"{sweep_dir}: no finished jobs to aggregate")
+    return Aggregate(
+        results=_concat(results, param_keys),
+        rewards=_concat(rewards, param_keys) if rewards else None,
+        files=[],
+    )
+
+
+def aggregate(sweep_dir: Path) -> Aggregate:
+    """Read every finished job and write results.{parquet,csv} (and rewards.{parquet,csv} for train jobs)."""
+    sweep_dir = Path(sweep_dir)
+    with open(sweep_dir / ".aggregate.lock", "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        tables = read_job_tables(sweep_dir)
+        tables.files = _write(tables.results, sweep_dir, RESULTS)
+        if tables.rewards is not None:
+            tables.files += _write(tables.rewards, sweep_dir, REWARDS)
+    return tables

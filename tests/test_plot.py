@@ -1,0 +1,109 @@
+"""`ristool plot`: figures from small fixtures of saved results, the 1 Gbit/s reach, and missing results."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from ristool.cli import app
+from ristool.figures.throughput import reach_m, reach_table
+
+runner = CliRunner()
+
+
+def fig2_fixture(reach: dict[tuple[str, int], float], draws: int = 3) -> pd.DataFrame:
+    """Throughput decaying exponentially in distance, crossing 1 Gbit/s exactly at each scheme's `reach`."""
+    rows = []
+    rng = np.random.default_rng(0)
+    for (method, hop), crossing in reach.items():
+        for d in range(1, 21):
+            for seed in range(draws):
+                spread = 1 + 0.05 * rng.standard_normal()
+                rows.append(
+                    {
+                        "method": method,
+                        "hop": hop,
+                        "distance_m": float(d),
+                        "pt_w": 10.0,
+                        "seed": 0,
+                        "realization": seed,
+                        "throughput_bps": 1e9 * np.exp(-0.4 * (d - crossing)) * spread,
+                    }
+                )
+    table = pd.DataFrame(rows)
+    table["sum_rate_bps_hz"] = table["throughput_bps"] / 12e9
+    return table
+
+
+def test_reach_interpolates_in_log_throughput():
+    d = np.arange(1.0, 21.0)
+    assert reach_m(d, 1e9 * np.exp(-0.4 * (d - 12.3))) == pytest.approx((12.3, False))
+    assert reach_m(d, np.full(20, 5e9)) == (20.0, True)  # never falls below: censored at the last distance
+    assert np.isnan(reach_m(d, np.full(20, 1e8))[0])
+
+
+def test_fig2_from_saved_results(tmp_path):
+    results = tmp_path / "fig2"
+    results.mkdir()
+    table = fig2_fixture({("zf", 0): 8.2, ("manifold", 1): 10.5, ("manifold", 2): 14.0, ("ddpg", 2): 30.0})
+    table.to_parquet(results / "results.parquet")
+    out = tmp_path / "figures"
+    result = runner.invoke(app, ["plot", "fig2", "--results", str(results), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert (out / "fig2.png").stat().st_size > 10_000 and (out / "fig2.pdf").read_bytes().startswith(b"%PDF")
+    reach = pd.read_csv(out / "fig2_reach.csv").set_index("scheme")
+    assert reach.loc["ZF, no RIS", "reach_1gbps_m"] == pytest.approx(8.2, abs=0.3)
+    assert reach.loc["manifold, 2-hop", "reach_1gbps_m"] == pytest.approx(14.0, abs=0.3)
+    assert bool(reach.loc["DDPG, 2-hop", "censored"])
+    assert reach_table(table)["draws_per_point"].eq(3).all()
+
+
+def test_fig3_from_saved_rewards_csv(tmp_path):
+    results = tmp_path / "fig3"
+    results.mkdir()
+    steps = np.arange(200)
+    rows = [
+        pd.DataFrame(
+            {
+                "pt_w": pt,
+                "seed": seed,
+                "step": steps,
+                "reward": pt / 10 * (1 - np.exp(-steps / 50)) + 0.01 * seed,
+                "reference_bps_hz": pt / 8,
+            }
+        )
+        for pt in (5.0, 20.0, 30.0)
+        for seed in range(2)
+    ]
+    table = pd.concat(rows)
+    table["average_reward"] = table.groupby(["pt_w", "seed"])["reward"].transform(lambda r: r.expanding().mean())
+    table.to_csv(results / "rewards.csv", index=False)
+    out = tmp_path / "figures"
+    result = runner.invoke(app, ["plot", "fig3", "--results", str(results), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert (out / "fig3.png").is_file() and (out / "fig3.pdf").is_file()
+    numbers = pd.read_csv(out / "fig3_rewards.csv").set_index("pt_w")
+    assert list(numbers["seeds"]) == [2, 2, 2]
+    assert numbers["final_reward"].is_monotonic_increasing
+    assert numbers.loc[30.0, "manifold_bps_hz"] == pytest.approx(30 / 8)
+
+
+@pytest.mark.parametrize("content", [None, b"method,hop\nzf,0\n", b"\x00\x01garbage"])
+def test_plot_without_usable_results_is_one_line_and_writes_nothing(tmp_path, content):
+    results = tmp_path / "fig2"
+    results.mkdir()
+    if content is not None:
+        (results / "results.csv").write_bytes(content)
+    out = tmp_path / "figures"
+    result = runner.invoke(app, ["plot", "fig2", "--results", str(results), "--out", str(out)])
+    assert result.exit_code == 2
+    assert "Traceback" not in result.output and len(result.output.strip().splitlines()) == 1
+    assert str(results) in result.output
+    assert not out.exists()
+
+
+def test_plot_an_unknown_figure():
+    result = runner.invoke(app, ["plot", "fig9"])
+    assert result.exit_code == 2 and "fig9" in result.output

@@ -1,0 +1,189 @@
+"""`ristool sweep`: range expansion, the launchers, skipping finished jobs, failures, aggregation."""
+
+from __future__ import annotations
+
+import json
+from decimal import Decimal
+
+import numpy as np
+import pandas as pd
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from typer.testing import CliRunner
+
+from ristool.cli import app
+from ristool.config.compose import load_config
+from ristool.errors import RistoolError
+from ristool.jobs.sweep import job_specs, parse_request, sweep
+from ristool.sweeps.launchers import chunks
+from ristool.sweeps.ranges import expand_range, expand_values, split_items
+
+runner = CliRunner()
+TINY = ["antennas=4", "users=2", "elements=8", "hop=1", "profile.realizations=3"]
+
+
+@given(st.integers(-50, 50), st.integers(0, 60), st.integers(1, 7))
+def test_integer_ranges_are_inclusive_with_the_given_step(start, length, step):
+    stop = start + length
+    values = [int(v) for v in expand_range("seed", f"{start}:{stop}:{step}")]
+    assert values == list(range(start, stop + 1, step))
+    if step == 1:
+        assert [int(v) for v in expand_range("seed", f"{start}:{stop}")] == values
+
+
+@given(st.decimals("-10", "10", places=2), st.decimals("0", "5", places=2), st.decimals("0.05", "2", places=2))
+@settings(max_examples=50)
+def test_decimal_ranges_land_on_exact_values(start, length, step):
+    values = expand_range("distance", f"{start}:{start + length}:{step}")
+    assert Decimal(values[0]) == start
+    assert all(Decimal(b) - Decimal(a) == step for a, b in zip(values, values[1:], strict=False))
+    assert Decimal(values[-1]) <= start + length < Decimal(values[-1]) + step
+    assert all(len(v) < 12 for v in values)  # 0.3, never 0.30000000000000004
+
+
+def test_lists_mix_ranges_keep_order_and_drop_repeats():
+    assert expand_values("seed", "3,0:2,1") == ["3", "0", "1", "2"]
+    assert expand_values("method", "zf,ao,ddpg") == ["zf", "ao", "ddpg"]
+    assert expand_values("method.hidden", "[64,64],[128,128]") == ["[64,64]", "[128,128]"]
+    assert split_items("a,'b,c',d") == ["a", "'b,c'", "d"]
+    assert expand_values("channels", "C:/a.npz,b.npz") == ["C:/a.npz", "b.npz"]  # paths are not ranges
+
+
+@pytest.mark.parametrize(
+    ("text", "fragment"),
+    [("5:1", "empty range"), ("1:", "malformed"), ("a:b", "malformed"), ("1:2:3:4", "malformed"), ("1:5:0", "step")],
+)
+def test_bad_ranges_are_refused_with_the_key(text, fragment):
+    with pytest.raises(RistoolError, match=f"distance={text}.*{fragment}"):
+        expand_values("distance", text)
+
+
+def test_the_grid_is_the_product_in_command_line_order():
+    request = parse_request(["method=zf,random", "distance=1:3", "pt=10", "output_dir=/tmp/x"])
+    specs = job_specs(request)
+    assert [s.overrides[:2] for s in specs][:4] == [
+        ["method=zf", "distance=1"],
+        ["method=zf", "distance=2"],
+        ["method=zf", "distance=3"],
+        ["method=random", "distance=1"],
+    ]
+    assert len({s.name for s in specs}) == 6
+    assert all("/" not in s.name and ".." not in s.name for s in specs)
+    assert request.swept == ["method", "distance"]
+    # a fixed override changes every job's identity (another folder), the readable part stays
+    other = job_specs(parse_request(["method=zf,random", "distance=1:3", "pt=20"]))
+    assert not {s.name for s in specs} & {s.name for s in other}
+
+
+def test_tasks_share_the_jobs_round_robin():
+    assert chunks(list("abcde"), 2) == [["a", "c", "e"], ["b", "d"]]
+    assert chunks(list("ab"), 5) == [["a"], ["b"]]
+
+
+@pytest.mark.parametrize(
+    ("args", "fragment"),
+    [
+        (["nosuchkey=1:3"], "nosuchkey"),
+        (["distance=5:1"], "empty range"),
+        (["distance=1:x"], "malformed range"),
+        (["launcher=pbs"], "launcher=pbs: unknown launcher"),
+        (["launcher=joblib", "launcher.partition=gpu"], "launcher.partition"),
+        (["job=fit"], "job=fit"),
+        (["distance=-1,2"], "distance"),
+        (["resume=true"], "resume"),
+    ],
+)
+def test_bad_sweeps_end_in_one_line_and_write_nothing(tmp_path, args, fragment):
+    out = tmp_path / "sweep"
+    result = runner.invoke(app, ["sweep", *TINY, *args, f"output_dir={out}"])
+    assert result.exit_code == 2
+    assert fragment in result.output
+    assert "Traceback" not in result.output and len(result.output.strip().splitlines()) == 1
+    assert not out.exists()
+
+
+def _table(out):
+    return pd.read_parquet(out / "results.parquet")
+
+
+def test_a_tiny_sweep_gives_the_same_numbers_through_every_launcher(tmp_path):
+    tables = {}
+    for launcher in ("basic", "joblib", "submitit_local"):
+        out = tmp_path / launcher
+        result = sweep([*TINY, "method=zf,random", "distance=2,4", f"launcher={launcher}", f"output_dir={out}"])
+        assert (result.jobs, result.done, result.skipped, result.failures) == (4, 4, 0, [])
+        table = _table(out)
+        assert len(table) == 4 * 3
+        assert table.groupby(["job", "realization"]).size().max() == 1  # every row once
+        assert {"method", "hop", "distance", "distance_m", "pt_w", "seed", "sum_rate_bps_hz"} <= set(table.columns)
+        assert set(table["distance"]) == {2, 4} and (table["distance"] == table["distance_m"]).all()
+        csv = pd.read_csv(out / "results.csv")
+        assert len(csv) == len(table)
+        tables[launcher] = table.sort_values(["job", "realization"]).reset_index(drop=True)
+    for launcher in ("joblib", "submitit_local"):
+        np.testing.assert_array_equal(tables[launcher]["sum_rate_bps_hz"], tables["basic"]["sum_rate_bps_hz"])
+
+
+def test_a_rerun_runs_only_the_missing_jobs(tmp_path):
+    out = tmp_path / "sweep"
+    common = [*TINY, "method=zf", f"output_dir={out}", "launcher=basic"]
+    first = sweep([*common, "distance=1:2"])
+    assert first.done == 2
+    stamps = {p.parent.name: p.stat().st_mtime_ns for p in out.glob("jobs/*/result.json")}
+    # one job "interrupted": its record gone (its folder half there); the grid also grows by one distance
+    interrupted = sorted(stamps)[0]
+    (out / "jobs" / interrupted / "result.json").unlink()
+    second = sweep([*common, "distance=1:3"])
+    assert (second.jobs, second.done, second.skipped) == (3, 2, 1)
+    kept = [name for name in stamps if name != interrupted]
+    assert all((out / "jobs" / n / "result.json").stat().st_mtime_ns == stamps[n] for n in kept)
+    table = _table(out)
+    assert len(table) == 3 * 3 and sorted(set(table["distance"])) == [1, 2, 3]
+    third = sweep([*common, "distance=1:3"])
+    assert (third.done, third.skipped) == (0, 3)
+
+
+def test_a_failing_job_is_reported_and_the_others_finish(tmp_path):
+    out = tmp_path / "sweep"
+    good = tmp_path / "good.npz"
+    assert runner.invoke(app, ["generate", *TINY, f"output_dir={tmp_path / 'gen'}"]).exit_code == 0
+    (tmp_path / "gen" / "channels.npz").rename(good)
+    bad = tmp_path / "bad.npz"
+    bad.write_bytes(b"not a channel file")
+    result = runner.invoke(app, ["sweep", "method=zf", f"channels={good},{bad}", f"output_dir={out}", "launcher=basic"])
+    assert result.exit_code == 1
+    assert "1 failed" in result.output and "bad.npz" in result.output
+    table = _table(out)
+    assert len(table) == 3 and set(table["channels"]) == {str(good)}
+    record = json.loads(next((out / "failures").glob("*.json")).read_text())
+    assert record["overrides"] == ["method=zf", f"channels={bad}"]
+
+
+def test_a_train_sweep_aggregates_every_step_with_the_reference(tmp_path):
+    out = tmp_path / "fig3"
+    budget = ["profile.episodes=1", "profile.steps_per_episode=12", "profile.checkpoint_every=6", "method.warmup=4"]
+    result = sweep(["job=train", *TINY, *budget, "method.batch_size=4", "pt=5,20", f"output_dir={out}"])
+    assert (result.done, result.failures) == (2, [])
+    rewards = pd.read_csv(out / "rewards.csv")
+    assert len(rewards) == 2 * 12
+    assert rewards.groupby(["pt", "step"]).size().max() == 1
+    assert {"pt_w", "seed", "step", "reward", "average_reward", "reference_bps_hz"} <= set(rewards.columns)
+    assert np.isfinite(rewards["reference_bps_hz"]).all()
+    # manifold, with its restarts, beats the untrained agent's first steps on the same channel
+    assert (rewards["reference_bps_hz"] > rewards["reward"]).mean() > 0.5
+    summary = pd.read_csv(out / "results.csv")
+    assert len(summary) == 2 and set(summary["pt"]) == {5, 20}
+
+
+@pytest.mark.parametrize("profile", ["quick", "paper"])
+def test_the_reproduction_configs_compose(profile):
+    for overrides in (
+        ["method=zf", "distance=20"],
+        ["method=manifold", "hop=1"],
+        ["method=ao", "hop=1", "profile.realizations=4", "method.max_iterations=1"],
+        ["method=ddpg", "hop=2", "profile.realizations=4", "method.steps_per_episode=100"],
+        ["method=ddpg", "system=fig3", "pt=30", "seed=2"],
+    ):
+        cfg = load_config([f"profile={profile}", *overrides])
+        assert cfg.profile.name == profile
