@@ -163,7 +163,7 @@ def test_help_lists_the_groups_and_options():
         (["evaluate", "csi_error=-1"], "csi_error: expected"),
         (["evaluate", "ris.phase_bits=0"], "ris.phase_bits: expected"),
         (["evaluate", "colour=blue"], "colour: unknown config key"),
-        (["evaluate", "users=9", "antennas=8"], "zero forcing needs K <= M"),
+        (["evaluate", "users=9", "antennas=8", "system.scheduling=none"], "zero forcing needs K <= M"),
         (["evaluate", "hop=65"], "hop: expected at most"),
         (["evaluate", "distance=0"], "distance: expected a positive"),
         (["evaluate", "pt=-2"], "pt: expected a positive"),

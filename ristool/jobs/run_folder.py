@@ -11,8 +11,10 @@ import datetime as dt
 import os
 import platform
 import shutil
+import subprocess
 import tempfile
 from collections.abc import Callable
+from importlib import metadata
 from pathlib import Path
 
 import yaml
@@ -35,16 +37,45 @@ def default_run_dir(job: str, now: dt.datetime | None = None) -> Path:
     return candidate
 
 
-def provenance(device: str) -> dict[str, str]:
-    import numpy
-    import torch
+PACKAGES = ("numpy", "scipy", "torch", "pandas", "hydra-core", "omegaconf", "cvxpy", "scs", "itur")
 
+
+def git_commit() -> str | None:
+    """The commit of the checkout ristool runs from (with "-dirty" if it has uncommitted changes), else None."""
+    source = Path(__file__).resolve().parents[2]
+    if not (source / ".git").exists():
+        return None
+    try:
+        head = subprocess.run(
+            ["git", "-C", str(source), "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5, check=True
+        ).stdout.strip()
+        dirty = subprocess.run(
+            ["git", "-C", str(source), "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            timeout=5,
+            check=True,
+        ).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return f"{head}-dirty" if dirty else head
+
+
+def provenance(device: str) -> dict[str, object]:
+    """What a run ran with: ristool's version and commit, Python, the key packages' versions, the device."""
+    versions = {}
+    for package in PACKAGES:
+        try:
+            versions[package] = metadata.version(package)
+        except metadata.PackageNotFoundError:
+            versions[package] = "absent"
     return {
         "ristool_version": __version__,
+        "git_commit": git_commit(),
         "python": platform.python_version(),
-        "numpy": str(numpy.__version__),
-        "torch": str(torch.__version__),
+        "packages": versions,
         "device": device,
+        "host": platform.node(),
     }
 
 

@@ -117,16 +117,18 @@ def parse_request(overrides: list[str]) -> SweepRequest:
     return SweepRequest(job=job, launcher=launcher, sweep_dir=sweep_dir, grid=grid)
 
 
-_UNSAFE = re.compile(r"[^A-Za-z0-9.+-]+")
+_UNSAFE = re.compile(r"[^A-Za-z0-9._+-]+")
 
 
 def job_name(overrides: list[str], swept: list[str], job: str) -> str:
-    """A folder name: the swept values, readable, and a hash of every override (so that a job with other fixed
-    overrides gets another folder). Only [A-Za-z0-9.=+_-]: nothing can leave the sweep folder."""
+    """A folder name: the overrides, swept ones first, readable and cut to 100 characters, then a hash of all of
+    them (so that a job with other fixed overrides gets another folder), e.g.
+    `distance-3_method-ao_hop-1_1f1cf7983f`. Only [A-Za-z0-9.+_-]: nothing can leave the sweep folder."""
     digest = hashlib.sha256("\n".join([job, *overrides]).encode()).hexdigest()[:10]
-    readable = "_".join(_UNSAFE.sub("-", item).strip("-.") for item in overrides if _key(item) in swept)
-    readable = readable.lstrip("+~-.")
-    return f"{readable[:120]}_{digest}" if readable else f"{job}_{digest}"
+    ordered = [o for o in overrides if _key(o) in swept] + [o for o in overrides if _key(o) not in swept]
+    readable = "_".join(_UNSAFE.sub("-", item).strip("-.") for item in ordered)
+    readable = readable.lstrip("+~-.")[:100].rstrip("-._")
+    return f"{readable}_{digest}" if readable else f"{job}_{digest}"
 
 
 def job_specs(request: SweepRequest) -> list[JobSpec]:
@@ -174,6 +176,17 @@ def _launch_command(plan: launchers.LaunchPlan, manifest: Path, launch_dir: Path
         "hydra.job.chdir=false",
         *plan.hydra_overrides,
     ]
+
+
+def _die_with_parent() -> None:
+    """In the launcher child (Linux): receive SIGTERM when the sweep process dies, even by SIGKILL, so that a
+    killed sweep leaves no launcher running on."""
+    try:
+        import ctypes
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):  # not Linux: Ctrl-C still stops the child (see launch)
+        pass
 
 
 def _log_tail(path: Path) -> str:
@@ -224,6 +237,7 @@ def launch(request: SweepRequest, pending: list[JobSpec], progress: tqdm) -> tup
             stderr=subprocess.STDOUT,
             env=env,
             start_new_session=True,
+            preexec_fn=_die_with_parent,
         )
         try:
             seen = 0

@@ -44,7 +44,8 @@ def solve_sdr(P: np.ndarray, eps: float = 1e-4, max_iters: int = 100_000) -> tup
     try:
         with warnings.catch_warnings():  # an iteration-capped solve is expected to be "inaccurate"
             warnings.filterwarnings("ignore", message="Solution may be inaccurate")
-            problem.solve(solver=cp.SCS, warm_start=True, eps_abs=eps, eps_rel=eps, max_iters=max_iters)
+            # no warm start: the result must not depend on which problems this process solved before
+            problem.solve(solver=cp.SCS, warm_start=False, eps_abs=eps, eps_rel=eps, max_iters=max_iters)
     except cp.error.SolverError as error:
         raise RistoolError(f"method=ao: the SCS solver failed on the SDR ({error})") from None
     if variable.value is None or problem.status not in ("optimal", "optimal_inaccurate", "user_limit"):

@@ -14,6 +14,7 @@ from __future__ import annotations
 import datetime as dt
 import fcntl
 import json
+import shutil
 import traceback
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -94,6 +95,8 @@ def run_job(sweep_dir: Path, spec: JobSpec, launch: str = "") -> str:
         if is_finished(sweep_dir, spec.name):
             return "skipped"
         folder = job_folder(sweep_dir, spec.name)
+        for stale in folder.parent.glob(f".{spec.name}.*.tmp"):  # a killed attempt's staging folder
+            shutil.rmtree(stale, ignore_errors=True)
         overrides = [*spec.overrides, f"output_dir={quoted(str(folder))}"]
         if spec.job == "train" and (folder / "checkpoint.pt").is_file():
             overrides.append("resume=true")

@@ -1,0 +1,169 @@
+"""Faults and bad input: killed and concurrent sweeps, diverging training, corrupted files, fuzzed overrides,
+and the same numbers for the same seed from every method."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+import torch
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from typer.testing import CliRunner
+
+from ristool.cli import app
+from ristool.jobs.sweep import sweep
+
+runner = CliRunner()
+TINY = ["antennas=4", "users=2", "elements=8", "hop=1", "profile.realizations=2"]
+
+
+def _sweep_command(*args: str) -> list[str]:
+    return [sys.executable, "-m", "ristool", "sweep", *TINY, *args]
+
+
+def _finished(out) -> int:
+    return len(list(out.glob("jobs/*/result.json")))
+
+
+def test_a_killed_sweep_keeps_its_finished_jobs_and_redoes_the_rest(tmp_path):
+    out = tmp_path / "sweep"
+    args = ["method=random", "distance=1:8", "launcher=basic", f"output_dir={out}"]
+    proc = subprocess.Popen(_sweep_command(*args), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    while _finished(out) < 2 and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert proc.poll() is None, "the sweep ended before it could be killed"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    time.sleep(1.0)  # the launcher child, told by the kernel that its parent died, stops
+    before = {p.parent.name: p.stat().st_mtime_ns for p in out.glob("jobs/*/result.json")}
+    assert 2 <= len(before) < 8
+    again = sweep([*TINY, *args])  # the same command again
+    assert again.jobs == 8 and again.skipped >= len(before) and again.done + again.skipped == 8
+    assert all((out / "jobs" / n / "result.json").stat().st_mtime_ns == t for n, t in before.items())
+    table = pd.read_parquet(out / "results.parquet")
+    assert len(table) == 8 * 2 and table.groupby(["job", "realization"]).size().max() == 1
+    assert sorted(set(table["distance"])) == list(range(1, 9))
+    assert not [p for p in (out / "jobs").iterdir() if p.name.endswith(".tmp")]
+
+
+def test_two_sweeps_at_once_into_one_folder_lose_and_mix_nothing(tmp_path):
+    out = tmp_path / "shared"
+    procs = [
+        subprocess.Popen(
+            _sweep_command("method=zf", f"distance={grid}", "launcher=basic", f"output_dir={out}"),
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.PIPE,
+        )
+        for grid in ("1:5", "3:7")
+    ]
+    for proc in procs:
+        _, err = proc.communicate(timeout=300)
+        assert proc.returncode == 0, err.decode()
+    table = pd.read_parquet(out / "results.parquet")
+    assert sorted(set(table["distance"])) == list(range(1, 8))
+    assert len(table) == 7 * 2 and table.groupby(["job", "realization"]).size().max() == 1
+    assert (table["distance"] == table["distance_m"]).all()  # each job's rows are its own
+    for folder in (out / "jobs").iterdir():
+        if folder.is_dir():
+            record = json.loads((folder / "result.json").read_text())
+            assert f"output_dir='{folder}'" in (folder / "config.yaml").read_text()
+            assert record["name"] == folder.name
+
+
+def test_a_diverging_training_stops_naming_the_step_and_keeps_its_checkpoint(tmp_path):
+    out = tmp_path / "nan"
+    args = ["train", *TINY[:3], "hop=2", "profile.episodes=2", "profile.steps_per_episode=40"]
+    args += ["profile.checkpoint_every=10", "method.buffer_size=1000", "method.actor_lr=1e30", "method.critic_lr=1e30"]
+    result = runner.invoke(app, [*args, f"output_dir={out}"])
+    assert result.exit_code == 2
+    assert "diverged at episode 0, step" in result.output and "Traceback" not in result.output
+    state = torch.load(out / "checkpoint.pt", weights_only=True)
+    rows = pd.read_csv(out / "rewards.csv")
+    assert state["rows"] == len(rows) >= 10 and np.isfinite(rows["reward"]).all()
+
+
+def test_a_corrupted_job_record_or_table_is_named(tmp_path):
+    out = tmp_path / "sweep"
+    assert sweep([*TINY, "method=zf", "distance=1,2", "launcher=basic", f"output_dir={out}"]).done == 2
+    record = next(out.glob("jobs/*/result.json"))
+    record.write_text("{half a record")
+    result = runner.invoke(app, ["sweep", *TINY, "method=zf", "distance=1,2", "launcher=basic", f"output_dir={out}"])
+    assert result.exit_code == 2 and str(record) in result.output and "Traceback" not in result.output
+    record.unlink()  # as the message says: the job reruns
+    metrics = next(out.glob("jobs/*/metrics.csv"))
+    metrics.write_bytes(b"\x00\xff garbage")
+    again = runner.invoke(app, ["sweep", *TINY, "method=zf", "distance=1,2", "launcher=basic", f"output_dir={out}"])
+    assert again.exit_code in (0, 2) and "Traceback" not in again.output
+    if again.exit_code == 2:
+        assert "metrics.csv" in again.output
+
+
+def test_hydra_instantiation_targets_are_refused(tmp_path):
+    for override in ("+method._target_=os.system", "method._target_=builtins.eval", "+_target_=os.system"):
+        result = runner.invoke(app, ["evaluate", *TINY, override, f"output_dir={tmp_path / 'x'}"])
+        assert result.exit_code == 2 and "_target_" in result.output, override
+        assert not (tmp_path / "x").exists()
+
+
+KEYS = ["pt", "distance", "seed", "hop", "users", "antennas", "elements", "precision", "device", "csi_error"]
+KEYS += ["method", "channel", "system", "method.power_allocation", "ris.phase_bits", "profile.realizations"]
+KEYS += ["scenario.user_half_width_m", "system.noise_figure_db", "nosuch", "system.nosuch", "channel.rays"]
+ODD = ["", "-1", "0", "1e400", "nan", "inf", "-inf", "[1,2]", "{a: 1}", "${oc.env:HOME}", "'", '"x', "a b", "null"]
+ODD += ["true", "zf", "2.5", "1:3", "é", "../..", "%s", "\\", "0x10", "1_000", "${nosuch}", "hop=1"]
+
+
+@given(
+    st.lists(
+        st.tuples(
+            st.one_of(st.sampled_from(KEYS), st.text(min_size=1, max_size=8)),
+            st.one_of(st.sampled_from(ODD), st.integers(-5, 40).map(str), st.floats(allow_nan=True).map(str)),
+        ),
+        min_size=1,
+        max_size=3,
+    )
+)
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+def test_fuzzed_overrides_end_in_a_run_or_one_line(tmp_path, pairs):
+    out = tmp_path / f"run{abs(hash(str(pairs)))}"
+    overrides = [f"{key}={value}" for key, value in pairs]
+    result = runner.invoke(app, ["evaluate", *TINY, "method=zf", *overrides, f"output_dir={out}"])
+    assert result.exception is None or isinstance(result.exception, SystemExit), repr(result.exception)
+    assert "Traceback" not in result.output
+    if result.exit_code == 0:
+        assert (out / "config.yaml").is_file() and (out / "metrics.csv").is_file()
+    else:
+        assert result.exit_code == 2, result.output
+        assert len(result.output.strip().splitlines()) == 1, result.output
+        assert not out.exists()
+
+
+@pytest.mark.parametrize("method", ["zf", "random", "ao", "manifold", "ddpg"])
+def test_the_same_seed_gives_the_same_numbers_for_every_method(tmp_path, method):
+    extra = ["method.steps_per_episode=12", "method.warmup=4", "method.batch_size=4"] if method == "ddpg" else []
+    tables = []
+    for name in ("a", "b"):
+        out = tmp_path / name
+        result = runner.invoke(app, ["evaluate", *TINY, f"method={method}", "seed=5", *extra, f"output_dir={out}"])
+        assert result.exit_code == 0, result.output
+        tables.append(pd.read_csv(out / "metrics.csv"))
+    pd.testing.assert_frame_equal(tables[0], tables[1])
+
+
+def test_every_run_folder_records_commit_versions_and_device(tmp_path):
+    out = tmp_path / "run"
+    assert runner.invoke(app, ["evaluate", *TINY, f"output_dir={out}"]).exit_code == 0
+    import yaml
+
+    provenance = yaml.safe_load((out / "config.yaml").read_text())["provenance"]
+    assert provenance["device"] == "cpu" and provenance["packages"]["torch"] == torch.__version__
+    assert "git_commit" in provenance and {"numpy", "cvxpy", "hydra-core"} <= set(provenance["packages"])
+    assert os.path.basename(str(out)) == "run"
