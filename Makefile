@@ -36,14 +36,14 @@ lint: $(STAMP) ## ruff and mypy
 bench: $(STAMP) ## speed of the batched paths on this machine: prints a table, writes results/bench/bench.csv
 	$(BIN)/python -m ristool.bench
 
-# Budgets of `make reproduce` beyond the profile's: the quick profile shortens AO (one SDR step, 4 draws per
+# Budgets of `make reproduce` beyond the profile's: the quick profile shortens AO (one SDR step, 3 draws per
 # distance) and DDPG's Fig. 2 runs (100 steps, 4 draws) so that both figures take minutes; paper runs them whole.
 ifeq ($(PROFILE),paper)
 FIG2_AO :=
 FIG2_DDPG :=
 FIG3_SEEDS := 0:4
 else
-FIG2_AO := profile.realizations=4 method.max_iterations=1
+FIG2_AO := profile.realizations=3 method.max_iterations=1
 FIG2_DDPG := profile.realizations=4 method.steps_per_episode=100
 FIG3_SEEDS := 0:2
 endif

@@ -56,6 +56,108 @@ def matmul_gflops(device: torch.device) -> float:
     return 8 * 64 * 128**3 / seconds / 1e9
 
 
+def memory_gb_s(device: torch.device) -> float:
+    """Measured copy bandwidth (read + write) on 64 MiB float32 tensors, GB/s."""
+    a = torch.ones(16 * 2**20, device=device)
+    b = torch.empty_like(a)
+    seconds = best_time(lambda: b.copy_(a), repeats=5, device=device)
+    return 2 * a.numel() * 4 / seconds / 1e9
+
+
+def cascade_size(elements: list[int], antennas: int) -> int:
+    """Sum_i N_i N_(i-1), N_0 = M: the term the effective channel's cost should grow with."""
+    sizes = [antennas, *elements]
+    return sum(sizes[i] * sizes[i - 1] for i in range(1, len(sizes)))
+
+
+def bench_sum_rate_grid(hop: int, n: int, k: int, m: int, device: torch.device) -> list[Row]:
+    """Sum-rate evaluation (effective channel, SINR, rate) on random channels of the given size: realizations per
+    second, nanoseconds per realization and cascade element, and the share of the measured matmul throughput."""
+    from ristool.system_model import DTYPES
+
+    elements = [n] * hop
+    size_term = cascade_size(elements, m)
+    R = int(min(1024, max(8, 4e6 // size_term)))
+    g = torch.Generator().manual_seed(0)
+    dtype = DTYPES["complex64"]
+
+    def cn(*shape: int) -> torch.Tensor:
+        return torch.randn(*shape, dtype=dtype, generator=g).to(device)
+
+    W, F = cn(R, k, m), cn(R, m, k)
+    H = [cn(R, elements[0], m)] + [cn(R, elements[i], elements[i - 1]) for i in range(1, hop)]
+    G = [cn(R, k, e) for e in elements]
+    thetas = [
+        torch.polar(torch.ones(R, e), torch.rand(R, e, generator=g)).to(device=device, dtype=dtype) for e in elements
+    ]
+    seconds = best_time(lambda: sum_rate(effective_channel(W, H, G, thetas), F, 1.0), 5, device)
+    # per realization: the cascade H_i X (i >= 2), each G_i X, and h F
+    complex_macs = (size_term - elements[0] * m) * m + sum(k * e * m for e in elements) + k * m * k
+    size = f"hop{hop}_n{n}_k{k}"
+    return [
+        {"benchmark": "sum_rate", "size": size, "metric": "realizations_per_s", "value": R / seconds, "unit": "1/s"},
+        {"benchmark": "sum_rate", "size": size, "metric": "cascade_size", "value": float(size_term), "unit": "1"},
+        {
+            "benchmark": "sum_rate",
+            "size": size,
+            "metric": "ns_per_cascade_element",
+            "value": seconds / R / size_term * 1e9,
+            "unit": "ns",
+        },
+        {
+            "benchmark": "sum_rate",
+            "size": size,
+            "metric": "gflops",
+            "value": 8 * complex_macs * R / seconds / 1e9,
+            "unit": "GFLOP/s",
+        },
+    ]
+
+
+def reproduce_rows(path: Path = Path("results/reproduce_times.csv")) -> list[Row]:
+    """The wall time of each stage of the last `make reproduce`, if one has run here."""
+    if not path.is_file():
+        return []
+    times = pd.read_csv(path)
+    rows: list[Row] = [
+        {"benchmark": "reproduce", "size": "quick", "metric": f"{stage}_wall_s", "value": float(t), "unit": "s"}
+        for stage, t in zip(times["stage"], times["wall_s"], strict=True)
+    ]
+    rows.append(
+        {
+            "benchmark": "reproduce",
+            "size": "quick",
+            "metric": "total_wall_s",
+            "value": float(times["wall_s"].sum()),
+            "unit": "s",
+        }
+    )
+    return rows
+
+
+def scaling_figure(table: pd.DataFrame, path: Path) -> None:
+    """results/bench/sum_rate_scaling.png: seconds per realization against sum_i N_i N_(i-1), log-log."""
+    from matplotlib.figure import Figure
+
+    from ristool.io_atomic import atomic_write
+
+    rows = table[table["benchmark"] == "sum_rate"].pivot_table(index="size", columns="metric", values="value")
+    rows = rows.dropna(subset=["cascade_size"]).sort_values("cascade_size")
+    figure = Figure(figsize=(6, 4), layout="constrained")
+    ax = figure.add_subplot()
+    x, y = rows["cascade_size"], 1 / rows["realizations_per_s"]
+    ax.loglog(x, y, "o")
+    for name, xi, yi in zip(rows.index, x, y, strict=True):
+        ax.annotate(name, (xi, yi), fontsize=6, xytext=(3, 3), textcoords="offset points")
+    reference = y.iloc[-1] / x.iloc[-1]
+    ax.loglog(x, reference * x, "--", color="0.5", label="linear in Σ N_i N_(i-1)")
+    ax.set_xlabel("Σ_i N_i N_(i-1) (N_0 = M)")
+    ax.set_ylabel("seconds per realization")
+    ax.set_title("Sum-rate evaluation cost (batched)", fontsize=9)
+    ax.legend(fontsize=8)
+    atomic_write(path, lambda f: figure.savefig(f, format="png", dpi=130))
+
+
 def bench_method(name: str, size: str, overrides: list[str], device: torch.device, repeats: int) -> list[Row]:
     overrides = [f"method={name}", *overrides]
     channels = channels_for(overrides, device)
@@ -195,6 +297,19 @@ def run_benchmarks(device: torch.device, quick: bool) -> list[Row]:
     fig2 = ["system=fig2", *common]
     rows.append(bench_sum_rate("fig3", [*fig3, "profile.realizations=256"], device))
     rows.append(bench_sum_rate("fig2", [*fig2, "profile.realizations=256"], device))
+    rows.append(
+        {
+            "benchmark": "memory_copy",
+            "size": "64MiB",
+            "metric": "gb_per_s",
+            "value": memory_gb_s(device),
+            "unit": "GB/s",
+        }
+    )
+    grid = {(h, 64, 8) for h in (1, 2, 3, 4)} | {(2, n, 8) for n in (16, 32, 64, 128, 256, 512)}
+    grid |= {(2, 64, k) for k in (4, 8, 16, 32)}
+    for hop, n, k in sorted(grid if not quick else {(1, 16, 4), (2, 64, 8)}):
+        rows += bench_sum_rate_grid(hop, n, k, 8, device)
     repeats = 1 if quick else 2
     rows += bench_method("manifold", "fig3", fig3, device, repeats)
     rows += bench_method("manifold", "fig2", fig2, device, repeats)
@@ -208,15 +323,16 @@ def run_benchmarks(device: torch.device, quick: bool) -> list[Row]:
         overrides = ["system=fig3", *common, f"hop={hop}", *fixed]
         rows += [r for r in bench_method("manifold", size, overrides, device, 1) if r["metric"] == "s_per_realization"]
     gflops = float(rows[0]["value"])  # type: ignore[arg-type]
-    for size, overrides in (("fig3", fig3), ("fig2", fig2)):
+    fig2_ddpg = [*fig2, "users=32"]  # the issue's Fig. 2 DDPG size: M 8, K 32, two hops of 128
+    for size, overrides in (("fig3", fig3), ("fig2", fig2_ddpg)):
         step = bench_ddpg_step(size, overrides, device, steps=100 if quick else 300)
         share = ddpg_step_flops(size, overrides) * float(step["value"]) / (gflops * 1e9)  # type: ignore[arg-type]
         rows += [step, {"benchmark": "ddpg_step", "size": size, "metric": "matmul_share", "value": share, "unit": "1"}]
-    rows.append(bench_ddpg_memory("fig2", ["system=fig2", "profile=paper", "device=cpu"]))
+    rows.append(bench_ddpg_memory("fig2", ["system=fig2", "users=32", "profile=paper", "device=cpu"]))
     ao_batch = ["profile.realizations=2" if quick else "profile.realizations=3", "device=cpu", "hop=1"]
     rows += bench_method("ao", "fig3_hop1", ["system=fig3", *ao_batch], torch.device("cpu"), 1)
     rows += bench_method("ao", "hop1_n128_k8", ["system=fig2", *ao_batch], torch.device("cpu"), 1)
-    return rows
+    return rows + reproduce_rows()
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -228,6 +344,7 @@ def main(argv: list[str] | None = None) -> None:
     device = resolve_device(args.device)
     table = pd.DataFrame(run_benchmarks(device, args.quick), columns=["benchmark", "size", "metric", "value", "unit"])
     atomic_write_text(Path(args.out), table.to_csv(index=False))
+    scaling_figure(table, Path(args.out).with_name("sum_rate_scaling.png"))
     cpu = platform.processor() or platform.machine()
     print(f"device {device} ({cpu}, {torch.get_num_threads()} threads), torch {torch.__version__}")
     print(table.to_string(index=False, float_format=lambda v: f"{v:.4g}"))

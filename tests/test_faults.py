@@ -3,6 +3,8 @@ and the same numbers for the same seed from every method."""
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import os
 import signal
@@ -18,7 +20,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
-from ristool.cli import app
+from ristool.cli import app, main
 from ristool.jobs.sweep import sweep
 
 runner = CliRunner()
@@ -133,16 +135,19 @@ ODD += ["true", "zf", "2.5", "1:3", "é", "../..", "%s", "\\", "0x10", "1_000", 
 )
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 def test_fuzzed_overrides_end_in_a_run_or_one_line(tmp_path, pairs):
+    """Through the real entry point (`ristool.cli.main`), as a shell would call it."""
     out = tmp_path / f"run{abs(hash(str(pairs)))}"
     overrides = [f"{key}={value}" for key, value in pairs]
-    result = runner.invoke(app, ["evaluate", *TINY, "method=zf", *overrides, f"output_dir={out}"])
-    assert result.exception is None or isinstance(result.exception, SystemExit), repr(result.exception)
-    assert "Traceback" not in result.output
-    if result.exit_code == 0:
+    stdout, stderr = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr), pytest.raises(SystemExit) as stop:
+        main(["evaluate", *TINY, "method=zf", *overrides, f"output_dir={out}"])
+    code, errors = stop.value.code, stderr.getvalue()
+    assert "Traceback" not in errors + stdout.getvalue()
+    if code == 0:
         assert (out / "config.yaml").is_file() and (out / "metrics.csv").is_file()
     else:
-        assert result.exit_code == 2, result.output
-        assert len(result.output.strip().splitlines()) == 1, result.output
+        assert code == 2, errors
+        assert len(errors.strip().splitlines()) == 1 and errors.startswith("error: "), errors
         assert not out.exists()
 
 

@@ -181,7 +181,7 @@ def test_the_reproduction_configs_compose(profile):
     for overrides in (
         ["method=zf", "distance=20"],
         ["method=manifold", "hop=1"],
-        ["method=ao", "hop=1", "profile.realizations=4", "method.max_iterations=1"],
+        ["method=ao", "hop=1", "profile.realizations=3", "method.max_iterations=1"],
         ["method=ddpg", "hop=2", "profile.realizations=4", "method.steps_per_episode=100"],
         ["method=ddpg", "system=fig3", "pt=30", "seed=2"],
     ):

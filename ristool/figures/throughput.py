@@ -83,7 +83,8 @@ def render(table: pd.DataFrame) -> tuple[Figure, pd.DataFrame]:
     ax.set_yscale("log")
     ax.set_xlabel("BS-user distance (m)")
     ax.set_ylabel("total throughput (Gbit/s)")
-    draws = int(data["draws"].min())
+    low, high = int(data["draws"].min()), int(data["draws"].max())
+    draws = f"{low}" if low == high else f"{low} to {high}"
     ax.set_title(
         f"Throughput versus distance: mean over {draws} channel draws per point, band 10th-90th percentile;\n"
         "markers: where the mean falls to 1 Gbit/s (legend: the 1 Gbit/s reach)",

@@ -32,6 +32,7 @@ from ristool.system_model import DTYPES, Channels, effective_channel, resolve_de
 CHECKPOINT = "checkpoint.pt"
 REWARDS = "rewards.csv"
 COLUMNS = ["episode", "step", "episode_step", "reward", "average_reward", "pt_w", "seed", "reference_bps_hz"]
+SYNC_EVERY = 50  # steps between reads of the device-side rewards and losses
 REFERENCE_SEED_OFFSET = 104_729  # the reference method's generator: seed + this + episode
 
 
@@ -143,15 +144,44 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
         episode, episode_step = int(state["episode"]), int(state["episode_step"])
         rows_written, reward_sum, best = int(state["rows"]), float(state["reward_sum"]), float(state["best"])
         previous = state["previous"].to(device)
-        slot = state["slot"].to(device) if state["slot"].numel() else None
+        slot = state["slot"] if state["slot"].numel() else None
         _truncate_rows(rewards_path, rows_written)
     else:
         run_dir.mkdir(parents=True, exist_ok=True)
         rewards_path.unlink(missing_ok=True)  # rows of a run killed before its first checkpoint: none is covered
         atomic_write_text(run_dir / "config.yaml", config_document(cfg, overrides, str(device)))
 
-    def checkpoint(rows: list[list[object]]) -> None:
+    # Per step, the reward and losses stay on the device; they are read every SYNC_EVERY steps and at each
+    # checkpoint, so that a step never waits for a GPU. A non-finite value stops the run there, naming its step,
+    # before its rows or a checkpoint are written: the last checkpoint stays good.
+    writer = tensorboard_writer(cfg, run_dir)
+    rows: list[list[object]] = []
+    pending: list[tuple[list[object], torch.Tensor]] = []  # (row without reward and average, [reward, losses])
+
+    def drain() -> None:
+        nonlocal reward_sum, best
+        if not pending:
+            return
+        values = torch.stack([v for _, v in pending]).double().cpu()
+        for (meta, _), (r, *losses) in zip(pending, values.tolist(), strict=True):
+            ep, step, ep_step = meta[0], meta[1], meta[2]
+            if not all(math.isfinite(x) for x in (r, *losses)):  # a non-finite weight shows in the next loss
+                raise RistoolError(
+                    f"training diverged at episode {ep}, step {ep_step}: non-finite reward or loss "
+                    f"(last checkpoint kept in {run_dir})"
+                )
+            reward_sum = r if ep_step == 0 else reward_sum + r
+            best = max(best, r)
+            average = reward_sum / (int(ep_step) + 1)  # type: ignore[call-overload]
+            rows.append([*meta[:3], r, average, *meta[3:]])
+            if writer is not None:
+                writer.add_scalar("reward", r, step)
+                writer.add_scalar("average_reward", average, step)
+        pending.clear()
+
+    def checkpoint() -> None:
         nonlocal rows_written
+        drain()
         _append_rows(rewards_path, rows)
         rows_written += len(rows)
         rows.clear()
@@ -169,10 +199,9 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
         }
         save_checkpoint(checkpoint_path, payload)
 
-    writer = tensorboard_writer(cfg, run_dir)
-    rows: list[list[object]] = []
     total = Z * T
     progress = tqdm(total=total, initial=episode * T + episode_step, desc="train", unit="step", disable=None)
+    no_loss = torch.zeros(2, device=device)
     while episode < Z:
         channels = episode_channels(cfg, episode, device)
         env = BatchedEnv(channels, mcfg.penalty)
@@ -181,37 +210,27 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
             slot = agent.buffer.add_channels(env.features)
         if episode_step == 0 or previous is None or previous.numel() == 0:
             previous = initial_action(channels, layout, mcfg.init.value, generator).float()
-            reward_sum = 0.0
         while episode_step < T:
             action = agent.act(previous, env.features, explore=True)
             reward = env.reward(action, previous)
             agent.buffer.add(previous, action, reward, slot)
-            losses = (0.0, 0.0)
+            losses = no_loss
             if agent.buffer.size >= max(mcfg.warmup, mcfg.batch_size):
-                losses = agent.update()
-            r = float(reward[0])
-            if not all(math.isfinite(x) for x in (r, *losses)):  # a non-finite weight shows in the next loss
-                raise RistoolError(
-                    f"training diverged at episode {episode}, step {episode_step}: non-finite reward or loss "
-                    f"(last checkpoint kept in {run_dir})"
-                )
-            reward_sum += r
-            best = max(best, r)
+                losses = torch.stack(agent.update())
             step = episode * T + episode_step
-            average = reward_sum / (episode_step + 1)
-            rows.append([episode, step, episode_step, r, average, channels.pt_w, cfg.seed, reference])
-            if writer is not None:
-                writer.add_scalar("reward", r, step)
-                writer.add_scalar("average_reward", average, step)
+            values = torch.cat([reward[:1].to(losses.dtype), losses])
+            pending.append(([episode, step, episode_step, channels.pt_w, cfg.seed, reference], values))
             previous = action
             episode_step += 1
             progress.update(1)
             if (step + 1) % cfg.profile.checkpoint_every == 0:
-                checkpoint(rows)
+                checkpoint()
+            elif len(pending) >= SYNC_EVERY:
+                drain()
         agent.end_episode()
         episode, episode_step, previous, slot = episode + 1, 0, None, None
     progress.close()
-    checkpoint(rows)
+    checkpoint()
     if writer is not None:
         writer.close()
     average = reward_sum / T

@@ -27,8 +27,7 @@ def soft_update(target: nn.Module, source: nn.Module, tau: float) -> None:
     with torch.no_grad():
         targets: list[torch.Tensor] = list(target.parameters())
         sources: list[torch.Tensor] = list(source.parameters())
-        torch._foreach_mul_(targets, 1 - tau)
-        torch._foreach_add_(targets, sources, alpha=tau)
+        torch._foreach_lerp_(targets, sources, tau)  # one pass over the weights: t + tau (s - t)
         for t, s in zip(target.buffers(), source.buffers(), strict=True):
             t.copy_(s)
 
@@ -69,8 +68,9 @@ class DdpgAgent:
                 action = project(action + self.noise_std * noise, self.layout)
         return action
 
-    def update(self) -> tuple[float, float]:
-        """One minibatch update of critic and actor (and the targets every U updates); returns the losses."""
+    def update(self) -> tuple[torch.Tensor, torch.Tensor]:
+        """One minibatch update of critic and actor (and the targets every U updates); returns the losses as
+        0-d tensors on the device (reading them is left to the caller, so a step never waits for a GPU)."""
         cfg = self.cfg
         previous, action, reward, channels, index = self.buffer.sample(cfg.batch_size, self.generator)
         with torch.no_grad():
@@ -95,7 +95,7 @@ class DdpgAgent:
         if self.updates % cfg.target_every == 0:
             soft_update(self.actor_target, self.actor, cfg.tau)
             soft_update(self.critic_target, self.critic, cfg.tau)
-        return float(critic_loss.detach()), float(actor_loss.detach())
+        return critic_loss.detach(), actor_loss.detach()
 
     def end_episode(self) -> None:
         """Per-episode schedules: exploration noise decay and, with decay_mode=per_episode, learning-rate decay."""

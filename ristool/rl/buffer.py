@@ -29,31 +29,39 @@ class ReplayBuffer:
         self.action = torch.zeros((capacity, action_dim), device=device)
         self.reward = torch.zeros(capacity, device=device)
         self.slot = torch.zeros(capacity, dtype=torch.long, device=device)
+        self.slot_host = torch.zeros(capacity, dtype=torch.long)  # the same on the host: sampling never syncs
         self.channels = torch.zeros((self.slots, channel_dim), device=device)
         self.size = 0
         self.cursor = 0
         self.next_slot = 0
 
     def add_channels(self, features: torch.Tensor) -> torch.Tensor:
-        """Store the channel features [P, D_ch] of P new episodes; returns their slots [P]."""
+        """Store the channel features [P, D_ch] of P new episodes; returns their slots [P] (a host tensor)."""
         P = features.shape[0]
-        slots = (torch.arange(P, device=features.device) + self.next_slot) % self.slots
-        self.channels[slots] = features.to(self.channels.dtype)
+        slots = (torch.arange(P) + self.next_slot) % self.slots
+        self.channels[slots.to(self.channels.device)] = features.to(self.channels.dtype)
         self.next_slot = int((self.next_slot + P) % self.slots)
         return slots
 
     def add(self, previous: torch.Tensor, action: torch.Tensor, reward: torch.Tensor, slots: torch.Tensor) -> None:
+        """Append P transitions; `slots` [P] is the host tensor `add_channels` returned. Index arithmetic stays
+        on the host, so that on a GPU nothing here waits for the device."""
         P = previous.shape[0]
-        index = (torch.arange(P, device=previous.device) + self.cursor) % self.capacity
-        self.previous[index], self.action[index] = previous, action
-        self.reward[index], self.slot[index] = reward.to(self.reward.dtype), slots
+        index = (torch.arange(P) + self.cursor) % self.capacity
+        self.slot_host[index] = slots.cpu()
+        device_index = index.to(self.previous.device)
+        self.previous[device_index], self.action[device_index] = previous, action
+        self.reward[device_index] = reward.to(self.reward.dtype)
+        self.slot[device_index] = slots.to(self.slot.device)
         self.cursor = int((self.cursor + P) % self.capacity)
         self.size = min(self.size + P, self.capacity)
 
     def sample(self, batch: int, generator: torch.Generator) -> tuple[torch.Tensor, ...]:
         """(previous, action, reward, distinct channel rows [E, D_ch], index into them [B])."""
-        index = torch.randint(0, self.size, (batch,), generator=generator).to(self.previous.device)
-        unique, inverse = torch.unique(self.slot[index], return_inverse=True)
+        index = torch.randint(0, self.size, (batch,), generator=generator)
+        unique, inverse = torch.unique(self.slot_host[index], return_inverse=True)  # on the host: no device sync
+        device = self.previous.device
+        index, unique, inverse = index.to(device), unique.to(device), inverse.to(device)
         return self.previous[index], self.action[index], self.reward[index], self.channels[unique], inverse
 
     def bytes_per_transition(self) -> int:
@@ -77,5 +85,6 @@ class ReplayBuffer:
         device = self.previous.device
         for name in ("previous", "action", "reward", "slot"):
             getattr(self, name)[:n] = state[name].to(device)  # type: ignore[attr-defined]
+        self.slot_host[:n] = state["slot"]  # type: ignore[assignment]
         self.channels.copy_(state["channels"].to(device))  # type: ignore[attr-defined]
         self.size, self.cursor, self.next_slot = n, int(state["cursor"]), int(state["next_slot"])  # type: ignore[call-overload]
