@@ -172,3 +172,11 @@ def test_every_run_folder_records_commit_versions_and_device(tmp_path):
     assert provenance["device"] == "cpu" and provenance["packages"]["torch"] == torch.__version__
     assert "git_commit" in provenance and {"numpy", "cvxpy", "hydra-core"} <= set(provenance["packages"])
     assert os.path.basename(str(out)) == "run"
+
+
+@pytest.mark.parametrize("group", ["method", "channel", "system", "profile", "scenario"])
+@pytest.mark.parametrize("value", ["[1,2]", "{a: 1}", "", "x y", "${nosuch}"])
+def test_a_group_given_an_odd_value_is_one_line(tmp_path, group, value):
+    result = runner.invoke(app, ["evaluate", *TINY, f"{group}={value}", f"output_dir={tmp_path / 'x'}"])
+    assert result.exit_code == 2 and group in result.output and "Traceback" not in result.output
+    assert len(result.output.strip().splitlines()) == 1 and not (tmp_path / "x").exists()

@@ -95,11 +95,23 @@ def compose_raw(overrides: list[str] | tuple[str, ...] = ()) -> DictConfig:
     for item in overrides:
         if not isinstance(item, str) or "=" not in item or item.startswith("="):
             raise RistoolError(f"override {item!r}: expected key=value (for example pt=10)")
+    groups = group_options()
+    for item in overrides:
+        key, _, value = item.partition("=")
+        key = key.lstrip("+~")
+        if key in groups and not re.fullmatch(r"[A-Za-z0-9_.-]+", value.strip()):
+            raise RistoolError(
+                f"{key}={value}: a config group takes one option name; expected one of: {', '.join(groups[key])}"
+            )
     try:
         with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3", job_name="ristool"):
             return compose(config_name="config", overrides=list(overrides))
     except (HydraException, OmegaConfBaseException, ValueError) as error:
         raise RistoolError(_hydra_message(error)) from None
+    except (TypeError, AttributeError, KeyError, IndexError) as error:  # Hydra's own, on odd override values
+        raise RistoolError(
+            f"overrides {' '.join(overrides)}: not understood ({type(error).__name__}: {error})"
+        ) from None
 
 
 def validate(raw: DictConfig) -> RootConfig:
