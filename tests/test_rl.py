@@ -216,3 +216,31 @@ def test_tensorboard_logger(tmp_path):
         return
     out, _ = run_train(tmp_path, "tb", "logger=tb")
     assert list((out / "tb").glob("events.out.tfevents.*"))
+
+
+@pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a GPU: the same code runs in the CPU tests")
+def test_a_training_step_never_waits_for_the_gpu():
+    """On a GPU, a DDPG step (act, reward, store, sample, update) makes no host-device synchronisation."""
+    from ristool.bench import channels_for
+    from ristool.config.compose import load_config
+    from ristool.rl.agent import DdpgAgent
+    from ristool.rl.env import BatchedEnv, initial_action
+    from ristool.rl.spaces import Layout
+
+    device = torch.device("cuda")
+    overrides = ["system=fig3", "device=cuda", "profile.realizations=1"]
+    cfg = load_config([*overrides, "method=ddpg"])
+    channels = channels_for(overrides, device)
+    env, layout, generator = BatchedEnv(channels), Layout.of(channels), torch.Generator().manual_seed(0)
+    agent = DdpgAgent(cfg.method, layout, 100, 1, device, generator)
+    slot = agent.buffer.add_channels(env.features)
+    previous = initial_action(channels, layout, "maxmin", generator).float()
+    for step in range(40):
+        if step == 20:
+            torch.cuda.set_sync_debug_mode("error")
+        action = agent.act(previous, env.features, explore=True)
+        agent.buffer.add(previous, action, env.reward(action, previous), slot)
+        if agent.buffer.size >= 16:
+            agent.update()
+        previous = action
+    torch.cuda.set_sync_debug_mode("default")
