@@ -40,9 +40,8 @@ from ristool.io_atomic import atomic_write_text
 from ristool.sweeps import launchers
 from ristool.sweeps.aggregate import Aggregate, aggregate
 from ristool.sweeps.ranges import expand_values
-from ristool.sweeps.runner import JOB_KINDS, JobSpec, failure_file, is_finished
+from ristool.sweeps.runner import JOB_KINDS, JobSpec, failure_file, is_finished, quoted
 
-SWEEP_KEYS = ("job", "launcher", "output_dir")
 POLL_S = 0.5
 
 
@@ -153,12 +152,6 @@ def check_grid(request: SweepRequest) -> None:
             raise RistoolError(f"method={cfg.method.name}: job=train trains the DDPG agent (method=ddpg)")
 
 
-def _hydra_value(text: str) -> str:
-    from ristool.sweeps.runner import quoted
-
-    return quoted(text)
-
-
 def _launch_command(plan: launchers.LaunchPlan, manifest: Path, launch_dir: Path) -> list[str]:
     chunk_ids = ",".join(str(i) for i in range(plan.tasks))
     return [
@@ -166,9 +159,9 @@ def _launch_command(plan: launchers.LaunchPlan, manifest: Path, launch_dir: Path
         "-m",
         "ristool.sweeps.app",
         "--multirun",
-        f"+manifest={_hydra_value(str(manifest))}",
+        f"+manifest={quoted(str(manifest))}",
         f"+chunk={chunk_ids}",
-        f"hydra.sweep.dir={_hydra_value(str(launch_dir / 'hydra'))}",
+        f"hydra.sweep.dir={quoted(str(launch_dir / 'hydra'))}",
         "hydra.sweep.subdir=${hydra.job.num}",
         "hydra.output_subdir=null",
         "hydra/job_logging=disabled",
