@@ -4,8 +4,8 @@ per step; writes rewards.csv (one row per step) and checkpoints atomically so th
 The checkpoint holds the networks, optimisers, replay buffer, random-generator state, step counters and the
 episode's current action. Each row of rewards.csv also holds `method.reference`'s sum rate on that episode's
 channel (manifold by default), the line a learning curve is judged against. rewards.csv is appended at every
-checkpoint, and the checkpoint records how many rows
-it covers: a resumed run truncates the file to that count, so the curve has neither gaps nor repeated steps.
+checkpoint, and the checkpoint records how many rows it covers: a resumed run truncates the file to that count,
+so the curve has neither gaps nor repeated steps.
 """
 
 from __future__ import annotations
