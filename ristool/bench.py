@@ -73,8 +73,6 @@ def cascade_size(elements: list[int], antennas: int) -> int:
 def bench_sum_rate_grid(hop: int, n: int, k: int, m: int, device: torch.device) -> list[Row]:
     """Sum-rate evaluation (effective channel, SINR, rate) on random channels of the given size: realizations per
     second, nanoseconds per realization and cascade element, and the share of the measured matmul throughput."""
-    from ristool.system_model import DTYPES
-
     elements = [n] * hop
     size_term = cascade_size(elements, m)
     R = int(min(1024, max(8, 4e6 // size_term)))
@@ -169,25 +167,6 @@ def bench_method(name: str, size: str, overrides: list[str], device: torch.devic
         {"benchmark": name, "size": size, "metric": "s_per_realization", "value": seconds / R, "unit": "s"},
         {"benchmark": name, "size": size, "metric": "realizations_per_s", "value": R / seconds, "unit": "1/s"},
     ]
-
-
-def bench_sum_rate(size: str, overrides: list[str], device: torch.device) -> Row:
-    channels = channels_for(overrides, device)
-    R, K, M = channels.shape
-    generator = torch.Generator().manual_seed(0)
-    thetas = [
-        torch.polar(torch.ones(R, h.shape[1]), 6.283 * torch.rand(R, h.shape[1], generator=generator)).to(
-            device=device, dtype=channels.W.dtype
-        )
-        for h in channels.H
-    ]
-    F = torch.randn(R, M, K, dtype=channels.W.dtype, device=device)
-
-    def run() -> torch.Tensor:
-        return sum_rate(effective_channel(channels.W, channels.H, channels.G, thetas), F, channels.noise_w)
-
-    seconds = best_time(run, 5, device)
-    return {"benchmark": "sum_rate", "size": size, "metric": "realizations_per_s", "value": R / seconds, "unit": "1/s"}
 
 
 def bench_ddpg_step(size: str, overrides: list[str], device: torch.device, steps: int) -> Row:
@@ -295,8 +274,6 @@ def run_benchmarks(device: torch.device, quick: bool) -> list[Row]:
     common = [f"device={device.type}", f"profile.realizations={batch}"]
     fig3 = ["system=fig3", *common]
     fig2 = ["system=fig2", *common]
-    rows.append(bench_sum_rate("fig3", [*fig3, "profile.realizations=256"], device))
-    rows.append(bench_sum_rate("fig2", [*fig2, "profile.realizations=256"], device))
     rows.append(
         {
             "benchmark": "memory_copy",
@@ -306,7 +283,9 @@ def run_benchmarks(device: torch.device, quick: bool) -> list[Row]:
             "unit": "GB/s",
         }
     )
-    grid = {(h, 64, 8) for h in (1, 2, 3, 4)} | {(2, n, 8) for n in (16, 32, 64, 128, 256, 512)}
+    grid = {
+        (h, 64, 8) for h in (1, 2, 3, 4)
+    }  # holds fig3's size (hop2_n64_k4) and fig2's (hop2_n128_k8) | {(2, n, 8) for n in (16, 32, 64, 128, 256, 512)}
     grid |= {(2, 64, k) for k in (4, 8, 16, 32)}
     for hop, n, k in sorted(grid if not quick else {(1, 16, 4), (2, 64, 8)}):
         rows += bench_sum_rate_grid(hop, n, k, 8, device)

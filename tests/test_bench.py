@@ -8,7 +8,7 @@ import math
 import pytest
 import torch
 
-from ristool.bench import bench_method, bench_sum_rate, best_time
+from ristool.bench import bench_method, best_time
 from ristool.errors import RistoolError
 from ristool.system_model import resolve_device
 
@@ -21,10 +21,9 @@ def check_rows(rows):
         assert math.isfinite(row["value"]) and row["value"] > 0
 
 
-def test_method_and_sum_rate_rows():
+def test_method_rows():
     cpu = torch.device("cpu")
     check_rows(bench_method("manifold", "tiny", [*SMALL, "method.max_iterations=3"], cpu, repeats=1))
-    check_rows([bench_sum_rate("tiny", SMALL, cpu)])
     assert best_time(lambda: sum(range(1000)), repeats=2) > 0
 
 

@@ -101,12 +101,11 @@ def test_a_corrupted_job_record_or_table_is_named(tmp_path):
     result = runner.invoke(app, ["sweep", *TINY, "method=zf", "distance=1,2", "launcher=basic", f"output_dir={out}"])
     assert result.exit_code == 2 and str(record) in result.output and "Traceback" not in result.output
     record.unlink()  # as the message says: the job reruns
-    metrics = next(out.glob("jobs/*/metrics.csv"))
+    metrics = next(p for p in out.glob("jobs/*/metrics.csv") if p.parent != record.parent)  # a finished job
     metrics.write_bytes(b"\x00\xff garbage")
     again = runner.invoke(app, ["sweep", *TINY, "method=zf", "distance=1,2", "launcher=basic", f"output_dir={out}"])
-    assert again.exit_code in (0, 2) and "Traceback" not in again.output
-    if again.exit_code == 2:
-        assert "metrics.csv" in again.output
+    assert again.exit_code == 2 and "Traceback" not in again.output
+    assert str(metrics) in " ".join(again.output.split()) and "corrupted" in again.output
 
 
 def test_hydra_instantiation_targets_are_refused(tmp_path):

@@ -14,16 +14,21 @@ from matplotlib.figure import Figure
 COLUMNS = ("pt_w", "seed", "step", "reward", "average_reward")
 
 
+def with_episodes(table: pd.DataFrame) -> pd.DataFrame:
+    """`table` with its `episode` and `episode_step` columns; a table without them is one episode per seed."""
+    if {"episode", "episode_step"} <= set(table.columns):
+        return table
+    return table.assign(episode=0, episode_step=table["step"])
+
+
 def steps_to_settle(table: pd.DataFrame, fraction: float = 0.9) -> float:
     """Mean over the (seed, episode) runs of the first episode step at which the running average reward reaches
     `fraction` of its value at the episode's end: how fast learning settles within an episode."""
-    episode = table["episode"] if "episode" in table else table["step"] * 0
-    within = table["episode_step"] if "episode_step" in table else table["step"]
     steps = []
-    for _, run in table.assign(_episode=episode, _within=within).groupby(["seed", "_episode"]):
-        run = run.sort_values("_within")
+    for _, run in with_episodes(table).groupby(["seed", "episode"]):
+        run = run.sort_values("episode_step")
         final = run["average_reward"].iloc[-1]
-        reached = run["_within"][run["average_reward"] >= fraction * final]
+        reached = run["episode_step"][run["average_reward"] >= fraction * final]
         steps.append(float(reached.iloc[0]) if len(reached) else float("nan"))
     return float(pd.Series(steps).mean())
 
@@ -40,7 +45,7 @@ def reference_table(table: pd.DataFrame) -> pd.DataFrame:
                 "seeds": group["seed"].nunique(),
                 "steps": int(group["step"].max()) + 1,
                 "final_reward": float(last["reward"].mean()),
-                "first_episode_reward": float(group[group["step"] < _episode_length(group)]["reward"].mean()),
+                "first_episode_reward": float(with_episodes(group).query("episode == 0")["reward"].mean()),
                 "steps_to_90pct": steps_to_settle(group),
                 "manifold_bps_hz": float(group["reference_bps_hz"].mean())
                 if "reference_bps_hz" in group
@@ -48,12 +53,6 @@ def reference_table(table: pd.DataFrame) -> pd.DataFrame:
             }
         )
     return pd.DataFrame(rows)
-
-
-def _episode_length(group: pd.DataFrame) -> int:
-    if "episode_step" in group:
-        return int(group["episode_step"].max()) + 1
-    return int(group["step"].max()) + 1
 
 
 def render(table: pd.DataFrame) -> tuple[Figure, pd.DataFrame]:

@@ -13,6 +13,7 @@ import pandas as pd
 from ristool.errors import RistoolError
 from ristool.figures import rewards, throughput
 from ristool.io_atomic import atomic_write
+from ristool.sweeps.aggregate import read_table
 
 FIGURES = {
     "fig2": ("results", throughput.COLUMNS, throughput.render, "fig2_reach.csv", "job=evaluate (the default)"),
@@ -24,10 +25,7 @@ def load_table(folder: Path, stem: str) -> pd.DataFrame:
     """`stem.parquet` in `folder`, else `stem.csv`."""
     for path in (folder / f"{stem}.parquet", folder / f"{stem}.csv"):
         if path.is_file():
-            try:
-                return pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
-            except Exception as error:  # pyarrow and pandas raise many types for a damaged file
-                raise RistoolError(f"{path}: unreadable table ({' '.join(str(error).split())[:100]})") from None
+            return read_table(path)
     raise RistoolError(f"{folder}: no {stem}.parquet or {stem}.csv yet; run the figure's sweep first")
 
 
@@ -50,7 +48,6 @@ def plot(figure: str, results_dir: str | None, figures_dir: str) -> list[Path]:
         def save(f: IO[bytes], file_format: str = suffix) -> None:
             drawn.savefig(f, format=file_format, dpi=150)
 
-        atomic_write(path, save)
-        written.append(path)
+        written.append(atomic_write(path, save))
     written.append(atomic_write(out / numbers_name, lambda f: f.write(numbers.to_csv(index=False).encode())))
     return written

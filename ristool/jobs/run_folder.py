@@ -14,6 +14,7 @@ import shutil
 import subprocess
 import tempfile
 from collections.abc import Callable
+from functools import lru_cache
 from importlib import metadata
 from pathlib import Path
 
@@ -40,6 +41,7 @@ def default_run_dir(job: str, now: dt.datetime | None = None) -> Path:
 PACKAGES = ("numpy", "scipy", "torch", "pandas", "hydra-core", "omegaconf", "cvxpy", "scs", "itur")
 
 
+@lru_cache(maxsize=1)
 def git_commit() -> str | None:
     """The commit of the checkout ristool runs from (with "-dirty" if it has uncommitted changes), else None."""
     source = Path(__file__).resolve().parents[2]

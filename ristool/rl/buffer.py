@@ -28,8 +28,7 @@ class ReplayBuffer:
         self.previous = torch.zeros((capacity, action_dim), device=device)
         self.action = torch.zeros((capacity, action_dim), device=device)
         self.reward = torch.zeros(capacity, device=device)
-        self.slot = torch.zeros(capacity, dtype=torch.long, device=device)
-        self.slot_host = torch.zeros(capacity, dtype=torch.long)  # the same on the host: sampling never syncs
+        self.slot = torch.zeros(capacity, dtype=torch.long)  # on the host: sampling never waits for a device
         self.channels = torch.zeros((self.slots, channel_dim), device=device)
         self.size = 0
         self.cursor = 0
@@ -48,18 +47,17 @@ class ReplayBuffer:
         on the host, so that on a GPU nothing here waits for the device."""
         P = previous.shape[0]
         index = (torch.arange(P) + self.cursor) % self.capacity
-        self.slot_host[index] = slots.cpu()
+        self.slot[index] = slots.cpu()
         device_index = index.to(self.previous.device)
         self.previous[device_index], self.action[device_index] = previous, action
         self.reward[device_index] = reward.to(self.reward.dtype)
-        self.slot[device_index] = slots.to(self.slot.device)
         self.cursor = int((self.cursor + P) % self.capacity)
         self.size = min(self.size + P, self.capacity)
 
     def sample(self, batch: int, generator: torch.Generator) -> tuple[torch.Tensor, ...]:
         """(previous, action, reward, distinct channel rows [E, D_ch], index into them [B])."""
         index = torch.randint(0, self.size, (batch,), generator=generator)
-        unique, inverse = torch.unique(self.slot_host[index], return_inverse=True)  # on the host: no device sync
+        unique, inverse = torch.unique(self.slot[index], return_inverse=True)  # on the host: no device sync
         device = self.previous.device
         index, unique, inverse = index.to(device), unique.to(device), inverse.to(device)
         return self.previous[index], self.action[index], self.reward[index], self.channels[unique], inverse
@@ -85,6 +83,5 @@ class ReplayBuffer:
         device = self.previous.device
         for name in ("previous", "action", "reward", "slot"):
             getattr(self, name)[:n] = state[name].to(device)  # type: ignore[attr-defined]
-        self.slot_host[:n] = state["slot"]  # type: ignore[assignment]
         self.channels.copy_(state["channels"].to(device))  # type: ignore[attr-defined]
         self.size, self.cursor, self.next_slot = n, int(state["cursor"]), int(state["next_slot"])  # type: ignore[call-overload]

@@ -24,6 +24,10 @@ from ristool.io_atomic import atomic_write
 from ristool.sweeps.runner import RESULT
 
 RESULTS, REWARDS = "results", "rewards"
+REQUIRED = {  # the columns a finished job's table must hold
+    "metrics.csv": ("realization", "method", "sum_rate_bps_hz", "throughput_bps"),
+    "rewards.csv": ("step", "reward", "average_reward"),
+}
 
 
 @dataclass
@@ -33,11 +37,22 @@ class Aggregate:
     files: list[Path]
 
 
-def _read_csv(path: Path) -> pd.DataFrame:
+def read_table(path: Path) -> pd.DataFrame:
+    """A .parquet or .csv table; a damaged one is a `RistoolError` naming the file."""
     try:
-        return pd.read_csv(path)
-    except (OSError, ValueError, pd.errors.ParserError) as error:
+        return pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
+    except Exception as error:  # pyarrow and pandas raise many types for a damaged file
         raise RistoolError(f"{path}: unreadable table ({' '.join(str(error).split())[:100]})") from None
+
+
+def _read_job_table(folder: Path, name: str) -> pd.DataFrame:
+    table = read_table(folder / name)
+    missing = [column for column in REQUIRED[name] if column not in table.columns]
+    if missing:
+        raise RistoolError(
+            f"{folder / name}: corrupted (no {', '.join(missing)} column); delete {folder / RESULT} to rerun the job"
+        )
+    return table
 
 
 def _read_result(path: Path) -> dict:
@@ -87,9 +102,9 @@ def read_job_tables(sweep_dir: Path) -> Aggregate:
         result = _read_result(folder / RESULT)
         param_keys |= set(result["params"])
         if result["job"] == "evaluate":
-            results.append(_with_params(_read_csv(folder / "metrics.csv"), result))
+            results.append(_with_params(_read_job_table(folder, "metrics.csv"), result))
         else:
-            rewards.append(_with_params(_read_csv(folder / "rewards.csv"), result))
+            rewards.append(_with_params(_read_job_table(folder, "rewards.csv"), result))
             summary = {"method": "ddpg", **result.get("summary", {})}
             results.append(_with_params(pd.DataFrame([summary]), result))
     if not results:

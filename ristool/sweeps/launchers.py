@@ -61,10 +61,10 @@ def load_launcher(name: str, overrides: list[str]) -> Any:
         raise RistoolError(f"launcher.{where}: {message}") from None
     except yaml.YAMLError as error:
         raise RistoolError(f"launcher override: not a YAML value ({' '.join(str(error).split())[:80]})") from None
-    for name in ("n_jobs", "timeout_min", "cpus_per_task", "mem_gb", "array_parallelism", "jobs_per_task"):
-        setting = getattr(config, name, None)
+    for key in ("n_jobs", "timeout_min", "cpus_per_task", "mem_gb", "array_parallelism", "jobs_per_task"):
+        setting = getattr(config, key, None)
         if setting is not None and setting < 1:
-            raise RistoolError(f"launcher.{name}: expected an integer >= 1, got {setting}")
+            raise RistoolError(f"launcher.{key}: expected an integer >= 1, got {setting}")
     if getattr(config, "gpus_per_node", 0) < 0:
         raise RistoolError(f"launcher.gpus_per_node: expected an integer >= 0, got {config.gpus_per_node}")
     return config
