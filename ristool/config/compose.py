@@ -160,6 +160,13 @@ def check_values(cfg: RootConfig) -> None:
     _require(s.bandwidth_hz > 0, "system.bandwidth_hz", "a positive bandwidth in Hz", s.bandwidth_hz)
     _require(s.frequency_hz > 0, "system.frequency_hz", "a positive frequency in Hz", s.frequency_hz)
     _require(s.hop >= 0, "hop", "an integer >= 0 (0 = no RIS)", s.hop)
+    for key, value in (
+        ("system.noise_figure_db", s.noise_figure_db),
+        ("system.bs_antenna_gain_dbi", s.bs_antenna_gain_dbi),
+        ("system.user_antenna_gain_dbi", s.user_antenna_gain_dbi),
+        ("system.ris_element_gain_dbi", s.ris_element_gain_dbi),
+    ):  # beyond +-100 dB a gain or loss is a typo, and 10^(x/10) overflows
+        _require(value is None or -100 <= value <= 100, key, "a value in dB within [-100, 100]", value)
     _require(s.antennas >= 1, "antennas", "an integer >= 1", s.antennas)
     _require(s.users >= 1, "users", "an integer >= 1", s.users)
     _require(s.elements >= 1, "elements", "an integer >= 1", s.elements)
