@@ -135,10 +135,37 @@ def test_default_run_folder_is_under_results(tmp_path, monkeypatch):
     assert "sum_rate_bps_hz" in result.output
 
 
-def test_summary_reports_zf_power_and_modulus(tmp_path):
+def _summary_value(output: str, label: str) -> float:
+    (line,) = [line for line in output.splitlines() if f" {label} " in line]
+    return float(line.strip("│ ").split("│")[-1])
+
+
+def test_zf_cancels_interference_at_full_power_and_the_summary_says_so(tmp_path):
+    assert invoke("generate", *SMALL, f"output_dir={tmp_path / 'g'}").exit_code == 0
+    result = invoke(
+        "evaluate", "method=zf", *SMALL, f"channels={tmp_path / 'g' / 'channels.npz'}", f"output_dir={tmp_path / 'z'}"
+    )
+    assert result.exit_code == 0, result.output
+    channels, solution = np.load(tmp_path / "g" / "channels.npz"), np.load(tmp_path / "z" / "solution.npz")
+    gains = np.abs(np.einsum("rkm,rmj->rkj", channels["W"], solution["F"])) ** 2  # |w_k f_j|^2, [R, K, K]
+    wanted = np.einsum("rkk->rk", gains)
+    leaked = gains.sum(-1) - wanted
+    # zero forcing: no user hears another's stream (water-filling may leave a weak user without power)
+    assert np.all(leaked <= 1e-6 * wanted.max(-1, keepdims=True)) and np.all(wanted.max(-1) > 0)
+    power = np.square(np.abs(solution["F"])).sum((1, 2)) / float(channels["pt_w"])
+    np.testing.assert_allclose(power, 1.0, rtol=1e-5)  # water-filling spends all of P_t
+    assert _summary_value(result.output, "max_power_over_pt") == pytest.approx(power.max(), rel=1e-3)
+
+
+def test_random_phases_are_unit_modulus_and_the_summary_says_so(tmp_path):
     result = invoke("evaluate", "method=random", *SMALL, f"output_dir={tmp_path / 'r'}")
-    assert result.exit_code == 0
-    assert "max_power_over_pt" in result.output and "max_modulus_error" in result.output
+    assert result.exit_code == 0, result.output
+    solution = np.load(tmp_path / "r" / "solution.npz")
+    thetas = [solution[k] for k in solution.files if k.startswith("theta")]
+    assert len(thetas) == 2  # the default chain's two RISs
+    error = max(float(np.abs(np.abs(theta) - 1).max()) for theta in thetas)
+    assert error < 1e-6
+    assert _summary_value(result.output, "max_modulus_error") <= 1e-6
 
 
 def test_help_lists_the_groups_and_options():
@@ -165,8 +192,8 @@ def test_help_lists_the_groups_and_options():
         (["evaluate", "colour=blue"], "colour: unknown config key"),
         (["evaluate", "users=9", "antennas=8", "system.scheduling=none"], "zero forcing needs K <= M"),
         (["evaluate", "hop=65"], "hop: expected at most"),
-        (["evaluate", "distance=0"], "distance: expected a positive"),
-        (["evaluate", "pt=-2"], "pt: expected a positive"),
+        (["evaluate", "distance=0"], "distance: expected a finite number > 0 (BS to users in m), got 0.0"),
+        (["evaluate", "pt=-2"], "pt: expected a finite number > 0 (transmit power in W), got -2.0"),
         (["evaluate", "system.bandwidth_hz=0"], "bandwidth_hz"),
         (["evaluate", "system.frequency_hz=0"], "frequency_hz"),
         (["evaluate", "channels=/no/such/file.npz"], "no such file"),

@@ -17,6 +17,7 @@ from hydra.errors import HydraException, MissingConfigException, OverrideParseEx
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from ristool.config.ranges import check_ranges
 from ristool.config.schema import GROUP_OPTION_SCHEMAS, RootConfig
 from ristool.errors import RistoolError
 
@@ -153,68 +154,15 @@ def _require(condition: bool, key: str, expected: str, value: Any) -> None:
 
 
 def check_values(cfg: RootConfig) -> None:
-    """Range checks the schemas cannot express. Raises `RistoolError` naming the key."""
+    """Every key's range (`ranges.RANGES`), then the checks that join several keys. Raises `RistoolError`
+    naming the key."""
+    check_ranges(cfg)
     s, sc = cfg.system, cfg.scenario
-    _require(s.pt_w > 0, "pt", "a positive transmit power in W", s.pt_w)
-    _require(sc.distance_m > 0, "distance", "a positive distance in m", sc.distance_m)
-    _require(s.bandwidth_hz > 0, "system.bandwidth_hz", "a positive bandwidth in Hz", s.bandwidth_hz)
-    _require(s.frequency_hz > 0, "system.frequency_hz", "a positive frequency in Hz", s.frequency_hz)
-    _require(s.hop >= 0, "hop", "an integer >= 0 (0 = no RIS)", s.hop)
-    for key, value in (
-        ("system.noise_figure_db", s.noise_figure_db),
-        ("system.bs_antenna_gain_dbi", s.bs_antenna_gain_dbi),
-        ("system.user_antenna_gain_dbi", s.user_antenna_gain_dbi),
-        ("system.ris_element_gain_dbi", s.ris_element_gain_dbi),
-    ):  # beyond +-100 dB a gain or loss is a typo, and 10^(x/10) overflows
-        _require(value is None or -100 <= value <= 100, key, "a value in dB within [-100, 100]", value)
-    _require(s.antennas >= 1, "antennas", "an integer >= 1", s.antennas)
-    _require(s.users >= 1, "users", "an integer >= 1", s.users)
-    _require(s.elements >= 1, "elements", "an integer >= 1", s.elements)
-    _require(
-        s.noise_temperature_k > 0,
-        "system.noise_temperature_k",
-        "a positive temperature in K",
-        s.noise_temperature_k,
-    )
-    _require(
-        s.bs_spacing_wavelengths > 0,
-        "system.bs_spacing_wavelengths",
-        "a positive spacing",
-        s.bs_spacing_wavelengths,
-    )
-    _require(
-        s.ris_spacing_wavelengths > 0,
-        "system.ris_spacing_wavelengths",
-        "a positive spacing",
-        s.ris_spacing_wavelengths,
-    )
-    atm = s.atmosphere
-    _require(
-        atm.temperature_k > 0,
-        "system.atmosphere.temperature_k",
-        "a positive temperature in K",
-        atm.temperature_k,
-    )
-    _require(atm.pressure_hpa > 0, "system.atmosphere.pressure_hpa", "a positive pressure in hPa", atm.pressure_hpa)
-    _require(
-        atm.water_vapour_g_m3 >= 0,
-        "system.atmosphere.water_vapour_g_m3",
-        "a density >= 0",
-        atm.water_vapour_g_m3,
-    )
     _require(
         s.hop <= sc.max_ris,
         "hop",
         f"at most the {sc.max_ris} RISs that scenario {sc.name} deploys (scenario.max_ris)",
         s.hop,
-    )
-    _require(sc.user_half_width_m >= 0, "scenario.user_half_width_m", "a width >= 0 in m", sc.user_half_width_m)
-    _require(sc.ris_offset_m > 0, "scenario.ris_offset_m", "a positive offset in m", sc.ris_offset_m)
-    _require(
-        sc.user_clutter_db_per_m >= 0,
-        "scenario.user_clutter_db_per_m",
-        "a loss >= 0",
-        sc.user_clutter_db_per_m,
     )
     if sc.user_hops is not None:
         _require(
@@ -229,19 +177,8 @@ def check_values(cfg: RootConfig) -> None:
             f"hop counts in 0..{s.hop}",
             sc.user_hops,
         )
-    _require(cfg.csi_error >= 0, "csi_error", "a relative error variance >= 0", cfg.csi_error)
-    bits = cfg.ris.phase_bits
-    _require(bits is None or 1 <= bits <= 16, "ris.phase_bits", "null (continuous) or 1..16 bits", bits)
-    _require(
-        cfg.ris.local_search_sweeps >= 1, "ris.local_search_sweeps", "an integer >= 1", cfg.ris.local_search_sweeps
-    )
-    p = cfg.profile
-    _require(p.episodes >= 1, "profile.episodes", "an integer >= 1", p.episodes)
-    _require(p.steps_per_episode >= 1, "profile.steps_per_episode", "an integer >= 1", p.steps_per_episode)
-    _require(p.checkpoint_every >= 1, "profile.checkpoint_every", "an integer >= 1", p.checkpoint_every)
     method = cfg.method
     if getattr(method, "name", None) == "ddpg":
-        _require(method.batch_size >= 1, "method.batch_size", "an integer >= 1", method.batch_size)
         _require(
             method.buffer_size >= method.batch_size,
             "method.buffer_size",
@@ -251,10 +188,6 @@ def check_values(cfg: RootConfig) -> None:
         _require(
             len(method.hidden) == 2 and min(method.hidden) >= 1, "method.hidden", "two positive widths", method.hidden
         )
-        _require(0 <= method.gamma < 1, "method.gamma", "a discount in [0, 1)", method.gamma)
-        _require(0 < method.tau <= 1, "method.tau", "a soft-update rate in (0, 1]", method.tau)
-        _require(method.target_every >= 1, "method.target_every", "an integer >= 1", method.target_every)
-        _require(method.noise_std >= 0, "method.noise_std", "a standard deviation >= 0", method.noise_std)
         classical = [name for name in GROUP_OPTION_SCHEMAS["method"] if name != "ddpg"]
         _require(
             method.reference is None or method.reference in classical,
@@ -262,12 +195,6 @@ def check_values(cfg: RootConfig) -> None:
             f"null or one of {', '.join(classical)}",
             method.reference,
         )
-    _require(cfg.profile.realizations >= 1, "profile.realizations", "an integer >= 1", cfg.profile.realizations)
-    channel = cfg.channel
-    if getattr(channel, "name", None) == "multiray":
-        _require(channel.rays >= 0, "channel.rays", "an integer >= 0", channel.rays)
-    if cfg.output_dir is not None:
-        _require(cfg.output_dir.strip() != "", "output_dir", "a folder path or null", cfg.output_dir)
 
 
 def to_yaml(cfg: RootConfig) -> str:

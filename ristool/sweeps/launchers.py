@@ -20,6 +20,7 @@ from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from ristool.config.compose import config_dir
+from ristool.config.ranges import check_ranges
 from ristool.config.schema import LAUNCHER_SCHEMAS
 from ristool.errors import RistoolError
 
@@ -61,12 +62,7 @@ def load_launcher(name: str, overrides: list[str]) -> Any:
         raise RistoolError(f"launcher.{where}: {message}") from None
     except yaml.YAMLError as error:
         raise RistoolError(f"launcher override: not a YAML value ({' '.join(str(error).split())[:80]})") from None
-    for key in ("n_jobs", "timeout_min", "cpus_per_task", "mem_gb", "array_parallelism", "jobs_per_task"):
-        setting = getattr(config, key, None)
-        if setting is not None and setting < 1:
-            raise RistoolError(f"launcher.{key}: expected an integer >= 1, got {setting}")
-    if getattr(config, "gpus_per_node", 0) < 0:
-        raise RistoolError(f"launcher.gpus_per_node: expected an integer >= 0, got {config.gpus_per_node}")
+    check_ranges(config, "launcher.")
     return config
 
 
