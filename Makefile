@@ -8,7 +8,7 @@ TORCH_VERSION := 2.13.0
 PROFILE ?= quick
 
 .DEFAULT_GOAL := help
-.PHONY: help install test test-all lint bench reproduce clean
+.PHONY: help install test test-all fuzz lint bench reproduce clean
 
 help: ## list the targets
 	@grep -hE '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-10s %s\n", $$1, $$2}'
@@ -22,11 +22,15 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP) ## create .venv (torch $(TORCH_VERSION) first, then ristool editable with the dev extra)
 
-test: $(STAMP) ## run the default test suite (slow tests left out)
-	$(BIN)/python -m pytest -q
+test: $(STAMP) ## run the default test suite (slow tests left out; deterministic), with the ten slowest tests
+	$(BIN)/python -m pytest -q --durations=10
 
 test-all: $(STAMP) ## run every test, the slow ones included
 	$(BIN)/python -m pytest -q -m ''
+
+FUZZ_EXAMPLES ?= 1000
+fuzz: $(STAMP) ## the property-based tests with fresh random examples, FUZZ_EXAMPLES (1000) each
+	HYPOTHESIS_PROFILE=fuzz FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(BIN)/python -m pytest -q -m fuzz
 
 lint: $(STAMP) ## ruff and mypy
 	$(BIN)/ruff check ristool tests

@@ -1,13 +1,40 @@
-"""Shared fixtures: configs composed through the real conf/, small systems, and channel tensors."""
+"""Shared fixtures: configs composed through the real conf/, small systems, and channel tensors.
+
+Hypothesis runs under one of two profiles. `ci` (the default) derives every example from the test itself
+(derandomize) and reads no example database, so the suite's verdict is the same on every run and every clone.
+`fuzz` (`make fuzz`, HYPOTHESIS_PROFILE=fuzz) draws fresh random examples, many more of them, for a developer
+to run at will; a failure it finds becomes an explicit @example of its test.
+"""
 
 from __future__ import annotations
+
+import os
 
 import numpy as np
 import pytest
 import torch
+from hypothesis import HealthCheck, settings
 
 from ristool.config.compose import load_config
 from ristool.system_model import Channels
+
+settings.register_profile(
+    "ci",
+    derandomize=True,
+    database=None,
+    max_examples=40,
+    deadline=None,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
+settings.register_profile(
+    "fuzz",
+    derandomize=False,
+    database=None,
+    max_examples=int(os.environ.get("FUZZ_EXAMPLES", "1000")),
+    deadline=None,
+    suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
+)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
 
 
 @pytest.fixture

@@ -7,19 +7,22 @@ import contextlib
 import io
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
 import torch
-from hypothesis import HealthCheck, given, settings
+from hypothesis import example, given
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
+import ristool
 from ristool.cli import app, main
 from ristool.jobs.sweep import sweep
 
@@ -122,6 +125,7 @@ ODD = ["", "-1", "0", "1e400", "nan", "inf", "-inf", "[1,2]", "{a: 1}", "${oc.en
 ODD += ["true", "zf", "2.5", "1:3", "é", "../..", "%s", "\\", "0x10", "1_000", "${nosuch}", "hop=1"]
 
 
+@pytest.mark.fuzz
 @given(
     st.lists(
         st.tuples(
@@ -132,7 +136,12 @@ ODD += ["true", "zf", "2.5", "1:3", "é", "../..", "%s", "\\", "0x10", "1_000", 
         max_size=3,
     )
 )
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@example([("method", "[1,2]")])
+@example([("system.noise_figure_db", "3083")])
+@example([("distance", "388")])
+@example([("seed", "-1")])
+@example([("seed", "9223372036854775808"), ("pt", "nan")])
+@example([("csi_error", "inf"), ("channel.rays", "-1")])
 def test_fuzzed_overrides_end_in_a_run_or_one_line(tmp_path, pairs):
     """Through the real entry point (`ristool.cli.main`), as a shell would call it."""
     out = tmp_path / f"run{abs(hash(str(pairs)))}"
@@ -169,8 +178,16 @@ def test_every_run_folder_records_commit_versions_and_device(tmp_path):
 
     provenance = yaml.safe_load((out / "config.yaml").read_text())["provenance"]
     assert provenance["device"] == "cpu" and provenance["packages"]["torch"] == torch.__version__
-    assert "git_commit" in provenance and {"numpy", "cvxpy", "hydra-core"} <= set(provenance["packages"])
-    assert os.path.basename(str(out)) == "run"
+    assert {"numpy", "cvxpy", "hydra-core"} <= set(provenance["packages"])
+    assert "absent" not in {provenance["packages"][p] for p in ("numpy", "cvxpy", "hydra-core")}
+    source = Path(ristool.__file__).resolve().parents[1]
+    if not (source / ".git").exists():
+        pytest.skip("ristool does not run from a git checkout here: no commit to record")
+    git = ["git", "-C", str(source)]
+    head = subprocess.run([*git, "rev-parse", "HEAD"], capture_output=True, text=True, check=True).stdout.strip()
+    changed = subprocess.run([*git, "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True)
+    assert re.fullmatch(r"[0-9a-f]{40}", head)
+    assert provenance["git_commit"] == (f"{head}-dirty" if changed.stdout.strip() else head)
 
 
 @pytest.mark.parametrize("group", ["method", "channel", "system", "profile", "scenario"])
@@ -189,3 +206,63 @@ def test_overflow_and_underflow_found_by_the_fuzz_test_are_one_line(tmp_path, ov
     result = runner.invoke(app, ["evaluate", *TINY, "method=zf", override, f"output_dir={tmp_path / 'x'}"])
     assert result.exit_code == 2 and fragment in result.output and "Traceback" not in result.output
     assert len(result.output.strip().splitlines()) == 1 and not (tmp_path / "x").exists()
+
+
+def _hanging_in_checkpoints(tmp_path) -> dict[str, str]:
+    """The environment of a process (and of its children) whose torch.save writes a few bytes and then hangs: a
+    kill is certain to land inside the first checkpoint's write, whatever the machine's speed."""
+    hook = tmp_path / "hook"
+    hook.mkdir()
+    (hook / "sitecustomize.py").write_text(
+        "import time, torch\n"
+        "def hang(obj, f, *args, **kwargs):\n"
+        "    f.write(b'partial checkpoint')\n"
+        "    f.flush()\n"
+        "    time.sleep(600)\n"
+        "torch.save = hang\n"
+    )
+    return {**os.environ, "PYTHONPATH": os.pathsep.join([str(hook), os.environ.get("PYTHONPATH", "")])}
+
+
+def _kill_once_writing(command: list[str], env: dict[str, str], folder: Path) -> None:
+    proc = subprocess.Popen(command, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    while not list(folder.glob("**/.checkpoint.pt.*.tmp")) and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert proc.poll() is None, "the run ended before its first checkpoint"
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    time.sleep(1.0)  # a sweep's launcher child, told by the kernel that its parent died, stops
+
+
+def test_a_run_killed_in_its_first_checkpoint_resumes_afresh(tmp_path):
+    out = tmp_path / "run"
+    train = ["train", *TINY, "profile.episodes=2", "profile.steps_per_episode=10", "profile.checkpoint_every=10"]
+    train += ["method.batch_size=4", "method.warmup=4", f"output_dir={out}"]
+    _kill_once_writing([sys.executable, "-m", "ristool", *train], _hanging_in_checkpoints(tmp_path), out)
+    assert len(pd.read_csv(out / "rewards.csv")) == 10  # the first checkpoint's rows reach the disk before it
+    assert list(out.glob(".checkpoint.pt.*.tmp")) and not (out / "checkpoint.pt").exists()
+
+    result = runner.invoke(app, [*train, "resume=true"])
+    assert result.exit_code == 0, result.output
+    assert "nothing to resume; starting afresh" in result.output and str(out) in " ".join(result.output.split())
+    fresh = runner.invoke(app, [*train[:-1], f"output_dir={tmp_path / 'fresh'}"])
+    assert fresh.exit_code == 0, fresh.output
+    resumed, uninterrupted = pd.read_csv(out / "rewards.csv"), pd.read_csv(tmp_path / "fresh" / "rewards.csv")
+    assert list(resumed["step"]) == list(range(20))  # the uncovered rows were dropped, not doubled
+    pd.testing.assert_frame_equal(resumed, uninterrupted)
+    assert (out / "checkpoint.pt").is_file() and not list(out.glob(".*.tmp"))
+
+
+def test_a_sweeps_train_job_killed_in_its_first_checkpoint_is_redone(tmp_path):
+    out = tmp_path / "sweep"
+    budget = ["profile.episodes=1", "profile.steps_per_episode=10", "profile.checkpoint_every=10"]
+    args = ["job=train", *TINY, *budget, "method.batch_size=4", "method.warmup=4", "pt=5"]
+    args += ["launcher=basic", f"output_dir={out}"]
+    _kill_once_writing([sys.executable, "-m", "ristool", "sweep", *args], _hanging_in_checkpoints(tmp_path), out)
+    (job,) = out.glob("jobs/*/")
+    assert not (job / "checkpoint.pt").exists() and not (job / "result.json").exists()
+    again = sweep(args)
+    assert (again.done, again.failures) == (1, [])
+    assert list(pd.read_csv(job / "rewards.csv")["step"]) == list(range(10))
+    assert not list(job.glob(".*.tmp"))

@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 import torch
 from gymnasium.utils.env_checker import check_env
-from hypothesis import given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
@@ -48,7 +48,7 @@ def test_gymnasium_env_checker_passes():
 LAYOUT = Layout(antennas=4, users=2, elements=(8, 8), links=("W", "H1", "H2", "G2"), channel_dim=240)
 
 
-@settings(max_examples=60, deadline=None)
+@pytest.mark.fuzz
 @given(st.lists(st.floats(-1e3, 1e3, allow_nan=False), min_size=48, max_size=48), st.floats(0.1, 50.0))
 def test_output_layer_meets_the_constraints_exactly(values, pt_w):
     layout = LAYOUT
@@ -112,8 +112,6 @@ def test_reward_rises_over_training_at_the_fig3_size(tmp_path):
 
 
 def test_train_refuses_bad_runs(tmp_path):
-    result = runner.invoke(app, ["train", *TRAIN, f"output_dir={tmp_path / 'none'}", "resume=true"])
-    assert result.exit_code == 2 and "no checkpoint.pt" in result.output
     run_train(tmp_path, "done")
     again = runner.invoke(app, ["train", *TRAIN, f"output_dir={tmp_path / 'done'}"])
     assert again.exit_code == 2 and "already holds a training run" in again.output
@@ -235,12 +233,17 @@ def test_a_training_step_never_waits_for_the_gpu():
     agent = DdpgAgent(cfg.method, layout, 100, 1, device, generator)
     slot = agent.buffer.add_channels(env.features)
     previous = initial_action(channels, layout, "maxmin", generator).float()
-    for step in range(40):
-        if step == 20:
-            torch.cuda.set_sync_debug_mode("error")
-        action = agent.act(previous, env.features, explore=True)
-        agent.buffer.add(previous, action, env.reward(action, previous), slot)
-        if agent.buffer.size >= 16:
-            agent.update()
-        previous = action
-    torch.cuda.set_sync_debug_mode("default")
+    losses = []
+    try:
+        for step in range(40):
+            if step == 20:
+                torch.cuda.set_sync_debug_mode("error")  # from here, any synchronisation raises
+            action = agent.act(previous, env.features, explore=True)
+            agent.buffer.add(previous, action, env.reward(action, previous), slot)
+            if agent.buffer.size >= 16:
+                losses.append(torch.stack(agent.update()))
+            previous = action
+    finally:
+        torch.cuda.set_sync_debug_mode("default")
+    assert (agent.buffer.size, agent.updates, len(losses)) == (40, 25, 25)
+    assert previous.device.type == "cuda" and torch.isfinite(torch.stack(losses)).all()

@@ -8,7 +8,7 @@ from decimal import Decimal
 import numpy as np
 import pandas as pd
 import pytest
-from hypothesis import given, settings
+from hypothesis import given
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
@@ -23,6 +23,7 @@ runner = CliRunner()
 TINY = ["antennas=4", "users=2", "elements=8", "hop=1", "profile.realizations=3"]
 
 
+@pytest.mark.fuzz
 @given(st.integers(-50, 50), st.integers(0, 60), st.integers(1, 7))
 def test_integer_ranges_are_inclusive_with_the_given_step(start, length, step):
     stop = start + length
@@ -32,8 +33,8 @@ def test_integer_ranges_are_inclusive_with_the_given_step(start, length, step):
         assert [int(v) for v in expand_range("seed", f"{start}:{stop}")] == values
 
 
+@pytest.mark.fuzz
 @given(st.decimals("-10", "10", places=2), st.decimals("0", "5", places=2), st.decimals("0.05", "2", places=2))
-@settings(max_examples=50)
 def test_decimal_ranges_land_on_exact_values(start, length, step):
     values = expand_range("distance", f"{start}:{start + length}:{step}")
     assert Decimal(values[0]) == start
@@ -177,13 +178,48 @@ def test_a_train_sweep_aggregates_every_step_with_the_reference(tmp_path):
 
 
 @pytest.mark.parametrize("profile", ["quick", "paper"])
-def test_the_reproduction_configs_compose(profile):
-    for overrides in (
-        ["method=zf", "distance=20"],
-        ["method=manifold", "hop=1"],
-        ["method=ao", "hop=1", "profile.realizations=3", "method.max_iterations=1"],
-        ["method=ddpg", "hop=2", "profile.realizations=4", "method.steps_per_episode=100"],
-        ["method=ddpg", "system=fig3", "pt=30", "seed=2"],
+def test_the_reproduction_configs_compose_to_the_values_they_name(profile):
+    """Each override of `make reproduce`'s stages reaches the key it names, under both profiles."""
+    realizations = {"quick": 32, "paper": 500}[profile]
+
+    def values(cfg):
+        method = cfg.method
+        return {
+            "system": cfg.system.name,
+            "method": method.name,
+            "hop": cfg.system.hop,
+            "distance_m": cfg.scenario.distance_m,
+            "pt_w": cfg.system.pt_w,
+            "seed": cfg.seed,
+            "realizations": cfg.profile.realizations,
+            "iterations": getattr(method, "max_iterations", None),
+            "steps": getattr(method, "steps_per_episode", None),
+        }
+
+    base = {"system": "fig2", "hop": 2, "distance_m": 10.0, "pt_w": 10.0, "seed": 0, "realizations": realizations}
+    for overrides, expected in (
+        (["method=zf", "distance=20"], {"method": "zf", "distance_m": 20.0}),
+        (["method=manifold", "hop=1"], {"method": "manifold", "hop": 1, "iterations": 200}),
+        (
+            ["method=ao", "hop=1", "profile.realizations=3", "method.max_iterations=1"],
+            {"method": "ao", "hop": 1, "realizations": 3, "iterations": 1},
+        ),
+        (
+            ["method=ddpg", "hop=2", "profile.realizations=4", "method.steps_per_episode=100"],
+            {"method": "ddpg", "realizations": 4, "steps": 100},
+        ),
+        (
+            ["method=ddpg", "system=fig3", "pt=30", "seed=2"],
+            {
+                "method": "ddpg",
+                "system": "fig3",
+                "pt_w": 30.0,
+                "seed": 2,
+                "steps": {"quick": 500, "paper": 20000}[profile],
+            },
+        ),
     ):
         cfg = load_config([f"profile={profile}", *overrides])
         assert cfg.profile.name == profile
+        want = {"iterations": None, "steps": None, **base, **expected}
+        assert values(cfg) == want, overrides
