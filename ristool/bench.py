@@ -260,6 +260,18 @@ def bench_ddpg_memory(size: str, overrides: list[str]) -> Row:
     }
 
 
+def sum_rate_grid(quick: bool) -> list[tuple[int, int, int]]:
+    """(hop, N_i, K) of the sum-rate rows, M = 8: the hop count at N = 64, N = 16..512 at two hops (fig2's size
+    hop2_n128_k8 among them; BENCHMARKS.md's "linear in the cascade" rests on N = 128..512), and K = 4..32 at
+    hop2_n64 (fig3's size hop2_n64_k4 among them). Quick: two small sizes."""
+    if quick:
+        return [(1, 16, 4), (2, 64, 8)]
+    grid = {(hop, 64, 8) for hop in (1, 2, 3, 4)}
+    grid |= {(2, n, 8) for n in (16, 32, 64, 128, 256, 512)}
+    grid |= {(2, 64, k) for k in (4, 8, 16, 32)}
+    return sorted(grid)
+
+
 def run_benchmarks(device: torch.device, quick: bool) -> list[Row]:
     rows: list[Row] = [
         {
@@ -283,11 +295,7 @@ def run_benchmarks(device: torch.device, quick: bool) -> list[Row]:
             "unit": "GB/s",
         }
     )
-    grid = {
-        (h, 64, 8) for h in (1, 2, 3, 4)
-    }  # holds fig3's size (hop2_n64_k4) and fig2's (hop2_n128_k8) | {(2, n, 8) for n in (16, 32, 64, 128, 256, 512)}
-    grid |= {(2, 64, k) for k in (4, 8, 16, 32)}
-    for hop, n, k in sorted(grid if not quick else {(1, 16, 4), (2, 64, 8)}):
+    for hop, n, k in sum_rate_grid(quick):
         rows += bench_sum_rate_grid(hop, n, k, 8, device)
     repeats = 1 if quick else 2
     rows += bench_method("manifold", "fig3", fig3, device, repeats)

@@ -1,5 +1,6 @@
-"""The benchmark's pieces produce finite, positive figures in the interface's row format (timings are not
-asserted: speed is checked by `make bench`, not by tests)."""
+"""The benchmark's pieces produce finite, positive figures in the interface's row format, `make bench` holds the
+sizes BENCHMARKS.md's claims rest on, and the timer reports what it says (on a scripted clock: no timing is
+asserted, speed is checked by `make bench`, not by tests)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,8 @@ import math
 import pytest
 import torch
 
-from ristool.bench import bench_method, best_time
+from ristool import bench
+from ristool.bench import bench_method, best_time, sum_rate_grid
 from ristool.errors import RistoolError
 from ristool.system_model import resolve_device
 
@@ -24,7 +26,31 @@ def check_rows(rows):
 def test_method_rows():
     cpu = torch.device("cpu")
     check_rows(bench_method("manifold", "tiny", [*SMALL, "method.max_iterations=3"], cpu, repeats=1))
-    assert best_time(lambda: sum(range(1000)), repeats=2) > 0
+
+
+def test_best_time_is_the_fastest_repeat_after_a_warm_up(monkeypatch):
+    clock = [0.0]
+    durations = iter([9.0, 0.5, 0.2, 0.3])  # the warm-up call is the slowest and must not count
+    calls = []
+
+    def run():
+        calls.append(1)
+        clock[0] += next(durations)
+
+    monkeypatch.setattr(bench.time, "perf_counter", lambda: clock[0])
+    assert best_time(run, repeats=3) == pytest.approx(0.2)
+    assert len(calls) == 4
+
+
+def test_the_sum_rate_grid_holds_the_sizes_the_benchmark_claims_rest_on():
+    grid = sum_rate_grid(quick=False)
+    assert len(grid) == len(set(grid))
+    # linear in the cascade: N = 16 .. 512 at two hops, K = 8
+    assert {(2, n, 8) for n in (16, 32, 64, 128, 256, 512)} <= set(grid)
+    # hop 1 .. 4 at N = 64, and K = 4 .. 32 at hop2_n64 (fig3's size is hop2_n64_k4, fig2's hop2_n128_k8)
+    assert {(h, 64, 8) for h in (1, 2, 3, 4)} | {(2, 64, k) for k in (4, 8, 16, 32)} <= set(grid)
+    assert len(grid) == 12
+    assert sum_rate_grid(quick=True) == [(1, 16, 4), (2, 64, 8)]
 
 
 @pytest.mark.skipif(torch.cuda.is_available(), reason="this machine has a GPU")

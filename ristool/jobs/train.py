@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import math
 import os
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -123,8 +124,12 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
     device = resolve_device(cfg.device.value)
     run_dir = Path(cfg.output_dir) if cfg.output_dir else default_run_dir("train")
     checkpoint_path, rewards_path = run_dir / CHECKPOINT, run_dir / REWARDS
-    if cfg.resume and not checkpoint_path.is_file():
-        raise RistoolError(f"resume=true: no {CHECKPOINT} in {run_dir} (set output_dir to the run to resume)")
+    resume = cfg.resume and checkpoint_path.is_file()
+    if cfg.resume and not resume:  # killed before its first checkpoint, or never started: nothing to resume
+        tqdm.write(
+            f"resume=true: no finished {CHECKPOINT} in {run_dir}, so nothing to resume; starting afresh",
+            file=sys.stderr,
+        )
     if not cfg.resume and checkpoint_path.exists():
         raise RistoolError(f"output_dir {run_dir} already holds a training run; use resume=true or another output_dir")
 
@@ -138,7 +143,7 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
     episode, episode_step, rows_written, reward_sum, best = 0, 0, 0, 0.0, float("-inf")
     previous: torch.Tensor | None = None
     slot: torch.Tensor | None = None  # the current episode's row in the buffer's channel table
-    if cfg.resume:
+    if resume:
         state = load_checkpoint(checkpoint_path)
         check_compatible(state, layout, mcfg, checkpoint_path)
         agent.load_state_dict(state["agent"])
