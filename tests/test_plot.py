@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -107,3 +110,17 @@ def test_plot_without_usable_results_is_one_line_and_writes_nothing(tmp_path, co
 def test_plot_an_unknown_figure():
     result = runner.invoke(app, ["plot", "fig9"])
     assert result.exit_code == 2 and "fig9" in result.output
+
+
+def test_fig3_without_a_sweep_names_the_latest_training_run(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    for name, age in (("older", 100), ("newer", 10)):
+        run = tmp_path / "results" / "train" / name
+        run.mkdir(parents=True)
+        (run / "rewards.csv").write_text("episode,step\n")
+        os.utime(run / "rewards.csv", (1e9 - age, 1e9 - age))
+    result = runner.invoke(app, ["plot", "fig3", "--out", str(tmp_path / "figures")])
+    assert result.exit_code == 2 and len(result.output.strip().splitlines()) == 1
+    message = " ".join(result.output.split())
+    assert "run the figure's sweep first, or draw one training run with --results" in message
+    assert message.endswith(str(Path("results") / "train" / "newer"))

@@ -21,12 +21,18 @@ FIGURES = {
 }
 
 
-def load_table(folder: Path, stem: str) -> pd.DataFrame:
+def latest_train_run(root: Path = Path("results") / "train") -> Path | None:
+    """The newest `ristool train` run folder under `root` that holds rewards.csv, if any."""
+    runs = [p.parent for p in root.glob("*/rewards.csv")] if root.is_dir() else []
+    return max(runs, key=lambda p: p.stat().st_mtime, default=None)
+
+
+def load_table(folder: Path, stem: str, hint: str = "") -> pd.DataFrame:
     """`stem.parquet` in `folder`, else `stem.csv`."""
     for path in (folder / f"{stem}.parquet", folder / f"{stem}.csv"):
         if path.is_file():
             return read_table(path)
-    raise RistoolError(f"{folder}: no {stem}.parquet or {stem}.csv yet; run the figure's sweep first")
+    raise RistoolError(f"{folder}: no {stem}.parquet or {stem}.csv yet; run the figure's sweep first{hint}")
 
 
 def plot(figure: str, results_dir: str | None, figures_dir: str) -> list[Path]:
@@ -34,7 +40,9 @@ def plot(figure: str, results_dir: str | None, figures_dir: str) -> list[Path]:
         raise RistoolError(f"figure {figure!r}: expected one of {', '.join(FIGURES)}")
     stem, columns, render, numbers_name, job = FIGURES[figure]
     folder = Path(results_dir) if results_dir else Path("results") / figure
-    table = load_table(folder, stem)
+    latest = latest_train_run() if figure == "fig3" and not results_dir else None
+    hint = f", or draw one training run with --results {latest}" if latest else ""
+    table = load_table(folder, stem, hint)
     missing = [column for column in columns if column not in table.columns]
     if missing or table.empty:
         what = f"lacks the columns {', '.join(missing)}" if missing else "has no rows"
