@@ -8,7 +8,7 @@ TORCH_VERSION := 2.13.0
 PROFILE ?= quick
 
 .DEFAULT_GOAL := help
-.PHONY: help install test test-all fuzz lint bench reproduce clean
+.PHONY: help install test test-all fuzz lint bench reproduce sensitivity clean
 
 help: ## list the targets
 	@grep -hE '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-10s %s\n", $$1, $$2}'
@@ -65,6 +65,19 @@ reproduce: $(STAMP) ## both figures from nothing (PROFILE=quick|paper): sweeps i
 	$(SWEEP) job=train system=fig3 pt=5,20,30 seed=$(FIG3_SEEDS) output_dir=results/fig3; stage fig3_train; \
 	$(BIN)/ristool plot fig2; $(BIN)/ristool plot fig3; stage plots
 	@cat $(TIMES)
+
+# The sensitivity study (REPRODUCTION.md): the 1 Gbit/s reach of ZF, one hop and two hops as each knob the paper
+# leaves open varies, the others at the Fig. 2 defaults. complex128: at the far distances complex64 underflows.
+SENS := $(BIN)/ristool sweep profile=quick profile.realizations=4 precision=complex128 output_dir=results/sensitivity
+SENS_DISTANCES := distance=2:20:2,25:60:5,70:200:15
+SENS_KNOBS := scenario.user_clutter_db_per_m=0,1,2,3 scenario.last_ris=users,halfway,fixed \
+	system.ris_element_gain_dbi=10,17,24 system.noise_figure_db=5,10,15
+
+sensitivity: $(STAMP) ## the reach-versus-knobs sweeps into results/sensitivity, then ristool plot sensitivity
+	@set -e; for knob in $(SENS_KNOBS); do \
+		$(SENS) method=zf hop=0 $$knob $(SENS_DISTANCES); \
+		$(SENS) method=manifold hop=1,2 $$knob $(SENS_DISTANCES); \
+	done; $(BIN)/ristool plot sensitivity
 
 clean: ## remove .venv, caches and everything under results/ except its README
 	rm -rf $(VENV) .pytest_cache .ruff_cache .mypy_cache .hypothesis *.egg-info

@@ -142,7 +142,10 @@ def sweep(overrides: list[str] = OVERRIDES) -> None:
 
 @app.command()
 def plot(
-    figure: str = typer.Argument(..., help="fig2 (throughput versus distance) or fig3 (reward versus step)."),
+    figure: str = typer.Argument(
+        ...,
+        help="fig2 (throughput versus distance), fig3 (reward versus step) or sensitivity (reach versus the open knobs).",
+    ),
     results_dir: str = typer.Option(None, "--results", help="The sweep folder to read (default results/FIGURE)."),
     figures_dir: str = typer.Option("results/figures", "--out", help="Where FIGURE.png and FIGURE.pdf go."),
 ) -> None:

@@ -90,6 +90,22 @@ def test_chain_geometry():
     assert upa_shape(128) == (8, 16) and upa_shape(64) == (8, 8) and upa_shape(7) == (1, 7)
 
 
+@pytest.mark.parametrize(
+    ("where", "last_x_m"), [("users", 12.0), ("halfway", 0.5 + 11.5 / 2), ("fixed", 5.0), ("fixed", 30.0)]
+)
+def test_the_last_ris_stands_where_the_scenario_puts_it(small_overrides, where, last_x_m):
+    overrides = [
+        *small_overrides,
+        "hop=3",
+        "distance=12",
+        f"scenario.last_ris={where}",
+        f"scenario.last_ris_x_m={last_x_m}",
+    ]
+    ris_m = generate_channels(load_config(overrides)).extras["ris_positions_m"]
+    np.testing.assert_allclose(ris_m[:, 0], [0.5, (0.5 + last_x_m) / 2, last_x_m])
+    np.testing.assert_allclose(ris_m[:, 1], [-0.5, 1.5, -1.5])
+
+
 def test_direct_link_loses_clutter_and_blockage(small_overrides):
     clear = generate_channels(load_config(small_overrides + ["scenario.user_clutter_db_per_m=0"]))
     blocked = generate_channels(

@@ -200,10 +200,14 @@ def test_a_group_given_an_odd_value_is_one_line(tmp_path, group, value):
 
 @pytest.mark.parametrize(
     ("override", "fragment"),
-    [("system.noise_figure_db=3083", "system.noise_figure_db"), ("distance=388", "zero forcing")],
+    [
+        ("system.noise_figure_db=3083", "system.noise_figure_db"),
+        ("distance=388", "zero forcing"),
+        ("scenario.user_clutter_db_per_m=3 distance=160", "zero forcing"),  # solved into NaN, not an error
+    ],
 )
 def test_overflow_and_underflow_found_by_the_fuzz_test_are_one_line(tmp_path, override, fragment):
-    result = runner.invoke(app, ["evaluate", *TINY, "method=zf", override, f"output_dir={tmp_path / 'x'}"])
+    result = runner.invoke(app, ["evaluate", *TINY, "method=zf", *override.split(), f"output_dir={tmp_path / 'x'}"])
     assert result.exit_code == 2 and fragment in result.output and "Traceback" not in result.output
     assert len(result.output.strip().splitlines()) == 1 and not (tmp_path / "x").exists()
 

@@ -124,3 +124,43 @@ def test_fig3_without_a_sweep_names_the_latest_training_run(tmp_path, monkeypatc
     message = " ".join(result.output.split())
     assert "run the figure's sweep first, or draw one training run with --results" in message
     assert message.endswith(str(Path("results") / "train" / "newer"))
+
+
+def _exponential_rows(method, hop, reach_m, knob, value, distances):
+    """Throughput falling exponentially through 1 Gbit/s exactly at `reach_m` (log-linear interpolation is exact)."""
+    throughput = 1e9 * np.exp(-(distances - reach_m) / 3.0)
+    return pd.DataFrame(
+        {"method": method, "hop": hop, "distance_m": distances, "throughput_bps": throughput, knob: value}
+    )
+
+
+def test_sensitivity_finds_each_schemes_reach_and_the_papers_regime(tmp_path):
+    distances = np.arange(1.0, 41.0)
+    knob = "scenario.user_clutter_db_per_m"
+    reaches = {1: (22.8, 30.0, 30.0 * 1.14), 2: (10.0, 11.0, 15.0), 3: (8.0, 9.0, 40.5)}  # zf, one hop, two hops
+    parts = [
+        _exponential_rows(method, hop, reach, knob, value, distances)
+        for value, triple in reaches.items()
+        for (method, hop), reach in zip([("zf", 2), ("manifold", 1), ("manifold", 2)], triple, strict=True)
+    ]
+    parts.append(_exponential_rows("zf", 0, 12.0, "scenario.last_ris", "halfway", distances))
+    results = tmp_path / "sensitivity"
+    results.mkdir()
+    pd.concat(parts).to_csv(results / "results.csv", index=False)
+    out = tmp_path / "figures"
+    result = runner.invoke(app, ["plot", "sensitivity", "--results", str(results), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert (out / "sensitivity.png").stat().st_size > 10_000
+    numbers = pd.read_csv(out / "sensitivity_reach.csv")
+    clutter = numbers[numbers["knob"] == knob].set_index("value")
+    assert [float(v) for v in clutter.index] == [1.0, 2.0, 3.0]
+    np.testing.assert_allclose(clutter["zf_reach_m"], [22.8, 10.0, 8.0], rtol=1e-9)
+    np.testing.assert_allclose(
+        clutter["two_hop_over_zf"], [1.5, 1.5, 40 / 8], rtol=1e-9
+    )  # a censored reach is the grid's end
+    np.testing.assert_allclose(clutter["two_hop_over_one_hop"], [1.14, 15 / 11, 40 / 9], rtol=1e-9)
+    assert list(clutter["two_hop_censored"]) == [False, False, True]  # 40.5 m is beyond the 40 m grid
+    assert list(clutter["paper_regime"]) == [True, False, False]  # +50 % and +14 %; +36 % over one hop; censored
+    assert clutter["two_hop_best_share_1_20m"].iloc[1] == pytest.approx(1.0)
+    halfway = numbers[numbers["knob"] == "scenario.last_ris"]
+    assert len(halfway) == 1 and halfway["zf_reach_m"].iloc[0] == pytest.approx(12.0)

@@ -7,6 +7,8 @@ ris_offset_m: 1.5
 first_ris_x_m: 0.5
 first_ris_y_m: -0.5
 max_ris: 64
+last_ris: users       # users | halfway | fixed: where the last RIS of a chain of I >= 2 stands
+last_ris_x_m: 5.0     # last_ris=fixed: its distance along the corridor (m)
 user_clutter_db_per_m: 2.0
 direct_blockage_db: 0.0
 user_hops: null

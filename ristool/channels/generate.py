@@ -23,6 +23,7 @@ import numpy as np
 from ristool.channels.channel_set import ChannelSet
 from ristool.channels.geometry import (
     array_response,
+    last_ris_x_m,
     ris_positions_m,
     ula_offsets_m,
     upa_offsets_m,
@@ -152,7 +153,8 @@ def generate_channels(cfg: RootConfig, realizations: int | None = None, stream: 
     )
 
     users_m = user_positions_m(R, s.users, sc.distance_m, sc.user_half_width_m, rng)
-    ris_m = ris_positions_m(s.hop, sc.distance_m, sc.ris_offset_m, sc.first_ris_x_m, sc.first_ris_y_m)
+    last_x_m = last_ris_x_m(sc.last_ris.value, sc.distance_m, sc.first_ris_x_m, sc.last_ris_x_m)
+    ris_m = ris_positions_m(s.hop, last_x_m, sc.ris_offset_m, sc.first_ris_x_m, sc.first_ris_y_m)
     bs = Node(np.zeros((R, 1, 3)), ula_offsets_m(s.antennas, s.bs_spacing_wavelengths * lam), g_bs)
     users = Node(users_m, np.zeros((1, 3)), g_user)
     cell_offsets = upa_offsets_m(s.elements, s.ris_spacing_wavelengths * lam)

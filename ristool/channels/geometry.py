@@ -6,8 +6,9 @@ Coordinates in metres, z = 0 plane for the nodes:
     w = min(user_half_width_m, d / 2), p_k = (sqrt(d^2 - y_k^2), y_k, 0) (drawn per realization).
     RIS 1 stands beside the BS at (first_ris_x_m, first_ris_y_m), as the BS's external analog precoder.
     A chain of I >= 2 continues along the two walls of a corridor y = +-ris_offset_m: RIS i (i >= 2) at
-    x_i = x_1 + (i - 1) / (I - 1) (d - x_1), on the wall y = (-1)^i ris_offset_m, so that the last RIS stands
-    beside the users and each RIS sees the next across the corridor. Every RIS is a UPA in a vertical plane
+    x_i = x_1 + (i - 1) / (I - 1) (x_I - x_1), on the wall y = (-1)^i ris_offset_m, so that each RIS sees the
+    next across the corridor. The last RIS stands beside the users, x_I = d (default), half-way,
+    x_I = x_1 + (d - x_1) / 2, or at a fixed x_I (`scenario.last_ris`). Every RIS is a UPA in a vertical plane
     (x-z) facing the corridor.
 """
 
@@ -18,13 +19,18 @@ import math
 import numpy as np
 
 
+def last_ris_x_m(where: str, distance_m: float, first_ris_x_m: float, fixed_x_m: float) -> float:
+    """x_I of a chain of I >= 2: beside the users (`users`), `halfway` from RIS 1 to them, or `fixed`."""
+    return {"users": distance_m, "halfway": first_ris_x_m + (distance_m - first_ris_x_m) / 2, "fixed": fixed_x_m}[where]
+
+
 def ris_positions_m(
-    hop: int, distance_m: float, ris_offset_m: float, first_ris_x_m: float, first_ris_y_m: float
+    hop: int, last_x_m: float, ris_offset_m: float, first_ris_x_m: float, first_ris_y_m: float
 ) -> np.ndarray:
-    """Centres of the chain's RISs, [I, 3]."""
+    """Centres of the chain's RISs, [I, 3], from RIS 1 at (x_1, y_1) to the last at x = `last_x_m`."""
     if hop == 0:
         return np.zeros((0, 3))
-    x = np.linspace(first_ris_x_m, distance_m, hop) if hop > 1 else np.array([first_ris_x_m])
+    x = np.linspace(first_ris_x_m, last_x_m, hop) if hop > 1 else np.array([first_ris_x_m])
     index = np.arange(1, hop + 1)
     y = np.where(index % 2 == 1, -ris_offset_m, ris_offset_m)
     y[0] = first_ris_y_m

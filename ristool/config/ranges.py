@@ -119,6 +119,7 @@ RANGES: dict[type, dict[str, Interval]] = {
         "first_ris_x_m": ANY,
         "first_ris_y_m": ANY,
         "max_ris": COUNT,
+        "last_ris_x_m": positive("m"),
         "user_clutter_db_per_m": Interval(0, 100, what="dB/m"),
         "direct_blockage_db": DB_LOSS,
     },

@@ -70,6 +70,12 @@ class SystemConfig:
     atmosphere: AtmosphereConfig = field(default_factory=AtmosphereConfig)
 
 
+class LastRis(str, Enum):
+    users = "users"
+    halfway = "halfway"
+    fixed = "fixed"
+
+
 @dataclass
 class ScenarioConfig:
     """Geometry of BS, RIS chain and users (docs/model.md, "Geometry")."""
@@ -81,6 +87,8 @@ class ScenarioConfig:
     first_ris_x_m: float = 0.5  # RIS 1 stands beside the BS, here
     first_ris_y_m: float = -0.5
     max_ris: int = 64  # RISs deployed (the paper's N = 64): a chain cannot be longer
+    last_ris: LastRis = LastRis.users  # I >= 2: the last RIS beside the users (x = d), half-way, or at last_ris_x_m
+    last_ris_x_m: float = 5.0  # last_ris=fixed: the last RIS's distance along the corridor from the BS
     user_clutter_db_per_m: float = 2.0  # loss per metre of every link that ends at a user
     direct_blockage_db: float = 0.0  # extra loss on the BS -> user links
     user_hops: list[int] | None = None  # I_k per user (0 = direct only); None: every user at the chain's end

@@ -1,4 +1,4 @@
-"""`ristool plot fig2|fig3`: read a sweep's saved table, draw the figure, write PNG and PDF (and the figure's
+"""`ristool plot fig2|fig3|sensitivity`: read a sweep's saved table, draw the figure, write PNG and PDF (and the figure's
 numbers as a CSV beside them). Nothing is recomputed; a missing or malformed table is a one-line error and
 nothing is written.
 """
@@ -11,13 +11,20 @@ from typing import IO
 import pandas as pd
 
 from ristool.errors import RistoolError
-from ristool.figures import rewards, throughput
+from ristool.figures import rewards, sensitivity, throughput
 from ristool.io_atomic import atomic_write
 from ristool.sweeps.aggregate import read_table
 
 FIGURES = {
     "fig2": ("results", throughput.COLUMNS, throughput.render, "fig2_reach.csv", "job=evaluate (the default)"),
     "fig3": ("rewards", rewards.COLUMNS, rewards.render, "fig3_rewards.csv", "job=train"),
+    "sensitivity": (
+        "results",
+        sensitivity.COLUMNS,
+        sensitivity.render,
+        "sensitivity_reach.csv",
+        "the sweeps of make sensitivity",
+    ),
 }
 
 

@@ -32,16 +32,19 @@ def zf_directions(h: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     scale = _rms(h)
     hn = h / scale
     gram = hn @ hn.mH  # [R, K, K]
+    inseparable = RistoolError(
+        "zero forcing: the users' channels cannot be separated (rank-deficient or underflowed; at very long "
+        "distances or losses try precision=complex128)"
+    )
     try:
         V = torch.linalg.solve(gram, hn).mH  # [R, M, K] = hn^H (hn hn^H)^{-1}
     except torch.linalg.LinAlgError:
-        raise RistoolError(
-            "zero forcing: the users' channels cannot be separated (rank-deficient or underflowed; at very long "
-            "distances or losses try precision=complex128)"
-        ) from None
+        raise inseparable from None
     norms = torch.linalg.vector_norm(V, dim=-2)  # [R, K]
     U = V / norms.unsqueeze(-2)
     gains = (scale[..., 0] / norms).square()  # [R, K], real
+    if not bool((torch.isfinite(gains) & (gains > 0)).all()):  # an underflowed channel solves without error
+        raise inseparable
     return U, gains
 
 
