@@ -12,6 +12,7 @@ each user served in its own slot. With K <= M (or `scheduling=none`) there is on
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import torch
 
@@ -29,11 +30,4 @@ def user_slots(users: int, antennas: int, mode: str) -> list[torch.Tensor]:
 def users_of(channels: Channels, users: torch.Tensor) -> Channels:
     """The channels of the users `users` only: W [R, K_s, M], G_i [R, K_s, N_i]."""
     index = users.to(channels.W.device)
-    return Channels(
-        W=channels.W[:, index],
-        H=channels.H,
-        G=[None if g is None else g[:, index] for g in channels.G],
-        pt_w=channels.pt_w,
-        noise_w=channels.noise_w,
-        bandwidth_hz=channels.bandwidth_hz,
-    )
+    return replace(channels, W=channels.W[:, index], G=[None if g is None else g[:, index] for g in channels.G])

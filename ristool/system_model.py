@@ -18,8 +18,8 @@ sum rate C = sum_k log2(1 + rho_k) in bit/s/Hz, throughput B C in bit/s.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, replace
 
 import numpy as np
 import torch
@@ -75,8 +75,12 @@ class Channels:
         R, K, M = self.W.shape
         return int(R), int(K), int(M)
 
-    def subset(self, hop: int) -> Channels:
-        return Channels(self.W, self.H[:hop], self.G[:hop], self.pt_w, self.noise_w, self.bandwidth_hz)
+    def map(self, link: Callable[[torch.Tensor], torch.Tensor]) -> Channels:
+        """The same system with `link` applied to every link tensor, in the order W, H_1..H_I, the present G_i."""
+        W = link(self.W)
+        H = [link(h) for h in self.H]
+        G = [None if g is None else link(g) for g in self.G]
+        return replace(self, W=W, H=H, G=G)
 
 
 def effective_channel(

@@ -43,7 +43,3 @@ class ChannelSet:
     @property
     def elements(self) -> list[int]:
         return [int(h.shape[1]) for h in self.H]
-
-    def subset(self, hop: int) -> ChannelSet:
-        """The same realizations seen through the first `hop` RISs only (hop = 0: the direct channel)."""
-        return ChannelSet(self.W, self.H[:hop], self.G[:hop], self.pt_w, self.noise_w, self.bandwidth_hz, self.extras)

@@ -26,11 +26,4 @@ def estimated_channels(channels: Channels, variance: float, generator: torch.Gen
     """The channels as the method sees them; `channels` itself when `variance` is 0. Noise drawn on the CPU."""
     if variance == 0:
         return channels
-    return Channels(
-        W=_perturb(channels.W, variance, generator),
-        H=[_perturb(h, variance, generator) for h in channels.H],
-        G=[None if g is None else _perturb(g, variance, generator) for g in channels.G],
-        pt_w=channels.pt_w,
-        noise_w=channels.noise_w,
-        bandwidth_hz=channels.bandwidth_hz,
-    )
+    return channels.map(lambda link: _perturb(link, variance, generator))

@@ -120,17 +120,7 @@ def _best_precoder_candidate(h: torch.Tensor, F: torch.Tensor, pt_w: float, nois
 def _repeat(channels: Channels, times: int) -> Channels:
     """The channels stacked `times` times along the realization axis (restart s of realization r at s R + r)."""
 
-    def rep(x: torch.Tensor) -> torch.Tensor:
-        return x.repeat((times,) + (1,) * (x.ndim - 1))
-
-    return Channels(
-        rep(channels.W),
-        [rep(h) for h in channels.H],
-        [None if g is None else rep(g) for g in channels.G],
-        channels.pt_w,
-        channels.noise_w,
-        channels.bandwidth_hz,
-    )
+    return channels.map(lambda x: x.repeat((times,) + (1,) * (x.ndim - 1)))
 
 
 @register("manifold")

@@ -12,8 +12,6 @@ import warnings
 from dataclasses import dataclass
 from functools import lru_cache
 
-import numpy as np
-
 
 @dataclass(frozen=True)
 class Atmosphere:
@@ -72,8 +70,3 @@ def absorption_coefficient_per_m(frequency_hz: float, atmosphere: Atmosphere) ->
     """k(f) in 1/m such that the absorption gain of a link of length d is exp(-k d)."""
     gamma_db_km = sum(specific_attenuation_db_km(frequency_hz, atmosphere))
     return gamma_db_km * math.log(10.0) / 10.0 / 1000.0
-
-
-def absorption_gain(distance_m: np.ndarray | float, k_per_m: float) -> np.ndarray:
-    """Power gain exp(-k d) of molecular absorption over `distance_m`; same shape as `distance_m`."""
-    return np.exp(-k_per_m * np.asarray(distance_m, dtype=float))
