@@ -143,17 +143,20 @@ class ManifoldConfig:
 
 @dataclass
 class AoConfig:
-    """Wu & Zhang's alternating optimisation (single hop): SDR on the phases, Gaussian randomisation, precoder."""
+    """Wu & Zhang's alternating optimisation (single hop): SDR with Gaussian randomisation, then closed-form
+    element-wise phase updates alternating with the precoder (MRT for K = 1, WMMSE for K > 1); docs/model.md."""
 
     name: str = "ao"
     randomizations: int = 100  # Gaussian randomisation draws per SDR solve
-    max_iterations: int = 3  # K > 1: SDR phase steps alternating with WMMSE (each solves one SDR)
-    tolerance: float = 1e-4  # stop when an iteration raises the sum rate by less than this fraction
-    wmmse_steps: int = 30  # K > 1: WMMSE updates of F after each phase step
+    max_iterations: int = 1000  # K > 1: alternations (element-wise phase sweeps, then WMMSE steps)
+    tolerance: float = 1e-6  # stop when an alternation raises the sum rate by less than this fraction
+    phase_sweeps: int = 1  # K > 1: element-wise passes over the N phases per alternation
+    wmmse_steps: int = 1  # K > 1: WMMSE updates of F per alternation
+    wmmse_start_steps: int = 30  # K > 1: WMMSE updates of F (from RZF) at the SDR start
     refinements: int = 50  # K = 1: closed-form phase / MRT alternations after the SDR
     sdr_eps: float = 1e-4  # K = 1: SCS's eps_abs and eps_rel for the SDR whose value is the reported bound
-    surrogate_eps: float = 1e-3  # K > 1: the same for the surrogate SDR, which only proposes candidates
-    surrogate_max_iters: int = 200  # K > 1: cap on SCS iterations per surrogate SDR
+    gain_sdr_eps: float = 1e-3  # K > 1: the same for the total-gain SDR, which only proposes the start
+    gain_sdr_max_iters: int = 200  # K > 1: cap on SCS iterations for that SDR
 
 
 class Logger(str, Enum):

@@ -10,12 +10,26 @@ K = 1 (their single-user problem, exactly). With MRT f = sqrt(P_t) h^H / ||h||, 
     theta, then closed-form phases theta_n = exp(j(arg(c f) - arg((Q f)_n))) alternate with MRT until the rate
     stops rising.
 
-K > 1 (a sum-rate adaptation: their multi-user problem is power minimisation). With the WMMSE receivers u_k and
-weights w_k of the current F fixed, the weighted MSE is a convex quadratic in theta,
-    sum_k w_k (|u_k|^2 sum_j |a_kj + q_kj^T z|^2 - 2 Re(u_k (a_kk + q_kk^T z))),  a_kj = c_k f_j, q_kj = Q_k f_j
-    minimised over |z_n| = 1 by the same SDR and randomisation; the candidate (or the current theta) with the
-    highest sum rate for that F is kept, then F takes `wmmse_steps` WMMSE updates. Each half-step never lowers
-    the sum rate. `sdr_bound_bps_hz` is NaN for K > 1 (the relaxation bounds the surrogate, not the sum rate).
+K > 1 (a sum-rate adaptation: their multi-user problem is power minimisation), in two stages.
+
+1. Start: the SDR of the total channel gain sum_k ||h_k||^2 = z^H Psi z + 2 Re(b^H z) + sum_k ||c_k||^2 (the
+   single-user problem summed over users, `gain_quadratic`), with Gaussian randomisation; every candidate (and
+   the phases `method=random` draws) is scored by its true sum rate with a closed-form precoder (the better of
+   RZF and ZF water-filling), and the best is the start.
+2. Alternations (block coordinate descent on the weighted MSE of Shi et al.). With the WMMSE receivers u_k and
+   weights w_k of the current F fixed, the weighted MSE is a convex quadratic in theta,
+       sum_k w_k (|u_k|^2 sum_j |a_kj + q_kj^T z|^2 - 2 Re(u_k (a_kk + q_kk^T z))) + const
+         = z^H Psi z + 2 Re(beta^H z) + const,    a_kj = c_k f_j, q_kj = Q_k f_j  (`weighted_mse_quadratic`),
+   and each phase has the closed-form minimiser theta_n = -(s_n + beta_n) / |s_n + beta_n|,
+   s_n = sum_(m != n) Psi_nm theta_m (`elementwise_phases`, Wu & Zhang's element-wise update). Then F takes
+   `wmmse_steps` WMMSE updates. Each half-step never lowers the sum rate; the alternations stop after
+   `max_iterations` or when one raises the sum rate by less than `tolerance` (relative).
+
+Why not the SDR in every alternation (measured, docs/model.md): with F fixed the current phases already come
+within 0.1% of the weighted-MSE relaxation's value, while randomised candidates from the (non-tight, rank-one
+share about 0.6-0.7) relaxation are 1-2% worse; none of 100 raised the sum rate, so the phase step never moved.
+The climb needs many cheap alternations, which the element-wise update gives. `sdr_bound_bps_hz` is NaN for
+K > 1 (no relaxation bounds the sum rate).
 """
 
 from __future__ import annotations
@@ -47,8 +61,7 @@ def _single_user(
     c: np.ndarray, Q: np.ndarray, pt_w: float, noise_w: float, cfg: AoConfig, rng: np.random.Generator
 ) -> tuple[np.ndarray, np.ndarray, float, list[float]]:
     """K = 1: returns (theta [N], f [M], bound, history list)."""
-    Psi = Q.conj() @ Q.T
-    b = (Q @ c.conj()).conj()
+    Psi, b = gain_quadratic(c[None], Q[None])
     V, value = solve_sdr(_homogenise(Psi, b), cfg.sdr_eps)
     bound = math.log2(1 + pt_w * (value + float(np.vdot(c, c).real)) / noise_w)
     candidates = gaussian_randomization(V, cfg.randomizations, rng)
@@ -75,6 +88,15 @@ def _single_user(
     return theta, f[:, None], bound, history
 
 
+def gain_quadratic(c: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(Psi [N, N], b [N]) with sum_k ||c_k + z^T Q_k||^2 = z^H Psi z + 2 Re(b^H z) + sum_k ||c_k||^2,
+
+    c [K, M], Q [K, N, M]:  Psi = sum_k conj(Q_k) Q_k^T,  b = sum_k conj(Q_k c_k^H)."""
+    Psi = np.einsum("knm,klm->nl", Q.conj(), Q)
+    b = np.einsum("knm,km->n", Q, c.conj()).conj()
+    return Psi, b
+
+
 def _rates(
     c: torch.Tensor, D: torch.Tensor, U: torch.Tensor, thetas: torch.Tensor, F: torch.Tensor, noise_w: float
 ) -> torch.Tensor:
@@ -83,39 +105,104 @@ def _rates(
     return sum_rate(h, F[None].expand(thetas.shape[0], -1, -1), noise_w)
 
 
+def closed_form_precoders(h: torch.Tensor, pt_w: float, noise_w: float) -> torch.Tensor:
+    """F [S, M, K] for channels h [S, K, M]: the better (by sum rate) of RZF and, for K <= M, ZF water-filling."""
+    F = rzf_precoder(h, pt_w, noise_w)
+    K, M = h.shape[-2:]
+    if K > M:
+        return F
+    F_zf = zf_precoder(h, pt_w, noise_w)
+    better = (sum_rate(h, F_zf, noise_w) > sum_rate(h, F, noise_w))[:, None, None]
+    return torch.where(better, F_zf, F)
+
+
+def sdr_start(
+    c: torch.Tensor,
+    D: torch.Tensor,
+    U: torch.Tensor,
+    start: torch.Tensor,
+    pt_w: float,
+    noise_w: float,
+    cfg: AoConfig,
+    rng: np.random.Generator,
+) -> torch.Tensor:
+    """Stage 1, the starting phases theta [N]: Gaussian randomisation of the total-gain SDR, with `start` (the
+    phases `method=random` draws) as one more candidate, each scored by `closed_form_precoders`' sum rate."""
+    Q = (D[:, :, None] * U[None]).numpy()  # Q_k = diag(D_k) U: [K, N, M]
+    Psi, b = gain_quadratic(c.numpy(), Q)
+    V, _ = solve_sdr(_homogenise(Psi, b), cfg.gain_sdr_eps, cfg.gain_sdr_max_iters)
+    candidates = torch.cat([start[None], torch.as_tensor(gaussian_randomization(V, cfg.randomizations, rng))])
+    h = c[None] + (D[None] * candidates[:, None, :]) @ U[None]
+    rates = sum_rate(h, closed_form_precoders(h, pt_w, noise_w), noise_w)
+    return candidates[int(torch.argmax(rates))]
+
+
+def weighted_mse_quadratic(
+    c: torch.Tensor, D: torch.Tensor, U: torch.Tensor, h: torch.Tensor, F: torch.Tensor, noise_w: float
+) -> tuple[np.ndarray, np.ndarray]:
+    r"""(Psi [N, N], beta [N]): the weighted MSE at F [M, K] as z^H Psi z + 2 Re(beta^H z) + const in the phases.
+
+    With T_k = sum_j |h_k f_j|^2 + sigma^2, u_k = (h_k f_k)^* / T_k, w_k = 1 / (1 - |h_k f_k|^2 / T_k) taken at the
+    current h [K, M], alpha_k = w_k |u_k|^2, q_kj = D_k ⊙ (U f_j) [N], a_kj = c_k f_j:
+        Psi = sum_kj alpha_k conj(q_kj) q_kj^T,   beta = sum_kj alpha_k a_kj conj(q_kj) - sum_k w_k conj(u_k q_kk)."""
+    gains = h @ F
+    signal = torch.diagonal(gains)
+    total = gains.abs().square().sum(-1) + noise_w
+    u = signal.conj() / total
+    w = 1.0 / (1.0 - signal.abs().square() / total).clamp_min(1e-12)
+    alpha = w * u.abs().square()
+    q = D[:, None, :] * (U @ F).T[None, :, :]  # q[k, j, n] = D_kn (U f_j)_n
+    a = c @ F  # a[k, j] = c_k f_j
+    X = (alpha.sqrt()[:, None, None] * q).reshape(-1, q.shape[-1])  # rows sqrt(alpha_k) q_kj^T: [K K, N]
+    Psi = X.conj().T @ X
+    beta = torch.einsum("k,kj,kjn->n", alpha, a, q.conj()) - torch.einsum("k,k,kkn->n", w, u.conj(), q.conj())
+    return Psi.numpy(), beta.numpy()
+
+
+def elementwise_phases(Psi: np.ndarray, beta: np.ndarray, theta: np.ndarray, sweeps: int) -> np.ndarray:
+    """`sweeps` passes of theta_n <- -(s_n + beta_n) / |s_n + beta_n|, s_n = sum_(m != n) Psi_nm theta_m, n = 1..N:
+    each exactly minimises z^H Psi z + 2 Re(beta^H z) over theta_n with the others fixed (never raises it)."""
+    theta = theta.copy()
+    s = Psi @ theta - np.diag(Psi) * theta  # s_n for the current theta
+    for _ in range(sweeps):
+        for n in range(theta.shape[0]):
+            x = s[n] + beta[n]
+            if abs(x) == 0.0:
+                continue
+            new = -x / abs(x)
+            step = new - theta[n]
+            s += Psi[:, n] * step
+            s[n] -= Psi[n, n] * step  # s_n excludes theta_n itself
+            theta[n] = new
+    return theta
+
+
 def _multi_user(
     c: torch.Tensor,
     D: torch.Tensor,
     U: torch.Tensor,
-    theta: torch.Tensor,
+    start: torch.Tensor,
     pt_w: float,
     noise_w: float,
     cfg: AoConfig,
     rng: np.random.Generator,
 ) -> tuple[torch.Tensor, torch.Tensor, list[float]]:
-    """K > 1, on torch complex128 tensors of one realization: returns (theta [N], F [M, K], history)."""
+    """K > 1, on torch complex128 tensors of one realization: returns (theta [N], F [M, K], history), history[t]
+    the sum rate after t alternations (t = 0: the SDR start with `wmmse_start_steps` WMMSE updates from RZF)."""
+    theta = sdr_start(c, D, U, start, pt_w, noise_w, cfg, rng)
     h = c + (D * theta) @ U
-    F = wmmse(h[None], rzf_precoder(h[None], pt_w, noise_w), pt_w, noise_w, cfg.wmmse_steps)[0]
+    F = wmmse(h[None], rzf_precoder(h[None], pt_w, noise_w), pt_w, noise_w, cfg.wmmse_start_steps)[0]
     history = [float(sum_rate(h[None], F[None], noise_w))]
     for _ in range(cfg.max_iterations):
-        gains = h @ F
-        signal = torch.diagonal(gains)
-        total = gains.abs().square().sum(-1) + noise_w
-        u = signal.conj() / total
-        w = 1.0 / (1.0 - signal.abs().square() / total).clamp_min(1e-12)
-        alpha = w * u.abs().square()
-        q = D[:, None, :] * (U @ F).T[None, :, :]  # q[k, j, n] = D_kn (U f_j)_n
-        a = c @ F  # a[k, j] = c_k f_j
-        Psi = torch.einsum("k,kjn,kjm->nm", alpha, q.conj(), q)
-        beta = torch.einsum("k,kj,kjn->n", alpha, a.conj(), q) - torch.einsum("k,k,kkn->n", w, u, q)
-        P = -_homogenise(Psi.resolve_conj().numpy(), beta.conj().resolve_conj().numpy())
-        V, _ = solve_sdr(P, cfg.surrogate_eps, cfg.surrogate_max_iters)
-        candidates = torch.as_tensor(gaussian_randomization(V, cfg.randomizations, rng))
-        candidates = torch.cat([theta[None], candidates])  # keeping the current phases: never worse
-        theta = candidates[int(torch.argmax(_rates(c, D, U, candidates, F, noise_w)))]
-        h = c + (D * theta) @ U
-        F = wmmse(h[None], F[None], pt_w, noise_w, cfg.wmmse_steps)[0]
-        history.append(float(sum_rate(h[None], F[None], noise_w)))
+        Psi, beta = weighted_mse_quadratic(c, D, U, h, F, noise_w)
+        theta_new = torch.as_tensor(elementwise_phases(Psi, beta, theta.numpy(), cfg.phase_sweeps))
+        h_new = c + (D * theta_new) @ U
+        F_new = wmmse(h_new[None], F[None], pt_w, noise_w, cfg.wmmse_steps)[0]
+        rate = float(sum_rate(h_new[None], F_new[None], noise_w))
+        if rate < history[-1]:  # only by rounding: both half-steps are monotone
+            break
+        theta, h, F = theta_new, h_new, F_new
+        history.append(rate)
         if history[-1] - history[-2] < cfg.tolerance * abs(history[-2]):
             break
     K, M = h.shape

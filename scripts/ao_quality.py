@@ -1,0 +1,221 @@
+r"""AO's quality against an independent yardstick, and its time per realization: `scripts/ao_quality.py`.
+
+Cases (single hop, one realization each):
+  random_nN_kK   unit-variance CN channels H_1 [N, M], G_1 [K, N], direct link W [K, M] = 0.3 CN(0, 1)
+                 (0.3 of one cascaded element's scale), M = 8, P_t = 1 W, sigma^2 = 1 W;
+  fig3_kK        `system=fig3 hop=1` (THz path gains, N = 64) with `users=K`, draws at distance 10 m.
+
+Yardstick (independent of `method=ao`): the better, per realization, of
+  - `method=manifold` with `restarts` restarts (spectral, random, further random), and
+  - best-of-S-random-starts element-wise coordinate ascent written here: each sweep sets every theta_n in turn
+    to the best of L phases on a grid for the true sum rate sum_k log2(1 + rho_k) with F fixed; F then takes
+    WMMSE steps; at the end the better of WMMSE and ZF water-filling.
+
+Writes results/ao_quality/ao_quality.csv (one row per case and realization) and ao_quality.md (the means).
+
+    python scripts/ao_quality.py [--cases random_n32_k4,...] [--draws 6] [--out results/ao_quality]
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import torch
+
+from ristool.bench import channels_for
+from ristool.config.compose import load_config
+from ristool.methods import get_method
+from ristool.methods.precoding import waterfilling, zf_precoder
+from ristool.methods.wmmse import wmmse
+from ristool.system_model import Channels, effective_channel, sum_rate
+
+DIRECT_SCALE = 0.3
+
+
+def cn(rng: np.random.Generator, *shape: int) -> torch.Tensor:
+    return torch.as_tensor((rng.standard_normal(shape) + 1j * rng.standard_normal(shape)) / np.sqrt(2))
+
+
+def random_case(seed: int, R: int, K: int, M: int, N: int) -> Channels:
+    """Unit-variance CN H_1, G_1 and a 0.3-scaled direct link; P_t = sigma^2 = 1 W (complex128)."""
+    rng = np.random.default_rng(seed)
+    W = DIRECT_SCALE * cn(rng, R, K, M)
+    H, G = cn(rng, R, N, M), cn(rng, R, K, N)
+    return Channels(W, [H], [G], pt_w=1.0, noise_w=1.0, bandwidth_hz=1e9)
+
+
+def fig3_case(seed: int, R: int, K: int) -> Channels:
+    overrides = [
+        "system=fig3",
+        "hop=1",
+        f"users={K}",
+        "distance=10",
+        f"seed={seed}",
+        f"profile.realizations={R}",
+        "precision=complex128",
+    ]
+    return channels_for(overrides, torch.device("cpu"))
+
+
+def case_channels(name: str, draws: int) -> Channels:
+    parts = dict(p[0:1] and (p[0], p[1:]) for p in name.split("_")[1:])
+    K = int(parts["k"])
+    if name.startswith("random"):
+        return random_case(1000 + K, draws, K, 8, int(parts["n"]))
+    return fig3_case(3, draws, K)
+
+
+def rates_of(channels: Channels, solution) -> np.ndarray:
+    h = effective_channel(channels.W, channels.H, channels.G, solution.thetas)
+    return sum_rate(h, solution.F, channels.noise_w).numpy()
+
+
+def best_precoder(h: torch.Tensor, F: torch.Tensor, pt_w: float, noise_w: float) -> torch.Tensor:
+    if h.shape[-2] > h.shape[-1]:
+        return F
+    F_zf = zf_precoder(h, pt_w, noise_w)
+    better = (sum_rate(h, F_zf, noise_w) > sum_rate(h, F, noise_w))[:, None, None]
+    return torch.where(better, F_zf, F)
+
+
+def zf_rate(h: torch.Tensor, pt_w: float, noise_w: float) -> torch.Tensor:
+    """Sum rate [...] of ZF with water-filling on h [..., K, M] (K <= M): g_k = 1 / [(h h^H)^-1]_kk."""
+    shape = h.shape[:-2]
+    flat = h.reshape(-1, *h.shape[-2:])
+    scale = flat.abs().square().mean((-2, -1), keepdim=True).sqrt()
+    inverse = torch.linalg.inv((flat / scale) @ (flat / scale).mH)
+    gains = scale[..., 0].square() / torch.diagonal(inverse, dim1=-2, dim2=-1).real  # [B, K]
+    powers = waterfilling(gains, pt_w, noise_w)
+    return torch.log2(1 + powers * gains / noise_w).sum(-1).reshape(shape)
+
+
+def coordinate_ascent(channels: Channels, starts: int, sweeps: int, grid: int, seed: int) -> np.ndarray:
+    """Best sum rate [R] of element-wise coordinate ascent from `starts` random phase vectors each.
+
+    The objective is a function of theta alone, C(theta) = sum rate of ZF water-filling on h(theta): each sweep
+    sets every theta_n in turn to the best of `grid` phases; then F = the better of WMMSE (from ZF) and ZF."""
+    R, K, M = channels.shape
+    c, D, U = (x.to(torch.complex128).repeat_interleave(starts, 0) for x in (channels.W, channels.G[0], channels.H[0]))
+    N = U.shape[1]
+    g = torch.Generator().manual_seed(seed)
+    theta = torch.exp(2j * torch.pi * torch.rand(R * starts, N, generator=g, dtype=torch.float64))
+    phases = torch.exp(2j * torch.pi * torch.arange(grid, dtype=torch.float64) / grid)  # [L]
+    pt_w, noise_w = channels.pt_w, channels.noise_w
+    h = c + (D * theta[:, None, :]) @ U
+    previous = zf_rate(h, pt_w, noise_w)
+    for _ in range(sweeps):
+        for n in range(N):
+            # h_k(theta_n = p) = h_k + (p - theta_n) D_kn U_n:   [B, L, K, M]
+            trial = h[:, None] + (phases[None, :] - theta[:, n, None])[..., None, None] * (
+                D[:, None, :, n, None] * U[:, None, None, n, :]
+            )
+            best = zf_rate(trial, pt_w, noise_w).argmax(-1)
+            theta[:, n] = phases[best]
+            h = trial[torch.arange(h.shape[0]), best]
+        rate = zf_rate(h, pt_w, noise_w)
+        if bool(((rate - previous) < 1e-7 * previous.abs()).all()):
+            break
+        previous = rate
+    F_zf = zf_precoder(h, pt_w, noise_w)
+    F = best_precoder(h, wmmse(h, F_zf, pt_w, noise_w, 100), pt_w, noise_w)
+    return sum_rate(h, F, noise_w).reshape(R, starts).amax(-1).numpy()
+
+
+def solve(method: str, channels: Channels, overrides: list[str], seed: int = 0):
+    cfg = load_config([f"method={method}", *overrides]).method
+    return get_method(method)(cfg, channels, torch.Generator().manual_seed(seed))
+
+
+def yardstick(channels: Channels, restarts: int, starts: int) -> tuple[np.ndarray, np.ndarray]:
+    """(manifold with restarts, coordinate ascent) sum rates [R] each."""
+    manifold = rates_of(
+        channels, solve("manifold", channels, [f"method.restarts={restarts}", "method.max_iterations=400"], seed=12345)
+    )
+    ascent = coordinate_ascent(channels, starts, sweeps=30, grid=32, seed=54321)
+    return manifold, ascent
+
+
+def run_case(name: str, draws: int, ao_overrides: list[str], restarts: int, starts: int) -> pd.DataFrame:
+    channels = case_channels(name, draws)
+    manifold, ascent = yardstick(channels, restarts, starts)
+    best = np.maximum(manifold, ascent)
+    rows = []
+    for r in range(channels.shape[0]):
+        one = Channels(
+            channels.W[r : r + 1],
+            [channels.H[0][r : r + 1]],
+            [channels.G[0][r : r + 1]],
+            channels.pt_w,
+            channels.noise_w,
+            channels.bandwidth_hz,
+        )
+        start = time.perf_counter()
+        solution = solve("ao", one, ao_overrides, seed=r)
+        seconds = time.perf_counter() - start
+        ao = float(rates_of(one, solution)[0])
+        rows.append(
+            {
+                "case": name,
+                "realization": r,
+                "ao_bps_hz": ao,
+                "manifold_bps_hz": manifold[r],
+                "ascent_bps_hz": ascent[r],
+                "yardstick_bps_hz": best[r],
+                "ao_fraction": ao / best[r],
+                "manifold_fraction": manifold[r] / best[r],
+                "ao_s": seconds,
+                "ao_alternations": solution.history.shape[1] - 1,
+                "ao_overrides": " ".join(ao_overrides),
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def markdown(summary: pd.DataFrame) -> str:
+    """The summary as a markdown table (fractions to 3 places, seconds to 2)."""
+    header = "| case | draws | AO / yardstick (mean) | worst | manifold / yardstick | AO s per realization |"
+    lines = [header, "| --- | --- | --- | --- | --- | --- |"]
+    for case, row in summary.iterrows():
+        lines.append(
+            f"| {case} | {row.draws} | {row.ao_fraction:.3f} | {row.worst:.3f} | "
+            f"{row.manifold_fraction:.3f} | {row.ao_s:.2f} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--cases", default="random_n32_k4:6,random_n32_k8:4,random_n64_k4:4,random_n64_k8:4,fig3_k4:4")
+    parser.add_argument("--ao", default="", help="overrides of method=ao, space-separated")
+    parser.add_argument("--restarts", type=int, default=16)
+    parser.add_argument("--starts", type=int, default=16)
+    parser.add_argument("--out", default="results/ao_quality")
+    args = parser.parse_args(argv)
+    torch.set_num_threads(1)
+    tables = []
+    for item in args.cases.split(","):
+        name, draws = item.split(":")
+        table = run_case(name, int(draws), args.ao.split(), args.restarts, args.starts)
+        print(table.to_string(index=False), flush=True)
+        tables.append(table)
+    table = pd.concat(tables)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    table.to_csv(out / "ao_quality.csv", index=False)
+    summary = table.groupby("case", sort=False).agg(
+        draws=("realization", "size"),
+        ao_fraction=("ao_fraction", "mean"),
+        worst=("ao_fraction", "min"),
+        manifold_fraction=("manifold_fraction", "mean"),
+        ao_s=("ao_s", "mean"),
+    )
+    print(summary.to_string())
+    (out / "ao_quality.md").write_text(markdown(summary))
+
+
+if __name__ == "__main__":
+    main()
