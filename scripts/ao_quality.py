@@ -3,7 +3,7 @@ r"""AO's quality against an independent yardstick, and its time per realization:
 Cases (single hop, one realization each):
   random_nN_kK   unit-variance CN channels H_1 [N, M], G_1 [K, N], direct link W [K, M] = 0.3 CN(0, 1)
                  (0.3 of one cascaded element's scale), M = 8, P_t = 1 W, sigma^2 = 1 W;
-  fig3_kK        `system=fig3 hop=1` (THz path gains, N = 64) with `users=K`, draws at distance 10 m.
+  fig3_kK_dD     `system=fig3 hop=1` (THz path gains, N = 64, P_t = 5 W) with `users=K`, users at D m.
 
 Yardstick (independent of `method=ao`): the better, per realization, of
   - `method=manifold` with `restarts` restarts (spectral, random, further random), and
@@ -34,6 +34,16 @@ from ristool.methods.wmmse import wmmse
 from ristool.system_model import Channels, effective_channel, sum_rate
 
 DIRECT_SCALE = 0.3
+CASES = [
+    "random_n32_k4:6",
+    "random_n32_k8:4",
+    "random_n64_k4:4",
+    "random_n64_k8:4",
+    "fig3_k4_d10:4",
+    "fig3_k8_d10:4",
+    "fig3_k8_d2:4",
+    "random_n128_k8:2",
+]
 
 
 def cn(rng: np.random.Generator, *shape: int) -> torch.Tensor:
@@ -48,12 +58,12 @@ def random_case(seed: int, R: int, K: int, M: int, N: int) -> Channels:
     return Channels(W, [H], [G], pt_w=1.0, noise_w=1.0, bandwidth_hz=1e9)
 
 
-def fig3_case(seed: int, R: int, K: int) -> Channels:
+def fig3_case(seed: int, R: int, K: int, distance_m: float) -> Channels:
     overrides = [
         "system=fig3",
         "hop=1",
         f"users={K}",
-        "distance=10",
+        f"distance={distance_m}",
         f"seed={seed}",
         f"profile.realizations={R}",
         "precision=complex128",
@@ -62,11 +72,12 @@ def fig3_case(seed: int, R: int, K: int) -> Channels:
 
 
 def case_channels(name: str, draws: int) -> Channels:
-    parts = dict(p[0:1] and (p[0], p[1:]) for p in name.split("_")[1:])
+    """random_nN_kK, or fig3_kK_dD (D the BS-user distance in m)."""
+    parts = {p[0]: p[1:] for p in name.split("_")[1:]}
     K = int(parts["k"])
     if name.startswith("random"):
         return random_case(1000 + K, draws, K, 8, int(parts["n"]))
-    return fig3_case(3, draws, K)
+    return fig3_case(3, draws, K, float(parts["d"]))
 
 
 def rates_of(channels: Channels, solution) -> np.ndarray:
@@ -189,7 +200,7 @@ def markdown(summary: pd.DataFrame) -> str:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser()
-    parser.add_argument("--cases", default="random_n32_k4:6,random_n32_k8:4,random_n64_k4:4,random_n64_k8:4,fig3_k4:4")
+    parser.add_argument("--cases", default=",".join(CASES), help="NAME:DRAWS, comma-separated")
     parser.add_argument("--ao", default="", help="overrides of method=ao, space-separated")
     parser.add_argument("--restarts", type=int, default=16)
     parser.add_argument("--starts", type=int, default=16)

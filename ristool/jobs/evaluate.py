@@ -1,7 +1,9 @@
 """`ristool evaluate`: run one beamformer back end on channel realizations and record its sum rates.
 
 Writes `config.yaml`, `metrics.csv` (one row per realization) and `solution.npz` (F [R, M, K], theta_i [R, N_i])
-to the run folder, and returns the per-realization table and its summary. With more users than antennas and
+to the run folder, and returns the per-realization table and its summary. An iterative method's objective trace
+(sum rate in bit/s/Hz after each outer iteration, padded with its last value) is `history` [R, T] in
+`solution.npz` ([R, S, T] with S slots), and its iteration count the `iterations` column of `metrics.csv`. With more users than antennas and
 `system.scheduling=round_robin`, the users are served in slots (`ristool.scheduling`); theta_i is then
 [R, S, N_i] and `slot` [K] says which slot serves each user.
 """
@@ -121,7 +123,16 @@ def combine_slots(results: list[SlotResult], slots: list[torch.Tensor], users: i
     continuous = None
     if results[0].continuous is not None:
         continuous = torch.stack([r.continuous for r in results if r.continuous is not None]).mean(0)
-    return SlotResult(Solution(F=F, thetas=thetas, extras=extras), rho, continuous)
+    histories = [r.solution.history for r in results if r.solution.history is not None]
+    history = slot_histories(histories) if len(histories) == len(results) else None
+    return SlotResult(Solution(F=F, thetas=thetas, history=history, extras=extras), rho, continuous)
+
+
+def slot_histories(histories: list[torch.Tensor]) -> torch.Tensor:
+    """Each slot's objective trace [R, T_s] padded with its last value to the longest: [R, S, T]."""
+    length = max(h.shape[1] for h in histories)
+    padded = [torch.cat([h, h[:, -1:].expand(-1, length - h.shape[1])], 1) for h in histories]
+    return torch.stack(padded, 1)
 
 
 def solution_arrays(solution: Solution, method: str, rate: np.ndarray) -> dict[str, np.ndarray]:
@@ -129,6 +140,8 @@ def solution_arrays(solution: Solution, method: str, rate: np.ndarray) -> dict[s
     for i, theta in enumerate(solution.thetas, start=1):
         arrays[f"theta{i}"] = theta.cpu().numpy()
     arrays["sum_rate_bps_hz"] = rate
+    if solution.history is not None:
+        arrays["history"] = solution.history.double().cpu().numpy()
     return arrays
 
 

@@ -256,5 +256,7 @@ def solve_ao(cfg: AoConfig, channels: Channels, generator: torch.Generator) -> S
         extras={
             "sdr_bound_bps_hz": np.asarray(bounds),
             "iterations": np.asarray([len(h) - 1 for h in histories], dtype=float),
+            # the last alternation's gain: how far from convergence the run stopped
+            "last_gain_bps_hz": np.asarray([h[-1] - h[-2] if len(h) > 1 else 0.0 for h in histories]),
         },
     )
