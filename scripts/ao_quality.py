@@ -186,6 +186,34 @@ def run_case(name: str, draws: int, ao_overrides: list[str], restarts: int, star
     return pd.DataFrame(rows)
 
 
+def fig2_cost(distances_m: list[float], draws: int) -> pd.DataFrame:
+    """`make reproduce`'s Fig. 2 AO stage, per distance: s per realization of `method=ao` (`system=fig2 hop=1`,
+    N = 128, K = 8, the quick profile's channels) and its sum rate against `method=manifold`'s on the same draws."""
+    rows = []
+    for distance_m in distances_m:
+        channels = channels_for(
+            ["hop=1", f"distance={distance_m}", f"profile.realizations={draws}"], torch.device("cpu")
+        )
+        start = time.perf_counter()
+        solution = solve("ao", channels, [])
+        seconds = (time.perf_counter() - start) / draws
+        manifold = rates_of(channels, solve("manifold", channels, []))
+        ao = rates_of(channels, solution)
+        rows.append(
+            {
+                "distance_m": distance_m,
+                "draws": draws,
+                "ao_s_per_realization": seconds,
+                "alternations": float(solution.extras["iterations"].mean()),
+                "ao_bps_hz": ao.mean(),
+                "manifold_bps_hz": manifold.mean(),
+                "ao_over_manifold": float((ao / manifold).mean()),
+            }
+        )
+        print(rows[-1], flush=True)
+    return pd.DataFrame(rows)
+
+
 def markdown(summary: pd.DataFrame) -> str:
     """The summary as a markdown table (fractions to 3 places, seconds to 2)."""
     header = "| case | draws | AO / yardstick (mean) | worst | manifold / yardstick | AO s per realization |"
@@ -205,8 +233,17 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--restarts", type=int, default=16)
     parser.add_argument("--starts", type=int, default=16)
     parser.add_argument("--out", default="results/ao_quality")
+    parser.add_argument("--fig2", default="", help="distances (m), comma-separated: time the Fig. 2 AO stage instead")
+    parser.add_argument("--fig2-draws", type=int, default=2)
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    if args.fig2:
+        cost = fig2_cost([float(d) for d in args.fig2.split(",")], args.fig2_draws)
+        cost.to_csv(out / "ao_fig2_cost.csv", index=False)
+        print(cost.to_string(index=False))
+        return
     tables = []
     for item in args.cases.split(","):
         name, draws = item.split(":")
@@ -214,8 +251,6 @@ def main(argv: list[str] | None = None) -> None:
         print(table.to_string(index=False), flush=True)
         tables.append(table)
     table = pd.concat(tables)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     table.to_csv(out / "ao_quality.csv", index=False)
     summary = table.groupby("case", sort=False).agg(
         draws=("realization", "size"),
