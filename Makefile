@@ -68,16 +68,18 @@ reproduce: $(STAMP) ## both figures from nothing (PROFILE=quick|paper): sweeps i
 	@cat $(TIMES)
 
 # The sensitivity study (REPRODUCTION.md): the 1 Gbit/s reach of ZF, one hop and two hops as each knob the paper
-# leaves open varies, the others at the Fig. 2 defaults. complex128: at the far distances complex64 underflows.
+# leaves open varies, the others at the Fig. 2 defaults (KEY=a,b@KEY2=c: two keys of one sweep). complex128: at
+# the far distances complex64 underflows. Finished jobs are skipped, so a rerun only adds what is new.
 SENS := $(BIN)/ristool sweep profile=quick profile.realizations=4 precision=complex128 output_dir=results/sensitivity
 SENS_DISTANCES := distance=2:20:2,25:60:5,70:200:15
 SENS_KNOBS := scenario.user_clutter_db_per_m=0,1,2,3 scenario.last_ris=users,halfway,fixed \
+	scenario.last_ris=fixed@scenario.last_ris_x_m=8,10,12,14,16 \
 	system.ris_element_gain_dbi=10,17,24 system.noise_figure_db=5,10,15
 
 sensitivity: $(STAMP) ## the reach-versus-knobs sweeps into results/sensitivity, then ristool plot sensitivity
 	@set -e; for knob in $(SENS_KNOBS); do \
-		$(SENS) method=zf hop=0 $$knob $(SENS_DISTANCES); \
-		$(SENS) method=manifold hop=1,2 $$knob $(SENS_DISTANCES); \
+		$(SENS) method=zf hop=0 $${knob//@/ } $(SENS_DISTANCES); \
+		$(SENS) method=manifold hop=1,2 $${knob//@/ } $(SENS_DISTANCES); \
 	done; $(BIN)/ristool plot sensitivity
 
 clean: ## remove .venv, caches and everything under results/ except its README

@@ -144,6 +144,8 @@ def test_sensitivity_finds_each_schemes_reach_and_the_papers_regime(tmp_path):
         for (method, hop), reach in zip([("zf", 2), ("manifold", 1), ("manifold", 2)], triple, strict=True)
     ]
     parts.append(_exponential_rows("zf", 0, 12.0, "scenario.last_ris", "halfway", distances))
+    fixed = _exponential_rows("zf", 0, 13.0, "scenario.last_ris_x_m", 12.0, distances)
+    parts.append(fixed.assign(**{"scenario.last_ris": "fixed"}))  # a sweep that sets two keys
     results = tmp_path / "sensitivity"
     results.mkdir()
     pd.concat(parts).to_csv(results / "results.csv", index=False)
@@ -163,4 +165,6 @@ def test_sensitivity_finds_each_schemes_reach_and_the_papers_regime(tmp_path):
     assert list(clutter["paper_regime"]) == [True, False, False]  # +50 % and +14 %; +36 % over one hop; censored
     assert clutter["two_hop_best_share_1_20m"].iloc[1] == pytest.approx(1.0)
     halfway = numbers[numbers["knob"] == "scenario.last_ris"]
-    assert len(halfway) == 1 and halfway["zf_reach_m"].iloc[0] == pytest.approx(12.0)
+    assert len(halfway) == 1 and halfway["zf_reach_m"].iloc[0] == pytest.approx(12.0)  # the fixed rows went:
+    at_x = numbers[numbers["knob"] == "scenario.last_ris_x_m"]
+    assert len(at_x) == 1 and at_x["zf_reach_m"].iloc[0] == pytest.approx(13.0)  # to the more specific knob

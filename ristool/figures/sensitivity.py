@@ -2,9 +2,9 @@
 leaves open vary, one at a time around the Fig. 2 defaults.
 
 Input: the rows of the sensitivity sweeps (`make sensitivity`, one folder), columns method, hop, distance_m,
-throughput_bps and the swept knob's key. A row belongs to the knob whose column it fills. Per (knob, value) the
-reach of each scheme's mean curve is found as in Fig. 2 (`throughput.reach_m`), and the paper's two range claims
-become two ratios:
+throughput_bps and the swept knob's key. A row belongs to the knob whose column it fills (the more specific,
+`scenario.last_ris_x_m`, where it fills two). Per (knob, value) the reach of each scheme's mean curve is found as
+in Fig. 2 (`throughput.reach_m`), and the paper's two range claims become two ratios:
 
     two_hop_over_zf      = reach(2 hops) / reach(ZF)        the paper: about 1.5 (+50 %)
     two_hop_over_one_hop = reach(2 hops) / reach(1 hop)     the paper: about 1.14 (+14 %)
@@ -27,6 +27,7 @@ COLUMNS = ("method", "hop", "distance_m", "throughput_bps")
 KNOBS = {  # key -> (axis label, the Fig. 2 default's value as the sweep writes it)
     "scenario.user_clutter_db_per_m": ("clutter on the user links (dB/m)", 2.0),
     "scenario.last_ris": ("where the last RIS stands (fixed: 5 m from the BS)", "users"),
+    "scenario.last_ris_x_m": ("last RIS at this distance from the BS (m)", None),
     "system.ris_element_gain_dbi": ("RIS element gain (dBi)", 17.0),
     "system.noise_figure_db": ("noise figure (dB)", 10.0),
 }
@@ -59,8 +60,12 @@ def reach_by_knob(table: pd.DataFrame) -> pd.DataFrame:
     """Per (knob, value): each scheme's 1 Gbit/s reach (m) and whether it is censored (beyond the grid), the two
     ratios, whether both are near the paper's, the share of 1-20 m where two hops beat one, the draws per point."""
     rows = []
-    for knob in (k for k in KNOBS if k in table.columns):
-        part = table[table[knob].notna()]
+    present = [k for k in KNOBS if k in table.columns]
+    for i, knob in enumerate(present):
+        # a row belongs to the last knob (in KNOBS' order) whose column it fills: a sweep of
+        # scenario.last_ris_x_m also sets scenario.last_ris=fixed, and belongs to the former
+        later = present[i + 1 :]
+        part = table[table[knob].notna() & ~table[later].notna().any(axis=1)] if later else table[table[knob].notna()]
         for value in _ordered(knob, part[knob]):
             at = part[part[knob] == value]
             row: dict[str, object] = {"knob": knob, "value": value}
