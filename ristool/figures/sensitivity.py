@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
-from matplotlib.ticker import ScalarFormatter
+from matplotlib.ticker import LogLocator, NullFormatter, ScalarFormatter
 
 from ristool.figures.throughput import curves, reach_m
 
@@ -116,8 +116,9 @@ def render(table: pd.DataFrame) -> tuple[Figure, pd.DataFrame]:
         ax.set_xlabel(KNOBS[knob][0])
         ax.set_ylabel("1 Gbit/s reach (m)")
         ax.set_yscale("log")
+        ax.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
         ax.yaxis.set_major_formatter(ScalarFormatter())
-        ax.yaxis.set_minor_formatter(ScalarFormatter())
+        ax.yaxis.set_minor_formatter(NullFormatter())
         ax.grid(True, which="both", alpha=0.3)
         if i == 0:
             ax.legend(fontsize=8)
