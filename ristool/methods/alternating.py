@@ -43,7 +43,7 @@ from tqdm import tqdm
 from ristool.config.schema import AoConfig
 from ristool.errors import RistoolError
 from ristool.methods.base import Solution, register
-from ristool.methods.precoding import rzf_precoder, zf_precoder
+from ristool.methods.precoding import keep_better_precoder, rzf_precoder
 from ristool.methods.random_phase import random_phases
 from ristool.methods.sdr import gaussian_randomization, solve_sdr
 from ristool.methods.wmmse import wmmse
@@ -107,13 +107,7 @@ def _rates(
 
 def closed_form_precoders(h: torch.Tensor, pt_w: float, noise_w: float) -> torch.Tensor:
     """F [S, M, K] for channels h [S, K, M]: the better (by sum rate) of RZF and, for K <= M, ZF water-filling."""
-    F = rzf_precoder(h, pt_w, noise_w)
-    K, M = h.shape[-2:]
-    if K > M:
-        return F
-    F_zf = zf_precoder(h, pt_w, noise_w)
-    better = (sum_rate(h, F_zf, noise_w) > sum_rate(h, F, noise_w))[:, None, None]
-    return torch.where(better, F_zf, F)
+    return keep_better_precoder(h, rzf_precoder(h, pt_w, noise_w), pt_w, noise_w)
 
 
 def sdr_start(
@@ -205,12 +199,8 @@ def _multi_user(
         history.append(rate)
         if history[-1] - history[-2] < cfg.tolerance * abs(history[-2]):
             break
-    K, M = h.shape
-    if K <= M:
-        F_zf = zf_precoder(h[None], pt_w, noise_w)[0]
-        if float(sum_rate(h[None], F_zf[None], noise_w)) > history[-1]:
-            F = F_zf
-            history[-1] = float(sum_rate(h[None], F[None], noise_w))
+    F = keep_better_precoder(h[None], F[None], pt_w, noise_w)[0]
+    history[-1] = float(sum_rate(h[None], F[None], noise_w))
     return theta, F, history
 
 

@@ -30,7 +30,7 @@ import torch
 
 from ristool.config.schema import ManifoldConfig
 from ristool.methods.base import Solution, register
-from ristool.methods.precoding import rzf_precoder, zf_precoder
+from ristool.methods.precoding import keep_better_precoder, rzf_precoder
 from ristool.methods.random_phase import random_phases
 from ristool.methods.wmmse import wmmse
 from ristool.system_model import Channels, effective_channel, ris_linear_form, sum_rate
@@ -107,16 +107,6 @@ def spectral_phases(channels: Channels, thetas: list[torch.Tensor]) -> list[torc
     return thetas
 
 
-def _best_precoder_candidate(h: torch.Tensor, F: torch.Tensor, pt_w: float, noise_w: float) -> torch.Tensor:
-    """F or ZF water-filling on h, whichever gives the higher sum rate (per realization)."""
-    R, K, M = h.shape
-    if K > M:
-        return F
-    F_zf = zf_precoder(h, pt_w, noise_w)
-    better = (sum_rate(h, F_zf, noise_w) > sum_rate(h, F, noise_w))[:, None, None]
-    return torch.where(better, F_zf, F)
-
-
 def _repeat(channels: Channels, times: int) -> Channels:
     """The channels stacked `times` times along the realization axis (restart s of realization r at s R + r)."""
 
@@ -160,11 +150,11 @@ def solve_manifold(cfg: ManifoldConfig, channels: Channels, generator: torch.Gen
         if not bool(active.any()):
             break
 
-    F = _best_precoder_candidate(h, F, pt_w, noise_w)
+    F = keep_better_precoder(h, F, pt_w, noise_w)
     rate = sum_rate(h, F, noise_w)
     # the random start with ZF water-filling, so that manifold is never below method=random
     h0 = effective_channel(channels.W, channels.H, channels.G, start)
-    F0 = _best_precoder_candidate(h0, rzf_precoder(h0, pt_w, noise_w), pt_w, noise_w)
+    F0 = keep_better_precoder(h0, rzf_precoder(h0, pt_w, noise_w), pt_w, noise_w)
     rate0 = sum_rate(h0, F0, noise_w)
 
     rate_rs = rate.reshape(S, R)

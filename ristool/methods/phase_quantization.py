@@ -20,7 +20,7 @@ import math
 import torch
 
 from ristool.methods.base import Solution
-from ristool.methods.precoding import rzf_precoder, zf_precoder
+from ristool.methods.precoding import closed_form_precoder, keep_better_precoder
 from ristool.system_model import Channels, effective_channel, ris_linear_form, sum_rate
 
 
@@ -38,18 +38,10 @@ def plain_quantization_power_factor(bits: int) -> float:
     return (levels / math.pi * math.sin(math.pi / levels)) ** 2
 
 
-def _precoder(h: torch.Tensor, pt_w: float, noise_w: float) -> torch.Tensor:
-    """ZF water-filling (regularised ZF when K > M) on effective channels h [B, K, M]."""
-    K, M = h.shape[-2:]
-    return zf_precoder(h, pt_w, noise_w) if K <= M else rzf_precoder(h, pt_w, noise_w)
-
-
 def _refit(channels: Channels, thetas: list[torch.Tensor], F: torch.Tensor) -> torch.Tensor:
     """F or a fresh precoder on h(thetas), whichever gives the higher sum rate, per realization."""
     h = effective_channel(channels.W, channels.H, channels.G, thetas)
-    fresh = _precoder(h, channels.pt_w, channels.noise_w)
-    better = sum_rate(h, fresh, channels.noise_w) > sum_rate(h, F, channels.noise_w)
-    return torch.where(better[:, None, None], fresh, F)
+    return keep_better_precoder(h, F, channels.pt_w, channels.noise_w)
 
 
 def local_search(
@@ -75,7 +67,7 @@ def local_search(
                 R, L = change.shape
                 candidates = (h[:, None] + change[:, :, None, None] * direction[:, None]).reshape(R * L, *h.shape[1:])
                 fixed = F.repeat_interleave(L, 0)
-                refitted = _precoder(candidates, pt_w, noise_w)
+                refitted = closed_form_precoder(candidates, pt_w, noise_w)
                 rate_fixed = sum_rate(candidates, fixed, noise_w)
                 rate_refitted = sum_rate(candidates, refitted, noise_w)
                 use_refit = (rate_refitted > rate_fixed)[:, None, None]

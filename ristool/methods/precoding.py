@@ -17,6 +17,7 @@ from __future__ import annotations
 import torch
 
 from ristool.errors import RistoolError
+from ristool.system_model import sum_rate
 
 
 def _rms(h: torch.Tensor) -> torch.Tensor:
@@ -86,3 +87,17 @@ def rzf_precoder(h: torch.Tensor, pt_w: float, noise_w: float) -> torch.Tensor:
     F = torch.linalg.solve(hn @ hn.mH + alpha.to(h.dtype) * eye, hn).mH
     power = F.abs().square().sum((-2, -1), keepdim=True)
     return F * (pt_w / power).sqrt().to(F.dtype)
+
+
+def closed_form_precoder(h: torch.Tensor, pt_w: float, noise_w: float) -> torch.Tensor:
+    """ZF with water-filling when K <= M, regularised ZF otherwise: F [R, M, K]."""
+    K, M = h.shape[-2:]
+    return zf_precoder(h, pt_w, noise_w) if K <= M else rzf_precoder(h, pt_w, noise_w)
+
+
+def keep_better_precoder(h: torch.Tensor, F: torch.Tensor, pt_w: float, noise_w: float) -> torch.Tensor:
+    """Per realization, F or a fresh `closed_form_precoder` on h [R, K, M], whichever gives the higher sum rate:
+    the refit every back end makes after its phases move, so that no result is below its own closed form."""
+    fresh = closed_form_precoder(h, pt_w, noise_w)
+    better = sum_rate(h, fresh, noise_w) > sum_rate(h, F, noise_w)
+    return torch.where(better[:, None, None], fresh, F)
