@@ -124,9 +124,9 @@ def sweep(overrides: list[str] = OVERRIDES) -> None:
       ristool sweep method=zf,manifold hop=1,2 distance=1:20 output_dir=results/fig2
       ristool sweep job=train system=fig3 pt=5,20,30 seed=0:2 launcher=slurm launcher.partition=gpu
     """
-    from ristool.jobs.sweep import LaunchError
-    from ristool.jobs.sweep import sweep as run_sweep
     from ristool.report import print_sweep
+    from ristool.sweeps.driver import LaunchError
+    from ristool.sweeps.driver import sweep as run_sweep
 
     try:
         result = run_sweep(overrides or [])

@@ -24,7 +24,7 @@ from typer.testing import CliRunner
 
 import ristool
 from ristool.cli import app, main
-from ristool.jobs.sweep import sweep
+from ristool.sweeps.driver import sweep
 
 runner = CliRunner()
 TINY = ["antennas=4", "users=2", "elements=8", "hop=1", "profile.realizations=2"]

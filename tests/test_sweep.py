@@ -15,7 +15,7 @@ from typer.testing import CliRunner
 from ristool.cli import app
 from ristool.config.compose import load_config
 from ristool.errors import RistoolError
-from ristool.jobs.sweep import job_specs, parse_request, sweep
+from ristool.sweeps.driver import job_specs, parse_request, sweep
 from ristool.sweeps.launchers import chunks
 from ristool.sweeps.ranges import expand_range, expand_values, split_items
 

@@ -13,7 +13,7 @@ import pandas as pd
 from ristool.errors import RistoolError
 from ristool.figures import rewards, sensitivity, throughput
 from ristool.io_atomic import atomic_write
-from ristool.sweeps.aggregate import read_table
+from ristool.io_tables import read_table
 
 FIGURES = {
     "fig2": ("results", throughput.COLUMNS, throughput.render, "fig2_reach.csv", "job=evaluate (the default)"),

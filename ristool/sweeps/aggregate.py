@@ -21,6 +21,7 @@ import pandas as pd
 
 from ristool.errors import RistoolError
 from ristool.io_atomic import atomic_write
+from ristool.io_tables import read_table
 from ristool.sweeps.runner import RESULT
 
 RESULTS, REWARDS = "results", "rewards"
@@ -35,14 +36,6 @@ class Aggregate:
     results: pd.DataFrame
     rewards: pd.DataFrame | None
     files: list[Path]
-
-
-def read_table(path: Path) -> pd.DataFrame:
-    """A .parquet or .csv table; a damaged one is a `RistoolError` naming the file."""
-    try:
-        return pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
-    except Exception as error:  # pyarrow and pandas raise many types for a damaged file
-        raise RistoolError(f"{path}: unreadable table ({' '.join(str(error).split())[:100]})") from None
 
 
 def _read_job_table(folder: Path, name: str) -> pd.DataFrame:
