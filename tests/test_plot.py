@@ -88,6 +88,7 @@ def test_fig3_from_saved_rewards_csv(tmp_path):
     assert result.exit_code == 0, result.output
     assert (out / "fig3.png").is_file() and (out / "fig3.pdf").is_file()
     numbers = pd.read_csv(out / "fig3_rewards.csv").set_index("pt_w")
+    assert set(numbers["method"]) == {"ddpg"}  # no method column: the Table I agent
     assert list(numbers["seeds"]) == [2, 2, 2]
     assert numbers["final_reward"].is_monotonic_increasing
     assert numbers.loc[30.0, "manifold_bps_hz"] == pytest.approx(30 / 8)
@@ -168,3 +169,31 @@ def test_sensitivity_finds_each_schemes_reach_and_the_papers_regime(tmp_path):
     assert len(halfway) == 1 and halfway["zf_reach_m"].iloc[0] == pytest.approx(12.0)  # the fixed rows went:
     at_x = numbers[numbers["knob"] == "scenario.last_ris_x_m"]
     assert len(at_x) == 1 and at_x["zf_reach_m"].iloc[0] == pytest.approx(13.0)  # to the more specific knob
+
+
+def test_fig3_draws_each_agent_against_manifold(tmp_path):
+    results = tmp_path / "fig3"
+    results.mkdir()
+    steps = np.arange(100)
+    rows = [
+        pd.DataFrame(
+            {
+                "method": method,
+                "pt_w": 5.0,
+                "seed": seed,
+                "step": steps,
+                "reward": level * np.ones(100),
+                "average_reward": level * np.ones(100),
+                "reference_bps_hz": 2.0,
+            }
+        )
+        for method, level in ((None, 0.5), ("ddpg_hybrid", 1.9))
+        for seed in range(2)
+    ]
+    pd.concat(rows).to_csv(results / "rewards.csv", index=False)
+    out = tmp_path / "figures"
+    result = runner.invoke(app, ["plot", "fig3", "--results", str(results), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    numbers = pd.read_csv(out / "fig3_rewards.csv").set_index("method")
+    assert list(numbers.index) == ["ddpg", "ddpg_hybrid"]  # a row without a method is the Table I agent
+    np.testing.assert_allclose(numbers["final_fraction_of_manifold"], [0.25, 0.95])

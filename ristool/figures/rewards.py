@@ -1,9 +1,11 @@
-"""Fig. 3: DDPG's reward versus training step for each transmit power.
+"""Fig. 3: the agents' reward versus training step for each transmit power.
 
 Input: the rows of a Fig. 3 training sweep (`rewards.parquet`), columns pt_w, seed, step, reward, average_reward
-and, where the training computed it, reference_bps_hz (manifold's sum rate on the episode's channel). Left: the
-instant reward; right: the running average reward of the episode. Lines are means over seeds, bands span the
-seeds' minimum to maximum; the dashed lines are the manifold reference on the same channels.
+and, where present, method (the agent: `ddpg`, Table I, where absent) and reference_bps_hz (manifold's sum rate
+on the episode's channel). One row of panels per agent. Left: the instant reward; right: the running average
+reward of the episode. Lines are means over seeds at each step of the run, bands span the seeds' minimum to
+maximum; the dashed lines are the manifold reference on the same channels. `make reproduce` trains one episode
+per seed, so a curve is one run's steps, not episodes glued end to end.
 """
 
 from __future__ import annotations
@@ -33,46 +35,59 @@ def steps_to_settle(table: pd.DataFrame, fraction: float = 0.9) -> float:
     return float(pd.Series(steps).mean())
 
 
+def agents(table: pd.DataFrame) -> pd.DataFrame:
+    """`table` with a `method` column: the Table I agent (`ddpg`) where a row names none."""
+    method = table["method"].fillna("ddpg") if "method" in table.columns else "ddpg"
+    return table.assign(method=method)
+
+
 def reference_table(table: pd.DataFrame) -> pd.DataFrame:
-    """Per transmit power: seeds, steps, mean reward over the last 10 % of steps, the steps to 90 % of the
-    episode's final average reward, manifold's mean value."""
+    """Per agent and transmit power: seeds, steps, mean reward over the last 10 % of steps, the first episode's
+    mean reward, the steps to 90 % of the episode's final average reward, manifold's mean value, and the final
+    reward as a fraction of manifold's."""
     rows = []
-    for pt_w, group in table.groupby("pt_w"):
+    for (method, pt_w), group in agents(table).groupby(["method", "pt_w"]):
         last = group[group["step"] >= group["step"].max() * 0.9]
+        manifold = float(group["reference_bps_hz"].mean()) if "reference_bps_hz" in group else float("nan")
+        final = float(last["reward"].mean())
         rows.append(
             {
+                "method": method,
                 "pt_w": pt_w,
                 "seeds": group["seed"].nunique(),
                 "steps": int(group["step"].max()) + 1,
-                "final_reward": float(last["reward"].mean()),
+                "final_reward": final,
                 "first_episode_reward": float(with_episodes(group).query("episode == 0")["reward"].mean()),
                 "steps_to_90pct": steps_to_settle(group),
-                "manifold_bps_hz": float(group["reference_bps_hz"].mean())
-                if "reference_bps_hz" in group
-                else float("nan"),
+                "manifold_bps_hz": manifold,
+                "final_fraction_of_manifold": final / manifold,
             }
         )
     return pd.DataFrame(rows)
 
 
 def render(table: pd.DataFrame) -> tuple[Figure, pd.DataFrame]:
-    figure = Figure(figsize=(10.0, 4.2), layout="constrained")
-    axes = figure.subplots(1, 2, sharey=True)
-    reference = reference_table(table).set_index("pt_w")
-    for (pt_w, group), color in zip(table.groupby("pt_w"), ("C0", "C1", "C2", "C3", "C4", "C5") * 4, strict=False):
-        per_step = group.groupby("step")
-        for ax, column in zip(axes, ("reward", "average_reward"), strict=True):
-            stats = per_step[column].agg(["mean", "min", "max"])
-            ax.plot(stats.index, stats["mean"], color=color, linewidth=0.8, label=f"Pt = {pt_w:g} W")
-            ax.fill_between(stats.index, stats["min"], stats["max"], color=color, alpha=0.15, linewidth=0)
-            value = reference.loc[pt_w, "manifold_bps_hz"]
-            if pd.notna(value):
-                ax.axhline(value, color=color, linestyle="--", linewidth=1, label=f"manifold, Pt = {pt_w:g} W")
-    seeds = int(reference["seeds"].min())
-    for ax, what in zip(axes, ("instant reward", "average reward"), strict=True):
-        ax.set_xlabel("training step")
-        ax.set_title(f"{what}: mean over {seeds} seeds, band min-max", fontsize=9)
-        ax.grid(True, alpha=0.3)
-    axes[0].set_ylabel("reward = sum rate (bit/s/Hz)")
-    axes[1].legend(fontsize=8)
+    table = agents(table)
+    reference = reference_table(table).set_index(["method", "pt_w"])
+    methods = list(dict.fromkeys(sorted(table["method"].unique(), key=lambda m: (m != "ddpg", m))))
+    figure = Figure(figsize=(10.0, 3.8 * len(methods)), layout="constrained")
+    grid = figure.subplots(len(methods), 2, sharey=True, squeeze=False)
+    for axes, method in zip(grid, methods, strict=True):
+        rows = table[table["method"] == method]
+        for (pt_w, group), color in zip(rows.groupby("pt_w"), ("C0", "C1", "C2", "C3", "C4", "C5") * 4, strict=False):
+            per_step = group.groupby("step")
+            stats_row = reference.loc[(method, pt_w)]
+            for ax, column in zip(axes, ("reward", "average_reward"), strict=True):
+                stats = per_step[column].agg(["mean", "min", "max"])
+                ax.plot(stats.index, stats["mean"], color=color, linewidth=0.8, label=f"Pt = {pt_w:g} W")
+                ax.fill_between(stats.index, stats["min"], stats["max"], color=color, alpha=0.15, linewidth=0)
+                if pd.notna(stats_row["manifold_bps_hz"]):
+                    ax.axhline(stats_row["manifold_bps_hz"], color=color, linestyle="--", linewidth=1)
+        seeds = int(reference.loc[method, "seeds"].min())
+        for ax, what in zip(axes, ("instant reward", "average reward"), strict=True):
+            ax.set_xlabel("training step")
+            ax.set_title(f"{method}, {what}: mean over {seeds} seeds, band min-max; dashed: manifold", fontsize=9)
+            ax.grid(True, alpha=0.3)
+        axes[0].set_ylabel("reward = sum rate (bit/s/Hz)")
+        axes[1].legend(fontsize=8)
     return figure, reference.reset_index()
