@@ -59,7 +59,7 @@ def test_fig2_from_saved_results(tmp_path):
     reach = pd.read_csv(out / "fig2_reach.csv").set_index("scheme")
     assert reach.loc["ZF, no RIS", "reach_1gbps_m"] == pytest.approx(8.2, abs=0.3)
     assert reach.loc["manifold, 2-hop", "reach_1gbps_m"] == pytest.approx(14.0, abs=0.3)
-    assert bool(reach.loc["DDPG, 2-hop", "censored"])
+    assert bool(reach.loc["DDPG (Table I), 2-hop", "censored"])
     assert reach_table(table)["draws_per_point"].eq(3).all()
 
 

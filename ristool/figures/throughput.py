@@ -12,8 +12,15 @@ from matplotlib.figure import Figure
 
 THRESHOLD_BPS = 1e9
 COLUMNS = ("method", "hop", "distance_m", "throughput_bps")
-NAMES = {"zf": "ZF, no RIS", "ao": "AO (Wu & Zhang)", "ddpg": "DDPG", "manifold": "manifold", "random": "random RIS"}
-ORDER = {"zf": 0, "ao": 1, "ddpg": 2, "manifold": 3, "random": 4}
+NAMES = {
+    "zf": "ZF, no RIS",
+    "ao": "AO (Wu & Zhang)",
+    "ddpg": "DDPG (Table I)",
+    "ddpg_hybrid": "DDPG hybrid",
+    "manifold": "manifold",
+    "random": "random RIS",
+}
+ORDER = {"zf": 0, "ao": 1, "ddpg": 2, "ddpg_hybrid": 3, "manifold": 4, "random": 5}
 
 
 def scheme_label(method: str, hop: int) -> str:
