@@ -169,32 +169,27 @@ def bench_method(name: str, size: str, overrides: list[str], device: torch.devic
     ]
 
 
-def bench_ddpg_step(size: str, overrides: list[str], device: torch.device, steps: int) -> Row:
-    """Environment steps per second of Algorithm 1, each with one minibatch update, default widths."""
+def bench_ddpg_step(size: str, overrides: list[str], device: torch.device, steps: int, method: str = "ddpg") -> Row:
+    """Environment steps per second of Algorithm 1 (`rl.rollout.rollout_step`) with `method`'s settings."""
+    from ristool.methods.ddpg import make_env
     from ristool.rl.agent import DdpgAgent
-    from ristool.rl.env import BatchedEnv, initial_action
-    from ristool.rl.spaces import Layout
+    from ristool.rl.rollout import begin_episodes, rollout_step
 
-    cfg = load_config([*overrides, "method=ddpg", "profile.realizations=1"])
+    cfg = load_config([*overrides, f"method={method}", "profile.realizations=1"])
     channels = channels_for([*overrides, "profile.realizations=1"], device)
-    env = BatchedEnv(channels)
-    layout = Layout.of(channels)
+    env = make_env(cfg.method, channels)
     generator = torch.Generator().manual_seed(0)
-    agent = DdpgAgent(cfg.method, layout, steps, 1, device, generator)
-    slot = agent.buffer.add_channels(env.features)
-    state = {"previous": initial_action(channels, layout, "maxmin", generator).float()}
+    agent = DdpgAgent(cfg.method, env.layout, steps, 1, device, generator)
+    episodes = begin_episodes(agent, env, generator)
 
     def run(n: int) -> None:
         for _ in range(n):
-            action = agent.act(state["previous"], env.features, explore=True)
-            agent.buffer.add(state["previous"], action, env.reward(action, state["previous"]), slot)
-            if agent.buffer.size >= 16:
-                agent.update()
-            state["previous"] = action
+            rollout_step(agent, episodes)
 
     run(20)
     seconds = best_time(lambda: run(steps), 1, device)
-    return {"benchmark": "ddpg_step", "size": size, "metric": "steps_per_s", "value": steps / seconds, "unit": "1/s"}
+    name = "ddpg_step" if method == "ddpg" else f"{method}_step"
+    return {"benchmark": name, "size": size, "metric": "steps_per_s", "value": steps / seconds, "unit": "1/s"}
 
 
 def ddpg_step_flops(size: str, overrides: list[str]) -> float:
@@ -224,23 +219,20 @@ import resource, sys, torch
 from ristool.bench import channels_for
 from ristool.config.compose import load_config
 from ristool.rl.agent import DdpgAgent
-from ristool.rl.env import BatchedEnv, initial_action
+from ristool.rl.env import BatchedEnv
+from ristool.rl.rollout import begin_episodes, rollout_step
 from ristool.rl.spaces import Layout
 overrides = sys.argv[1:]
 cfg = load_config([*overrides, "method=ddpg", "profile.realizations=1"])
 channels = channels_for([*overrides, "profile.realizations=1"], torch.device("cpu"))
 env, layout, generator = BatchedEnv(channels), Layout.of(channels), torch.Generator().manual_seed(0)
 agent = DdpgAgent(cfg.method, layout, cfg.profile.steps_per_episode, 1, torch.device("cpu"), generator)
-slot = agent.buffer.add_channels(env.features)
-previous = initial_action(channels, layout, "maxmin", generator).float()
+episodes = begin_episodes(agent, env, generator)
 for name in ("previous", "action", "reward", "slot", "channels"):
     getattr(agent.buffer, name).fill_(1)  # a full buffer: every page touched
 agent.buffer.size = agent.buffer.capacity
 for _ in range(30):
-    action = agent.act(previous, env.features, explore=True)
-    agent.buffer.add(previous, action, env.reward(action, previous), slot)
-    agent.update()
-    previous = action
+    rollout_step(agent, episodes)
 print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
 """
 

@@ -224,7 +224,8 @@ def test_a_training_step_never_waits_for_the_gpu():
     from ristool.bench import channels_for
     from ristool.config.compose import load_config
     from ristool.rl.agent import DdpgAgent
-    from ristool.rl.env import BatchedEnv, initial_action
+    from ristool.rl.env import BatchedEnv
+    from ristool.rl.rollout import begin_episodes, rollout_step
     from ristool.rl.spaces import Layout
 
     device = torch.device("cuda")
@@ -233,14 +234,9 @@ def test_a_training_step_never_waits_for_the_gpu():
     channels = channels_for(overrides, device)
     env, layout, generator = BatchedEnv(channels), Layout.of(channels), torch.Generator().manual_seed(0)
     agent = DdpgAgent(cfg.method, layout, 100, 1, device, generator)
-    slot = agent.buffer.add_channels(env.features)
-    previous = initial_action(channels, layout, "maxmin", generator).float()
+    episodes = begin_episodes(agent, env, generator)
     for step in range(40):
         if step == 20:
             torch.cuda.set_sync_debug_mode("error")
-        action = agent.act(previous, env.features, explore=True)
-        agent.buffer.add(previous, action, env.reward(action, previous), slot)
-        if agent.buffer.size >= 16:
-            agent.update()
-        previous = action
+        rollout_step(agent, episodes)
     torch.cuda.set_sync_debug_mode("default")

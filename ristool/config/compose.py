@@ -17,7 +17,7 @@ from hydra.errors import HydraException, MissingConfigException, OverrideParseEx
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from ristool.config.schema import GROUP_OPTION_SCHEMAS, RootConfig
+from ristool.config.schema import DDPG_METHODS, GROUP_OPTION_SCHEMAS, RootConfig
 from ristool.errors import RistoolError
 
 CONF_ENV = "RISTOOL_CONF_DIR"
@@ -240,7 +240,7 @@ def check_values(cfg: RootConfig) -> None:
     _require(p.steps_per_episode >= 1, "profile.steps_per_episode", "an integer >= 1", p.steps_per_episode)
     _require(p.checkpoint_every >= 1, "profile.checkpoint_every", "an integer >= 1", p.checkpoint_every)
     method = cfg.method
-    if getattr(method, "name", None) == "ddpg":
+    if getattr(method, "name", None) in DDPG_METHODS:
         _require(method.batch_size >= 1, "method.batch_size", "an integer >= 1", method.batch_size)
         _require(
             method.buffer_size >= method.batch_size,
@@ -255,7 +255,7 @@ def check_values(cfg: RootConfig) -> None:
         _require(0 < method.tau <= 1, "method.tau", "a soft-update rate in (0, 1]", method.tau)
         _require(method.target_every >= 1, "method.target_every", "an integer >= 1", method.target_every)
         _require(method.noise_std >= 0, "method.noise_std", "a standard deviation >= 0", method.noise_std)
-        classical = [name for name in GROUP_OPTION_SCHEMAS["method"] if name != "ddpg"]
+        classical = [name for name in GROUP_OPTION_SCHEMAS["method"] if name not in DDPG_METHODS]
         _require(
             method.reference is None or method.reference in classical,
             "method.reference",

@@ -178,6 +178,19 @@ class InitMethod(str, Enum):
     random = "random"
 
 
+class ActionPrecoder(str, Enum):
+    """Where F comes from: the actor's action (Table I), or a closed form given the actor's phases."""
+
+    actor = "actor"
+    zf = "zf"  # ZF with water-filling on h(theta) (regularised ZF when K > M)
+    wmmse = "wmmse"  # `wmmse_steps` WMMSE updates from that ZF / regularised ZF precoder
+
+
+class RewardNormalisation(str, Enum):
+    none = "none"
+    initial = "initial"  # the agent learns from r / r_0 - 1, r_0 the rate of the episode's initial action
+
+
 @dataclass
 class DdpgConfig:
     """The paper's DDPG agent (Algorithm 1, Table I); docs/model.md gives each reading of the paper."""
@@ -202,6 +215,19 @@ class DdpgConfig:
     checkpoint: str | None = None  # evaluate: start the agent from this trained checkpoint
     steps_per_episode: int = 500  # evaluate: T per realization (conf: the profile's)
     reference: str | None = "manifold"  # train: this method's sum rate on each episode's channel, per row; None: off
+    # Options beyond Table I (docs/model.md, "Beyond Table I"); the defaults are Table I as written.
+    precoder: ActionPrecoder = ActionPrecoder.actor  # actor: F in the action; else the action holds only phases
+    wmmse_steps: int = 3  # precoder=wmmse: WMMSE updates per action
+    residual_scale: float = 0.0  # > 0: a = project(s_a + residual_scale tanh(actor output)); 0: a = actor output
+    actor_zero_init: bool = False  # actor's last layer zero (with residual_scale > 0: first action = initial one)
+    fresh_per_episode: bool = False  # new networks, optimisers and replay buffer for every channel (episode)
+    reward_normalisation: RewardNormalisation = RewardNormalisation.none
+    twin_critics: bool = False  # TD3: two critics, the smaller target value
+    target_noise_std: float = 0.0  # TD3 target policy smoothing (whitened action units); 0: off
+    target_noise_clip: float = 0.5  # ... clipped to +- this
+    policy_delay: int = 1  # TD3: actor and target updates every this many critic updates
+    updates_per_step: int = 1  # minibatch updates per environment step
+    online: bool = True  # evaluate: explore and learn while solving; false: the (checkpoint's) policy, frozen
 
 
 @dataclass
@@ -252,8 +278,16 @@ class RootConfig:
 
 GROUP_OPTION_SCHEMAS: dict[str, dict[str, type]] = {
     "channel": {"rayleigh": RayleighConfig, "los": LosConfig, "multiray": MultirayConfig},
-    "method": {"zf": ZfConfig, "random": RandomConfig, "ao": AoConfig, "manifold": ManifoldConfig, "ddpg": DdpgConfig},
+    "method": {
+        "zf": ZfConfig,
+        "random": RandomConfig,
+        "ao": AoConfig,
+        "manifold": ManifoldConfig,
+        "ddpg": DdpgConfig,
+        "ddpg_hybrid": DdpgConfig,
+    },
 }
+DDPG_METHODS = ("ddpg", "ddpg_hybrid")  # the method options that run the agent (one code path, `DdpgConfig`)
 
 
 @dataclass

@@ -21,13 +21,14 @@ import torch
 from tqdm import tqdm
 
 from ristool.channels.generate import generate_channels
-from ristool.config.schema import DdpgConfig, RootConfig
+from ristool.config.schema import DDPG_METHODS, DdpgConfig, RootConfig
 from ristool.errors import RistoolError
-from ristool.io_atomic import atomic_write, atomic_write_text
+from ristool.io_atomic import atomic_write_text
 from ristool.jobs.run_folder import config_document, default_run_dir
+from ristool.methods.ddpg import make_env
 from ristool.rl.agent import DdpgAgent
-from ristool.rl.env import BatchedEnv, initial_action
-from ristool.rl.spaces import Layout
+from ristool.rl.checkpoint import TrainingState, check_compatible, checkpoint_payload, load_checkpoint, save_checkpoint
+from ristool.rl.rollout import begin_episodes, rollout_step
 from ristool.system_model import DTYPES, Channels, effective_channel, resolve_device
 
 CHECKPOINT = "checkpoint.pt"
@@ -64,28 +65,6 @@ def reference_rate(cfg: RootConfig, channels: Channels, episode: int) -> float:
     return float(sum_rate(h, solution.F, channels.noise_w)[0])
 
 
-def save_checkpoint(path: Path, payload: dict) -> None:
-    atomic_write(path, lambda f: torch.save(payload, f))
-
-
-def load_checkpoint(path: Path) -> dict:
-    try:
-        return torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as error:  # a truncated or foreign file
-        raise RistoolError(
-            f"checkpoint {path}: unreadable ({type(error).__name__}: {' '.join(str(error).split())[:120]})"
-        ) from None
-
-
-def check_compatible(state: dict, layout: Layout, cfg: DdpgConfig, path: Path) -> None:
-    saved = state.get("layout")
-    if saved != layout.describe() or state.get("hidden") != list(cfg.hidden):
-        raise RistoolError(
-            f"checkpoint {path}: made for {saved} with hidden widths {state.get('hidden')}, "
-            f"but this config has {layout.describe()} with hidden widths {list(cfg.hidden)}"
-        )
-
-
 def _append_rows(path: Path, rows: list[list[object]]) -> None:
     new = not path.exists()
     with open(path, "a", newline="") as f:
@@ -117,8 +96,11 @@ def tensorboard_writer(cfg: RootConfig, run_dir: Path) -> Any:
 
 
 def train(cfg: RootConfig, overrides: list[str]) -> Training:
-    if cfg.method.name != "ddpg":
-        raise RistoolError(f"method={cfg.method.name}: train runs the DDPG agent, use method=ddpg (the default)")
+    if cfg.method.name not in DDPG_METHODS:
+        raise RistoolError(
+            f"method={cfg.method.name}: train runs the DDPG agent, use method=ddpg (the default) or "
+            + " or ".join(f"method={name}" for name in DDPG_METHODS[1:])
+        )
     mcfg: DdpgConfig = cfg.method
     device = resolve_device(cfg.device.value)
     run_dir = Path(cfg.output_dir) if cfg.output_dir else default_run_dir("train")
@@ -132,21 +114,16 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
         stale.unlink(missing_ok=True)  # a temporary file of a write that a kill interrupted
     Z, T = cfg.profile.episodes, cfg.profile.steps_per_episode
     channels = episode_channels(cfg, 0, device)
-    layout = Layout.of(channels)
+    layout = make_env(mcfg, channels).layout
     generator = torch.Generator().manual_seed(cfg.seed)
     agent = DdpgAgent(mcfg, layout, T, 1, device, generator)
-    episode, episode_step, rows_written, reward_sum, best = 0, 0, 0, 0.0, float("-inf")
-    previous: torch.Tensor | None = None
-    slot: torch.Tensor | None = None  # the current episode's row in the buffer's channel table
+    run = TrainingState()
     if cfg.resume:
         state = load_checkpoint(checkpoint_path)
         check_compatible(state, layout, mcfg, checkpoint_path)
         agent.load_state_dict(state["agent"])
-        episode, episode_step = int(state["episode"]), int(state["episode_step"])
-        rows_written, reward_sum, best = int(state["rows"]), float(state["reward_sum"]), float(state["best"])
-        previous = state["previous"].to(device)
-        slot = state["slot"] if state["slot"].numel() else None
-        _truncate_rows(rewards_path, rows_written)
+        run = TrainingState.from_payload(state, device)
+        _truncate_rows(rewards_path, run.rows)
     else:
         run_dir.mkdir(parents=True, exist_ok=True)
         rewards_path.unlink(missing_ok=True)  # rows of a run killed before its first checkpoint: none is covered
@@ -160,7 +137,6 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
     pending: list[tuple[list[object], torch.Tensor]] = []  # (row without reward and average, [reward, losses])
 
     def drain() -> None:
-        nonlocal reward_sum, best
         if not pending:
             return
         values = torch.stack([v for _, v in pending]).double().cpu()
@@ -171,9 +147,9 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
                     f"training diverged at episode {ep}, step {ep_step}: non-finite reward or loss "
                     f"(last checkpoint kept in {run_dir})"
                 )
-            reward_sum = r if ep_step == 0 else reward_sum + r
-            best = max(best, r)
-            average = reward_sum / (int(ep_step) + 1)  # type: ignore[call-overload]
+            run.reward_sum = r if ep_step == 0 else run.reward_sum + r
+            run.best = max(run.best, r)
+            average = run.reward_sum / (int(ep_step) + 1)  # type: ignore[call-overload]
             rows.append([*meta[:3], r, average, *meta[3:]])
             if writer is not None:
                 writer.add_scalar("reward", r, step)
@@ -181,58 +157,48 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
         pending.clear()
 
     def checkpoint() -> None:
-        nonlocal rows_written
         drain()
         _append_rows(rewards_path, rows)
-        rows_written += len(rows)
+        run.rows += len(rows)
         rows.clear()
-        payload = {
-            "agent": agent.state_dict(),
-            "layout": layout.describe(),
-            "hidden": list(mcfg.hidden),
-            "episode": episode,
-            "episode_step": episode_step,
-            "rows": rows_written,
-            "reward_sum": reward_sum,
-            "best": best,
-            "previous": previous.cpu() if previous is not None else torch.zeros(0),
-            "slot": slot.cpu() if slot is not None else torch.zeros(0, dtype=torch.long),
-        }
-        save_checkpoint(checkpoint_path, payload)
+        save_checkpoint(checkpoint_path, checkpoint_payload(agent.state_dict(), layout, mcfg, run))
 
     total = Z * T
-    progress = tqdm(total=total, initial=episode * T + episode_step, desc="train", unit="step", disable=None)
+    progress = tqdm(total=total, initial=run.episode * T + run.episode_step, desc="train", unit="step", disable=None)
     no_loss = torch.zeros(2, device=device)
-    while episode < Z:
+    while run.episode < Z:
+        episode = run.episode
         channels = episode_channels(cfg, episode, device)
-        env = BatchedEnv(channels, mcfg.penalty)
+        env = make_env(mcfg, channels)
         reference = reference_rate(cfg, channels, episode)
-        if episode_step == 0 or slot is None:  # a resumed episode keeps its slot: minibatches see the same rows
-            slot = agent.buffer.add_channels(env.features)
-        if episode_step == 0 or previous is None or previous.numel() == 0:
-            previous = initial_action(channels, layout, mcfg.init.value, generator).float()
-        while episode_step < T:
-            action = agent.act(previous, env.features, explore=True)
-            reward = env.reward(action, previous)
-            agent.buffer.add(previous, action, reward, slot)
-            losses = no_loss
-            if agent.buffer.size >= max(mcfg.warmup, mcfg.batch_size):
-                losses = torch.stack(agent.update())
-            step = episode * T + episode_step
+        resumed = run.episode_step > 0 and run.previous is not None
+        episodes = begin_episodes(
+            agent,
+            env,
+            generator,
+            run.previous if resumed else None,
+            run.slot if resumed else None,
+            run.initial_rate if resumed else None,
+        )
+        run.slot, run.initial_rate = episodes.slots, episodes.initial_rate
+        while run.episode_step < T:
+            _, reward, update_losses = rollout_step(agent, episodes)
+            losses = torch.stack(update_losses) if update_losses is not None else no_loss
+            step = episode * T + run.episode_step
             values = torch.cat([reward[:1].to(losses.dtype), losses])
-            pending.append(([episode, step, episode_step, channels.pt_w, cfg.seed, reference], values))
-            previous = action
-            episode_step += 1
+            pending.append(([episode, step, run.episode_step, channels.pt_w, cfg.seed, reference], values))
+            run.previous = episodes.previous
+            run.episode_step += 1
             progress.update(1)
             if (step + 1) % cfg.profile.checkpoint_every == 0:
                 checkpoint()
             elif len(pending) >= SYNC_EVERY:
                 drain()
         agent.end_episode()
-        episode, episode_step, previous, slot = episode + 1, 0, None, None
+        run.episode, run.episode_step, run.previous, run.slot, run.initial_rate = episode + 1, 0, None, None, None
     progress.close()
     checkpoint()
     if writer is not None:
         writer.close()
-    average = reward_sum / T
-    return Training(run_dir=run_dir, steps=total, final_average_reward=average, best_reward=best)
+    average = run.reward_sum / T
+    return Training(run_dir=run_dir, steps=total, final_average_reward=average, best_reward=run.best)

@@ -7,6 +7,12 @@ r"""DDPG (Lillicrap et al. 2016) as Algorithm 1 uses it: one minibatch update pe
 Episodes end by truncation after T steps, not by a terminal state, so y always bootstraps. Exploration adds
 Gaussian noise (std `noise_std`) to the actor's whitened action and projects it back onto the constraints.
 All randomness comes from one CPU torch.Generator, so a run is reproducible on the CPU and resumable.
+
+Options beyond Table I (all off by default; docs/model.md "Beyond Table I"), from TD3 (Fujimoto et al. 2018):
+    twin_critics      y = r + gamma min(Q'_1, Q'_2)(s', mu'(s') + eps), both critics regress on y
+    target_noise_std  eps = clip(N(0, sigma^2), -c, c) on the target action, then projected
+    policy_delay      the actor and the targets update every d-th critic update
+and `fresh()`, which replaces networks, optimisers and buffer by new ones (method.fresh_per_episode).
 """
 
 from __future__ import annotations
@@ -43,8 +49,15 @@ class DdpgAgent:
         generator: torch.Generator,
     ) -> None:
         self.cfg, self.layout, self.device, self.generator = cfg, layout, device, generator
-        torch.manual_seed(int(torch.randint(0, 2**62, (1,), generator=generator)))  # network initialisation
-        self.actor = Actor(layout, cfg.hidden).to(device)
+        self.steps_per_episode, self.parallel = steps_per_episode, parallel
+        self.fresh()
+        self.noise_std = cfg.noise_std
+
+    def fresh(self) -> None:
+        """New networks, optimisers and an empty replay buffer (the generator and noise schedule go on)."""
+        cfg, layout, device = self.cfg, self.layout, self.device
+        torch.manual_seed(int(torch.randint(0, 2**62, (1,), generator=self.generator)))  # network initialisation
+        self.actor = Actor(layout, cfg.hidden, cfg.residual_scale, cfg.actor_zero_init).to(device)
         self.critic = Critic(layout, cfg.hidden, cfg.critic_activation.value).to(device)
         self.actor_target = copy.deepcopy(self.actor).eval()
         self.critic_target = copy.deepcopy(self.critic).eval()
@@ -52,11 +65,21 @@ class DdpgAgent:
         # fused: one kernel per step over all parameters, on the CPU and CUDA
         self.actor_optim = torch.optim.Adam(self.actor.parameters(), lr=cfg.actor_lr, weight_decay=decay, fused=True)
         self.critic_optim = torch.optim.Adam(self.critic.parameters(), lr=cfg.critic_lr, weight_decay=decay, fused=True)
+        self.critic2: Critic | None = None
+        if cfg.twin_critics:
+            self.critic2 = Critic(layout, cfg.hidden, cfg.critic_activation.value).to(device)
+            self.critic2_target = copy.deepcopy(self.critic2).eval()
+            self.critic2_optim = torch.optim.Adam(
+                self.critic2.parameters(), lr=cfg.critic_lr, weight_decay=decay, fused=True
+            )
         self.buffer = ReplayBuffer(
-            cfg.buffer_size, layout.action_dim, layout.channel_dim, steps_per_episode, parallel, device
+            cfg.buffer_size, layout.action_dim, layout.channel_dim, self.steps_per_episode, self.parallel, device
         )
-        self.noise_std = cfg.noise_std
         self.updates = 0
+
+    def ready(self) -> bool:
+        """Enough transitions for a minibatch update (Algorithm 1 starts updating after the warm-up)."""
+        return self.buffer.size >= max(self.cfg.warmup, self.cfg.batch_size)
 
     def act(self, previous: torch.Tensor, features: torch.Tensor, explore: bool) -> torch.Tensor:
         """Actions [P, D_a] for states (previous [P, D_a], features [P, D_ch])."""
@@ -75,26 +98,42 @@ class DdpgAgent:
         previous, action, reward, channels, index = self.buffer.sample(cfg.batch_size, self.generator)
         with torch.no_grad():
             next_action = self.actor_target(action, channels, index)
-            target = reward + cfg.gamma * self.critic_target(action, channels, index, next_action)
-        self.critic.train()
-        critic_loss = (self.critic(previous, channels, index, action) - target).square().mean()
-        self.critic_optim.zero_grad(set_to_none=True)
-        critic_loss.backward()
-        self.critic_optim.step()
-
-        self.actor.train()
-        self.critic.eval()
-        self.critic.requires_grad_(False)  # the actor's gradient flows through Q; Q's own gradient is not needed
-        actor_loss = -self.critic(previous, channels, index, self.actor(previous, channels, index)).mean()
-        self.actor_optim.zero_grad(set_to_none=True)
-        actor_loss.backward()
-        self.actor_optim.step()
-        self.critic.requires_grad_(True)
+            if cfg.target_noise_std > 0:
+                noise = torch.randn(next_action.shape, generator=self.generator).to(next_action.device)
+                noise = (cfg.target_noise_std * noise).clamp(-cfg.target_noise_clip, cfg.target_noise_clip)
+                next_action = project(next_action + noise, self.layout)
+            next_value = self.critic_target(action, channels, index, next_action)
+            if self.critic2 is not None:
+                next_value = torch.minimum(next_value, self.critic2_target(action, channels, index, next_action))
+            target = reward + cfg.gamma * next_value
+        critics = [(self.critic, self.critic_optim)]
+        if self.critic2 is not None:
+            critics.append((self.critic2, self.critic2_optim))
+        for critic, optim in critics:
+            critic.train()
+            loss = (critic(previous, channels, index, action) - target).square().mean()
+            optim.zero_grad(set_to_none=True)
+            loss.backward()
+            optim.step()
+            if critic is self.critic:
+                critic_loss = loss
 
         self.updates += 1
-        if self.updates % cfg.target_every == 0:
-            soft_update(self.actor_target, self.actor, cfg.tau)
-            soft_update(self.critic_target, self.critic, cfg.tau)
+        actor_loss = torch.zeros((), device=critic_loss.device)
+        if self.updates % cfg.policy_delay == 0:
+            self.actor.train()
+            self.critic.eval()
+            self.critic.requires_grad_(False)  # the actor's gradient flows through Q; Q's own gradient is not needed
+            actor_loss = -self.critic(previous, channels, index, self.actor(previous, channels, index)).mean()
+            self.actor_optim.zero_grad(set_to_none=True)
+            actor_loss.backward()
+            self.actor_optim.step()
+            self.critic.requires_grad_(True)
+            if (self.updates // cfg.policy_delay) % cfg.target_every == 0:
+                soft_update(self.actor_target, self.actor, cfg.tau)
+                soft_update(self.critic_target, self.critic, cfg.tau)
+                if self.critic2 is not None:
+                    soft_update(self.critic2_target, self.critic2, cfg.tau)
         return critic_loss.detach(), actor_loss.detach()
 
     def end_episode(self) -> None:
@@ -105,19 +144,20 @@ class DdpgAgent:
                 for group in optim.param_groups:
                     group["lr"] *= 1 - self.cfg.decay
 
+    def _network_names(self) -> tuple[str, ...]:
+        twin = ("critic2", "critic2_target") if self.critic2 is not None else ()
+        return ("actor", "critic", "actor_target", "critic_target", *twin)
+
+    def _optimiser_names(self) -> tuple[str, ...]:
+        return ("actor_optim", "critic_optim", *(("critic2_optim",) if self.critic2 is not None else ()))
+
     def networks_state(self) -> dict[str, object]:
-        return {
-            "actor": self.actor.state_dict(),
-            "critic": self.critic.state_dict(),
-            "actor_target": self.actor_target.state_dict(),
-            "critic_target": self.critic_target.state_dict(),
-        }
+        return {name: getattr(self, name).state_dict() for name in self._network_names()}
 
     def state_dict(self) -> dict[str, object]:
         return {
             **self.networks_state(),
-            "actor_optim": self.actor_optim.state_dict(),
-            "critic_optim": self.critic_optim.state_dict(),
+            **{name: getattr(self, name).state_dict() for name in self._optimiser_names()},
             "buffer": self.buffer.state_dict(),
             "generator": self.generator.get_state(),
             "noise_std": self.noise_std,
@@ -125,13 +165,13 @@ class DdpgAgent:
         }
 
     def load_networks(self, state: dict) -> None:
-        for name in ("actor", "critic", "actor_target", "critic_target"):
+        for name in self._network_names():
             getattr(self, name).load_state_dict(state[name])
 
     def load_state_dict(self, state: dict) -> None:
         self.load_networks(state)
-        self.actor_optim.load_state_dict(state["actor_optim"])
-        self.critic_optim.load_state_dict(state["critic_optim"])
+        for name in self._optimiser_names():
+            getattr(self, name).load_state_dict(state[name])
         self.buffer.load_state_dict(state["buffer"])
         self.generator.set_state(state["generator"])
         self.noise_std = float(state["noise_std"])

@@ -7,6 +7,9 @@ episode built on it. The reward of action a_t on channel h is the sum rate
 
 (the paper's beam-change penalty is undefined there; here a configurable weight on the change of the whitened
 action, 0 by default). The first action of an episode is the paper's SVD-based or max-min SINR initialisation.
+
+With a phases-only layout (method.precoder = zf | wmmse) F is not in the action but a closed form of its phases:
+F = ZF with water-filling on h(theta) (regularised ZF when K > M), then `wmmse_steps` WMMSE updates for wmmse.
 """
 
 from __future__ import annotations
@@ -17,7 +20,8 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from ristool.methods.precoding import rzf_precoder, zf_directions
+from ristool.methods.precoding import rzf_precoder, zf_directions, zf_precoder
+from ristool.methods.wmmse import wmmse
 from ristool.rl.spaces import Layout, action_to_solution, channel_features, project, solution_to_action
 from ristool.system_model import Channels, effective_channel, sum_rate
 
@@ -34,6 +38,8 @@ def initial_action(channels: Channels, layout: Layout, method: str, generator: t
         raw = torch.randn((P, layout.action_dim), generator=generator).to(device)
         return project(raw, layout)
     ones = [torch.ones((P, n), dtype=dtype, device=device) for n in layout.elements]
+    if layout.phases_only:  # F is the closed form's: every theta = 1 whatever `method`
+        return solution_to_action(None, ones, channels.pt_w)
     h = effective_channel(channels.W, channels.H, channels.G, ones)
     if method == "maxmin" and K <= M:
         U, gains = zf_directions(h)
@@ -50,18 +56,37 @@ def initial_action(channels: Channels, layout: Layout, method: str, generator: t
     return solution_to_action(F, ones, channels.pt_w)
 
 
-class BatchedEnv:
-    """P episodes at once: `features` [P, D_ch] constant, rewards of actions [P, D_a]."""
+def closed_form_precoder(h: torch.Tensor, pt_w: float, noise_w: float, precoder: str, wmmse_steps: int) -> torch.Tensor:
+    """F [P, M, K] for effective channels h [P, K, M]: ZF + water-filling (regularised ZF when K > M), then
+    `wmmse_steps` WMMSE updates if precoder == "wmmse"; tr(F F^H) <= P_t."""
+    K, M = h.shape[-2:]
+    F = zf_precoder(h, pt_w, noise_w) if K <= M else rzf_precoder(h, pt_w, noise_w)
+    return wmmse(h, F, pt_w, noise_w, wmmse_steps) if precoder == "wmmse" else F
 
-    def __init__(self, channels: Channels, penalty: float = 0.0) -> None:
+
+class BatchedEnv:
+    """P episodes at once: `features` [P, D_ch] constant, rewards of actions [P, D_a].
+
+    precoder: "actor" (F in the action, Table I) or "zf" / "wmmse" (the action holds only the phases)."""
+
+    def __init__(self, channels: Channels, penalty: float = 0.0, precoder: str = "actor", wmmse_steps: int = 0) -> None:
         self.channels = channels
-        self.layout = Layout.of(channels)
+        self.layout = Layout.of(channels, phases_only=precoder != "actor")
         self.features = channel_features(channels)
         self.penalty = penalty
+        self.precoder, self.wmmse_steps = precoder, wmmse_steps
+
+    def solution(self, action: torch.Tensor) -> tuple[torch.Tensor, list[torch.Tensor], torch.Tensor]:
+        """(F [P, M, K], thetas, effective channel h [P, K, M]) of actions [P, D_a]."""
+        c = self.channels
+        F, thetas = action_to_solution(action, self.layout, c.pt_w, c.W.dtype)
+        h = effective_channel(c.W, c.H, c.G, thetas)
+        if F is None:
+            F = closed_form_precoder(h, c.pt_w, c.noise_w, self.precoder, self.wmmse_steps)
+        return F, thetas, h
 
     def rate(self, action: torch.Tensor) -> torch.Tensor:
-        F, thetas = action_to_solution(action, self.layout, self.channels.pt_w, self.channels.W.dtype)
-        h = effective_channel(self.channels.W, self.channels.H, self.channels.G, thetas)
+        F, _, h = self.solution(action)
         return sum_rate(h, F, self.channels.noise_w).to(action.dtype)
 
     def reward(self, action: torch.Tensor, previous: torch.Tensor) -> torch.Tensor:

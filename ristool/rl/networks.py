@@ -5,7 +5,9 @@ and their first layer is split accordingly, W_1 s = W_a s_a + W_c s_c: the same 
 concatenated state, but the channel term can be computed once for each distinct channel in a batch (the channel
 part is constant within an episode, so a minibatch holds few distinct ones).
 
-    actor:  x = W_1 s + b_1 -> BN -> ReLU -> Linear -> ReLU -> Linear(D_a) -> constraint layer (`spaces.project`)
+    actor:  x = W_1 s + b_1 -> BN -> ReLU -> Linear -> ReLU -> Linear(D_a) = o -> constraint layer (`spaces.project`)
+            a = project(o) (Table I), or with residual_scale c > 0: a = project(s_a + c tanh(o)), a move around
+            the previous action s_a; `zero_init` zeroes the last layer, so that then the first action is s_a
     critic: x = W_1 [s, a] + b_1 -> BN -> act -> Linear -> act -> Linear(1),  act = ReLU or tanh (configurable)
 """
 
@@ -35,9 +37,10 @@ def _activation(name: str) -> nn.Module:
 
 
 class Actor(nn.Module):
-    def __init__(self, layout: Layout, hidden: list[int]) -> None:
+    def __init__(self, layout: Layout, hidden: list[int], residual_scale: float = 0.0, zero_init: bool = False) -> None:
         super().__init__()
         self.layout = layout
+        self.residual_scale = residual_scale
         self.inp = SplitInput(layout.action_dim, layout.channel_dim, hidden[0])
         self.body = nn.Sequential(
             nn.BatchNorm1d(hidden[0]),
@@ -46,9 +49,15 @@ class Actor(nn.Module):
             nn.ReLU(),
             nn.Linear(hidden[1], layout.action_dim),
         )
+        if zero_init:
+            nn.init.zeros_(self.body[-1].weight)
+            nn.init.zeros_(self.body[-1].bias)
 
     def forward(self, previous: torch.Tensor, channels: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
-        return project(self.body(self.inp(previous, channels, index)), self.layout)
+        out = self.body(self.inp(previous, channels, index))
+        if self.residual_scale > 0:
+            return project(previous + self.residual_scale * torch.tanh(out), self.layout)
+        return project(out, self.layout)
 
 
 class Critic(nn.Module):

@@ -7,6 +7,9 @@ State s = [previous action (D_a) | channel part (D_ch)]. The channel part holds 
 each whitened: divided by its own RMS over the realization, so that every block has unit mean power whatever
 the path loss. Its dimension is D_ch = 2MK + 2 M N_1 + 2 sum_i N_i N_(i+1) + 2 K N_I (with one G); the paper's
 D_s = D_a + D_ch - 2MK, since ristool also gives the agent the direct channel W (docs/model.md).
+
+With `phases_only` (method.precoder other than actor) the action is only the phases, D_a = 2 sum_i N_i, and F
+comes in closed form from them (`rl.env.BatchedEnv`).
 """
 
 from __future__ import annotations
@@ -26,19 +29,25 @@ class Layout:
     elements: tuple[int, ...]
     links: tuple[str, ...]  # the channel blocks in the state, e.g. ("W", "H1", "H2", "G2")
     channel_dim: int
+    phases_only: bool = False  # the action holds no F (F in closed form from the phases)
 
     @classmethod
-    def of(cls, channels: Channels) -> Layout:
+    def of(cls, channels: Channels, phases_only: bool = False) -> Layout:
         R, K, M = channels.shape
         links = ["W", *(f"H{i}" for i in range(1, channels.hop + 1))]
         links += [f"G{i}" for i, g in enumerate(channels.G, start=1) if g is not None]
         size = 2 * (K * M + sum(h.shape[1] * h.shape[2] for h in channels.H))
         size += 2 * sum(g.shape[1] * g.shape[2] for g in channels.G if g is not None)
-        return cls(M, K, tuple(h.shape[1] for h in channels.H), tuple(links), size)
+        return cls(M, K, tuple(h.shape[1] for h in channels.H), tuple(links), size, phases_only)
+
+    @property
+    def precoder_dim(self) -> int:
+        """Reals of F in the action: 2MK, or 0 with `phases_only`."""
+        return 0 if self.phases_only else 2 * self.antennas * self.users
 
     @property
     def action_dim(self) -> int:
-        return 2 * self.antennas * self.users + 2 * sum(self.elements)
+        return self.precoder_dim + 2 * sum(self.elements)
 
     @property
     def state_dim(self) -> int:
@@ -46,12 +55,15 @@ class Layout:
 
     def describe(self) -> dict[str, object]:
         """What a checkpoint must match."""
-        return {
+        described: dict[str, object] = {
             "antennas": self.antennas,
             "users": self.users,
             "elements": list(self.elements),
             "links": list(self.links),
         }
+        if self.phases_only:  # only then: Table I checkpoints keep their description
+            described["phases_only"] = True
+        return described
 
 
 def _whiten(x: torch.Tensor) -> torch.Tensor:
@@ -70,12 +82,14 @@ def project(raw: torch.Tensor, layout: Layout) -> torch.Tensor:
     """The output layer's exact constraints on a raw action [B, D_a]: ||F'||_F^2 = M K (tr(F F^H) = P_t) and each
     RIS element's (Re, Im) pair scaled to unit modulus."""
     MK = layout.antennas * layout.users
-    f = raw[:, : 2 * MK]
-    norm = f.norm(dim=-1, keepdim=True)
-    f = torch.where(norm > 1e-12, f, torch.ones_like(f))  # an all-zero output maps to a fixed feasible F
-    f = f * (math.sqrt(MK) / f.norm(dim=-1, keepdim=True))
-    parts = [f]
-    offset = 2 * MK
+    parts = []
+    if not layout.phases_only:
+        f = raw[:, : 2 * MK]
+        norm = f.norm(dim=-1, keepdim=True)
+        f = torch.where(norm > 1e-12, f, torch.ones_like(f))  # an all-zero output maps to a fixed feasible F
+        f = f * (math.sqrt(MK) / f.norm(dim=-1, keepdim=True))
+        parts.append(f)
+    offset = layout.precoder_dim
     for n in layout.elements:
         block = raw[:, offset : offset + 2 * n].reshape(-1, 2, n)
         modulus = block.norm(dim=1, keepdim=True)
@@ -89,25 +103,29 @@ def project(raw: torch.Tensor, layout: Layout) -> torch.Tensor:
 
 def action_to_solution(
     action: torch.Tensor, layout: Layout, pt_w: float, dtype: torch.dtype
-) -> tuple[torch.Tensor, list[torch.Tensor]]:
-    """(F [B, M, K], [theta_i [B, N_i]]) of actions [B, D_a]."""
+) -> tuple[torch.Tensor | None, list[torch.Tensor]]:
+    """(F [B, M, K], [theta_i [B, N_i]]) of actions [B, D_a]; F is None with `phases_only`."""
     M, K = layout.antennas, layout.users
     MK = M * K
     scale = math.sqrt(pt_w / MK)
-    F = torch.complex(action[:, :MK], action[:, MK : 2 * MK]).reshape(-1, M, K).to(dtype) * scale
+    F = None
+    if not layout.phases_only:
+        F = torch.complex(action[:, :MK], action[:, MK : 2 * MK]).reshape(-1, M, K).to(dtype) * scale
     thetas = []
-    offset = 2 * MK
+    offset = layout.precoder_dim
     for n in layout.elements:
         thetas.append(torch.complex(action[:, offset : offset + n], action[:, offset + n : offset + 2 * n]).to(dtype))
         offset += 2 * n
     return F, thetas
 
 
-def solution_to_action(F: torch.Tensor, thetas: list[torch.Tensor], pt_w: float) -> torch.Tensor:
-    """The inverse of `action_to_solution`: [B, D_a] real."""
-    B, M, K = F.shape
-    f = (F / math.sqrt(pt_w / (M * K))).reshape(B, -1)
-    parts = [f.real, f.imag]
+def solution_to_action(F: torch.Tensor | None, thetas: list[torch.Tensor], pt_w: float) -> torch.Tensor:
+    """The inverse of `action_to_solution`: [B, D_a] real (F None: the phases only)."""
+    parts = []
+    if F is not None:
+        B, M, K = F.shape
+        f = (F / math.sqrt(pt_w / (M * K))).reshape(B, -1)
+        parts += [f.real, f.imag]
     for theta in thetas:
         parts += [theta.real, theta.imag]
-    return torch.cat(parts, -1).to(F.real.dtype)
+    return torch.cat(parts, -1).to(thetas[0].real.dtype if F is None else F.real.dtype)
