@@ -20,3 +20,17 @@ warmup: 16
 checkpoint: null     # evaluate: start from a trained checkpoint
 steps_per_episode: ${profile.steps_per_episode}   # evaluate: T steps per realization
 reference: manifold  # train: manifold's sum rate on each episode's channel, a column of rewards.csv (null: off)
+# Options beyond Table I (docs/model.md "Beyond Table I"); these values are Table I as written.
+precoder: actor            # actor: F in the action | zf | wmmse: the action holds only phases, F in closed form
+wmmse_steps: 3             # precoder=wmmse: WMMSE updates per action
+residual_scale: 0.0        # > 0: a = project(s_a + residual_scale tanh(actor output))
+actor_zero_init: false     # last actor layer zero, its bias the episode's initial action: mu(s) starts there
+fresh_per_episode: false   # new networks, optimisers and replay buffer for every channel
+reward_normalisation: none # none | initial: learn from r / r_0 - 1, r_0 the initial action's rate
+twin_critics: false        # TD3: min of two target critics
+target_noise_std: 0.0      # TD3 target policy smoothing
+target_noise_clip: 0.5
+policy_delay: 1            # TD3: actor and targets every d-th critic update
+updates_per_step: 1        # minibatch updates per environment step
+channel_state: true        # the whitened channels in the state (false: the previous action alone)
+online: true               # evaluate: false plays the checkpoint's policy frozen (no noise, no updates)

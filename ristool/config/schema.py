@@ -219,7 +219,7 @@ class DdpgConfig:
     precoder: ActionPrecoder = ActionPrecoder.actor  # actor: F in the action; else the action holds only phases
     wmmse_steps: int = 3  # precoder=wmmse: WMMSE updates per action
     residual_scale: float = 0.0  # > 0: a = project(s_a + residual_scale tanh(actor output)); 0: a = actor output
-    actor_zero_init: bool = False  # actor's last layer zero (with residual_scale > 0: first action = initial one)
+    actor_zero_init: bool = False  # last actor layer 0 (+ bias = the episode's initial action if residual_scale = 0)
     fresh_per_episode: bool = False  # new networks, optimisers and replay buffer for every channel (episode)
     reward_normalisation: RewardNormalisation = RewardNormalisation.none
     twin_critics: bool = False  # TD3: two critics, the smaller target value
@@ -227,6 +227,7 @@ class DdpgConfig:
     target_noise_clip: float = 0.5  # ... clipped to +- this
     policy_delay: int = 1  # TD3: actor and target updates every this many critic updates
     updates_per_step: int = 1  # minibatch updates per environment step
+    channel_state: bool = True  # the whitened channels in the state; false: the previous action alone
     online: bool = True  # evaluate: explore and learn while solving; false: the (checkpoint's) policy, frozen
 
 

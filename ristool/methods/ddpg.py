@@ -3,7 +3,8 @@ the agent on channel realizations, as the paper's Fig. 2 uses it.
 
 Each realization is an episode of T = `method.steps_per_episode` steps (the profile's, by default). The R episodes
 are stepped together (`rl.rollout.rollout_step`) by one agent that learns as it goes: every step adds R
-transitions and makes `updates_per_step` minibatch updates. The best action each episode found is its solution.
+transitions and makes `updates_per_step` minibatch updates; with method.fresh_per_episode each realization is
+played, one after another, by an agent of its own. The best action each episode found is its solution.
 `method.checkpoint=PATH` starts the agent's networks from a trained run (loaded with weights_only=True; a
 checkpoint of another configuration is refused); `method.online=false` then plays that policy frozen: no
 exploration noise, no updates.
@@ -25,13 +26,25 @@ from ristool.system_model import Channels
 
 
 def make_env(cfg: DdpgConfig, channels: Channels) -> BatchedEnv:
-    return BatchedEnv(channels, cfg.penalty, cfg.precoder.value, cfg.wmmse_steps)
+    return BatchedEnv(channels, cfg.penalty, cfg.precoder.value, cfg.wmmse_steps, cfg.channel_state)
+
+
+def _realization(channels: Channels, r: int) -> Channels:
+    def one(x: torch.Tensor | None) -> torch.Tensor | None:
+        return None if x is None else x[r : r + 1]
+
+    return Channels(channels.W[r : r + 1], [h[r : r + 1] for h in channels.H], [one(g) for g in channels.G],
+                    channels.pt_w, channels.noise_w, channels.bandwidth_hz)  # fmt: skip
 
 
 @register("ddpg")
 @register("ddpg_hybrid")
 def solve_ddpg(cfg: DdpgConfig, channels: Channels, generator: torch.Generator) -> Solution:
     R = channels.shape[0]
+    if cfg.fresh_per_episode and R > 1:  # one channel = one problem: an agent of its own per realization
+        parts = [solve_ddpg(cfg, _realization(channels, r), generator) for r in range(R)]
+        thetas = [torch.cat([p.thetas[i] for p in parts]) for i in range(len(parts[0].thetas))]
+        return Solution(F=torch.cat([p.F for p in parts]), thetas=thetas)
     steps = cfg.steps_per_episode
     env = make_env(cfg, channels)
     agent = DdpgAgent(cfg, env.layout, steps, R, channels.W.device, generator)

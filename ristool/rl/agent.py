@@ -77,6 +77,13 @@ class DdpgAgent:
         )
         self.updates = 0
 
+    def anchor(self, action: torch.Tensor) -> None:
+        """With actor_zero_init and absolute actions: the actor's (and its target's) last layer bias becomes
+        `action` [D_a] (or [1, D_a]), so that mu(s) = project(bias) = that action until it learns."""
+        with torch.no_grad():
+            for actor in (self.actor, self.actor_target):
+                actor.body[-1].bias.copy_(action.reshape(-1))
+
     def ready(self) -> bool:
         """Enough transitions for a minibatch update (Algorithm 1 starts updating after the warm-up)."""
         return self.buffer.size >= max(self.cfg.warmup, self.cfg.batch_size)

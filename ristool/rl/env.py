@@ -69,10 +69,18 @@ class BatchedEnv:
 
     precoder: "actor" (F in the action, Table I) or "zf" / "wmmse" (the action holds only the phases)."""
 
-    def __init__(self, channels: Channels, penalty: float = 0.0, precoder: str = "actor", wmmse_steps: int = 0) -> None:
+    def __init__(
+        self,
+        channels: Channels,
+        penalty: float = 0.0,
+        precoder: str = "actor",
+        wmmse_steps: int = 0,
+        channel_state: bool = True,
+    ) -> None:
         self.channels = channels
-        self.layout = Layout.of(channels, phases_only=precoder != "actor")
-        self.features = channel_features(channels)
+        self.layout = Layout.of(channels, phases_only=precoder != "actor", channel_state=channel_state)
+        features = channel_features(channels)
+        self.features = features if channel_state else features[:, :0]
         self.penalty = penalty
         self.precoder, self.wmmse_steps = precoder, wmmse_steps
 

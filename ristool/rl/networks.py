@@ -20,15 +20,18 @@ from ristool.rl.spaces import Layout, project
 
 
 class SplitInput(nn.Module):
-    """y = W_d x_d + W_c c[index] + b, with the channel term computed once per distinct channel row."""
+    """y = W_d x_d + W_c c[index] + b, with the channel term computed once per distinct channel row (none when
+    the state holds no channel, D_ch = 0)."""
 
     def __init__(self, dynamic_dim: int, channel_dim: int, width: int) -> None:
         super().__init__()
         self.dynamic = nn.Linear(dynamic_dim, width)
-        self.channel = nn.Linear(channel_dim, width, bias=False)
+        self.channel = nn.Linear(channel_dim, width, bias=False) if channel_dim else None
 
     def forward(self, dynamic: torch.Tensor, channels: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
         """dynamic [B, D_d]; channels [E, D_ch] the distinct channel features; index [B] into them."""
+        if self.channel is None:
+            return self.dynamic(dynamic)
         return self.dynamic(dynamic) + self.channel(channels)[index]
 
 

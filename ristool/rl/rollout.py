@@ -48,6 +48,8 @@ def begin_episodes(
     if previous is None:
         previous = initial_action(env.channels, env.layout, agent.cfg.init.value, generator).float()
         initial_rate = env.rate(previous)
+        if agent.cfg.actor_zero_init and agent.cfg.residual_scale == 0 and not agent.cfg.checkpoint:
+            agent.anchor(previous[0])  # the first episode's initial action (all P share it with precoder != actor)
     if initial_rate is None:  # a checkpoint of a run that did not record it
         initial_rate = env.rate(previous)
     return Episodes(env, features, slots, previous, initial_rate)

@@ -8,6 +8,8 @@ each whitened: divided by its own RMS over the realization, so that every block 
 the path loss. Its dimension is D_ch = 2MK + 2 M N_1 + 2 sum_i N_i N_(i+1) + 2 K N_I (with one G); the paper's
 D_s = D_a + D_ch - 2MK, since ristool also gives the agent the direct channel W (docs/model.md).
 
+Without `channel_state` (method.channel_state=false) the state is the previous action alone, D_ch = 0: with a
+fresh agent per channel the channel part is a constant, which the first layer's bias already is.
 With `phases_only` (method.precoder other than actor) the action is only the phases, D_a = 2 sum_i N_i, and F
 comes in closed form from them (`rl.env.BatchedEnv`).
 """
@@ -30,15 +32,17 @@ class Layout:
     links: tuple[str, ...]  # the channel blocks in the state, e.g. ("W", "H1", "H2", "G2")
     channel_dim: int
     phases_only: bool = False  # the action holds no F (F in closed form from the phases)
+    channel_state: bool = True  # the state holds the whitened channels (False: only the previous action)
 
     @classmethod
-    def of(cls, channels: Channels, phases_only: bool = False) -> Layout:
+    def of(cls, channels: Channels, phases_only: bool = False, channel_state: bool = True) -> Layout:
         R, K, M = channels.shape
         links = ["W", *(f"H{i}" for i in range(1, channels.hop + 1))]
         links += [f"G{i}" for i, g in enumerate(channels.G, start=1) if g is not None]
         size = 2 * (K * M + sum(h.shape[1] * h.shape[2] for h in channels.H))
         size += 2 * sum(g.shape[1] * g.shape[2] for g in channels.G if g is not None)
-        return cls(M, K, tuple(h.shape[1] for h in channels.H), tuple(links), size, phases_only)
+        size = size if channel_state else 0
+        return cls(M, K, tuple(h.shape[1] for h in channels.H), tuple(links), size, phases_only, channel_state)
 
     @property
     def precoder_dim(self) -> int:
@@ -63,6 +67,8 @@ class Layout:
         }
         if self.phases_only:  # only then: Table I checkpoints keep their description
             described["phases_only"] = True
+        if not self.channel_state:
+            described["channel_state"] = False
         return described
 
 
