@@ -44,6 +44,8 @@ class Training:
     steps: int
     final_average_reward: float
     best_reward: float
+    final_reference_bps_hz: float = math.nan  # method.reference's sum rate on the final episode's channel
+    final_initial_bps_hz: float = math.nan  # the rate of the final episode's initial action (learning off)
 
 
 def episode_channels(cfg: RootConfig, episode: int, device: torch.device) -> Channels:
@@ -166,6 +168,7 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
     total = Z * T
     progress = tqdm(total=total, initial=run.episode * T + run.episode_step, desc="train", unit="step", disable=None)
     no_loss = torch.zeros(2, device=device)
+    final_reference = final_initial = math.nan  # the summary's yardsticks (issue 11 item 6)
     while run.episode < Z:
         episode = run.episode
         channels = episode_channels(cfg, episode, device)
@@ -181,6 +184,7 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
             run.initial_rate if resumed else None,
         )
         run.slot, run.initial_rate = episodes.slots, episodes.initial_rate
+        final_reference, final_initial = reference, float(episodes.initial_rate[0])  # one read per episode
         while run.episode_step < T:
             _, reward, update_losses = rollout_step(agent, episodes)
             losses = torch.stack(update_losses) if update_losses is not None else no_loss
@@ -201,4 +205,11 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
     if writer is not None:
         writer.close()
     average = run.reward_sum / T
-    return Training(run_dir=run_dir, steps=total, final_average_reward=average, best_reward=run.best)
+    return Training(
+        run_dir=run_dir,
+        steps=total,
+        final_average_reward=average,
+        best_reward=run.best,
+        final_reference_bps_hz=final_reference,
+        final_initial_bps_hz=final_initial,
+    )
