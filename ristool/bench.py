@@ -299,6 +299,7 @@ def run_benchmarks(device: torch.device, quick: bool) -> list[Row]:
         step = bench_ddpg_step(size, overrides, device, steps=100 if quick else 300)
         share = ddpg_step_flops(size, overrides) * float(step["value"]) / (gflops * 1e9)  # type: ignore[arg-type]
         rows += [step, {"benchmark": "ddpg_step", "size": size, "metric": "matmul_share", "value": share, "unit": "1"}]
+    rows.append(bench_ddpg_step("fig3", fig3, device, steps=100 if quick else 300, method="ddpg_hybrid"))
     rows.append(bench_ddpg_memory("fig2", ["system=fig2", "users=32", "profile=paper", "device=cpu"]))
     ao_batch = ["profile.realizations=2" if quick else "profile.realizations=3", "device=cpu", "hop=1"]
     rows += bench_method("ao", "fig3_hop1", ["system=fig3", *ao_batch], torch.device("cpu"), 1)

@@ -1,0 +1,158 @@
+r"""Measurements behind docs/ablation.md "Diagnosis": why the Table I agent learns nothing after its first channel,
+and why it plateaus on the first one. Fig. 3 setting; one agent trained `--steps` on episode 0, then:
+
+  carry-over: episode 1 for `--later` steps with (a) everything kept, (b) a fresh buffer only, (c) fresh
+              networks and optimisers but the old buffer, (d) everything fresh; reward over the last tenth / manifold
+  saturation: mean modulus of the actor's raw (pre-projection) RIS pairs and norm of its raw F, at the start and
+              after episode 0 (the projection's Jacobian scales as 1 / modulus)
+  dead units: fraction of the actor's hidden ReLUs that are zero on every state of a minibatch of episode 1
+  channel:    ||mu(s_a, c_1) - mu(s_a, c_0)|| / ||mu(s_a, c_0)||, the policy's change when the channel changes
+  critic:     cosine between the critic's action gradient dQ/da and the true reward gradient dr/da (autograd
+              through the sum rate), at the noise-free action, in the constraint's tangent space
+  previous:   ||mu(s_a', c) - mu(s_a, c)|| / ||s_a' - s_a|| for random s_a' (0: the policy ignores s_a)
+
+    PYTHONPATH=. python scripts/ddpg_diagnose.py --pt 30 --seed 0 --steps 2000 --later 1000
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+
+import torch
+
+from ristool.config.compose import load_config
+from ristool.jobs.train import episode_channels, reference_rate
+from ristool.methods.ddpg import make_env
+from ristool.rl.agent import DdpgAgent
+from ristool.rl.buffer import ReplayBuffer
+from ristool.rl.rollout import begin_episodes, rollout_step
+from ristool.rl.spaces import project
+
+
+def play(agent: DdpgAgent, env, generator: torch.Generator, steps: int) -> tuple[torch.Tensor, object]:
+    episodes = begin_episodes(agent, env, generator)
+    rewards = torch.empty(steps)
+    for t in range(steps):
+        _, reward, _ = rollout_step(agent, episodes)
+        rewards[t] = reward[0]
+    return rewards, episodes
+
+
+def raw_output(agent: DdpgAgent, previous: torch.Tensor, features: torch.Tensor) -> torch.Tensor:
+    agent.actor.eval()
+    with torch.no_grad():
+        return agent.actor.body(agent.actor.inp(previous, features, torch.zeros(len(previous), dtype=torch.long)))
+
+
+def saturation(agent: DdpgAgent, previous: torch.Tensor, features: torch.Tensor) -> tuple[float, float]:
+    raw = raw_output(agent, previous, features)
+    L = agent.layout
+    f = raw[:, : L.precoder_dim]
+    pairs = raw[:, L.precoder_dim :].reshape(len(raw), -1, 2, L.elements[0]) if L.elements else raw[:, :0]
+    return float(f.norm(dim=-1).mean()), float(pairs.norm(dim=2).mean())
+
+
+def dead_fraction(agent: DdpgAgent, previous: torch.Tensor, features: torch.Tensor) -> list[float]:
+    agent.actor.eval()
+    out = []
+    with torch.no_grad():
+        x = agent.actor.inp(previous, features, torch.zeros(len(previous), dtype=torch.long))
+        for layer in agent.actor.body:
+            x = layer(x)
+            if isinstance(layer, torch.nn.ReLU):
+                out.append(float((x.amax(0) <= 0).float().mean()))
+    return out
+
+
+def tangent(g: torch.Tensor, a: torch.Tensor, agent: DdpgAgent) -> torch.Tensor:
+    """Remove the components of g [D_a] that the projection discards (radial on F and on each RIS pair)."""
+    L = agent.layout
+    g, a = g.clone(), a.clone()
+    P = L.precoder_dim
+    if P:
+        f = a[:P] / a[:P].norm()
+        g[:P] -= (g[:P] @ f) * f
+    n = sum(L.elements)
+    gp, ap = g[P:].reshape(2, n), a[P:].reshape(2, n)
+    g[P:] = (gp - (gp * ap).sum(0, keepdim=True) * ap).reshape(-1)
+    return g
+
+
+def critic_alignment(agent: DdpgAgent, env, episodes) -> float:
+    a = agent.act(episodes.previous, episodes.features, explore=False).detach().requires_grad_(True)
+    env.rate(a).sum().backward()
+    true = tangent(a.grad[0], a[0].detach(), agent)
+    a2 = a.detach().clone().requires_grad_(True)
+    agent.critic.eval()
+    agent.critic(episodes.previous, episodes.features, torch.zeros(1, dtype=torch.long), a2).sum().backward()
+    learnt = tangent(a2.grad[0], a2[0].detach(), agent)
+    return float(torch.nn.functional.cosine_similarity(true, learnt, dim=0))
+
+
+def previous_sensitivity(agent: DdpgAgent, episodes, generator: torch.Generator) -> float:
+    prev = episodes.previous
+    other = project(prev + 0.3 * torch.randn(prev.shape, generator=generator), agent.layout)
+    a = agent.act(prev, episodes.features, explore=False)
+    b = agent.act(other, episodes.features, explore=False)
+    return float((b - a).norm() / (other - prev).norm())
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--pt", type=float, default=30.0)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--steps", type=int, default=2000)
+    parser.add_argument("--later", type=int, default=1000)
+    parser.add_argument("overrides", nargs="*")
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    cfg = load_config(["system=fig3", f"pt={args.pt}", f"seed={args.seed}", "method=ddpg", "device=cpu", *args.overrides])
+    device = torch.device("cpu")
+    generator = torch.Generator().manual_seed(args.seed)
+    ch0, ch1 = episode_channels(cfg, 0, device), episode_channels(cfg, 1, device)
+    ref0, ref1 = reference_rate(cfg, ch0, 0), reference_rate(cfg, ch1, 1)
+    env0, env1 = make_env(cfg.method, ch0), make_env(cfg.method, ch1)
+    agent = DdpgAgent(cfg.method, env0.layout, args.steps, 1, device, generator)
+    start = begin_episodes(copy.deepcopy(agent), env0, torch.Generator().manual_seed(0))
+    sat0 = saturation(agent, start.previous, start.features)
+    rewards0, ep0 = play(agent, env0, generator, args.steps)
+    tenth = max(1, args.steps // 10)
+    print(f"episode 0: reward over the last tenth / manifold {float(rewards0[-tenth:].mean()) / ref0:.3f}")
+    sat1 = saturation(agent, ep0.previous, ep0.features)
+    print(f"saturation: raw |F| {sat0[0]:.2f} -> {sat1[0]:.2f}, raw RIS pair modulus {sat0[1]:.2f} -> {sat1[1]:.2f}")
+    print(f"critic: cos(dQ/da, dr/da) at the policy's action {critic_alignment(agent, env0, ep0):+.3f}")
+    print(f"previous: ||d mu|| / ||d s_a|| = {previous_sensitivity(agent, ep0, generator):.4f}")
+    f1 = env1.features.float()
+    with torch.no_grad():
+        a0 = agent.act(ep0.previous, ep0.features, explore=False)
+        a1 = agent.act(ep0.previous, f1, explore=False)
+    print(f"channel: ||mu(s_a, c_1) - mu(s_a, c_0)|| / ||mu(s_a, c_0)|| = {float((a1 - a0).norm() / a0.norm()):.4f}")
+    batch = ep0.previous + 0.1 * torch.randn((64, ep0.previous.shape[1]), generator=generator)
+    print(f"dead ReLUs (episode 1 states): {[round(x, 3) for x in dead_fraction(agent, project(batch, agent.layout), f1)]}")
+
+    def later(name: str, change) -> None:
+        other = copy.deepcopy(agent)
+        gen = copy.deepcopy(generator)
+        change(other)
+        rewards, _ = play(other, env1, gen, args.later)
+        tail = max(1, args.later // 10)
+        print(f"episode 1, {name}: reward over the last tenth / manifold {float(rewards[-tail:].mean()) / ref1:.3f}"
+              f" (first tenth {float(rewards[:tail].mean()) / ref1:.3f})", flush=True)
+
+    def fresh_buffer(a: DdpgAgent) -> None:
+        a.buffer = ReplayBuffer(a.cfg.buffer_size, a.layout.action_dim, a.layout.channel_dim, args.later, 1, device)
+
+    def fresh_networks(a: DdpgAgent) -> None:
+        buffer = a.buffer
+        a.fresh()
+        a.buffer = buffer
+
+    later("everything kept", lambda a: None)
+    later("fresh buffer only", fresh_buffer)
+    later("fresh networks and optimisers, old buffer", fresh_networks)
+    later("everything fresh", lambda a: a.fresh())
+
+
+if __name__ == "__main__":
+    main()
