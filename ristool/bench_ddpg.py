@@ -49,7 +49,10 @@ VARIANTS: dict[str, tuple[str, list[str]]] = {
     "hybrid+beta0.99": ("ddpg_hybrid", ["method.gamma=0.99"]),
     "hybrid+lr1e-3": ("ddpg_hybrid", ["method.actor_lr=0.001"]),
     "hybrid+batch16": ("ddpg_hybrid", ["method.batch_size=16", "method.warmup=16"]),
-    "hybrid+td3": ("ddpg_hybrid", ["method.twin_critics=true", "method.target_noise_std=0.05", "method.policy_delay=2"]),
+    "hybrid+td3": (
+        "ddpg_hybrid",
+        ["method.twin_critics=true", "method.target_noise_std=0.05", "method.policy_delay=2"],
+    ),
     "hybrid+zf": ("ddpg_hybrid", ["method.precoder=zf"]),
     "hybrid+wmmse3": ("ddpg_hybrid", ["method.wmmse_steps=3"]),
 }
@@ -58,6 +61,7 @@ COLUMNS = [
     "reward@1000", "policy@1000", "reward@5000", "policy@5000", "reward@end", "policy@end", "best", "steps_per_s",
 ]  # fmt: skip
 MARKS = (1000, 5000)
+PROGRESS_EVERY = 2500
 
 
 @dataclass
@@ -68,6 +72,13 @@ class Run:
     seed: int
     episodes: int
     steps: int
+
+
+def window(rewards: torch.Tensor, n: int) -> float:
+    """Mean of rewards [T] over steps [0.9 n, n); NaN past the episode's end."""
+    if n > len(rewards):
+        return math.nan
+    return float(rewards[n - max(1, n // 10) : n].mean())
 
 
 def run_variant(run: Run, method: str, overrides: list[str]) -> list[dict[str, object]]:
@@ -93,13 +104,11 @@ def run_variant(run: Run, method: str, overrides: list[str]) -> list[dict[str, o
             if t + 1 in MARKS or t + 1 == run.steps:
                 greedy = agent.act(episodes.previous, episodes.features, explore=False)
                 policy[t + 1] = float(env.rate(greedy)[0])
+            if (t + 1) % PROGRESS_EVERY == 0:  # a long run shows where it stands even if it is stopped
+                print(f"  {run.variant} pt={run.pt_w} seed={run.seed} ep={episode} step {t + 1}: reward over the last "
+                      f"tenth / manifold {window(rewards[: t + 1], t + 1) / reference:.3f}", flush=True)  # fmt: skip
         seconds = time.perf_counter() - start
         agent.end_episode()
-
-        def window(n: int) -> float:
-            if n > run.steps:
-                return math.nan
-            return float(rewards[n - max(1, n // 10) : n].mean()) / reference
 
         rows.append(
             {
@@ -111,9 +120,9 @@ def run_variant(run: Run, method: str, overrides: list[str]) -> list[dict[str, o
                 "steps": run.steps,
                 "manifold_bps_hz": reference,
                 "off": float(episodes.initial_rate[0]) / reference,
-                **{f"reward@{n}": window(n) for n in MARKS},
+                **{f"reward@{n}": window(rewards, n) / reference for n in MARKS},
                 **{f"policy@{n}": policy.get(n, math.nan) / reference for n in MARKS},
-                "reward@end": window(run.steps),
+                "reward@end": window(rewards, run.steps) / reference,
                 "policy@end": policy[run.steps] / reference,
                 "best": float(rewards.max()) / reference,
                 "steps_per_s": run.steps / seconds,
@@ -137,8 +146,10 @@ def markdown(rows: list[dict[str, object]]) -> str:
         for col in cols:
             values = [float(r[col]) for r in group if not math.isnan(float(r[col]))]  # type: ignore[arg-type]
             cells.append(f"{sum(values) / len(values):.3f} ({min(values):.2f})" if values else "-")
-        speed = sum(float(r["steps_per_s"]) for r in group) / len(group)  # type: ignore[arg-type]
-        lines.append(f"| {variant} | {system} | {episode} | {steps} | {len(group)} | " + " | ".join(cells) + f" | {speed:.0f} |")
+        speed = sum(float(r["steps_per_s"]) for r in group) / len(group)  # type: ignore[misc, arg-type]
+        lines.append(
+            f"| {variant} | {system} | {episode} | {steps} | {len(group)} | " + " | ".join(cells) + f" | {speed:.0f} |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -193,7 +204,9 @@ def fig2_markdown(rows: list[dict]) -> str:
 
 def read_rows(path: Path) -> list[dict[str, object]]:
     with open(path, newline="") as f:
-        return [{k: (v if k in ("variant", "system") else float(v)) for k, v in row.items()} for row in csv.DictReader(f)]
+        return [
+            {k: (v if k in ("variant", "system") else float(v)) for k, v in row.items()} for row in csv.DictReader(f)
+        ]
 
 
 def frozen_markdown(folder: Path) -> str:

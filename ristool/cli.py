@@ -67,16 +67,18 @@ def _load(overrides: list[str] | None) -> RootConfig:
 
 @app.command(epilog=EPILOG)
 def evaluate(overrides: list[str] = OVERRIDES) -> None:
-    """Run a beamformer (method=zf|random|ao|manifold|ddpg) on channel realizations: metrics.csv, solution.npz."""
+    """Run a beamformer (method=zf|random|ao|manifold|ddpg|ddpg_hybrid) on channel realizations: metrics.csv, solution.npz."""
     from ristool.jobs.evaluate import evaluate as run_evaluate
+    from ristool.jobs.evaluate import learner_yardsticks
     from ristool.report import print_summary
 
     try:
         cfg = _load(overrides)
         result = run_evaluate(cfg, overrides or [])
+        yardsticks = learner_yardsticks(cfg, result)
     except RistoolError as error:
         raise _fail(str(error)) from None
-    print_summary(result.summary, title=f"evaluate: {cfg.method.name}")
+    print_summary({**result.summary, **yardsticks}, title=f"evaluate: {cfg.method.name}")
 
 
 @app.command(epilog=EPILOG)

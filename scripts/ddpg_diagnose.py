@@ -107,7 +107,9 @@ def main() -> None:
     parser.add_argument("overrides", nargs="*")
     args = parser.parse_args()
     torch.set_num_threads(1)
-    cfg = load_config(["system=fig3", f"pt={args.pt}", f"seed={args.seed}", "method=ddpg", "device=cpu", *args.overrides])
+    cfg = load_config(
+        ["system=fig3", f"pt={args.pt}", f"seed={args.seed}", "method=ddpg", "device=cpu", *args.overrides]
+    )
     device = torch.device("cpu")
     generator = torch.Generator().manual_seed(args.seed)
     ch0, ch1 = episode_channels(cfg, 0, device), episode_channels(cfg, 1, device)
@@ -129,7 +131,9 @@ def main() -> None:
         a1 = agent.act(ep0.previous, f1, explore=False)
     print(f"channel: ||mu(s_a, c_1) - mu(s_a, c_0)|| / ||mu(s_a, c_0)|| = {float((a1 - a0).norm() / a0.norm()):.4f}")
     batch = ep0.previous + 0.1 * torch.randn((64, ep0.previous.shape[1]), generator=generator)
-    print(f"dead ReLUs (episode 1 states): {[round(x, 3) for x in dead_fraction(agent, project(batch, agent.layout), f1)]}")
+    print(
+        f"dead ReLUs (episode 1 states): {[round(x, 3) for x in dead_fraction(agent, project(batch, agent.layout), f1)]}"
+    )
 
     def later(name: str, change) -> None:
         other = copy.deepcopy(agent)
@@ -137,8 +141,11 @@ def main() -> None:
         change(other)
         rewards, _ = play(other, env1, gen, args.later)
         tail = max(1, args.later // 10)
-        print(f"episode 1, {name}: reward over the last tenth / manifold {float(rewards[-tail:].mean()) / ref1:.3f}"
-              f" (first tenth {float(rewards[:tail].mean()) / ref1:.3f})", flush=True)
+        print(
+            f"episode 1, {name}: reward over the last tenth / manifold {float(rewards[-tail:].mean()) / ref1:.3f}"
+            f" (first tenth {float(rewards[:tail].mean()) / ref1:.3f})",
+            flush=True,
+        )
 
     def fresh_buffer(a: DdpgAgent) -> None:
         a.buffer = ReplayBuffer(a.cfg.buffer_size, a.layout.action_dim, a.layout.channel_dim, args.later, 1, device)

@@ -49,7 +49,9 @@ def case() -> dict[str, torch.Tensor]:
     R = channels.shape[0]
     g = torch.Generator().manual_seed(1)
     ones = [torch.ones((R, h.shape[1]), dtype=channels.W.dtype) for h in channels.H]
-    random = [torch.exp(2j * torch.pi * torch.rand((R, h.shape[1]), generator=g)).to(channels.W.dtype) for h in channels.H]
+    random = [
+        torch.exp(2j * torch.pi * torch.rand((R, h.shape[1]), generator=g)).to(channels.W.dtype) for h in channels.H
+    ]
     reference = rate("manifold")
     steps = [f"method.steps_per_episode={STEPS}"]
     return {

@@ -82,7 +82,7 @@ class DdpgAgent:
         `action` [D_a] (or [1, D_a]), so that mu(s) = project(bias) = that action until it learns."""
         with torch.no_grad():
             for actor in (self.actor, self.actor_target):
-                actor.body[-1].bias.copy_(action.reshape(-1))
+                actor.last.bias.copy_(action.reshape(-1))
 
     def ready(self) -> bool:
         """Enough transitions for a minibatch update (Algorithm 1 starts updating after the warm-up)."""

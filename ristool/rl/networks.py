@@ -53,8 +53,15 @@ class Actor(nn.Module):
             nn.Linear(hidden[1], layout.action_dim),
         )
         if zero_init:
-            nn.init.zeros_(self.body[-1].weight)
-            nn.init.zeros_(self.body[-1].bias)
+            nn.init.zeros_(self.last.weight)
+            nn.init.zeros_(self.last.bias)
+
+    @property
+    def last(self) -> nn.Linear:
+        """The output layer Linear(D_a)."""
+        layer = self.body[-1]
+        assert isinstance(layer, nn.Linear)
+        return layer
 
     def forward(self, previous: torch.Tensor, channels: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
         out = self.body(self.inp(previous, channels, index))
