@@ -55,6 +55,8 @@ VARIANTS: dict[str, tuple[str, list[str]]] = {
     ),
     "hybrid+zf": ("ddpg_hybrid", ["method.precoder=zf"]),
     "hybrid+wmmse3": ("ddpg_hybrid", ["method.wmmse_steps=3"]),
+    "hybrid+anchor_decay": ("ddpg_hybrid", ["method.anchor_decay=true", "method.anchor_scale=1.0"]),
+    "hybrid+nodecay": ("ddpg_hybrid", ["method.decay_mode=none"]),
 }
 COLUMNS = [
     "variant", "system", "pt_w", "seed", "episode", "steps", "manifold_bps_hz", "off",

@@ -110,14 +110,15 @@ def train(overrides: list[str] = OVERRIDES) -> None:
         "steps": result.steps,
         "final episode's average reward (bit/s/Hz)": result.final_average_reward,
         "best reward (bit/s/Hz)": result.best_reward,
-        f"final episode's average / {cfg.method.reference or 'reference'} on its channel": (
-            result.final_average_reward / result.final_reference_bps_hz
-        ),
         "final episode's average / its initial action's rate": (
             result.final_average_reward / result.final_initial_bps_hz
         ),
         "run_dir": str(result.run_dir),
     }
+    if cfg.method.reference:
+        summary[f"final episode's average / {cfg.method.reference}'s on its channel"] = (
+            result.final_average_reward / result.final_reference_bps_hz
+        )
     print_summary(summary, title=f"train: {cfg.method.name}")
 
 

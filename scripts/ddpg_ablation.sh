@@ -27,6 +27,6 @@ fi
 stage 5 && $PY -m ristool.bench_ddpg --variants table1+fresh --powers 5 30 --seeds 1 --episodes 2 \
     --steps 1000 --out "$OUT/single_table1"
 stage 6 && $PY -m ristool.bench_ddpg --variants hybrid-anchor hybrid-normalisation hybrid+channel_state hybrid+beta0.99 \
-    hybrid+lr1e-3 hybrid+td3 --powers 5 30 --seeds 1 --episodes 1 --steps 1000 --out "$OUT/single_hybrid"
+    hybrid+lr1e-3 hybrid+td3 hybrid+nodecay --powers 5 30 --seeds 1 --episodes 1 --steps 1000 --out "$OUT/single_hybrid"
 stage 7 && $PY -m ristool.bench_ddpg --variants hybrid --powers 20 --seeds 0 --episodes 1 --steps 20000 --out "$OUT/long_hybrid"
 echo "== done $(date -u +%H:%M:%S)"

@@ -25,6 +25,8 @@ precoder: actor            # actor: F in the action | zf | wmmse: the action hol
 wmmse_steps: 3             # precoder=wmmse: WMMSE updates per action
 residual_scale: 0.0        # > 0: a = project(s_a + residual_scale tanh(actor output))
 actor_zero_init: false     # last actor layer zero, its bias the episode's initial action: mu(s) starts there
+anchor_scale: 1.0          # with actor_zero_init: bias = this x the initial action (an actor step turns ~actor_lr / this rad)
+anchor_decay: true         # with actor_zero_init: weight decay also on the anchored bias (false: it keeps its scale)
 fresh_per_episode: false   # new networks, optimisers and replay buffer for every channel
 reward_normalisation: none # none | initial: learn from r / r_0 - 1, r_0 the initial action's rate
 twin_critics: false        # TD3: min of two target critics

@@ -11,6 +11,8 @@ wmmse_steps: 1             # ... one (3 is slower and measured no better)
 fresh_per_episode: true    # one channel = one problem: new networks and buffer per channel
 gamma: 0.0                 # a contextual bandit: the reward of a_t does not depend on later actions
 actor_zero_init: true      # the actor's first action is the episode's initial one (every theta = 1) ...
+anchor_scale: 0.1          # ... its bias 0.1 x that action: an actor step turns a phase by ~actor_lr / 0.1 rad ...
+anchor_decay: false        # ... and keeps that scale (Table I's weight decay shrank it to 0: steps grew, then collapsed)
 reward_normalisation: initial  # ... and it learns from r / r_0 - 1, the gain over that action
 channel_state: false       # the state is the previous action: the channel is constant within an episode
 buffer_size: 2000          # the recent neighbourhood of the moving policy

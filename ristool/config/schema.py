@@ -220,6 +220,8 @@ class DdpgConfig:
     wmmse_steps: int = 3  # precoder=wmmse: WMMSE updates per action
     residual_scale: float = 0.0  # > 0: a = project(s_a + residual_scale tanh(actor output)); 0: a = actor output
     actor_zero_init: bool = False  # last actor layer 0 (+ bias = the episode's initial action if residual_scale = 0)
+    anchor_scale: float = 1.0  # actor_zero_init: bias = this x the initial action; a step turns ~actor_lr / this rad
+    anchor_decay: bool = True  # actor_zero_init: weight decay on the anchored bias too (false: only elsewhere)
     fresh_per_episode: bool = False  # new networks, optimisers and replay buffer for every channel (episode)
     reward_normalisation: RewardNormalisation = RewardNormalisation.none
     twin_critics: bool = False  # TD3: two critics, the smaller target value

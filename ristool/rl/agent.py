@@ -63,7 +63,14 @@ class DdpgAgent:
         self.critic_target = copy.deepcopy(self.critic).eval()
         decay = cfg.decay if cfg.decay_mode.value == "weight_decay" else 0.0
         # fused: one kernel per step over all parameters, on the CPU and CUDA
-        self.actor_optim = torch.optim.Adam(self.actor.parameters(), lr=cfg.actor_lr, weight_decay=decay, fused=True)
+        actor_params: list[dict] = [{"params": list(self.actor.parameters())}]
+        if cfg.actor_zero_init and not cfg.anchor_decay:  # the anchored bias keeps its scale (anchor_scale)
+            bias = self.actor.last.bias
+            actor_params = [
+                {"params": [p for p in self.actor.parameters() if p is not bias]},
+                {"params": [bias], "weight_decay": 0.0},
+            ]
+        self.actor_optim = torch.optim.Adam(actor_params, lr=cfg.actor_lr, weight_decay=decay, fused=True)
         self.critic_optim = torch.optim.Adam(self.critic.parameters(), lr=cfg.critic_lr, weight_decay=decay, fused=True)
         self.critic2: Critic | None = None
         if cfg.twin_critics:
@@ -79,10 +86,11 @@ class DdpgAgent:
 
     def anchor(self, action: torch.Tensor) -> None:
         """With actor_zero_init and absolute actions: the actor's (and its target's) last layer bias becomes
-        `action` [D_a] (or [1, D_a]), so that mu(s) = project(bias) = that action until it learns."""
+        c `action` [D_a] (or [1, D_a]), c = anchor_scale, so that mu(s) = project(bias) = that action until it
+        learns. The projection divides by c: an Adam step of about actor_lr turns a phase by about actor_lr / c."""
         with torch.no_grad():
             for actor in (self.actor, self.actor_target):
-                actor.last.bias.copy_(action.reshape(-1))
+                actor.last.bias.copy_(self.cfg.anchor_scale * action.reshape(-1))
 
     def ready(self) -> bool:
         """Enough transitions for a minibatch update (Algorithm 1 starts updating after the warm-up)."""
