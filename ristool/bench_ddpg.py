@@ -244,7 +244,7 @@ def assemble(folder: Path, doc: Path) -> None:
         (("long_hybrid",), "The improved agent, one 20,000-step episode"),
         (("single_table1",), "Table I with one change"),
         (("single_hybrid",), "The improved agent with one of its changes undone or replaced (30 W, seed 1)"),
-        (("single_hybrid_anchor", "single_hybrid_anchor_b"), "Without the anchor (actor_zero_init=false), more cases"),
+        (("single_hybrid_anchor",), "Without the anchor (actor_zero_init=false), one more case"),
     )
     for names, title in sections:
         rows = [row for name in names if (folder / name / "ablation.csv").is_file()

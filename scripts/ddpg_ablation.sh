@@ -33,9 +33,7 @@ stage 6 && $PY -m ristool.bench_ddpg --variants table1+fresh --powers 5 30 --see
 stage 7 && $PY -m ristool.bench_ddpg --variants hybrid-anchor hybrid-normalisation hybrid+channel_state hybrid+beta0.99 \
     hybrid+lr1e-3 hybrid+td3 hybrid+nodecay --powers 30 --seeds 1 --episodes 1 --steps 1000 --out "$OUT/single_hybrid"
 stage 8 && $PY -m ristool.bench_ddpg --variants hybrid --powers 20 --seeds 0 --episodes 1 --steps 20000 --out "$OUT/long_hybrid"
-# the anchor question (hybrid-anchor beat hybrid on the one case of stage 7): three more cases
-stage 9 && $PY -m ristool.bench_ddpg --variants hybrid-anchor --powers 5 30 --seeds 0 --episodes 1 --steps 3000 \
+# the anchor question (hybrid-anchor beat hybrid on the one case of stage 7): one more case
+stage 9 && $PY -m ristool.bench_ddpg --variants hybrid-anchor --powers 5 --seeds 0 --episodes 1 --steps 3000 \
     --out "$OUT/single_hybrid_anchor"
-stage 9 && $PY -m ristool.bench_ddpg --variants hybrid-anchor --powers 5 --seeds 1 --episodes 1 --steps 3000 \
-    --out "$OUT/single_hybrid_anchor_b"
 echo "== done $(date -u +%H:%M:%S)"
