@@ -8,7 +8,7 @@ TORCH_VERSION := 2.13.0
 PROFILE ?= quick
 
 .DEFAULT_GOAL := help
-.PHONY: help install test test-all lint bench reproduce clean
+.PHONY: help install test test-all fuzz lint bench reproduce sensitivity clean
 
 help: ## list the targets
 	@grep -hE '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-10s %s\n", $$1, $$2}'
@@ -22,11 +22,15 @@ $(STAMP): pyproject.toml
 
 install: $(STAMP) ## create .venv (torch $(TORCH_VERSION) first, then ristool editable with the dev extra)
 
-test: $(STAMP) ## run the default test suite (slow tests left out)
-	$(BIN)/python -m pytest -q
+test: $(STAMP) ## run the default test suite (slow tests left out; deterministic), with the ten slowest tests
+	$(BIN)/python -m pytest -q --durations=10
 
 test-all: $(STAMP) ## run every test, the slow ones included
 	$(BIN)/python -m pytest -q -m ''
+
+FUZZ_EXAMPLES ?= 1000
+fuzz: $(STAMP) ## the property-based tests with fresh random examples, FUZZ_EXAMPLES (1000) each
+	HYPOTHESIS_PROFILE=fuzz FUZZ_EXAMPLES=$(FUZZ_EXAMPLES) $(BIN)/python -m pytest -q -m fuzz
 
 lint: $(STAMP) ## ruff and mypy
 	$(BIN)/ruff check ristool tests
@@ -36,14 +40,15 @@ lint: $(STAMP) ## ruff and mypy
 bench: $(STAMP) ## speed of the batched paths on this machine: prints a table, writes results/bench/bench.csv
 	$(BIN)/python -m ristool.bench
 
-# Budgets of `make reproduce` beyond the profile's: the quick profile shortens AO (one SDR step, 3 draws per
-# distance) and DDPG's Fig. 2 runs (100 steps, 4 draws) so that both figures take minutes; paper runs them whole.
+# Budgets of `make reproduce` beyond the profile's: the quick profile runs AO to convergence on 8 draws at nine
+# distances (about 5 s per draw at N = 128), and shortens DDPG's Fig. 2 runs (100 steps, 4 draws), so that both
+# figures take minutes; paper runs them whole.
 ifeq ($(PROFILE),paper)
-FIG2_AO :=
+FIG2_AO := distance=1:20
 FIG2_DDPG :=
 FIG3_SEEDS := 0:4
 else
-FIG2_AO := profile.realizations=3 method.max_iterations=1
+FIG2_AO := distance=4:20:2 profile.realizations=8
 FIG2_DDPG := profile.realizations=4 method.steps_per_episode=100
 FIG3_SEEDS := 0:2
 endif
@@ -56,11 +61,26 @@ reproduce: $(STAMP) ## both figures from nothing (PROFILE=quick|paper): sweeps i
 	@$(TIMED); \
 	$(SWEEP) method=zf distance=1:20 output_dir=results/fig2; stage fig2_zf; \
 	$(SWEEP) method=manifold hop=1,2 distance=1:20 output_dir=results/fig2; stage fig2_manifold; \
-	$(SWEEP) method=ao hop=1 distance=1:20 $(FIG2_AO) output_dir=results/fig2; stage fig2_ao; \
+	$(SWEEP) method=ao hop=1 $(FIG2_AO) output_dir=results/fig2; stage fig2_ao; \
 	$(SWEEP) method=ddpg hop=1,2 distance=1:20 $(FIG2_DDPG) output_dir=results/fig2; stage fig2_ddpg; \
 	$(SWEEP) job=train system=fig3 pt=5,20,30 seed=$(FIG3_SEEDS) output_dir=results/fig3; stage fig3_train; \
 	$(BIN)/ristool plot fig2; $(BIN)/ristool plot fig3; stage plots
 	@cat $(TIMES)
+
+# The sensitivity study (REPRODUCTION.md): the 1 Gbit/s reach of ZF, one hop and two hops as each knob the paper
+# leaves open varies, the others at the Fig. 2 defaults (KEY=a,b@KEY2=c: two keys of one sweep). complex128: at
+# the far distances complex64 underflows. Finished jobs are skipped, so a rerun only adds what is new.
+SENS := $(BIN)/ristool sweep profile=quick profile.realizations=4 precision=complex128 output_dir=results/sensitivity
+SENS_DISTANCES := distance=2:20:2,25:60:5,70:200:15
+SENS_KNOBS := scenario.user_clutter_db_per_m=0,1,2,3 scenario.last_ris=users,halfway,fixed \
+	scenario.last_ris=fixed@scenario.last_ris_x_m=8,10,12,14,16 \
+	system.ris_element_gain_dbi=10,17,24 system.noise_figure_db=5,10,15
+
+sensitivity: $(STAMP) ## the reach-versus-knobs sweeps into results/sensitivity, then ristool plot sensitivity
+	@set -e; for knob in $(SENS_KNOBS); do \
+		$(SENS) method=zf hop=0 $${knob//@/ } $(SENS_DISTANCES); \
+		$(SENS) method=manifold hop=1,2 $${knob//@/ } $(SENS_DISTANCES); \
+	done; $(BIN)/ristool plot sensitivity
 
 clean: ## remove .venv, caches and everything under results/ except its README
 	rm -rf $(VENV) .pytest_cache .ruff_cache .mypy_cache .hypothesis *.egg-info

@@ -133,9 +133,9 @@ def sweep(overrides: list[str] = OVERRIDES) -> None:
       ristool sweep method=zf,manifold hop=1,2 distance=1:20 output_dir=results/fig2
       ristool sweep job=train system=fig3 pt=5,20,30 seed=0:2 launcher=slurm launcher.partition=gpu
     """
-    from ristool.jobs.sweep import LaunchError
-    from ristool.jobs.sweep import sweep as run_sweep
     from ristool.report import print_sweep
+    from ristool.sweeps.driver import LaunchError
+    from ristool.sweeps.driver import sweep as run_sweep
 
     try:
         result = run_sweep(overrides or [])
@@ -151,7 +151,10 @@ def sweep(overrides: list[str] = OVERRIDES) -> None:
 
 @app.command()
 def plot(
-    figure: str = typer.Argument(..., help="fig2 (throughput versus distance) or fig3 (reward versus step)."),
+    figure: str = typer.Argument(
+        ...,
+        help="fig2 (throughput versus distance), fig3 (reward versus step) or sensitivity (reach versus the open knobs).",
+    ),
     results_dir: str = typer.Option(None, "--results", help="The sweep folder to read (default results/FIGURE)."),
     figures_dir: str = typer.Option("results/figures", "--out", help="Where FIGURE.png and FIGURE.pdf go."),
 ) -> None:

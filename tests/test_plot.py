@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import os
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -107,3 +110,61 @@ def test_plot_without_usable_results_is_one_line_and_writes_nothing(tmp_path, co
 def test_plot_an_unknown_figure():
     result = runner.invoke(app, ["plot", "fig9"])
     assert result.exit_code == 2 and "fig9" in result.output
+
+
+def test_fig3_without_a_sweep_names_the_latest_training_run(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    for name, age in (("older", 100), ("newer", 10)):
+        run = tmp_path / "results" / "train" / name
+        run.mkdir(parents=True)
+        (run / "rewards.csv").write_text("episode,step\n")
+        os.utime(run / "rewards.csv", (1e9 - age, 1e9 - age))
+    result = runner.invoke(app, ["plot", "fig3", "--out", str(tmp_path / "figures")])
+    assert result.exit_code == 2 and len(result.output.strip().splitlines()) == 1
+    message = " ".join(result.output.split())
+    assert "run the figure's sweep first, or draw one training run with --results" in message
+    assert message.endswith(str(Path("results") / "train" / "newer"))
+
+
+def _exponential_rows(method, hop, reach_m, knob, value, distances):
+    """Throughput falling exponentially through 1 Gbit/s exactly at `reach_m` (log-linear interpolation is exact)."""
+    throughput = 1e9 * np.exp(-(distances - reach_m) / 3.0)
+    return pd.DataFrame(
+        {"method": method, "hop": hop, "distance_m": distances, "throughput_bps": throughput, knob: value}
+    )
+
+
+def test_sensitivity_finds_each_schemes_reach_and_the_papers_regime(tmp_path):
+    distances = np.arange(1.0, 41.0)
+    knob = "scenario.user_clutter_db_per_m"
+    reaches = {1: (22.8, 30.0, 30.0 * 1.14), 2: (10.0, 11.0, 15.0), 3: (8.0, 9.0, 40.5)}  # zf, one hop, two hops
+    parts = [
+        _exponential_rows(method, hop, reach, knob, value, distances)
+        for value, triple in reaches.items()
+        for (method, hop), reach in zip([("zf", 2), ("manifold", 1), ("manifold", 2)], triple, strict=True)
+    ]
+    parts.append(_exponential_rows("zf", 0, 12.0, "scenario.last_ris", "halfway", distances))
+    fixed = _exponential_rows("zf", 0, 13.0, "scenario.last_ris_x_m", 12.0, distances)
+    parts.append(fixed.assign(**{"scenario.last_ris": "fixed"}))  # a sweep that sets two keys
+    results = tmp_path / "sensitivity"
+    results.mkdir()
+    pd.concat(parts).to_csv(results / "results.csv", index=False)
+    out = tmp_path / "figures"
+    result = runner.invoke(app, ["plot", "sensitivity", "--results", str(results), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert (out / "sensitivity.png").stat().st_size > 10_000
+    numbers = pd.read_csv(out / "sensitivity_reach.csv")
+    clutter = numbers[numbers["knob"] == knob].set_index("value")
+    assert [float(v) for v in clutter.index] == [1.0, 2.0, 3.0]
+    np.testing.assert_allclose(clutter["zf_reach_m"], [22.8, 10.0, 8.0], rtol=1e-9)
+    np.testing.assert_allclose(
+        clutter["two_hop_over_zf"], [1.5, 1.5, 40 / 8], rtol=1e-9
+    )  # a censored reach is the grid's end
+    np.testing.assert_allclose(clutter["two_hop_over_one_hop"], [1.14, 15 / 11, 40 / 9], rtol=1e-9)
+    assert list(clutter["two_hop_censored"]) == [False, False, True]  # 40.5 m is beyond the 40 m grid
+    assert list(clutter["paper_regime"]) == [True, False, False]  # +50 % and +14 %; +36 % over one hop; censored
+    assert clutter["two_hop_best_share_1_20m"].iloc[1] == pytest.approx(1.0)
+    halfway = numbers[numbers["knob"] == "scenario.last_ris"]
+    assert len(halfway) == 1 and halfway["zf_reach_m"].iloc[0] == pytest.approx(12.0)  # the fixed rows went:
+    at_x = numbers[numbers["knob"] == "scenario.last_ris_x_m"]
+    assert len(at_x) == 1 and at_x["zf_reach_m"].iloc[0] == pytest.approx(13.0)  # to the more specific knob

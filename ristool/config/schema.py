@@ -70,6 +70,12 @@ class SystemConfig:
     atmosphere: AtmosphereConfig = field(default_factory=AtmosphereConfig)
 
 
+class LastRis(str, Enum):
+    users = "users"
+    halfway = "halfway"
+    fixed = "fixed"
+
+
 @dataclass
 class ScenarioConfig:
     """Geometry of BS, RIS chain and users (docs/model.md, "Geometry")."""
@@ -81,6 +87,8 @@ class ScenarioConfig:
     first_ris_x_m: float = 0.5  # RIS 1 stands beside the BS, here
     first_ris_y_m: float = -0.5
     max_ris: int = 64  # RISs deployed (the paper's N = 64): a chain cannot be longer
+    last_ris: LastRis = LastRis.users  # I >= 2: the last RIS beside the users (x = d), half-way, or at last_ris_x_m
+    last_ris_x_m: float = 5.0  # last_ris=fixed: the last RIS's distance along the corridor from the BS
     user_clutter_db_per_m: float = 2.0  # loss per metre of every link that ends at a user
     direct_blockage_db: float = 0.0  # extra loss on the BS -> user links
     user_hops: list[int] | None = None  # I_k per user (0 = direct only); None: every user at the chain's end
@@ -143,17 +151,20 @@ class ManifoldConfig:
 
 @dataclass
 class AoConfig:
-    """Wu & Zhang's alternating optimisation (single hop): SDR on the phases, Gaussian randomisation, precoder."""
+    """Wu & Zhang's alternating optimisation (single hop): SDR with Gaussian randomisation, then closed-form
+    element-wise phase updates alternating with the precoder (MRT for K = 1, WMMSE for K > 1); docs/model.md."""
 
     name: str = "ao"
     randomizations: int = 100  # Gaussian randomisation draws per SDR solve
-    max_iterations: int = 3  # K > 1: SDR phase steps alternating with WMMSE (each solves one SDR)
-    tolerance: float = 1e-4  # stop when an iteration raises the sum rate by less than this fraction
-    wmmse_steps: int = 30  # K > 1: WMMSE updates of F after each phase step
+    max_iterations: int = 1000  # K > 1: alternations (element-wise phase sweeps, then WMMSE steps)
+    tolerance: float = 1e-6  # stop when an alternation raises the sum rate by less than this fraction
+    phase_sweeps: int = 1  # K > 1: element-wise passes over the N phases per alternation
+    wmmse_steps: int = 1  # K > 1: WMMSE updates of F per alternation
+    wmmse_start_steps: int = 30  # K > 1: WMMSE updates of F (from RZF) at the SDR start
     refinements: int = 50  # K = 1: closed-form phase / MRT alternations after the SDR
     sdr_eps: float = 1e-4  # K = 1: SCS's eps_abs and eps_rel for the SDR whose value is the reported bound
-    surrogate_eps: float = 1e-3  # K > 1: the same for the surrogate SDR, which only proposes candidates
-    surrogate_max_iters: int = 200  # K > 1: cap on SCS iterations per surrogate SDR
+    gain_sdr_eps: float = 1e-3  # K > 1: the same for the total-gain SDR, which only proposes the start
+    gain_sdr_max_iters: int = 200  # K > 1: cap on SCS iterations for that SDR
 
 
 class Logger(str, Enum):

@@ -1,4 +1,4 @@
-"""`ristool plot fig2|fig3`: read a sweep's saved table, draw the figure, write PNG and PDF (and the figure's
+"""`ristool plot fig2|fig3|sensitivity`: read a sweep's saved table, draw the figure, write PNG and PDF (and the figure's
 numbers as a CSV beside them). Nothing is recomputed; a missing or malformed table is a one-line error and
 nothing is written.
 """
@@ -11,22 +11,35 @@ from typing import IO
 import pandas as pd
 
 from ristool.errors import RistoolError
-from ristool.figures import rewards, throughput
+from ristool.figures import rewards, sensitivity, throughput
 from ristool.io_atomic import atomic_write
-from ristool.sweeps.aggregate import read_table
+from ristool.io_tables import read_table
 
 FIGURES = {
     "fig2": ("results", throughput.COLUMNS, throughput.render, "fig2_reach.csv", "job=evaluate (the default)"),
     "fig3": ("rewards", rewards.COLUMNS, rewards.render, "fig3_rewards.csv", "job=train"),
+    "sensitivity": (
+        "results",
+        sensitivity.COLUMNS,
+        sensitivity.render,
+        "sensitivity_reach.csv",
+        "the sweeps of make sensitivity",
+    ),
 }
 
 
-def load_table(folder: Path, stem: str) -> pd.DataFrame:
+def latest_train_run(root: Path = Path("results") / "train") -> Path | None:
+    """The newest `ristool train` run folder under `root` that holds rewards.csv, if any."""
+    runs = [p.parent for p in root.glob("*/rewards.csv")] if root.is_dir() else []
+    return max(runs, key=lambda p: p.stat().st_mtime, default=None)
+
+
+def load_table(folder: Path, stem: str, hint: str = "") -> pd.DataFrame:
     """`stem.parquet` in `folder`, else `stem.csv`."""
     for path in (folder / f"{stem}.parquet", folder / f"{stem}.csv"):
         if path.is_file():
             return read_table(path)
-    raise RistoolError(f"{folder}: no {stem}.parquet or {stem}.csv yet; run the figure's sweep first")
+    raise RistoolError(f"{folder}: no {stem}.parquet or {stem}.csv yet; run the figure's sweep first{hint}")
 
 
 def plot(figure: str, results_dir: str | None, figures_dir: str) -> list[Path]:
@@ -34,7 +47,9 @@ def plot(figure: str, results_dir: str | None, figures_dir: str) -> list[Path]:
         raise RistoolError(f"figure {figure!r}: expected one of {', '.join(FIGURES)}")
     stem, columns, render, numbers_name, job = FIGURES[figure]
     folder = Path(results_dir) if results_dir else Path("results") / figure
-    table = load_table(folder, stem)
+    latest = latest_train_run() if figure == "fig3" and not results_dir else None
+    hint = f", or draw one training run with --results {latest}" if latest else ""
+    table = load_table(folder, stem, hint)
     missing = [column for column in columns if column not in table.columns]
     if missing or table.empty:
         what = f"lacks the columns {', '.join(missing)}" if missing else "has no rows"
