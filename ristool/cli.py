@@ -67,16 +67,18 @@ def _load(overrides: list[str] | None) -> RootConfig:
 
 @app.command(epilog=EPILOG)
 def evaluate(overrides: list[str] = OVERRIDES) -> None:
-    """Run a beamformer (method=zf|random|ao|manifold|ddpg) on channel realizations: metrics.csv, solution.npz."""
+    """Run a beamformer (method=zf|random|ao|manifold|ddpg|ddpg_hybrid) on channel realizations: metrics.csv, solution.npz."""
     from ristool.jobs.evaluate import evaluate as run_evaluate
+    from ristool.jobs.evaluate import learner_yardsticks
     from ristool.report import print_summary
 
     try:
         cfg = _load(overrides)
         result = run_evaluate(cfg, overrides or [])
+        yardsticks = learner_yardsticks(cfg, result)
     except RistoolError as error:
         raise _fail(str(error)) from None
-    print_summary(result.summary, title=f"evaluate: {cfg.method.name}")
+    print_summary({**result.summary, **yardsticks}, title=f"evaluate: {cfg.method.name}")
 
 
 @app.command(epilog=EPILOG)
@@ -108,9 +110,16 @@ def train(overrides: list[str] = OVERRIDES) -> None:
         "steps": result.steps,
         "final episode's average reward (bit/s/Hz)": result.final_average_reward,
         "best reward (bit/s/Hz)": result.best_reward,
+        "final episode's average / its initial action's rate": (
+            result.final_average_reward / result.final_initial_bps_hz
+        ),
         "run_dir": str(result.run_dir),
     }
-    print_summary(summary, title="train: ddpg")
+    if cfg.method.reference:
+        summary[f"final episode's average / {cfg.method.reference}'s on its channel"] = (
+            result.final_average_reward / result.final_reference_bps_hz
+        )
+    print_summary(summary, title=f"train: {cfg.method.name}")
 
 
 @app.command(epilog=EPILOG)

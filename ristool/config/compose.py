@@ -18,7 +18,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from ristool.config.ranges import check_ranges
-from ristool.config.schema import GROUP_OPTION_SCHEMAS, RootConfig
+from ristool.config.schema import DDPG_METHODS, GROUP_OPTION_SCHEMAS, RootConfig
 from ristool.errors import RistoolError
 
 CONF_ENV = "RISTOOL_CONF_DIR"
@@ -178,7 +178,7 @@ def check_values(cfg: RootConfig) -> None:
             sc.user_hops,
         )
     method = cfg.method
-    if getattr(method, "name", None) == "ddpg":
+    if getattr(method, "name", None) in DDPG_METHODS:
         _require(
             method.buffer_size >= method.batch_size,
             "method.buffer_size",
@@ -188,7 +188,7 @@ def check_values(cfg: RootConfig) -> None:
         _require(
             len(method.hidden) == 2 and min(method.hidden) >= 1, "method.hidden", "two positive widths", method.hidden
         )
-        classical = [name for name in GROUP_OPTION_SCHEMAS["method"] if name != "ddpg"]
+        classical = [name for name in GROUP_OPTION_SCHEMAS["method"] if name not in DDPG_METHODS]
         _require(
             method.reference is None or method.reference in classical,
             "method.reference",

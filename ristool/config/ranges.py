@@ -163,6 +163,13 @@ RANGES: dict[type, dict[str, Interval]] = {
         "penalty": at_least(0, "weight"),
         "warmup": at_least(0, "transitions"),
         "steps_per_episode": COUNT,
+        "wmmse_steps": at_least(0, "WMMSE updates"),
+        "residual_scale": at_least(0, "move size (0: absolute actions)"),
+        "anchor_scale": positive("bias scale"),
+        "target_noise_std": at_least(0, "standard deviation"),
+        "target_noise_clip": at_least(0, "clip"),
+        "policy_delay": COUNT,
+        "updates_per_step": COUNT,
     },
     s.ProfileConfig: {
         "realizations": COUNT,
@@ -208,7 +215,7 @@ def all_schemas() -> list[type]:
     """Every schema of the config and the sweep launchers."""
     groups = [schema for options in s.GROUP_OPTION_SCHEMAS.values() for schema in options.values()]
     nested = [s.RootConfig, s.SystemConfig, s.AtmosphereConfig, s.ScenarioConfig, s.ProfileConfig, s.RisConfig]
-    return [*nested, *groups, *s.LAUNCHER_SCHEMAS.values()]
+    return list(dict.fromkeys([*nested, *groups, *s.LAUNCHER_SCHEMAS.values()]))  # DdpgConfig serves two options
 
 
 def check_ranges(obj: Any, prefix: str = "") -> None:
@@ -239,7 +246,9 @@ def _prefixes() -> dict[type, str]:
         s.RisConfig: "ris.",
     }
     for group, options in s.GROUP_OPTION_SCHEMAS.items():
-        where.update({schema: f"{group}.({name}) " for name, schema in options.items()})
+        for schema in dict.fromkeys(options.values()):  # one schema may serve several options (ddpg, ddpg_hybrid)
+            names = ", ".join(name for name, other in options.items() if other is schema)
+            where[schema] = f"{group}.({names}) "
     where.update({schema: f"launcher.({name}) " for name, schema in s.LAUNCHER_SCHEMAS.items()})
     return where
 

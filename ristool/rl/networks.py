@@ -5,7 +5,9 @@ and their first layer is split accordingly, W_1 s = W_a s_a + W_c s_c: the same 
 concatenated state, but the channel term can be computed once for each distinct channel in a batch (the channel
 part is constant within an episode, so a minibatch holds few distinct ones).
 
-    actor:  x = W_1 s + b_1 -> BN -> ReLU -> Linear -> ReLU -> Linear(D_a) -> constraint layer (`spaces.project`)
+    actor:  x = W_1 s + b_1 -> BN -> ReLU -> Linear -> ReLU -> Linear(D_a) = o -> constraint layer (`spaces.project`)
+            a = project(o) (Table I), or with residual_scale c > 0: a = project(s_a + c tanh(o)), a move around
+            the previous action s_a; `zero_init` zeroes the last layer, so that then the first action is s_a
     critic: x = W_1 [s, a] + b_1 -> BN -> act -> Linear -> act -> Linear(1),  act = ReLU or tanh (configurable)
 """
 
@@ -18,15 +20,18 @@ from ristool.rl.spaces import Layout, project
 
 
 class SplitInput(nn.Module):
-    """y = W_d x_d + W_c c[index] + b, with the channel term computed once per distinct channel row."""
+    """y = W_d x_d + W_c c[index] + b, with the channel term computed once per distinct channel row (none when
+    the state holds no channel, D_ch = 0)."""
 
     def __init__(self, dynamic_dim: int, channel_dim: int, width: int) -> None:
         super().__init__()
         self.dynamic = nn.Linear(dynamic_dim, width)
-        self.channel = nn.Linear(channel_dim, width, bias=False)
+        self.channel = nn.Linear(channel_dim, width, bias=False) if channel_dim else None
 
     def forward(self, dynamic: torch.Tensor, channels: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
         """dynamic [B, D_d]; channels [E, D_ch] the distinct channel features; index [B] into them."""
+        if self.channel is None:
+            return self.dynamic(dynamic)
         return self.dynamic(dynamic) + self.channel(channels)[index]
 
 
@@ -35,9 +40,10 @@ def _activation(name: str) -> nn.Module:
 
 
 class Actor(nn.Module):
-    def __init__(self, layout: Layout, hidden: list[int]) -> None:
+    def __init__(self, layout: Layout, hidden: list[int], residual_scale: float = 0.0, zero_init: bool = False) -> None:
         super().__init__()
         self.layout = layout
+        self.residual_scale = residual_scale
         self.inp = SplitInput(layout.action_dim, layout.channel_dim, hidden[0])
         self.body = nn.Sequential(
             nn.BatchNorm1d(hidden[0]),
@@ -46,9 +52,22 @@ class Actor(nn.Module):
             nn.ReLU(),
             nn.Linear(hidden[1], layout.action_dim),
         )
+        if zero_init:
+            nn.init.zeros_(self.last.weight)
+            nn.init.zeros_(self.last.bias)
+
+    @property
+    def last(self) -> nn.Linear:
+        """The output layer Linear(D_a)."""
+        layer = self.body[-1]
+        assert isinstance(layer, nn.Linear)
+        return layer
 
     def forward(self, previous: torch.Tensor, channels: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
-        return project(self.body(self.inp(previous, channels, index)), self.layout)
+        out = self.body(self.inp(previous, channels, index))
+        if self.residual_scale > 0:
+            return project(previous + self.residual_scale * torch.tanh(out), self.layout)
+        return project(out, self.layout)
 
 
 class Critic(nn.Module):
