@@ -40,16 +40,19 @@ lint: $(STAMP) ## ruff and mypy
 bench: $(STAMP) ## speed of the batched paths on this machine: prints a table, writes results/bench/bench.csv
 	$(BIN)/python -m ristool.bench
 
-# Budgets of `make reproduce` beyond the profile's: the quick profile runs AO to convergence on 8 draws at nine
-# distances (about 5 s per draw at N = 128), and shortens DDPG's Fig. 2 runs (100 steps, 4 draws), so that both
-# figures take minutes; paper runs them whole.
+# Budgets of `make reproduce` beyond the profile's. The quick profile runs AO to convergence on 8 draws at 9
+# distances, both DDPG agents online on 4 draws of 100 steps at 10 distances, and Fig. 3 as one 1500-step
+# episode per seed and agent (a curve is one run's steps), so that everything takes about 15 minutes on 2 cores;
+# paper runs them whole.
 ifeq ($(PROFILE),paper)
 FIG2_AO := distance=1:20
-FIG2_DDPG :=
+FIG2_DDPG := distance=1:20
+FIG3_RUN :=
 FIG3_SEEDS := 0:4
 else
 FIG2_AO := distance=4:20:2 profile.realizations=8
-FIG2_DDPG := profile.realizations=4 method.steps_per_episode=100
+FIG2_DDPG := distance=2:20:2 profile.realizations=4 method.steps_per_episode=100
+FIG3_RUN := profile.episodes=1 profile.steps_per_episode=1500 profile.checkpoint_every=500
 FIG3_SEEDS := 0:2
 endif
 SWEEP = $(BIN)/ristool sweep profile=$(PROFILE)
@@ -62,8 +65,9 @@ reproduce: $(STAMP) ## both figures from nothing (PROFILE=quick|paper): sweeps i
 	$(SWEEP) method=zf distance=1:20 output_dir=results/fig2; stage fig2_zf; \
 	$(SWEEP) method=manifold hop=1,2 distance=1:20 output_dir=results/fig2; stage fig2_manifold; \
 	$(SWEEP) method=ao hop=1 $(FIG2_AO) output_dir=results/fig2; stage fig2_ao; \
-	$(SWEEP) method=ddpg hop=1,2 distance=1:20 $(FIG2_DDPG) output_dir=results/fig2; stage fig2_ddpg; \
-	$(SWEEP) job=train system=fig3 pt=5,20,30 seed=$(FIG3_SEEDS) output_dir=results/fig3; stage fig3_train; \
+	$(SWEEP) method=ddpg,ddpg_hybrid hop=1,2 $(FIG2_DDPG) output_dir=results/fig2; stage fig2_ddpg; \
+	$(SWEEP) job=train method=ddpg,ddpg_hybrid system=fig3 pt=5,20,30 seed=$(FIG3_SEEDS) $(FIG3_RUN) \
+		output_dir=results/fig3; stage fig3_train; \
 	$(BIN)/ristool plot fig2; $(BIN)/ristool plot fig3; stage plots
 	@cat $(TIMES)
 

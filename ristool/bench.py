@@ -18,11 +18,12 @@ from pathlib import Path
 import pandas as pd
 import torch
 
+from ristool.channels.channel_set import Channels
 from ristool.channels.generate import generate_channels
 from ristool.config.compose import load_config
 from ristool.io_atomic import atomic_write_text
 from ristool.methods import get_method
-from ristool.system_model import DTYPES, Channels, effective_channel, resolve_device, sum_rate
+from ristool.system_model import DTYPES, effective_channel, resolve_device, sum_rate
 
 Row = dict[str, object]
 

@@ -16,7 +16,7 @@ from dataclasses import replace
 
 import torch
 
-from ristool.system_model import Channels
+from ristool.channels.channel_set import Channels
 
 
 def user_slots(users: int, antennas: int, mode: str) -> list[torch.Tensor]:

@@ -18,13 +18,9 @@ sum rate C = sum_k log2(1 + rho_k) in bit/s/Hz, throughput B C in bit/s.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass, replace
+from collections.abc import Sequence
 
-import numpy as np
 import torch
-
-from ristool.channels.channel_set import ChannelSet
 
 DTYPES = {"complex64": torch.complex64, "complex128": torch.complex128}
 
@@ -38,49 +34,6 @@ def resolve_device(name: str) -> torch.device:
     if name == "cuda" and not torch.cuda.is_available():
         raise RistoolError("device=cuda: no CUDA device is available here (use device=cpu or device=auto)")
     return torch.device(name)
-
-
-@dataclass
-class Channels:
-    """A `ChannelSet` as torch tensors on one device: W [R, K, M]; H[i] [R, N_i, N_(i-1)]; G[i] [R, K, N_i]|None."""
-
-    W: torch.Tensor
-    H: list[torch.Tensor]
-    G: list[torch.Tensor | None]
-    pt_w: float
-    noise_w: float
-    bandwidth_hz: float
-
-    @classmethod
-    def from_set(cls, channels: ChannelSet, device: torch.device, dtype: torch.dtype) -> Channels:
-        def put(a: np.ndarray) -> torch.Tensor:
-            return torch.as_tensor(np.ascontiguousarray(a)).to(device=device, dtype=dtype)
-
-        return cls(
-            W=put(channels.W),
-            H=[put(h) for h in channels.H],
-            G=[None if g is None else put(g) for g in channels.G],
-            pt_w=channels.pt_w,
-            noise_w=channels.noise_w,
-            bandwidth_hz=channels.bandwidth_hz,
-        )
-
-    @property
-    def hop(self) -> int:
-        return len(self.H)
-
-    @property
-    def shape(self) -> tuple[int, int, int]:
-        """(R, K, M)."""
-        R, K, M = self.W.shape
-        return int(R), int(K), int(M)
-
-    def map(self, link: Callable[[torch.Tensor], torch.Tensor]) -> Channels:
-        """The same system with `link` applied to every link tensor, in the order W, H_1..H_I, the present G_i."""
-        W = link(self.W)
-        H = [link(h) for h in self.H]
-        G = [None if g is None else link(g) for g in self.G]
-        return replace(self, W=W, H=H, G=G)
 
 
 def effective_channel(

@@ -26,12 +26,13 @@ import numpy as np
 import pandas as pd
 import torch
 
+from ristool.beamforming.precoding import waterfilling, zf_precoder
+from ristool.beamforming.wmmse import wmmse
 from ristool.bench import channels_for
+from ristool.channels.channel_set import Channels
 from ristool.config.compose import load_config
 from ristool.methods import get_method
-from ristool.methods.precoding import waterfilling, zf_precoder
-from ristool.methods.wmmse import wmmse
-from ristool.system_model import Channels, effective_channel, sum_rate
+from ristool.system_model import effective_channel, sum_rate
 
 DIRECT_SCALE = 0.3
 CASES = [

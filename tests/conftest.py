@@ -15,8 +15,8 @@ import pytest
 import torch
 from hypothesis import HealthCheck, settings
 
+from ristool.channels.channel_set import Channels
 from ristool.config.compose import load_config
-from ristool.system_model import Channels
 
 settings.register_profile(
     "ci",

@@ -9,12 +9,13 @@ import pytest
 import torch
 from conftest import random_channels
 
+from ristool.beamforming.precoding import rzf_precoder, waterfilling
+from ristool.channels.channel_set import Channels
 from ristool.config.compose import load_config
 from ristool.jobs.evaluate import evaluate
 from ristool.methods import get_method
 from ristool.methods.alternating import elementwise_phases, gain_quadratic, weighted_mse_quadratic
-from ristool.methods.precoding import rzf_precoder, waterfilling
-from ristool.system_model import Channels, effective_channel, sum_rate, transmit_power
+from ristool.system_model import effective_channel, sum_rate, transmit_power
 
 
 def solve_ao(channels: Channels, seed: int = 0, overrides: tuple[str, ...] = ()):

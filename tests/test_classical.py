@@ -8,11 +8,12 @@ import pytest
 import torch
 from conftest import random_channels
 
+from ristool.channels.channel_set import Channels
 from ristool.config.compose import load_config
 from ristool.errors import RistoolError
 from ristool.methods import get_method
 from ristool.methods.phase_quantization import apply_phase_bits, plain_quantization_power_factor, quantize
-from ristool.system_model import Channels, effective_channel, sum_rate, transmit_power
+from ristool.system_model import effective_channel, sum_rate, transmit_power
 
 
 def solve(method: str, channels: Channels, seed: int = 0, overrides: tuple[str, ...] = ()):

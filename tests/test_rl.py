@@ -11,13 +11,14 @@ from hypothesis import given
 from hypothesis import strategies as st
 from typer.testing import CliRunner
 
+from ristool.channels.channel_set import Channels
 from ristool.channels.generate import generate_channels
 from ristool.cli import app
 from ristool.config.compose import load_config
 from ristool.rl.buffer import ReplayBuffer
 from ristool.rl.env import RisBeamformingEnv
 from ristool.rl.spaces import Layout, action_to_solution, project
-from ristool.system_model import Channels, transmit_power
+from ristool.system_model import transmit_power
 
 SMALL = ["antennas=4", "users=2", "elements=8", "hop=2", "method=ddpg"]
 TRAIN = [

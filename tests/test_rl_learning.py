@@ -9,6 +9,7 @@ import pytest
 import torch
 from typer.testing import CliRunner
 
+from ristool.channels.channel_set import Channels
 from ristool.channels.generate import generate_channels
 from ristool.cli import app
 from ristool.config.compose import load_config
@@ -18,7 +19,7 @@ from ristool.methods import get_method
 from ristool.rl.checkpoint import check_compatible
 from ristool.rl.env import BatchedEnv, closed_form_precoder
 from ristool.rl.spaces import Layout
-from ristool.system_model import Channels, effective_channel, sum_rate
+from ristool.system_model import effective_channel, sum_rate
 
 # one hop of 32 elements at 10 m: the phases carry a large part of the sum rate
 SMALL = ["system=fig2", "antennas=4", "users=2", "elements=32", "hop=1", "distance=10", "profile.realizations=3"]

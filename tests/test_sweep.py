@@ -201,8 +201,16 @@ def test_the_reproduction_configs_compose_to_the_values_they_name(profile):
         (["method=zf", "distance=20"], {"method": "zf", "distance_m": 20.0}),
         (["method=manifold", "hop=1"], {"method": "manifold", "hop": 1, "iterations": 200}),
         (
-            ["method=ao", "hop=1", "profile.realizations=3", "method.max_iterations=1"],
-            {"method": "ao", "hop": 1, "realizations": 3, "iterations": 1},
+            ["method=ao", "hop=1", "distance=4", "profile.realizations=8"],
+            {"method": "ao", "hop": 1, "distance_m": 4.0, "realizations": 8, "iterations": 1000},
+        ),
+        (
+            ["method=ddpg_hybrid", "hop=1", "distance=2", "profile.realizations=4", "method.steps_per_episode=100"],
+            {"method": "ddpg_hybrid", "hop": 1, "distance_m": 2.0, "realizations": 4, "steps": 100},
+        ),
+        (
+            ["method=ddpg_hybrid", "system=fig3", "pt=5", "profile.episodes=1", "profile.steps_per_episode=1500"],
+            {"method": "ddpg_hybrid", "system": "fig3", "pt_w": 5.0, "steps": 1500},
         ),
         (
             ["method=ddpg", "hop=2", "profile.realizations=4", "method.steps_per_episode=100"],

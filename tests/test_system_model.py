@@ -7,7 +7,7 @@ import pytest
 import torch
 from conftest import cn, random_channels
 
-from ristool.methods.precoding import rzf_precoder, waterfilling, zf_directions, zf_precoder
+from ristool.beamforming.precoding import rzf_precoder, waterfilling, zf_directions, zf_precoder
 from ristool.methods.random_phase import random_phases
 from ristool.system_model import effective_channel, sinr, sum_rate, transmit_power
 

@@ -1,4 +1,5 @@
-"""`ChannelSet`: R channel realizations of the multi-hop RIS system, as numpy arrays.
+"""The two containers of R channel realizations of the multi-hop RIS system: `ChannelSet` as numpy arrays
+(generation, files) and `Channels` as torch tensors on one device (the maths, the back ends, the agent).
 
 Shapes (R realizations, M BS antennas, K users, I RISs with N_1..N_I elements):
     W       : [R, K, M] complex, direct BS -> user rows w_k
@@ -9,9 +10,11 @@ Shapes (R realizations, M BS antennas, K users, I RISs with N_1..N_I elements):
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
 
 import numpy as np
+import torch
 
 
 @dataclass
@@ -43,3 +46,46 @@ class ChannelSet:
     @property
     def elements(self) -> list[int]:
         return [int(h.shape[1]) for h in self.H]
+
+
+@dataclass
+class Channels:
+    """A `ChannelSet` as torch tensors on one device: W [R, K, M]; H[i] [R, N_i, N_(i-1)]; G[i] [R, K, N_i]|None."""
+
+    W: torch.Tensor
+    H: list[torch.Tensor]
+    G: list[torch.Tensor | None]
+    pt_w: float
+    noise_w: float
+    bandwidth_hz: float
+
+    @classmethod
+    def from_set(cls, channels: ChannelSet, device: torch.device, dtype: torch.dtype) -> Channels:
+        def put(a: np.ndarray) -> torch.Tensor:
+            return torch.as_tensor(np.ascontiguousarray(a)).to(device=device, dtype=dtype)
+
+        return cls(
+            W=put(channels.W),
+            H=[put(h) for h in channels.H],
+            G=[None if g is None else put(g) for g in channels.G],
+            pt_w=channels.pt_w,
+            noise_w=channels.noise_w,
+            bandwidth_hz=channels.bandwidth_hz,
+        )
+
+    @property
+    def hop(self) -> int:
+        return len(self.H)
+
+    @property
+    def shape(self) -> tuple[int, int, int]:
+        """(R, K, M)."""
+        R, K, M = self.W.shape
+        return int(R), int(K), int(M)
+
+    def map(self, link: Callable[[torch.Tensor], torch.Tensor]) -> Channels:
+        """The same system with `link` applied to every link tensor, in the order W, H_1..H_I, the present G_i."""
+        W = link(self.W)
+        H = [link(h) for h in self.H]
+        G = [None if g is None else link(g) for g in self.G]
+        return replace(self, W=W, H=H, G=G)

@@ -11,7 +11,7 @@ import math
 
 import torch
 
-from ristool.system_model import Channels
+from ristool.channels.channel_set import Channels
 
 
 def _perturb(x: torch.Tensor, variance: float, generator: torch.Generator) -> torch.Tensor:

@@ -17,7 +17,7 @@ import numpy as np
 import pandas as pd
 import torch
 
-from ristool.channels.channel_set import ChannelSet
+from ristool.channels.channel_set import Channels, ChannelSet
 from ristool.channels.csi import estimated_channels
 from ristool.channels.files import load_channels
 from ristool.channels.generate import generate_channels
@@ -27,7 +27,7 @@ from ristool.jobs.run_folder import config_document, default_run_dir, write_run_
 from ristool.methods import Solution, get_method
 from ristool.methods.phase_quantization import apply_phase_bits
 from ristool.scheduling import user_slots, users_of
-from ristool.system_model import DTYPES, Channels, effective_channel, resolve_device, sinr, transmit_power
+from ristool.system_model import DTYPES, effective_channel, resolve_device, sinr, transmit_power
 
 CSI_SEED_OFFSET = 7_919  # the estimation error's generator: seed + this, apart from the method's
 

@@ -21,6 +21,7 @@ from typing import Any
 import torch
 from tqdm import tqdm
 
+from ristool.channels.channel_set import Channels
 from ristool.channels.generate import generate_channels
 from ristool.config.schema import DDPG_METHODS, DdpgConfig, RootConfig
 from ristool.errors import RistoolError
@@ -30,7 +31,7 @@ from ristool.methods.ddpg import make_env
 from ristool.rl.agent import DdpgAgent
 from ristool.rl.checkpoint import TrainingState, check_compatible, checkpoint_payload, load_checkpoint, save_checkpoint
 from ristool.rl.rollout import begin_episodes, rollout_step
-from ristool.system_model import DTYPES, Channels, effective_channel, resolve_device
+from ristool.system_model import DTYPES, effective_channel, resolve_device
 
 CHECKPOINT = "checkpoint.pt"
 REWARDS = "rewards.csv"

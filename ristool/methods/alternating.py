@@ -40,14 +40,15 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
+from ristool.beamforming.precoding import keep_better_precoder, rzf_precoder
+from ristool.beamforming.wmmse import wmmse
+from ristool.channels.channel_set import Channels
 from ristool.config.schema import AoConfig
 from ristool.errors import RistoolError
 from ristool.methods.base import Solution, register
-from ristool.methods.precoding import keep_better_precoder, rzf_precoder
 from ristool.methods.random_phase import random_phases
 from ristool.methods.sdr import gaussian_randomization, solve_sdr
-from ristool.methods.wmmse import wmmse
-from ristool.system_model import Channels, sum_rate
+from ristool.system_model import sum_rate
 
 
 def _homogenise(Psi: np.ndarray, b: np.ndarray) -> np.ndarray:

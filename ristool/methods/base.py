@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 import torch
 
-from ristool.system_model import Channels
+from ristool.channels.channel_set import Channels
 
 
 @dataclass

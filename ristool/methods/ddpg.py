@@ -16,13 +16,13 @@ from pathlib import Path
 
 import torch
 
+from ristool.channels.channel_set import Channels
 from ristool.config.schema import DdpgConfig
 from ristool.methods.base import Solution, register
 from ristool.rl.agent import DdpgAgent
 from ristool.rl.checkpoint import check_compatible, load_checkpoint
 from ristool.rl.env import BatchedEnv
 from ristool.rl.rollout import begin_episodes, rollout_step
-from ristool.system_model import Channels
 
 
 def make_env(cfg: DdpgConfig, channels: Channels) -> BatchedEnv:

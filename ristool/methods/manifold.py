@@ -28,12 +28,13 @@ from __future__ import annotations
 
 import torch
 
+from ristool.beamforming.precoding import keep_better_precoder, rzf_precoder
+from ristool.beamforming.wmmse import wmmse
+from ristool.channels.channel_set import Channels
 from ristool.config.schema import ManifoldConfig
 from ristool.methods.base import Solution, register
-from ristool.methods.precoding import keep_better_precoder, rzf_precoder
 from ristool.methods.random_phase import random_phases
-from ristool.methods.wmmse import wmmse
-from ristool.system_model import Channels, effective_channel, ris_linear_form, sum_rate
+from ristool.system_model import effective_channel, ris_linear_form, sum_rate
 
 ARMIJO = 1e-4
 BACKTRACKS = 8

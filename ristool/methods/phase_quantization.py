@@ -19,9 +19,10 @@ import math
 
 import torch
 
+from ristool.beamforming.precoding import closed_form_precoder, keep_better_precoder
+from ristool.channels.channel_set import Channels
 from ristool.methods.base import Solution
-from ristool.methods.precoding import closed_form_precoder, keep_better_precoder
-from ristool.system_model import Channels, effective_channel, ris_linear_form, sum_rate
+from ristool.system_model import effective_channel, ris_linear_form, sum_rate
 
 
 def quantize(theta: torch.Tensor, bits: int) -> torch.Tensor:

@@ -7,10 +7,11 @@ import math
 
 import torch
 
+from ristool.beamforming.precoding import rzf_precoder, zf_precoder
+from ristool.channels.channel_set import Channels
 from ristool.config.schema import RandomConfig
 from ristool.methods.base import Solution, register
-from ristool.methods.precoding import rzf_precoder, zf_precoder
-from ristool.system_model import Channels, effective_channel
+from ristool.system_model import effective_channel
 
 
 def random_phases(R: int, elements: list[int], generator: torch.Generator, like: torch.Tensor) -> list[torch.Tensor]:

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import torch
 
+from ristool.beamforming.precoding import zf_precoder
+from ristool.channels.channel_set import Channels
 from ristool.config.schema import ZfConfig
 from ristool.methods.base import Solution, register
-from ristool.methods.precoding import zf_precoder
-from ristool.system_model import Channels
 
 
 @register("zf")

@@ -20,10 +20,11 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from ristool.methods.precoding import rzf_precoder, zf_directions, zf_precoder
-from ristool.methods.wmmse import wmmse
+from ristool.beamforming.precoding import rzf_precoder, zf_directions, zf_precoder
+from ristool.beamforming.wmmse import wmmse
+from ristool.channels.channel_set import Channels
 from ristool.rl.spaces import Layout, action_to_solution, channel_features, project, solution_to_action
-from ristool.system_model import Channels, effective_channel, sum_rate
+from ristool.system_model import effective_channel, sum_rate
 
 
 def initial_action(channels: Channels, layout: Layout, method: str, generator: torch.Generator) -> torch.Tensor:

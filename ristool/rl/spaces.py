@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import torch
 
-from ristool.system_model import Channels
+from ristool.channels.channel_set import Channels
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,67 @@
+"""Imports run one way: every ristool module imports only from its own layer or the layers below it
+(docs/architecture.md). Imports inside functions count as well as those at the top of a module."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import ristool
+
+# From the bottom up; a module's layer is that of its package (or of the module itself, at the top level).
+LAYERS: list[set[str]] = [
+    {"errors", "io_atomic", "io_tables", "__init__"},
+    {"config"},
+    {"physics"},
+    {"system_model"},
+    {"channels", "scheduling"},
+    {"beamforming"},
+    {"rl"},
+    {"methods"},
+    {"figures", "report"},
+    {"jobs"},
+    {"sweeps"},
+    {"bench", "bench_ddpg", "cli"},
+    {"__main__"},
+]
+SOURCE = Path(ristool.__file__).resolve().parent
+
+
+def layer_of(unit: str) -> int:
+    (index,) = [i for i, units in enumerate(LAYERS) if unit in units]
+    return index
+
+
+def unit_of(module: str) -> str:
+    """'ristool.methods.manifold' -> 'methods'; 'ristool' -> '__init__'."""
+    parts = module.split(".")
+    if len(parts) == 1 or not ((SOURCE / parts[1]).is_dir() or (SOURCE / f"{parts[1]}.py").is_file()):
+        return "__init__"  # the package itself, or a name defined in ristool/__init__.py
+    return parts[1]
+
+
+def imports(path: Path) -> list[tuple[int, str]]:
+    found = []
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names = [node.module] if node.module != "ristool" else [f"ristool.{a.name}" for a in node.names]
+            found += [(node.lineno, name) for name in names if name.split(".")[0] == "ristool"]
+        elif isinstance(node, ast.Import):
+            found += [(node.lineno, a.name) for a in node.names if a.name.split(".")[0] == "ristool"]
+    return found
+
+
+def test_every_module_has_a_layer():
+    units = {path.relative_to(SOURCE).parts[0].removesuffix(".py") for path in SOURCE.rglob("*.py")}
+    assert units <= set().union(*LAYERS), units - set().union(*LAYERS)
+
+
+def test_no_import_runs_up_the_layers():
+    upward = []
+    for path in sorted(SOURCE.rglob("*.py")):
+        here = path.relative_to(SOURCE).parts[0].removesuffix(".py")
+        for line, name in imports(path):
+            there = unit_of(name)
+            if layer_of(there) > layer_of(here):
+                upward.append(f"{path.relative_to(SOURCE.parent)}:{line} ({here}) imports {name} ({there})")
+    assert not upward, "\n".join(upward)
