@@ -135,15 +135,7 @@ class RisBeamformingEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
         super().reset(seed=seed)
         r = int(self.np_random.integers(self.all_channels.shape[0]))
-        c = self.all_channels
-        one = Channels(
-            c.W[r : r + 1],
-            [h[r : r + 1] for h in c.H],
-            [None if g is None else g[r : r + 1] for g in c.G],
-            c.pt_w,
-            c.noise_w,
-            c.bandwidth_hz,
-        )
+        one = self.all_channels.map(lambda link: link[r : r + 1])
         self._env = BatchedEnv(one, self.penalty)
         generator = torch.Generator().manual_seed(int(self.np_random.integers(2**31)))
         self._previous = initial_action(one, self.layout, self.init, generator).float()
