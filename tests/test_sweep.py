@@ -231,3 +231,15 @@ def test_the_reproduction_configs_compose_to_the_values_they_name(profile):
         assert cfg.profile.name == profile
         want = {"iterations": None, "steps": None, **base, **expected}
         assert values(cfg) == want, overrides
+
+
+def test_a_train_sweep_takes_either_agent_and_refuses_a_classical_method(tmp_path):
+    budget = ["profile.episodes=1", "profile.steps_per_episode=8", "profile.checkpoint_every=8", "method.warmup=4"]
+    args = ["job=train", *TINY, *budget, "method.batch_size=4", "launcher=basic"]
+    result = sweep([*args, "method=ddpg,ddpg_hybrid", f"output_dir={tmp_path / 'both'}"])
+    assert (result.done, result.failures) == (2, [])
+    rewards = pd.read_csv(tmp_path / "both" / "rewards.csv")
+    assert sorted(set(rewards["method"])) == ["ddpg", "ddpg_hybrid"] and len(rewards) == 2 * 8
+    with pytest.raises(RistoolError, match="method=zf: job=train trains a DDPG agent"):
+        sweep(["job=train", *TINY, "method=zf", "launcher=basic", f"output_dir={tmp_path / 'zf'}"])
+    assert not (tmp_path / "zf").exists()

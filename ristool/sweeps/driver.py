@@ -35,6 +35,7 @@ from tqdm import tqdm
 
 from ristool import __version__
 from ristool.config.compose import CONF_ENV, config_dir, load_config
+from ristool.config.schema import DDPG_METHODS
 from ristool.errors import RistoolError
 from ristool.io_atomic import atomic_write_text
 from ristool.sweeps import launchers
@@ -148,8 +149,10 @@ def check_grid(request: SweepRequest) -> None:
     probes = [first] + [{**first, key: v} for key, values in request.grid.items() for v in values[1:]]
     for probe in probes:
         cfg = load_config([*prefix, *(f"{k}={v}" for k, v in probe.items())])
-        if request.job == "train" and cfg.method.name != "ddpg":
-            raise RistoolError(f"method={cfg.method.name}: job=train trains the DDPG agent (method=ddpg)")
+        if request.job == "train" and cfg.method.name not in DDPG_METHODS:
+            raise RistoolError(
+                f"method={cfg.method.name}: job=train trains a DDPG agent ({' or '.join(f'method={m}' for m in DDPG_METHODS)})"
+            )
 
 
 def _launch_command(plan: launchers.LaunchPlan, manifest: Path, launch_dir: Path) -> list[str]:
