@@ -84,10 +84,11 @@ def render(table: pd.DataFrame) -> tuple[Figure, pd.DataFrame]:
                 if pd.notna(stats_row["manifold_bps_hz"]):
                     ax.axhline(stats_row["manifold_bps_hz"], color=color, linestyle="--", linewidth=1)
         seeds = int(reference.loc[method, "seeds"].min())
-        for ax, what in zip(axes, ("instant reward", "average reward"), strict=True):
+        for ax, what in zip(axes, ("instant reward", "average reward of the episode"), strict=True):
             ax.set_xlabel("training step")
-            ax.set_title(f"{method}, {what}: mean over {seeds} seeds, band min-max; dashed: manifold", fontsize=9)
+            ax.set_title(f"{method}: {what} ({seeds} seeds)", fontsize=9)
             ax.grid(True, alpha=0.3)
         axes[0].set_ylabel("reward = sum rate (bit/s/Hz)")
         axes[1].legend(fontsize=8)
+    figure.suptitle("Lines: mean over seeds; bands: min to max; dashed: manifold on the same channels", fontsize=9)
     return figure, reference.reset_index()
