@@ -172,8 +172,8 @@ def bench_method(name: str, size: str, overrides: list[str], device: torch.devic
 
 def bench_ddpg_step(size: str, overrides: list[str], device: torch.device, steps: int, method: str = "ddpg") -> Row:
     """Environment steps per second of Algorithm 1 (`rl.rollout.rollout_step`) with `method`'s settings."""
-    from ristool.methods.ddpg import make_env
     from ristool.rl.agent import DdpgAgent
+    from ristool.rl.env import make_env
     from ristool.rl.rollout import begin_episodes, rollout_step
 
     cfg = load_config([*overrides, f"method={method}", "profile.realizations=1"])

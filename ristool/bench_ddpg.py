@@ -29,8 +29,8 @@ import torch
 
 from ristool.config.compose import load_config
 from ristool.jobs.train import episode_channels, reference_rate
-from ristool.methods.ddpg import make_env
 from ristool.rl.agent import DdpgAgent
+from ristool.rl.env import make_env
 from ristool.rl.rollout import begin_episodes, rollout_step
 
 # name -> (method option, overrides): Table I, Table I with one change, the improved agent (conf/method/

@@ -17,7 +17,7 @@ from ristool.config.schema import DdpgConfig
 from ristool.errors import RistoolError
 from ristool.methods import get_method
 from ristool.rl.checkpoint import check_compatible
-from ristool.rl.env import BatchedEnv, closed_form_precoder
+from ristool.rl.env import BatchedEnv, phases_precoder
 from ristool.rl.spaces import Layout
 from ristool.system_model import effective_channel, sum_rate
 
@@ -44,7 +44,7 @@ def case() -> dict[str, torch.Tensor]:
     def closed_form(thetas: list[torch.Tensor]) -> torch.Tensor:
         h = effective_channel(channels.W, channels.H, channels.G, thetas)
         hybrid = load_config([*SMALL, "method=ddpg_hybrid"]).method
-        F = closed_form_precoder(h, channels.pt_w, channels.noise_w, hybrid.precoder.value, hybrid.wmmse_steps)
+        F = phases_precoder(h, channels.pt_w, channels.noise_w, hybrid.precoder.value, hybrid.wmmse_steps)
         return sum_rate(h, F, channels.noise_w)
 
     R = channels.shape[0]

@@ -37,6 +37,7 @@ class Evaluation:
     run_dir: Path
     metrics: pd.DataFrame
     summary: dict[str, object]
+    channels: Channels  # the true channels the rates were measured on
 
 
 def prepare_channels(cfg: RootConfig) -> ChannelSet:
@@ -185,30 +186,25 @@ def evaluate(cfg: RootConfig, overrides: list[str]) -> Evaluation:
         "max_modulus_error": modulus_error,
         "run_dir": str(run_dir),
     }
-    return Evaluation(run_dir=run_dir, metrics=metrics, summary=summary)
+    return Evaluation(run_dir=run_dir, metrics=metrics, summary=summary, channels=channels)
 
 
 def learner_yardsticks(cfg: RootConfig, evaluation: Evaluation) -> dict[str, float]:
     """For a DDPG method: its mean sum rate as a fraction of `method.reference`'s on the same draws, and of its
     own initial action's (learning off). Empty for other methods, with no reference, or with user slots."""
-    from ristool.config.schema import DDPG_METHODS, GROUP_OPTION_SCHEMAS
-    from ristool.methods.ddpg import make_env
-    from ristool.rl.env import initial_action
-    from ristool.system_model import effective_channel, sum_rate
+    from ristool.config.schema import DDPG_METHODS
+    from ristool.methods.base import reference_sum_rates
+    from ristool.rl.env import initial_action, make_env
 
     mcfg = cfg.method
     if mcfg.name not in DDPG_METHODS or int(evaluation.summary["slots"]) != 1:  # type: ignore[call-overload]
         return {}
-    channels = Channels.from_set(prepare_channels(cfg), resolve_device(cfg.device.value), DTYPES[cfg.precision.value])
+    channels = evaluation.channels
     rate = float(evaluation.metrics["sum_rate_bps_hz"].mean())
     env = make_env(mcfg, channels)
     start = initial_action(channels, env.layout, mcfg.init.value, torch.Generator().manual_seed(cfg.seed)).float()
     out = {"sum rate / its initial action's": rate / float(env.rate(start).double().mean())}
     if mcfg.reference:
-        generator = torch.Generator().manual_seed(cfg.seed)
-        solution = get_method(mcfg.reference)(GROUP_OPTION_SCHEMAS["method"][mcfg.reference](), channels, generator)
-        h = effective_channel(channels.W, channels.H, channels.G, solution.thetas)
-        out[f"sum rate / {mcfg.reference}'s on the same draws"] = rate / float(
-            sum_rate(h, solution.F, channels.noise_w).double().mean()
-        )
+        reference = reference_sum_rates(mcfg.reference, channels, torch.Generator().manual_seed(cfg.seed))
+        out[f"sum rate / {mcfg.reference}'s on the same draws"] = rate / float(reference.double().mean())
     return out

@@ -27,11 +27,12 @@ from ristool.config.schema import DDPG_METHODS, DdpgConfig, RootConfig
 from ristool.errors import RistoolError
 from ristool.io_atomic import atomic_write_text
 from ristool.jobs.run_folder import config_document, default_run_dir
-from ristool.methods.ddpg import make_env
+from ristool.methods.base import reference_sum_rates
 from ristool.rl.agent import DdpgAgent
 from ristool.rl.checkpoint import TrainingState, check_compatible, checkpoint_payload, load_checkpoint, save_checkpoint
+from ristool.rl.env import make_env
 from ristool.rl.rollout import begin_episodes, rollout_step
-from ristool.system_model import DTYPES, effective_channel, resolve_device
+from ristool.system_model import DTYPES, resolve_device
 
 CHECKPOINT = "checkpoint.pt"
 REWARDS = "rewards.csv"
@@ -59,14 +60,8 @@ def reference_rate(cfg: RootConfig, channels: Channels, episode: int) -> float:
     name = cfg.method.reference
     if name is None:
         return float("nan")
-    from ristool.config.schema import GROUP_OPTION_SCHEMAS
-    from ristool.methods import get_method
-    from ristool.system_model import sum_rate
-
     generator = torch.Generator().manual_seed(cfg.seed + REFERENCE_SEED_OFFSET + episode)
-    solution = get_method(name)(GROUP_OPTION_SCHEMAS["method"][name](), channels, generator)
-    h = effective_channel(channels.W, channels.H, channels.G, solution.thetas)
-    return float(sum_rate(h, solution.F, channels.noise_w)[0])
+    return float(reference_sum_rates(name, channels, generator)[0])
 
 
 def _append_rows(path: Path, rows: list[list[object]]) -> None:

@@ -10,6 +10,8 @@ import numpy as np
 import torch
 
 from ristool.channels.channel_set import Channels
+from ristool.config.schema import GROUP_OPTION_SCHEMAS
+from ristool.system_model import effective_channel, sum_rate
 
 
 @dataclass
@@ -53,3 +55,11 @@ def get_method(name: str) -> Solver:
 
         raise RistoolError(f"method={name}: unknown method; expected one of: {', '.join(sorted(_REGISTRY))}")
     return _REGISTRY[name]
+
+
+def reference_sum_rates(name: str, channels: Channels, generator: torch.Generator) -> torch.Tensor:
+    """Sum rates [R] (bit/s/Hz) of method `name` with its default settings on `channels`: the yardstick
+    (`method.reference`) that a learner's rows and summaries are set against."""
+    solution = get_method(name)(GROUP_OPTION_SCHEMAS["method"][name](), channels, generator)
+    h = effective_channel(channels.W, channels.H, channels.G, solution.thetas)
+    return sum_rate(h, solution.F, channels.noise_w)

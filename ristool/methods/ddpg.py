@@ -21,20 +21,13 @@ from ristool.config.schema import DdpgConfig
 from ristool.methods.base import Solution, register
 from ristool.rl.agent import DdpgAgent
 from ristool.rl.checkpoint import check_compatible, load_checkpoint
-from ristool.rl.env import BatchedEnv
+from ristool.rl.env import make_env
 from ristool.rl.rollout import begin_episodes, rollout_step
 
 
-def make_env(cfg: DdpgConfig, channels: Channels) -> BatchedEnv:
-    return BatchedEnv(channels, cfg.penalty, cfg.precoder.value, cfg.wmmse_steps, cfg.channel_state)
-
-
 def _realization(channels: Channels, r: int) -> Channels:
-    def one(x: torch.Tensor | None) -> torch.Tensor | None:
-        return None if x is None else x[r : r + 1]
-
-    return Channels(channels.W[r : r + 1], [h[r : r + 1] for h in channels.H], [one(g) for g in channels.G],
-                    channels.pt_w, channels.noise_w, channels.bandwidth_hz)  # fmt: skip
+    """Realization r alone, [1, ...] on every link."""
+    return channels.map(lambda link: link[r : r + 1])
 
 
 @register("ddpg")

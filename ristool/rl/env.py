@@ -20,9 +20,10 @@ import gymnasium as gym
 import numpy as np
 import torch
 
-from ristool.beamforming.precoding import rzf_precoder, zf_directions, zf_precoder
+from ristool.beamforming.precoding import closed_form_precoder, rzf_precoder, zf_directions
 from ristool.beamforming.wmmse import wmmse
 from ristool.channels.channel_set import Channels
+from ristool.config.schema import DdpgConfig
 from ristool.rl.spaces import Layout, action_to_solution, channel_features, project, solution_to_action
 from ristool.system_model import effective_channel, sum_rate
 
@@ -57,11 +58,10 @@ def initial_action(channels: Channels, layout: Layout, method: str, generator: t
     return solution_to_action(F, ones, channels.pt_w)
 
 
-def closed_form_precoder(h: torch.Tensor, pt_w: float, noise_w: float, precoder: str, wmmse_steps: int) -> torch.Tensor:
-    """F [P, M, K] for effective channels h [P, K, M]: ZF + water-filling (regularised ZF when K > M), then
-    `wmmse_steps` WMMSE updates if precoder == "wmmse"; tr(F F^H) <= P_t."""
-    K, M = h.shape[-2:]
-    F = zf_precoder(h, pt_w, noise_w) if K <= M else rzf_precoder(h, pt_w, noise_w)
+def phases_precoder(h: torch.Tensor, pt_w: float, noise_w: float, precoder: str, wmmse_steps: int) -> torch.Tensor:
+    """F [P, M, K] for effective channels h [P, K, M]: `closed_form_precoder` (ZF + water-filling, regularised ZF
+    when K > M), then `wmmse_steps` WMMSE updates if precoder == "wmmse"; tr(F F^H) <= P_t."""
+    F = closed_form_precoder(h, pt_w, noise_w)
     return wmmse(h, F, pt_w, noise_w, wmmse_steps) if precoder == "wmmse" else F
 
 
@@ -91,7 +91,7 @@ class BatchedEnv:
         F, thetas = action_to_solution(action, self.layout, c.pt_w, c.W.dtype)
         h = effective_channel(c.W, c.H, c.G, thetas)
         if F is None:
-            F = closed_form_precoder(h, c.pt_w, c.noise_w, self.precoder, self.wmmse_steps)
+            F = phases_precoder(h, c.pt_w, c.noise_w, self.precoder, self.wmmse_steps)
         return F, thetas, h
 
     def rate(self, action: torch.Tensor) -> torch.Tensor:
@@ -103,6 +103,11 @@ class BatchedEnv:
         if self.penalty:
             r = r - self.penalty * (action - previous).square().mean(-1)
         return r
+
+
+def make_env(cfg: DdpgConfig, channels: Channels) -> BatchedEnv:
+    """The environment `cfg` describes (its precoder, WMMSE steps, state and penalty) on `channels`."""
+    return BatchedEnv(channels, cfg.penalty, cfg.precoder.value, cfg.wmmse_steps, cfg.channel_state)
 
 
 class RisBeamformingEnv(gym.Env):
