@@ -23,16 +23,25 @@ def _normalise(h: torch.Tensor, noise_w: float) -> tuple[torch.Tensor, torch.Ten
     return h / scale, noise_w / scale.square()[..., 0]  # [R, K, M], [R, 1]
 
 
+def mmse_receivers(
+    h: torch.Tensor, F: torch.Tensor, noise_w: float | torch.Tensor
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """The MMSE receivers u_k = (h_k f_k)^* / T_k and weights w_k = 1 / (1 - |h_k f_k|^2 / T_k), [..., K], of
+    precoder F [..., M, K] on channels h [..., K, M] (T_k = sum_j |h_k f_j|^2 + sigma^2)."""
+    gains = h @ F  # [..., K, K]
+    signal = torch.diagonal(gains, dim1=-2, dim2=-1)
+    total = gains.abs().square().sum(-1) + noise_w  # T_k
+    u = signal.conj() / total
+    w = 1.0 / (1.0 - signal.abs().square() / total).clamp_min(1e-12)
+    return u, w
+
+
 def wmmse_step(h: torch.Tensor, F: torch.Tensor, pt_w: float, noise_w: float) -> torch.Tensor:
     """One WMMSE update of F [R, M, K] for channels h [R, K, M]; returns the new F in F's dtype."""
     out_dtype = F.dtype
     hn, noise = _normalise(h.to(torch.complex128), noise_w)
     F64 = F.to(torch.complex128)
-    gains = hn @ F64  # [R, K, K]
-    signal = torch.diagonal(gains, dim1=-2, dim2=-1)
-    total = gains.abs().square().sum(-1) + noise  # T_k
-    u = signal.conj() / total
-    w = 1.0 / (1.0 - signal.abs().square() / total).clamp_min(1e-12)
+    u, w = mmse_receivers(hn, F64, noise)
     alpha = (w * u.abs().square()).unsqueeze(-1)  # [R, K, 1]
     A = hn.mH @ (alpha * hn)  # [R, M, M]
     B = hn.mH * (w * u.conj()).unsqueeze(-2)  # [R, M, K]

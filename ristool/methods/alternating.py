@@ -41,7 +41,7 @@ import torch
 from tqdm import tqdm
 
 from ristool.beamforming.precoding import keep_better_precoder, rzf_precoder
-from ristool.beamforming.wmmse import wmmse
+from ristool.beamforming.wmmse import mmse_receivers, wmmse
 from ristool.channels.channel_set import Channels
 from ristool.config.schema import AoConfig
 from ristool.errors import RistoolError
@@ -140,11 +140,7 @@ def weighted_mse_quadratic(
     With T_k = sum_j |h_k f_j|^2 + sigma^2, u_k = (h_k f_k)^* / T_k, w_k = 1 / (1 - |h_k f_k|^2 / T_k) taken at the
     current h [K, M], alpha_k = w_k |u_k|^2, q_kj = D_k ⊙ (U f_j) [N], a_kj = c_k f_j:
         Psi = sum_kj alpha_k conj(q_kj) q_kj^T,   beta = sum_kj alpha_k a_kj conj(q_kj) - sum_k w_k conj(u_k q_kk)."""
-    gains = h @ F
-    signal = torch.diagonal(gains)
-    total = gains.abs().square().sum(-1) + noise_w
-    u = signal.conj() / total
-    w = 1.0 / (1.0 - signal.abs().square() / total).clamp_min(1e-12)
+    u, w = mmse_receivers(h, F, noise_w)
     alpha = w * u.abs().square()
     q = D[:, None, :] * (U @ F).T[None, :, :]  # q[k, j, n] = D_kn (U f_j)_n
     a = c @ F  # a[k, j] = c_k f_j
