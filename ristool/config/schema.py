@@ -301,7 +301,8 @@ GROUP_OPTION_SCHEMAS: dict[str, dict[str, type]] = {
         "ddpg_hybrid": DdpgConfig,
     },
 }
-DDPG_METHODS = ("ddpg", "ddpg_hybrid")  # the method options that run the agent (one code path, `DdpgConfig`)
+# the method options that run the agent (one code path, `DdpgConfig`), Table I's first
+DDPG_METHODS = tuple(name for name, schema in GROUP_OPTION_SCHEMAS["method"].items() if schema is DdpgConfig)
 
 
 @dataclass
