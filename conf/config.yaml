@@ -1,7 +1,11 @@
-# ristool's root config. The top-level keys below are the ones researchers override on the command line
-# (`ristool evaluate method=zf distance=10 pt=10`); the groups interpolate them. `system/*` sets the defaults
-# of hop, pt, antennas, users and elements for the paper's two settings.
+# ristool's root config. The keys, their types and their defaults are the schemas in ristool/config/schema.py
+# (`ristool_defaults`, first below): the paper's Fig. 2 setting. This file holds the links from the top-level keys
+# that researchers override on the command line (`ristool evaluate method=zf distance=10 pt=10`) to the groups.
+# Top-level keys: hop, pt, distance, seed, device (auto | cpu | cuda), precision (complex64 | complex128),
+# output_dir, antennas, users, elements, channels (a channel file to read instead of generating), resume, logger
+# (none | tb), csi_error, and ris.phase_bits / ris.local_search / ris.local_search_sweeps.
 defaults:
+  - ristool_defaults
   - _self_
   - system: fig2
   - scenario: chain
@@ -9,16 +13,11 @@ defaults:
   - method: zf
   - profile: quick
 
-distance: 10.0        # BS to users (m)
-seed: 0               # seeds every random draw (channels, random phases)
-device: auto          # auto | cpu | cuda
-precision: complex64  # complex64 | complex128
-output_dir: null      # the run folder; null: results/<job>/<timestamp>
-channels: null        # a channel file (.npz or .mat) to read instead of generating
-resume: false         # train: continue the run in output_dir from its last checkpoint
-logger: none          # train: none | tb (TensorBoard scalars in output_dir/tb; needs the tensorboard package)
-csi_error: 0.0        # methods design on H + E, E ~ CN(0, csi_error x each link's mean power); rates use H
-ris:
-  phase_bits: null         # null: continuous phases; b: quantise every method's phases to 2^b levels
-  local_search: false      # after quantising: element-wise search over the 2^b levels
-  local_search_sweeps: 2
+system:
+  antennas: ${antennas}
+  users: ${users}
+  elements: ${elements}
+  hop: ${hop}
+  pt_w: ${pt}
+scenario:
+  distance_m: ${distance}

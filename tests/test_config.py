@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
+from enum import Enum
+from pathlib import Path
+from typing import Any
 
 import pytest
+from omegaconf import MISSING, OmegaConf
 
 from ristool.config.compose import group_options, load_config, to_yaml
 from ristool.config.ranges import RANGES, all_schemas, markdown_table, numeric_fields
-from ristool.config.schema import GROUP_OPTION_SCHEMAS, LosConfig, RandomConfig
+from ristool.config.schema import GROUP_OPTION_SCHEMAS, LAUNCHER_SCHEMAS, LosConfig, RandomConfig, RootConfig
 from ristool.errors import RistoolError
 
 
@@ -156,3 +161,126 @@ def test_the_key_table_in_the_docs_is_current():
 
     text = (Path(__file__).resolve().parents[1] / "docs" / "keys.md").read_text()
     assert markdown_table() in text, "regenerate with: python -m ristool.config.ranges"
+
+
+# ---- each value declared once: the schemas hold the values, conf/ only what differs from them -----------------
+
+CONF = Path(__file__).resolve().parents[1] / "conf"
+
+
+def _declared(schema: type) -> dict[str, Any]:
+    """A schema's defaults read from its dataclass fields (MISSING for a field that has none)."""
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(schema):
+        if f.default is not dataclasses.MISSING:
+            value = f.default
+        elif f.default_factory is not dataclasses.MISSING:
+            value = f.default_factory()
+        else:
+            value = MISSING
+        if dataclasses.is_dataclass(value):
+            value = _declared(type(value))
+        out[f.name] = value.value if isinstance(value, Enum) else value
+    return out
+
+
+def _leaves(node: dict[str, Any], prefix: str = "") -> list[tuple[str, Any]]:
+    out: list[tuple[str, Any]] = []
+    for key, value in node.items():
+        if isinstance(value, dict):
+            out += _leaves(value, f"{prefix}{key}.")
+        else:
+            out.append((f"{prefix}{key}", value))
+    return out
+
+
+def _at(node: Any, path: str) -> Any:
+    for part in path.split("."):
+        node = node.get(part, MISSING) if isinstance(node, dict) else MISSING
+    return node
+
+
+def _merged(base: dict[str, Any], over: dict[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for key, value in over.items():
+        out[key] = _merged(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
+    return out
+
+
+def _file(path: Path) -> tuple[dict[str, Any], list[str], bool]:
+    """(content without the defaults list, the defaults list's plain names, whether the package is _global_)."""
+    text = path.read_text()
+    content = OmegaConf.to_container(OmegaConf.load(path), resolve=False)  # YAML as Hydra reads it (1e-5 a float)
+    assert isinstance(content, dict)
+    defaults = [d for d in content.pop("defaults", []) if isinstance(d, str) and d != "_self_"]
+    return content, defaults, "# @package _global_" in text
+
+
+def _inherited(group: str, defaults: list[str], is_global: bool) -> dict[str, Any]:
+    """What a file of `group` builds on before its own lines: the schema's defaults at its package, then the
+    entries of its defaults list (a `base_<option>` is that option's schema; another name is that file)."""
+    root = _declared(RootConfig)
+    if group == "launcher":
+        node: dict[str, Any] = {}
+    elif is_global:
+        node = root
+    else:
+        node = root.get(group) if isinstance(root.get(group), dict) else {}
+    for name in defaults:
+        if name.startswith("base_"):
+            node = _merged(node, _declared(GROUP_OPTION_SCHEMAS[group][name.removeprefix("base_")]))
+        else:
+            content, parents, parent_global = _file(CONF / group / f"{name}.yaml")
+            node = _merged(_inherited(group, parents, parent_global), content)
+    return node
+
+
+def _conf_files() -> list[Path]:
+    return sorted(CONF.glob("*/*.yaml"))
+
+
+@pytest.mark.parametrize("path", _conf_files(), ids=lambda p: f"{p.parent.name}/{p.stem}")
+def test_a_conf_file_sets_only_what_differs_from_what_it_builds_on(path):
+    group = path.parent.name
+    content, defaults, is_global = _file(path)
+    inherited = _inherited(group, defaults, is_global)
+    if group == "launcher":
+        inherited = _merged(_declared(LAUNCHER_SCHEMAS[path.stem]), inherited)
+    repeated = [key for key, value in _leaves(content) if _at(inherited, key) == value]
+    assert not repeated, f"{path.relative_to(CONF)} repeats the value it builds on: {', '.join(repeated)}"
+
+
+def test_the_root_config_holds_only_links_and_every_linked_field_has_no_value_of_its_own():
+    content, defaults, _ = _file(CONF / "config.yaml")
+    assert defaults[0] == "ristool_defaults"
+    declared = _declared(RootConfig)
+    links = _leaves(content)
+    assert links, "config.yaml links the top-level keys to the groups"
+    for key, value in links:
+        assert isinstance(value, str) and value.startswith("${"), f"config.yaml sets {key} to a value: {value!r}"
+        assert _at(declared, key) is MISSING, f"{key} is linked in config.yaml and has a default in the schema"
+
+
+def test_a_field_without_a_default_is_always_linked():
+    """A MISSING field is filled by exactly one link, in config.yaml or in the one option file its schema serves."""
+    linked = {key for key, _ in _leaves(_file(CONF / "config.yaml")[0])}
+    for key, value in _leaves(_declared(RootConfig)):
+        if value is MISSING:
+            assert key in linked, key
+    ddpg = _file(CONF / "method" / "ddpg.yaml")[0]
+    for name, value in _declared(GROUP_OPTION_SCHEMAS["method"]["ddpg"]).items():
+        if value is MISSING:
+            assert str(ddpg.get(name, "")).startswith("${"), f"method.{name}"
+
+
+def test_fig3_is_fig2_with_the_papers_differences():
+    content, defaults, _ = _file(CONF / "system" / "fig3.yaml")
+    assert defaults == ["fig2"]
+    assert dict(_leaves(content)) == {"pt": 5.0, "users": 4, "elements": 64, "system.name": "fig3"}
+
+
+def test_a_repeated_value_is_caught():
+    """The check above on a file written to fail it: a method option that restates a default."""
+    inherited = _inherited("method", ["base_manifold"], False)
+    assert _at(inherited, "restarts") == 2 and _at(inherited, "tolerance") == 1e-5
+    assert [k for k, v in _leaves({"restarts": 2, "tolerance": 1e-4}) if _at(inherited, k) == v] == ["restarts"]

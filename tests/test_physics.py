@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -11,6 +12,9 @@ from ristool.physics.absorption import Atmosphere, absorption_coefficient_per_m,
 from ristool.physics.link_budget import link_gain, ris_element_gain, spreading_gain, thermal_noise_w, wavelength_m
 
 F_HZ = 0.12e12
+# The mean annual global reference atmosphere of ITU-R P.835 at sea level, for which the physics notes give P.676's
+# numbers (written out here, not read from ristool's defaults).
+REFERENCE = Atmosphere(temperature_k=288.15, pressure_hpa=1013.25, water_vapour_g_m3=7.5)
 
 
 def test_wavelength_at_120_ghz():
@@ -23,22 +27,22 @@ def test_spreading_loss(distance_m, loss_db):
 
 
 def test_p676_specific_attenuation_at_120_ghz():
-    oxygen, water = specific_attenuation_db_km(F_HZ, Atmosphere())
+    oxygen, water = specific_attenuation_db_km(F_HZ, REFERENCE)
     assert oxygen == pytest.approx(0.880, abs=0.002)
     assert water == pytest.approx(0.625, abs=0.002)
     assert oxygen + water == pytest.approx(1.505, abs=0.003)
 
 
 def test_p676_at_300_ghz_is_water_dominated():
-    oxygen, water = specific_attenuation_db_km(300e9, Atmosphere())
+    oxygen, water = specific_attenuation_db_km(300e9, REFERENCE)
     assert oxygen + water == pytest.approx(5.20, abs=0.02)
     assert water > 10 * oxygen
 
 
 def test_absorption_over_20_m_is_tiny_and_grows_with_humidity():
-    k = absorption_coefficient_per_m(F_HZ, Atmosphere())
+    k = absorption_coefficient_per_m(F_HZ, REFERENCE)
     assert -10 * math.log10(math.exp(-k * 20)) == pytest.approx(1.505 * 0.02, abs=1e-3)
-    assert absorption_coefficient_per_m(F_HZ, Atmosphere(water_vapour_g_m3=20.0)) > k
+    assert absorption_coefficient_per_m(F_HZ, dataclasses.replace(REFERENCE, water_vapour_g_m3=20.0)) > k
 
 
 def test_thermal_noise_over_12_ghz():
@@ -52,7 +56,7 @@ def test_ris_cell_gain_at_two_wavelengths():
 
 
 def test_link_gain_combines_every_factor():
-    k = absorption_coefficient_per_m(F_HZ, Atmosphere())
+    k = absorption_coefficient_per_m(F_HZ, REFERENCE)
     beta = link_gain(10.0, F_HZ, k, gain_tx=2.0, gain_rx=3.0, clutter_db_per_m=0.5, extra_loss_db=4.0)
     expected_db = 10 * math.log10(6.0) - 94.03 - 1.505e-2 - 5.0 - 4.0
     assert 10 * math.log10(beta) == pytest.approx(expected_db, abs=0.01)

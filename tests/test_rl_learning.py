@@ -4,6 +4,8 @@ Seeded and deterministic; the thresholds are requirements, not measured values (
 
 from __future__ import annotations
 
+import dataclasses
+
 import pandas as pd
 import pytest
 import torch
@@ -107,7 +109,17 @@ def test_the_improved_agent_is_deterministic():
 
 
 def test_method_ddpg_is_table1_with_every_option_off():
-    assert load_config(["method=ddpg"]).method == DdpgConfig()
+    cfg = load_config(["method=ddpg"])
+    method = cfg.method
+    assert method == dataclasses.replace(DdpgConfig(), steps_per_episode=cfg.profile.steps_per_episode)
+    table1 = (method.gamma, method.actor_lr, method.critic_lr, method.tau, method.decay, method.buffer_size)
+    assert table1 == (0.99, 1e-3, 1e-3, 1e-3, 0.005, 100_000)
+    assert (method.batch_size, method.target_every, method.precoder.value, method.fresh_per_episode) == (
+        16,
+        1,
+        "actor",
+        False,
+    )
 
 
 def test_a_checkpoint_of_another_architecture_is_refused(tmp_path):

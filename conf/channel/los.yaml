@@ -1,3 +1,5 @@
-# Rician: plane-wave LOS with ULA/UPA array responses plus Rayleigh scatter. k_factor_db: null = pure LOS.
-name: los
-k_factor_db: 10.0
+# Rician: plane-wave LOS with ULA/UPA array responses plus Rayleigh scatter; k_factor_db: null = pure LOS.
+# The keys and their defaults: LosConfig in ristool/config/schema.py.
+defaults:
+  - base_los
+  - _self_

@@ -1,1 +1,4 @@
-name: rayleigh
+# Every link CN(0, beta) per element pair: the paper's simulations.
+defaults:
+  - base_rayleigh
+  - _self_

@@ -1,2 +1,1 @@
 # Hydra's basic launcher: the sweep's jobs one after another.
-name: basic

@@ -1,3 +1,3 @@
 # Local worker processes (hydra-joblib-launcher); the default launcher of `ristool sweep`.
-name: joblib
-n_jobs: null      # jobs at once; null: this machine's cores
+# launcher.n_jobs: jobs at once (null, the default: this machine's cores). JoblibLauncherConfig in
+# ristool/config/schema.py.

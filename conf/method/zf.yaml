@@ -1,3 +1,5 @@
 # The paper's ideal benchmark without RIS: ZF directions on W, power over users by water-filling or equally.
-name: zf
-power_allocation: waterfilling
+# The keys and their defaults: ZfConfig in ristool/config/schema.py.
+defaults:
+  - base_zf
+  - _self_

@@ -1,31 +1,5 @@
 # @package _global_
-# The paper's Fig. 2 setting: M = 8, N_i = 128, Pt = 10 W, two hops, f = 0.12 THz, B = 12 GHz.
+# The paper's Fig. 2 setting: M = 8, N_i = 128, Pt = 10 W, two hops, f = 0.12 THz, B = 12 GHz. These are the
+# schema's defaults (SystemConfig and the top-level keys in ristool/config/schema.py), so nothing is set here.
 # K: the paper writes K = 32 but also K <= M; ristool's default reading serves K = M = 8 users at once
-# (docs/model.md, decision 1).
-hop: 2
-pt: 10.0
-antennas: 8
-users: 8
-elements: 128
-
-system:
-  name: fig2
-  antennas: ${antennas}
-  users: ${users}
-  elements: ${elements}
-  hop: ${hop}
-  pt_w: ${pt}
-  frequency_hz: 0.12e12
-  bandwidth_hz: 12.0e9
-  bs_spacing_wavelengths: 0.5
-  ris_spacing_wavelengths: 2.0   # the paper's element spacing
-  bs_antenna_gain_dbi: 0.0
-  user_antenna_gain_dbi: 0.0
-  ris_element_gain_dbi: null     # null: 4 pi dx dy / lambda^2 = 17.0 dBi at 2 lambda spacing
-  noise_figure_db: 10.0
-  noise_temperature_k: 290.0
-  scheduling: round_robin        # users > antennas: round-robin slots of at most M users (decision 1)
-  atmosphere:
-    temperature_k: 288.15
-    pressure_hpa: 1013.25
-    water_vapour_g_m3: 7.5
+# (docs/model.md, decision 1). RIS element gain null: 4 pi dx dy / lambda^2 = 17.0 dBi at 2 lambda spacing.

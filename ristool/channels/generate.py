@@ -16,7 +16,7 @@ bounces off a scattering point z_s, travels d_s = |z_s - c_t| + |c_r - z_s| and 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
@@ -142,7 +142,7 @@ def generate_channels(cfg: RootConfig, realizations: int | None = None, stream: 
     R = cfg.profile.realizations if realizations is None else realizations
     rng = np.random.default_rng((cfg.seed, *stream) if stream else cfg.seed)
     lam = wavelength_m(s.frequency_hz)
-    atmosphere = Atmosphere(s.atmosphere.temperature_k, s.atmosphere.pressure_hpa, s.atmosphere.water_vapour_g_m3)
+    atmosphere = Atmosphere(**asdict(s.atmosphere))
     propagation = Propagation(s.frequency_hz, absorption_coefficient_per_m(s.frequency_hz, atmosphere), cfg.channel)
     g_bs = db_to_linear(s.bs_antenna_gain_dbi)
     g_user = db_to_linear(s.user_antenna_gain_dbi)

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from hydra import compose, initialize_config_dir
+from hydra.core.config_store import ConfigStore
 from hydra.errors import HydraException, MissingConfigException, OverrideParseException
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
@@ -47,6 +48,40 @@ def group_options(sweep: bool = False) -> dict[str, list[str]]:
         for group in sorted(root.iterdir())
         if group.is_dir() and any(group.glob("*.yaml")) and (group.name in SWEEP_GROUPS) == sweep
     }
+
+
+ROOT_BASE = "ristool_defaults"  # the first entry of conf/config.yaml's defaults list
+
+
+def schema_defaults(schema: type) -> dict[str, Any]:
+    """The default values a schema declares, as a plain dict (enums by value, a field without one as '???')."""
+    node = OmegaConf.to_container(OmegaConf.structured(schema), enum_to_str=True)
+    assert isinstance(node, dict)
+    return node  # type: ignore[return-value]
+
+
+def group_bases() -> dict[str, dict[str, type]]:
+    """The ConfigStore entry that each option of a group with per-option schemas builds on: for the `method`
+    group {"base_zf": ZfConfig, ..., "base_ddpg": DdpgConfig}, one per schema, named after its first option.
+    `conf/method/zf.yaml` lists `base_zf` first in its defaults."""
+    bases: dict[str, dict[str, type]] = {}
+    for group, schemas in GROUP_OPTION_SCHEMAS.items():
+        first: dict[type, str] = {}
+        for option, schema in schemas.items():
+            first.setdefault(schema, option)
+        bases[group] = {f"base_{option}": schema for schema, option in first.items()}
+    return bases
+
+
+def store_schemas() -> None:
+    """Put the schemas' defaults into Hydra's ConfigStore: `ristool_defaults` (the whole `RootConfig`, the base of
+    conf/config.yaml) and the per-option bases of `group_bases()`. The values stay untyped there: `validate`
+    checks types afterwards, so that every error names its key the same way."""
+    store = ConfigStore.instance()
+    store.store(name=ROOT_BASE, node=schema_defaults(RootConfig))
+    for group, bases in group_bases().items():
+        for name, schema in bases.items():
+            store.store(group=group, name=name, node=schema_defaults(schema))
 
 
 def _one_line(message: str) -> str:
@@ -104,6 +139,7 @@ def compose_raw(overrides: list[str] | tuple[str, ...] = ()) -> DictConfig:
             raise RistoolError(
                 f"{key}={value}: a config group takes one option name; expected one of: {', '.join(groups[key])}"
             )
+    store_schemas()
     try:
         with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3", job_name="ristool"):
             return compose(config_name="config", overrides=list(overrides))

@@ -1,5 +1,11 @@
-"""Dataclass schemas mirroring `conf/`. A composed config is merged into these, so that a misspelt key or a
-value of the wrong type is refused with its name before any work starts.
+"""Dataclass schemas: the keys, their types and their default values, each declared here once. A composed config
+is merged into these, so that a misspelt key or a value of the wrong type is refused with its name before any work
+starts.
+
+The defaults are the paper's Fig. 2 setting; `conf/` holds only presets (`system=fig3`, `profile=paper`, ...) and
+the links from the top-level keys to the groups (`system.antennas: ${antennas}`). A field whose value always comes
+through such a link has no default here (`MISSING`), so that the value itself is written in one place.
+`compose.store_schemas` puts these defaults into Hydra's ConfigStore as the bases that `conf/` builds on.
 
 Groups whose options carry different keys (`channel`, `method`) have one schema per option, chosen by the
 option's `name`; see `GROUP_OPTION_SCHEMAS`.
@@ -10,6 +16,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from enum import Enum
 from typing import Any
+
+from omegaconf import MISSING
 
 
 class Device(str, Enum):
@@ -52,11 +60,11 @@ class SystemConfig:
     """Radio system: array sizes, carrier, band, power and the gains the paper leaves open (docs/model.md)."""
 
     name: str = "fig2"
-    antennas: int = 8  # M, BS antennas (ULA)
-    users: int = 8  # K, single-antenna users
-    elements: int = 128  # N_i, elements of every RIS (UPA)
-    hop: int = 2  # I, RISs in the chain
-    pt_w: float = 10.0  # P_t, total transmit power (W)
+    antennas: int = MISSING  # M, BS antennas (ULA): the top-level `antennas`
+    users: int = MISSING  # K, single-antenna users: `users`
+    elements: int = MISSING  # N_i, elements of every RIS (UPA): `elements`
+    hop: int = MISSING  # I, RISs in the chain: `hop`
+    pt_w: float = MISSING  # P_t, total transmit power (W): `pt`
     frequency_hz: float = 0.12e12
     bandwidth_hz: float = 12e9
     bs_spacing_wavelengths: float = 0.5
@@ -81,7 +89,7 @@ class ScenarioConfig:
     """Geometry of BS, RIS chain and users (docs/model.md, "Geometry")."""
 
     name: str = "chain"
-    distance_m: float = 10.0  # BS to every user
+    distance_m: float = MISSING  # BS to every user: the top-level `distance`
     user_half_width_m: float = 1.0  # users spread across the corridor, |y| <= min(this, distance / 2)
     ris_offset_m: float = 1.5  # RISs 2..I hang on the walls of a corridor along the BS-user axis, this far to each side
     first_ris_x_m: float = 0.5  # RIS 1 stands beside the BS, here
@@ -224,7 +232,7 @@ class DdpgConfig:
     penalty: float = 0.0  # weight of the beam-change penalty ||a_t - a_(t-1)||^2 / D_a (off by default)
     warmup: int = 16  # transitions before the first update (at least batch_size)
     checkpoint: str | None = None  # evaluate: start the agent from this trained checkpoint
-    steps_per_episode: int = 500  # evaluate: T per realization (conf: the profile's)
+    steps_per_episode: int = MISSING  # evaluate: T per realization (conf/method/ddpg.yaml: the profile's)
     reference: str | None = "manifold"  # train: this method's sum rate on each episode's channel, per row; None: off
     # Options beyond Table I (docs/model.md, "Beyond Table I"); the defaults are Table I as written.
     precoder: ActionPrecoder = ActionPrecoder.actor  # actor: F in the action; else the action holds only phases
@@ -268,17 +276,17 @@ class RisConfig:
 class RootConfig:
     """The whole config. Top-level keys are the ones users override; the groups interpolate them."""
 
-    hop: int = 2
-    pt: float = 10.0
-    distance: float = 10.0
-    seed: int = 0
+    hop: int = 2  # I, RISs in the chain (system.hop)
+    pt: float = 10.0  # P_t (W) (system.pt_w)
+    distance: float = 10.0  # BS to users (m) (scenario.distance_m)
+    seed: int = 0  # seeds every random draw (channels, random phases, the agent)
     device: Device = Device.auto
     precision: Precision = Precision.complex64
-    output_dir: str | None = None
-    antennas: int = 8
-    users: int = 8
-    elements: int = 128
-    channels: str | None = None
+    output_dir: str | None = None  # the run folder; None: results/<job>/<timestamp>
+    antennas: int = 8  # M (system.antennas)
+    users: int = 8  # K (system.users)
+    elements: int = 128  # N_i (system.elements)
+    channels: str | None = None  # a channel file (.npz or .mat) to read instead of generating
     resume: bool = False  # train: continue the run in output_dir from its last checkpoint
     logger: Logger = Logger.none  # train: tb also writes TensorBoard scalars to output_dir/tb
     csi_error: float = 0.0  # methods design on H + E, E ~ CN(0, csi_error x the link's mean power); rates use H

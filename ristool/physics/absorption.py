@@ -20,11 +20,12 @@ class Atmosphere:
     temperature_k: absolute temperature T (K).
     pressure_hpa: total barometric pressure (hPa); P.676 takes the dry-air part p = P - e.
     water_vapour_g_m3: water-vapour density rho (g/m^3); its partial pressure is e = rho T / 216.7 (hPa).
+    The values ristool uses by default are `system.atmosphere` (AtmosphereConfig in ristool/config/schema.py).
     """
 
-    temperature_k: float = 288.15
-    pressure_hpa: float = 1013.25
-    water_vapour_g_m3: float = 7.5
+    temperature_k: float
+    pressure_hpa: float
+    water_vapour_g_m3: float
 
     @property
     def vapour_pressure_hpa(self) -> float:
