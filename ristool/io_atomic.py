@@ -1,6 +1,8 @@
 """Atomic file writes: write to a temporary file beside the target, fsync, then rename over it.
 
-A reader (or a crash) never sees a half-written file: either the old content or the new one.
+A reader (or a crash) never sees a half-written file: either the old content or the new one. The temporary file
+is `.NAME.XXXXXXXX.tmp` in the target's folder (a run folder being assembled is `.NAME.XXXXXXXX.tmp` too), so a
+killed write leaves only names that match `.*.tmp`. A `Write` puts a file's bytes into an open binary handle.
 """
 
 from __future__ import annotations
@@ -13,12 +15,31 @@ from typing import IO, Any
 
 import numpy as np
 
+Write = Callable[[IO[bytes]], Any]
 
-def atomic_write(path: str | Path, write: Callable[[IO[bytes]], Any]) -> Path:
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def staging_dir(path: str | Path) -> Path:
+    """A new empty folder `.NAME.XXXXXXXX.tmp` beside `path`, with the mode a plain mkdir would give it, to be
+    filled and then renamed to `path` (`os.replace`)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent))
+    os.chmod(staging, 0o777 & ~_umask())
+    return staging
+
+
+def atomic_write(path: str | Path, write: Write) -> Path:
     """Call `write(f)` on a binary temporary file in `path`'s folder and rename it to `path` when it succeeds."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.chmod(tmp, 0o666 & ~_umask())  # mkstemp's 0600 would hide results from the rest of a group on a cluster
     try:
         with os.fdopen(fd, "wb") as f:
             write(f)
@@ -31,10 +52,19 @@ def atomic_write(path: str | Path, write: Callable[[IO[bytes]], Any]) -> Path:
     return path
 
 
+def text_write(text: str) -> Write:
+    return lambda f: f.write(text.encode("utf-8"))
+
+
+def npz_write(arrays: dict[str, np.ndarray]) -> Write:
+    """`np.savez` of `arrays` (never pickles: object arrays are refused by the readers)."""
+    return lambda f: np.savez(f, **arrays)  # type: ignore[arg-type]
+
+
 def atomic_write_text(path: str | Path, text: str) -> Path:
-    return atomic_write(path, lambda f: f.write(text.encode("utf-8")))
+    return atomic_write(path, text_write(text))
 
 
 def save_npz(path: str | Path, arrays: dict[str, np.ndarray]) -> Path:
-    """`np.savez` of `arrays` to `path`, atomically (never pickles: object arrays are refused by the readers)."""
-    return atomic_write(path, lambda f: np.savez(f, **arrays))  # type: ignore[arg-type]
+    """`np.savez` of `arrays` to `path`, atomically."""
+    return atomic_write(path, npz_write(arrays))

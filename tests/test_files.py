@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+import os
+import stat
+
 import numpy as np
 import pytest
 
 from ristool.channels.files import load_channels, save_channels
 from ristool.channels.generate import generate_channels
 from ristool.errors import RistoolError
+from ristool.io_atomic import atomic_write, atomic_write_text, text_write
+from ristool.jobs.run_folder import write_run_folder
 
 
 @pytest.fixture
@@ -102,3 +107,31 @@ def test_missing_truncated_and_garbage_files(tmp_path, channel_set):
     other.write_text("W = 1")
     with pytest.raises(RistoolError, match=".npz or .mat"):
         load_channels(other)
+
+
+def test_an_atomic_write_that_fails_keeps_the_old_file_and_leaves_no_temporary(tmp_path):
+    target = atomic_write_text(tmp_path / "table.csv", "old\n")
+
+    def broken(handle):
+        handle.write(b"half")
+        raise OSError("disk full")
+
+    with pytest.raises(OSError, match="disk full"):
+        atomic_write(target, broken)
+    assert target.read_text() == "old\n" and sorted(p.name for p in tmp_path.iterdir()) == ["table.csv"]
+
+
+def test_written_files_and_run_folders_have_the_modes_of_a_plain_write(tmp_path):
+    """mkstemp and mkdtemp create 0600 files and 0700 folders: results must stay readable as the umask allows."""
+    old = os.umask(0o027)
+    try:
+        path = atomic_write_text(tmp_path / "a.txt", "x")
+        run = write_run_folder(tmp_path / "run", {"metrics.csv": text_write("a\n1\n")}, "seed: 0\n")
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE(path.stat().st_mode) == 0o640
+    assert stat.S_IMODE(run.stat().st_mode) == 0o750
+    assert {p.name: stat.S_IMODE(p.stat().st_mode) for p in run.iterdir()} == {
+        "config.yaml": 0o640,
+        "metrics.csv": 0o640,
+    }

@@ -19,7 +19,7 @@ import numpy as np
 
 from ristool.channels.channel_set import ChannelSet
 from ristool.errors import RistoolError
-from ristool.io_atomic import atomic_write, save_npz
+from ristool.io_atomic import Write, atomic_write, npz_write
 
 SCALARS = ("pt_w", "noise_w", "bandwidth_hz")
 _LINK_KEY = re.compile(r"^[HG](\d+)$")
@@ -39,19 +39,22 @@ def channels_to_arrays(channels: ChannelSet) -> dict[str, np.ndarray]:
     return arrays
 
 
-def save_channels(channels: ChannelSet, path: str | Path) -> Path:
-    """Write `channels` to `path` (.npz, or .mat through scipy.io.savemat), atomically."""
-    path = Path(path)
+def channels_write(channels: ChannelSet, path: str | Path) -> Write:
+    """The bytes of a channel file for `path`'s suffix: .npz, or .mat through scipy.io.savemat."""
     arrays = channels_to_arrays(channels)
-    if path.suffix == ".mat":
+    suffix = Path(path).suffix
+    if suffix == ".mat":
         from scipy.io import savemat
 
-        atomic_write(path, lambda f: savemat(f, arrays, do_compression=False, oned_as="column"))
-    elif path.suffix == ".npz":
-        save_npz(path, arrays)
-    else:
-        raise RistoolError(f"channel file {path}: expected a .npz or .mat name")
-    return path
+        return lambda f: savemat(f, arrays, do_compression=False, oned_as="column")
+    if suffix == ".npz":
+        return npz_write(arrays)
+    raise RistoolError(f"channel file {path}: expected a .npz or .mat name")
+
+
+def save_channels(channels: ChannelSet, path: str | Path) -> Path:
+    """Write `channels` to `path` (.npz or .mat), atomically."""
+    return atomic_write(path, channels_write(channels, path))
 
 
 def _read_arrays(path: Path) -> dict[str, np.ndarray]:

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ristool.channels.channel_set import ChannelSet
-from ristool.channels.files import save_channels
+from ristool.channels.files import channels_write
 from ristool.channels.generate import generate_channels
 from ristool.config.schema import RootConfig
 from ristool.jobs.run_folder import config_document, default_run_dir, write_run_folder
@@ -39,7 +39,7 @@ def generate(cfg: RootConfig, overrides: list[str]) -> Generation:
     run_dir = Path(cfg.output_dir) if cfg.output_dir else default_run_dir("generate")
     write_run_folder(
         run_dir,
-        {"channels.npz": lambda p: save_channels(channels, p)},
+        {"channels.npz": channels_write(channels, "channels.npz")},
         config_document(cfg, overrides, "cpu"),
     )
     gains = mean_link_gains_db(channels)

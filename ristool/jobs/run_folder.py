@@ -1,8 +1,8 @@
 """Run folders: `output_dir` or `results/<job>/<timestamp>`, holding `config.yaml` and the job's files.
 
-The folder is assembled under a hidden temporary name beside its final place and renamed only when every file
-is written, so a failed or killed job leaves no partial run folder. When `output_dir` names a folder that already
-exists, its files are replaced one by one, each atomically.
+The folder is assembled under a hidden temporary name beside its final place (`io_atomic`'s `.NAME.XXXX.tmp`)
+and renamed only when every file is written, so a failed or killed job leaves no partial run folder. When
+`output_dir` names a folder that already exists, its files are replaced one by one, each atomically.
 """
 
 from __future__ import annotations
@@ -12,8 +12,6 @@ import os
 import platform
 import shutil
 import subprocess
-import tempfile
-from collections.abc import Callable
 from functools import lru_cache
 from importlib import metadata
 from pathlib import Path
@@ -23,9 +21,7 @@ import yaml
 from ristool import __version__
 from ristool.config.compose import to_yaml
 from ristool.config.schema import RootConfig
-from ristool.io_atomic import atomic_write_text
-
-Writer = Callable[[Path], object]  # writes one file to the given path (its return value is ignored)
+from ristool.io_atomic import Write, atomic_write, staging_dir, text_write
 
 
 def default_run_dir(job: str, now: dt.datetime | None = None) -> Path:
@@ -87,38 +83,18 @@ def config_document(cfg: RootConfig, overrides: list[str], device: str) -> str:
     return to_yaml(cfg) + yaml.safe_dump(extra, sort_keys=False)
 
 
-def _fsync(path: Path) -> None:
-    with open(path, "rb") as f:
-        os.fsync(f.fileno())
-
-
-def _replace_file(writer: Writer, target: Path) -> None:
-    """Write `target` through a temporary sibling (same suffix, for writers that add one) and rename it."""
-    tmp = target.with_name(f".{target.stem}.partial{target.suffix}")
-    try:
-        writer(tmp)
-        _fsync(tmp)
-        os.replace(tmp, target)
-    except BaseException:
-        tmp.unlink(missing_ok=True)
-        raise
-
-
-def write_run_folder(run_dir: Path, files: dict[str, Writer], config_text: str) -> Path:
-    """Write `config.yaml` and `files` (name -> writer) into `run_dir`; all or nothing for a new folder."""
+def write_run_folder(run_dir: Path, files: dict[str, Write], config_text: str) -> Path:
+    """Write `config.yaml` and `files` (name -> `Write`) into `run_dir`; all or nothing for a new folder."""
     run_dir = Path(run_dir)
+    files = {"config.yaml": text_write(config_text), **files}
     if run_dir.exists():
-        atomic_write_text(run_dir / "config.yaml", config_text)
-        for name, writer in files.items():
-            _replace_file(writer, run_dir / name)
+        for name, write in files.items():
+            atomic_write(run_dir / name, write)
         return run_dir
-    run_dir.parent.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=f".{run_dir.name}.", suffix=".tmp", dir=run_dir.parent))
+    staging = staging_dir(run_dir)
     try:
-        atomic_write_text(staging / "config.yaml", config_text)
-        for name, writer in files.items():
-            writer(staging / name)
-            _fsync(staging / name)
+        for name, write in files.items():
+            atomic_write(staging / name, write)
         os.replace(staging, run_dir)
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
