@@ -12,11 +12,13 @@ stderr and exit code 2.
 from __future__ import annotations
 
 import sys
+import textwrap
+from dataclasses import MISSING, fields
 
 import typer
 
 from ristool import __version__
-from ristool.config.schema import RootConfig
+from ristool.config.schema import GROUP_OPTION_SCHEMAS, METHODS, RootConfig
 from ristool.errors import RistoolError
 
 EXIT_BAD_INPUT = 2
@@ -33,9 +35,12 @@ def _groups_epilog() -> str:
     lines = ["Config groups (choose with GROUP=OPTION):"]
     groups.update(group_options(sweep=True))
     lines += [f"  {group:<9} {' | '.join(options)}" for group, options in groups.items()]
+    lines += ["Methods (method=NAME):"]
+    lines += [f"  {name:<12} {method.help}" for name, method in METHODS.items()]
+    top = [f.name for f in fields(RootConfig) if f.default_factory is MISSING and f.name not in GROUP_OPTION_SCHEMAS]
+    lines += textwrap.wrap(f"Top-level keys: {', '.join(top)}.", width=100)
     lines += [
-        "Top-level keys: hop, pt, distance, seed, method, device, precision, output_dir, antennas, users,",
-        "elements, channels. Nested keys by their path, e.g. system.noise_figure_db=7 scenario.user_half_width_m=2.",
+        "Nested keys by their path, e.g. system.noise_figure_db=7 scenario.user_half_width_m=2 ris.phase_bits=2.",
         "launcher: sweep only (ristool sweep launcher=slurm launcher.partition=gpu ...).",
     ]
     return "\n\n".join(["\b\n" + "\n".join(lines)])
@@ -59,15 +64,17 @@ def _fail(message: str) -> typer.Exit:
     return typer.Exit(EXIT_BAD_INPUT)
 
 
-def _load(overrides: list[str] | None) -> RootConfig:
+def _load(overrides: list[str] | None, job: str = "evaluate") -> RootConfig:
     from ristool.config.compose import load_config
 
-    return load_config(overrides or [])
+    return load_config(overrides or [], job=job)
 
 
-@app.command(epilog=EPILOG)
+@app.command(
+    epilog=EPILOG,
+    help=f"Run a beamformer (method={'|'.join(METHODS)}) on channel realizations: metrics.csv, solution.npz.",
+)
 def evaluate(overrides: list[str] = OVERRIDES) -> None:
-    """Run a beamformer (method=zf|random|ao|manifold|ddpg|ddpg_hybrid) on channel realizations: metrics.csv, solution.npz."""
     from ristool.jobs.evaluate import evaluate as run_evaluate
     from ristool.jobs.evaluate import learner_yardsticks
     from ristool.report import print_summary
@@ -102,24 +109,11 @@ def train(overrides: list[str] = OVERRIDES) -> None:
     from ristool.report import print_summary
 
     try:
-        cfg = _load(["method=ddpg", *(overrides or [])])
+        cfg = _load(overrides, job="train")
         result = run_train(cfg, overrides or [])
     except RistoolError as error:
         raise _fail(str(error)) from None
-    summary = {
-        "steps": result.steps,
-        "final episode's average reward (bit/s/Hz)": result.final_average_reward,
-        "best reward (bit/s/Hz)": result.best_reward,
-        "final episode's average / its initial action's rate": (
-            result.final_average_reward / result.final_initial_bps_hz
-        ),
-        "run_dir": str(result.run_dir),
-    }
-    if cfg.method.reference:
-        summary[f"final episode's average / {cfg.method.reference}'s on its channel"] = (
-            result.final_average_reward / result.final_reference_bps_hz
-        )
-    print_summary(summary, title=f"train: {cfg.method.name}")
+    print_summary(result.summary, title=f"train: {cfg.method.name}")
 
 
 @app.command(epilog=EPILOG)

@@ -65,3 +65,35 @@ def test_no_import_runs_up_the_layers():
             if layer_of(there) > layer_of(here):
                 upward.append(f"{path.relative_to(SOURCE.parent)}:{line} ({here}) imports {name} ({there})")
     assert not upward, "\n".join(upward)
+
+
+def test_no_import_loop_inside_a_package():
+    """Within a package the imports form no cycle (methods/base.py once imported every solver, which import it)."""
+    graph: dict[str, set[str]] = {}
+    for path in SOURCE.rglob("*.py"):
+        module = ".".join(("ristool", *path.relative_to(SOURCE).with_suffix("").parts)).removesuffix(".__init__")
+        graph[module] = {name for _, name in imports(path) if name != module}
+    cycles = []
+
+    def visit(module: str, trail: list[str]) -> None:
+        for name in graph.get(module, ()):
+            if name in trail:
+                cycles.append(" -> ".join([*trail[trail.index(name) :], name]))
+            elif name.startswith(module.rsplit(".", 1)[0]) and len(trail) < 12:
+                visit(name, [*trail, name])
+
+    for module in sorted(graph):
+        if not module.endswith("__init__") and module.count(".") >= 2:
+            visit(module, [module])
+    assert not cycles, "\n".join(sorted(set(cycles)))
+
+
+def test_the_method_table_names_a_solver_in_methods_for_every_method():
+    from ristool.cli import EPILOG
+    from ristool.config.schema import METHODS
+    from ristool.methods import get_method
+
+    for name, method in METHODS.items():
+        solver = get_method(name)
+        assert solver.__module__.startswith("ristool.methods."), name
+        assert callable(solver) and f"{name:<12} {method.help}" in EPILOG, name

@@ -240,6 +240,8 @@ def test_a_train_sweep_takes_either_agent_and_refuses_a_classical_method(tmp_pat
     assert (result.done, result.failures) == (2, [])
     rewards = pd.read_csv(tmp_path / "both" / "rewards.csv")
     assert sorted(set(rewards["method"])) == ["ddpg", "ddpg_hybrid"] and len(rewards) == 2 * 8
-    with pytest.raises(RistoolError, match="method=zf: job=train trains a DDPG agent"):
+    with pytest.raises(
+        RistoolError, match="method=zf: train trains a DDPG agent; expected method=ddpg or method=ddpg_hybrid"
+    ):
         sweep(["job=train", *TINY, "method=zf", "launcher=basic", f"output_dir={tmp_path / 'zf'}"])
     assert not (tmp_path / "zf").exists()

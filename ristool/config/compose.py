@@ -179,9 +179,22 @@ def validate(raw: DictConfig) -> RootConfig:
     return cfg
 
 
-def load_config(overrides: list[str] | tuple[str, ...] = ()) -> RootConfig:
-    """Compose `conf/config.yaml` with `overrides` and return the checked, typed config."""
-    return validate(compose_raw(overrides))
+def load_config(overrides: list[str] | tuple[str, ...] = (), job: str = "evaluate") -> RootConfig:
+    """Compose `conf/config.yaml` with `overrides` and return the checked, typed config. For `job="train"` the
+    method defaults to the first learner (`method=ddpg`) and must be a learner (`require_learner`)."""
+    if job == "train":
+        overrides = [f"method={DDPG_METHODS[0]}", *overrides]
+    cfg = validate(compose_raw(overrides))
+    if job == "train":
+        require_learner(cfg)
+    return cfg
+
+
+def require_learner(cfg: RootConfig) -> None:
+    """Refuse a method that `ristool train` cannot train (anything but the DDPG agent), by name."""
+    if cfg.method.name not in DDPG_METHODS:
+        options = " or ".join(f"method={name}" for name in DDPG_METHODS)
+        raise RistoolError(f"method={cfg.method.name}: train trains a DDPG agent; expected {options}")
 
 
 def _require(condition: bool, key: str, expected: str, value: Any) -> None:

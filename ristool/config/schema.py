@@ -298,19 +298,40 @@ class RootConfig:
     profile: ProfileConfig = field(default_factory=ProfileConfig)
 
 
+@dataclass(frozen=True)
+class Method:
+    """One `method=NAME`: its schema, its solver and what the help says of it.
+
+    solver: the import path of `solve(cfg, channels, generator) -> Solution` in `ristool/methods/`, imported when
+    the method runs (by `methods.base.get_method`, through Hydra's `get_method`, as for a `_target_`), so that the
+    config layer names the solvers without importing anything above it.
+    learner: the method is the DDPG agent, which `ristool train` trains.
+    """
+
+    schema: type
+    solver: str
+    help: str
+    learner: bool = False
+
+
+METHODS: dict[str, Method] = {
+    "zf": Method(ZfConfig, "ristool.methods.zero_forcing.solve_zf", "ZF on the direct channel, no RIS"),
+    "random": Method(RandomConfig, "ristool.methods.random_phase.solve_random", "random phases, then ZF"),
+    "ao": Method(AoConfig, "ristool.methods.alternating.solve_ao", "SDR + alternating optimisation, one hop"),
+    "manifold": Method(ManifoldConfig, "ristool.methods.manifold.solve_manifold", "WMMSE + manifold ascent, any hop"),
+    "ddpg": Method(DdpgConfig, "ristool.methods.ddpg.solve_ddpg", "the DDPG agent of Table I", learner=True),
+    "ddpg_hybrid": Method(DdpgConfig, "ristool.methods.ddpg.solve_ddpg", "DDPG on the phases, F in closed form", True),
+}
+"""The one table of methods: the config's schemas, the ConfigStore bases, the CLI help and the solvers read it;
+`conf/method/NAME.yaml` is each one's preset (a test checks that the two agree)."""
+
+DDPG_METHODS = tuple(name for name, method in METHODS.items() if method.learner)
+"""The methods that run the agent, Table I's first: `ristool train` (and a sweep's job=train) defaults to it."""
+
 GROUP_OPTION_SCHEMAS: dict[str, dict[str, type]] = {
     "channel": {"rayleigh": RayleighConfig, "los": LosConfig, "multiray": MultirayConfig},
-    "method": {
-        "zf": ZfConfig,
-        "random": RandomConfig,
-        "ao": AoConfig,
-        "manifold": ManifoldConfig,
-        "ddpg": DdpgConfig,
-        "ddpg_hybrid": DdpgConfig,
-    },
+    "method": {name: method.schema for name, method in METHODS.items()},
 }
-# the method options that run the agent (one code path, `DdpgConfig`), Table I's first
-DDPG_METHODS = tuple(name for name, schema in GROUP_OPTION_SCHEMAS["method"].items() if schema is DdpgConfig)
 
 
 @dataclass

@@ -22,7 +22,7 @@ from ristool.channels.csi import estimated_channels
 from ristool.channels.files import load_channels
 from ristool.channels.generate import generate_channels
 from ristool.config.schema import RootConfig
-from ristool.io_atomic import save_npz
+from ristool.io_atomic import npz_write, text_write
 from ristool.jobs.run_folder import config_document, default_run_dir, write_run_folder
 from ristool.methods import Solution, get_method
 from ristool.methods.phase_quantization import apply_phase_bits
@@ -169,8 +169,8 @@ def evaluate(cfg: RootConfig, overrides: list[str]) -> Evaluation:
 
     run_dir = Path(cfg.output_dir) if cfg.output_dir else default_run_dir("evaluate")
     files = {
-        "metrics.csv": lambda p: metrics.to_csv(p, index=False),
-        "solution.npz": lambda p: save_npz(p, arrays),
+        "metrics.csv": text_write(metrics.to_csv(index=False)),
+        "solution.npz": npz_write(arrays),
     }
     write_run_folder(run_dir, files, config_document(cfg, overrides, str(device)))
     rate = metrics["sum_rate_bps_hz"]
@@ -189,9 +189,10 @@ def evaluate(cfg: RootConfig, overrides: list[str]) -> Evaluation:
     return Evaluation(run_dir=run_dir, metrics=metrics, summary=summary, channels=channels)
 
 
-def learner_yardsticks(cfg: RootConfig, evaluation: Evaluation) -> dict[str, float]:
-    """For a DDPG method: its mean sum rate as a fraction of `method.reference`'s on the same draws, and of its
-    own initial action's (learning off). Empty for other methods, with no reference, or with user slots."""
+def learner_yardsticks(cfg: RootConfig, evaluation: Evaluation) -> dict[str, object]:
+    """For a DDPG method: its mean sum rate as a fraction of its own initial action's (learning off) and of
+    `method.reference`'s on the same draws (the names as in a train summary). Empty for other methods or with
+    user slots."""
     from ristool.config.schema import DDPG_METHODS
     from ristool.methods.base import reference_sum_rates
     from ristool.rl.env import initial_action, make_env
@@ -203,8 +204,9 @@ def learner_yardsticks(cfg: RootConfig, evaluation: Evaluation) -> dict[str, flo
     rate = float(evaluation.metrics["sum_rate_bps_hz"].mean())
     env = make_env(mcfg, channels)
     start = initial_action(channels, env.layout, mcfg.init.value, torch.Generator().manual_seed(cfg.seed)).float()
-    out = {"sum rate / its initial action's": rate / float(env.rate(start).double().mean())}
+    out: dict[str, object] = {"sum_rate_over_initial": rate / float(env.rate(start).double().mean())}
     if mcfg.reference:
         reference = reference_sum_rates(mcfg.reference, channels, torch.Generator().manual_seed(cfg.seed))
-        out[f"sum rate / {mcfg.reference}'s on the same draws"] = rate / float(reference.double().mean())
+        out["reference"] = mcfg.reference
+        out["sum_rate_over_reference"] = rate / float(reference.double().mean())
     return out

@@ -23,7 +23,8 @@ from tqdm import tqdm
 
 from ristool.channels.channel_set import Channels
 from ristool.channels.generate import generate_channels
-from ristool.config.schema import DDPG_METHODS, DdpgConfig, RootConfig
+from ristool.config.compose import require_learner
+from ristool.config.schema import DdpgConfig, RootConfig
 from ristool.errors import RistoolError
 from ristool.io_atomic import atomic_write_text
 from ristool.jobs.run_folder import config_document, default_run_dir
@@ -43,12 +44,32 @@ REFERENCE_SEED_OFFSET = 104_729  # the reference method's generator: seed + this
 
 @dataclass
 class Training:
+    method: str
     run_dir: Path
     steps: int
     final_average_reward: float
     best_reward: float
-    final_reference_bps_hz: float = math.nan  # method.reference's sum rate on the final episode's channel
+    reference: str | None = None  # method.reference
+    final_reference_bps_hz: float = math.nan  # its sum rate on the final episode's channel
     final_initial_bps_hz: float = math.nan  # the rate of the final episode's initial action (learning off)
+
+    @property
+    def summary(self) -> dict[str, object]:
+        """What `ristool train` prints and a sweep's results table holds for a train job (rewards in bit/s/Hz):
+        the final episode's average reward, the best, and the final average as a fraction of its own initial
+        action's rate and (with a reference) of the reference method's on the same channel."""
+        out: dict[str, object] = {
+            "method": self.method,
+            "steps": self.steps,
+            "final_average_reward": self.final_average_reward,
+            "best_reward": self.best_reward,
+            "final_over_initial": self.final_average_reward / self.final_initial_bps_hz,
+        }
+        if self.reference:
+            out["reference"] = self.reference
+            out["final_over_reference"] = self.final_average_reward / self.final_reference_bps_hz
+        out["run_dir"] = str(self.run_dir)
+        return out
 
 
 def episode_channels(cfg: RootConfig, episode: int, device: torch.device) -> Channels:
@@ -95,11 +116,7 @@ def tensorboard_writer(cfg: RootConfig, run_dir: Path) -> Any:
 
 
 def train(cfg: RootConfig, overrides: list[str]) -> Training:
-    if cfg.method.name not in DDPG_METHODS:
-        raise RistoolError(
-            f"method={cfg.method.name}: train runs the DDPG agent, use method=ddpg (the default) or "
-            + " or ".join(f"method={name}" for name in DDPG_METHODS[1:])
-        )
+    require_learner(cfg)
     mcfg: DdpgConfig = cfg.method
     device = resolve_device(cfg.device.value)
     run_dir = Path(cfg.output_dir) if cfg.output_dir else default_run_dir("train")
@@ -207,10 +224,12 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
         writer.close()
     average = run.reward_sum / T
     return Training(
+        method=mcfg.name,
         run_dir=run_dir,
         steps=total,
         final_average_reward=average,
         best_reward=run.best,
+        reference=mcfg.reference,
         final_reference_bps_hz=final_reference,
         final_initial_bps_hz=final_initial,
     )

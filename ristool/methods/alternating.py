@@ -45,7 +45,7 @@ from ristool.beamforming.wmmse import mmse_receivers, wmmse
 from ristool.channels.channel_set import Channels
 from ristool.config.schema import AoConfig
 from ristool.errors import RistoolError
-from ristool.methods.base import Solution, register
+from ristool.methods.base import Solution
 from ristool.methods.random_phase import random_phases
 from ristool.methods.sdr import gaussian_randomization, solve_sdr
 from ristool.system_model import sum_rate
@@ -201,7 +201,6 @@ def _multi_user(
     return theta, F, history
 
 
-@register("ao")
 def solve_ao(cfg: AoConfig, channels: Channels, generator: torch.Generator) -> Solution:
     if channels.hop != 1:
         raise RistoolError(

@@ -1,4 +1,4 @@
-"""The interface every back end implements, and the registry that `method=NAME` selects from."""
+"""The interface every back end implements, and the lookup of `method=NAME`'s solver in the method table."""
 
 from __future__ import annotations
 
@@ -6,11 +6,13 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+import hydra.utils
 import numpy as np
 import torch
 
 from ristool.channels.channel_set import Channels
-from ristool.config.schema import GROUP_OPTION_SCHEMAS
+from ristool.config.schema import METHODS
+from ristool.errors import RistoolError
 from ristool.system_model import effective_channel, sum_rate
 
 
@@ -35,31 +37,19 @@ class Solution:
 
 
 Solver = Callable[[Any, Channels, torch.Generator], Solution]
-_REGISTRY: dict[str, Solver] = {}
-
-
-def register(name: str) -> Callable[[Solver], Solver]:
-    def decorate(solver: Solver) -> Solver:
-        _REGISTRY[name] = solver
-        return solver
-
-    return decorate
 
 
 def get_method(name: str) -> Solver:
-    """The solver registered as `name`: solve(method_cfg, channels, generator) -> Solution."""
-    from ristool.methods import alternating, ddpg, manifold, random_phase, zero_forcing  # noqa: F401  (registration)
-
-    if name not in _REGISTRY:
-        from ristool.errors import RistoolError
-
-        raise RistoolError(f"method={name}: unknown method; expected one of: {', '.join(sorted(_REGISTRY))}")
-    return _REGISTRY[name]
+    """The solver of `method=name` in the method table (`config.schema.METHODS`):
+    solve(method_cfg, channels, generator) -> Solution."""
+    if name not in METHODS:
+        raise RistoolError(f"method={name}: unknown method; expected one of: {', '.join(sorted(METHODS))}")
+    return hydra.utils.get_method(METHODS[name].solver)
 
 
 def reference_sum_rates(name: str, channels: Channels, generator: torch.Generator) -> torch.Tensor:
     """Sum rates [R] (bit/s/Hz) of method `name` with its default settings on `channels`: the yardstick
     (`method.reference`) that a learner's rows and summaries are set against."""
-    solution = get_method(name)(GROUP_OPTION_SCHEMAS["method"][name](), channels, generator)
+    solution = get_method(name)(METHODS[name].schema(), channels, generator)
     h = effective_channel(channels.W, channels.H, channels.G, solution.thetas)
     return sum_rate(h, solution.F, channels.noise_w)

@@ -18,7 +18,7 @@ import torch
 
 from ristool.channels.channel_set import Channels
 from ristool.config.schema import DdpgConfig
-from ristool.methods.base import Solution, register
+from ristool.methods.base import Solution
 from ristool.rl.agent import DdpgAgent
 from ristool.rl.checkpoint import check_compatible, load_checkpoint
 from ristool.rl.env import make_env
@@ -30,8 +30,6 @@ def _realization(channels: Channels, r: int) -> Channels:
     return channels.map(lambda link: link[r : r + 1])
 
 
-@register("ddpg")
-@register("ddpg_hybrid")
 def solve_ddpg(cfg: DdpgConfig, channels: Channels, generator: torch.Generator) -> Solution:
     R = channels.shape[0]
     if cfg.fresh_per_episode and R > 1:  # one channel = one problem: an agent of its own per realization

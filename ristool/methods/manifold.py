@@ -32,7 +32,7 @@ from ristool.beamforming.precoding import keep_better_precoder, rzf_precoder
 from ristool.beamforming.wmmse import wmmse
 from ristool.channels.channel_set import Channels
 from ristool.config.schema import ManifoldConfig
-from ristool.methods.base import Solution, register
+from ristool.methods.base import Solution
 from ristool.methods.random_phase import random_phases
 from ristool.system_model import effective_channel, ris_linear_form, sum_rate
 
@@ -114,7 +114,6 @@ def _repeat(channels: Channels, times: int) -> Channels:
     return channels.map(lambda x: x.repeat((times,) + (1,) * (x.ndim - 1)))
 
 
-@register("manifold")
 def solve_manifold(cfg: ManifoldConfig, channels: Channels, generator: torch.Generator) -> Solution:
     R, K, M = channels.shape
     S = max(1, cfg.restarts)

@@ -10,7 +10,7 @@ import torch
 from ristool.beamforming.precoding import rzf_precoder, zf_precoder
 from ristool.channels.channel_set import Channels
 from ristool.config.schema import RandomConfig
-from ristool.methods.base import Solution, register
+from ristool.methods.base import Solution
 from ristool.system_model import effective_channel
 
 
@@ -23,7 +23,6 @@ def random_phases(R: int, elements: list[int], generator: torch.Generator, like:
     return thetas
 
 
-@register("random")
 def solve_random(cfg: RandomConfig, channels: Channels, generator: torch.Generator) -> Solution:
     R, K, M = channels.shape
     thetas = random_phases(R, [h.shape[1] for h in channels.H], generator, channels.W)

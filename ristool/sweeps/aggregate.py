@@ -19,6 +19,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from ristool.config.schema import DDPG_METHODS
 from ristool.errors import RistoolError
 from ristool.io_atomic import atomic_write
 from ristool.io_tables import read_table
@@ -98,7 +99,8 @@ def read_job_tables(sweep_dir: Path) -> Aggregate:
             results.append(_with_params(_read_job_table(folder, "metrics.csv"), result))
         else:
             rewards.append(_with_params(_read_job_table(folder, "rewards.csv"), result))
-            summary = {"method": "ddpg", **result.get("summary", {})}
+            # a sweep written before train summaries named their method: method=NAME if swept, else the default
+            summary = {"method": result["params"].get("method", DDPG_METHODS[0]), **result.get("summary", {})}
             results.append(_with_params(pd.DataFrame([summary]), result))
     if not results:
         raise RistoolError(f"{sweep_dir}: no finished jobs to aggregate")

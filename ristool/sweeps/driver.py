@@ -35,7 +35,6 @@ from tqdm import tqdm
 
 from ristool import __version__
 from ristool.config.compose import CONF_ENV, config_dir, load_config
-from ristool.config.schema import DDPG_METHODS
 from ristool.errors import RistoolError
 from ristool.io_atomic import atomic_write_text
 from ristool.sweeps import launchers
@@ -145,14 +144,9 @@ def job_specs(request: SweepRequest) -> list[JobSpec]:
 def check_grid(request: SweepRequest) -> None:
     """Compose each value of each key once (the other keys at their first value): bad keys and values end here."""
     first = {key: values[0] for key, values in request.grid.items()}
-    prefix = ["method=ddpg"] if request.job == "train" else []
     probes = [first] + [{**first, key: v} for key, values in request.grid.items() for v in values[1:]]
     for probe in probes:
-        cfg = load_config([*prefix, *(f"{k}={v}" for k, v in probe.items())])
-        if request.job == "train" and cfg.method.name not in DDPG_METHODS:
-            raise RistoolError(
-                f"method={cfg.method.name}: job=train trains a DDPG agent ({' or '.join(f'method={m}' for m in DDPG_METHODS)})"
-            )
+        load_config([f"{k}={v}" for k, v in probe.items()], job=request.job)
 
 
 def _launch_command(plan: launchers.LaunchPlan, manifest: Path, launch_dir: Path) -> list[str]:

@@ -70,18 +70,14 @@ def _execute(spec: JobSpec, overrides: list[str]) -> dict[str, Any]:
     """Compose the job's config and run it; returns its summary."""
     from ristool.config.compose import load_config
 
+    cfg = load_config(overrides, job=spec.job)
     if spec.job == "evaluate":
         from ristool.jobs.evaluate import evaluate
 
-        return evaluate(load_config(overrides), overrides).summary
+        return evaluate(cfg, overrides).summary
     from ristool.jobs.train import train
 
-    trained = train(load_config(["method=ddpg", *overrides]), overrides)
-    return {
-        "steps": trained.steps,
-        "final_average_reward": trained.final_average_reward,
-        "best_reward": trained.best_reward,
-    }
+    return train(cfg, overrides).summary
 
 
 def _now() -> str:
