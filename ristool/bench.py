@@ -19,7 +19,7 @@ import pandas as pd
 import torch
 
 from ristool.channels.channel_set import Channels
-from ristool.channels.generate import generate_channels
+from ristool.channels.draw import draw_channels
 from ristool.config.compose import load_config
 from ristool.io_atomic import atomic_write_text
 from ristool.methods import get_method
@@ -46,7 +46,7 @@ def best_time(run: Callable[[], object], repeats: int = 3, device: torch.device 
 
 def channels_for(overrides: list[str], device: torch.device) -> Channels:
     cfg = load_config(overrides)
-    return Channels.from_set(generate_channels(cfg), device, DTYPES[cfg.precision.value])
+    return Channels.from_set(draw_channels(cfg), device, DTYPES[cfg.precision.value])
 
 
 def matmul_gflops(device: torch.device) -> float:
@@ -229,7 +229,7 @@ channels = channels_for([*overrides, "profile.realizations=1"], torch.device("cp
 env, layout, generator = BatchedEnv(channels), Layout.of(channels), torch.Generator().manual_seed(0)
 agent = DdpgAgent(cfg.method, layout, cfg.profile.steps_per_episode, 1, torch.device("cpu"), generator)
 episodes = begin_episodes(agent, env, generator)
-for name in ("previous", "action", "reward", "slot", "channels"):
+for name in ("previous", "action", "reward", "slot", "features"):
     getattr(agent.buffer, name).fill_(1)  # a full buffer: every page touched
 agent.buffer.size = agent.buffer.capacity
 for _ in range(30):

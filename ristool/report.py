@@ -24,7 +24,7 @@ def print_summary(summary: dict[str, Any], title: str) -> None:
 
 
 def print_generation(result: Any) -> None:
-    channels = result.channels
+    channels = result.channel_set
     summary: dict[str, Any] = {
         "realizations": channels.realizations,
         "antennas (M)": channels.antennas,
@@ -41,24 +41,10 @@ def print_generation(result: Any) -> None:
 MAX_ROWS = 40
 
 
-def sweep_summary(results: Any, swept: list[str]) -> Any:
-    """Per combination of the swept keys: mean sum rate and throughput (evaluate) or rewards (train)."""
-    keys = [key for key in swept if key in results.columns] or ["job"]
-    if "sum_rate_bps_hz" in results.columns:
-        table = results.groupby(keys, sort=True, dropna=False).agg(
-            rows=("sum_rate_bps_hz", "size"),
-            sum_rate_bps_hz=("sum_rate_bps_hz", "mean"),
-            throughput_gbps=("throughput_bps", lambda x: x.mean() / 1e9),
-        )
-    else:
-        table = results.groupby(keys, sort=True, dropna=False)[["final_average_reward", "best_reward"]].mean()
-    return table.reset_index()
-
-
 def print_sweep(result: Any) -> None:
     console = Console()
-    if result.tables is not None:
-        summary = sweep_summary(result.tables.results, result.swept)
+    summary = result.summary
+    if summary is not None:
         table = Table(title=f"sweep: {result.sweep_dir}", header_style="bold")
         for column in summary.columns:
             table.add_column(str(column), justify="left" if summary[column].dtype == object else "right")

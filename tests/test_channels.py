@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ristool.channels.generate import generate_channels
+from ristool.channels.draw import draw_channels
 from ristool.channels.geometry import ris_positions_m, upa_shape
 from ristool.config.compose import load_config
 
 
 def test_shapes_follow_the_interface(small_cfg):
-    ch = generate_channels(small_cfg)
+    ch = draw_channels(small_cfg)
     assert ch.W.shape == (8, 3, 4)
     assert [h.shape for h in ch.H] == [(8, 16, 4), (8, 16, 16)]
     assert ch.G[0] is None and ch.G[1].shape == (8, 3, 16)  # users hear the last RIS only
@@ -20,7 +20,7 @@ def test_shapes_follow_the_interface(small_cfg):
 
 def test_rayleigh_mean_power_matches_the_large_scale_gain():
     cfg = load_config(["antennas=8", "users=4", "elements=64", "profile.realizations=400", "distance=6"])
-    ch = generate_channels(cfg)
+    ch = draw_channels(cfg)
     for name, array in [("W", ch.W), ("H1", ch.H[0]), ("H2", ch.H[1]), ("G2", ch.G[1])]:
         beta = np.asarray(ch.extras[f"gain_{name}"], dtype=float)
         beta = beta.reshape(beta.shape + (1,) * (array.ndim - beta.ndim))
@@ -32,16 +32,16 @@ def test_rayleigh_mean_power_matches_the_large_scale_gain():
 
 
 def test_same_seed_same_channels_other_seed_other_channels(small_overrides):
-    a = generate_channels(load_config(small_overrides + ["seed=5"]))
-    b = generate_channels(load_config(small_overrides + ["seed=5"]))
-    c = generate_channels(load_config(small_overrides + ["seed=6"]))
+    a = draw_channels(load_config(small_overrides + ["seed=5"]))
+    b = draw_channels(load_config(small_overrides + ["seed=5"]))
+    c = draw_channels(load_config(small_overrides + ["seed=6"]))
     np.testing.assert_array_equal(a.W, b.W)
     np.testing.assert_array_equal(a.H[1], b.H[1])
     assert not np.allclose(a.W, c.W)
 
 
 def test_pure_los_is_rank_one_with_the_link_gain(small_overrides):
-    ch = generate_channels(load_config(small_overrides + ["channel=los", "channel.k_factor_db=null"]))
+    ch = draw_channels(load_config(small_overrides + ["channel=los", "channel.k_factor_db=null"]))
     h1 = ch.H[0].astype(complex)
     beta = np.asarray(ch.extras["gain_H1"])[:, None, None]
     np.testing.assert_allclose(np.abs(h1) ** 2, np.broadcast_to(beta, h1.shape), rtol=1e-4)
@@ -50,15 +50,15 @@ def test_pure_los_is_rank_one_with_the_link_gain(small_overrides):
 
 
 def test_multiray_without_nlos_rays_is_the_los_channel(small_overrides):
-    los = generate_channels(load_config(small_overrides + ["channel=los", "channel.k_factor_db=null"]))
-    multi = generate_channels(load_config(small_overrides + ["channel=multiray", "channel.rays=0"]))
+    los = draw_channels(load_config(small_overrides + ["channel=los", "channel.k_factor_db=null"]))
+    multi = draw_channels(load_config(small_overrides + ["channel=multiray", "channel.rays=0"]))
     np.testing.assert_allclose(multi.H[1], los.H[1], rtol=1e-5, atol=1e-12)
 
 
 def test_multiray_rays_add_power_weakened_by_reflection(small_overrides):
     base = small_overrides + ["channel=multiray", "profile.realizations=200"]
-    weak = generate_channels(load_config(base + ["channel.reflection_loss_db=40"]))
-    strong = generate_channels(load_config(base + ["channel.reflection_loss_db=0"]))
+    weak = draw_channels(load_config(base + ["channel.reflection_loss_db=40"]))
+    strong = draw_channels(load_config(base + ["channel.reflection_loss_db=0"]))
     beta = np.asarray(weak.extras["gain_H2"]).mean()  # the 10 m RIS-RIS link: rays only slightly longer
     assert np.mean(np.abs(weak.H[1]) ** 2) == pytest.approx(beta, rel=0.05)
     assert np.mean(np.abs(strong.H[1]) ** 2) > 1.5 * beta
@@ -66,7 +66,7 @@ def test_multiray_rays_add_power_weakened_by_reflection(small_overrides):
 
 def test_per_user_hop_masks_route_each_user_through_its_last_ris(small_overrides):
     cfg = load_config(small_overrides + ["hop=3", "scenario.user_hops=[0,1,3]"])
-    ch = generate_channels(cfg)
+    ch = draw_channels(cfg)
     assert ch.G[1] is None  # no user stops at RIS 2
     assert np.all(ch.G[0][:, [0, 2]] == 0) and np.all(ch.G[0][:, 1] != 0)
     assert np.all(ch.G[2][:, [0, 1]] == 0) and np.all(ch.G[2][:, 2] != 0)
@@ -74,7 +74,7 @@ def test_per_user_hop_masks_route_each_user_through_its_last_ris(small_overrides
 
 @pytest.mark.parametrize("distance_m, half_width_m", [(7.5, 1.0), (1.0, 0.5)])
 def test_users_stand_at_the_configured_distance(small_overrides, distance_m, half_width_m):
-    ch = generate_channels(load_config(small_overrides + [f"distance={distance_m}"]))
+    ch = draw_channels(load_config(small_overrides + [f"distance={distance_m}"]))
     positions = ch.extras["user_positions_m"]
     np.testing.assert_allclose(np.linalg.norm(positions, axis=-1), distance_m)
     assert np.abs(positions[..., 1]).max() <= half_width_m and positions[..., 0].min() > 0
@@ -101,14 +101,14 @@ def test_the_last_ris_stands_where_the_scenario_puts_it(small_overrides, where, 
         f"scenario.last_ris={where}",
         f"scenario.last_ris_x_m={last_x_m}",
     ]
-    ris_m = generate_channels(load_config(overrides)).extras["ris_positions_m"]
+    ris_m = draw_channels(load_config(overrides)).extras["ris_positions_m"]
     np.testing.assert_allclose(ris_m[:, 0], [0.5, (0.5 + last_x_m) / 2, last_x_m])
     np.testing.assert_allclose(ris_m[:, 1], [-0.5, 1.5, -1.5])
 
 
 def test_direct_link_loses_clutter_and_blockage(small_overrides):
-    clear = generate_channels(load_config(small_overrides + ["scenario.user_clutter_db_per_m=0"]))
-    blocked = generate_channels(
+    clear = draw_channels(load_config(small_overrides + ["scenario.user_clutter_db_per_m=0"]))
+    blocked = draw_channels(
         load_config(small_overrides + ["scenario.user_clutter_db_per_m=1", "scenario.direct_blockage_db=5"])
     )
     ratio_db = 10 * np.log10(np.mean(clear.extras["gain_W"]) / np.mean(blocked.extras["gain_W"]))

@@ -284,3 +284,8 @@ def test_a_repeated_value_is_caught():
     inherited = _inherited("method", ["base_manifold"], False)
     assert _at(inherited, "restarts") == 2 and _at(inherited, "tolerance") == 1e-5
     assert [k for k, v in _leaves({"restarts": 2, "tolerance": 1e-4}) if _at(inherited, k) == v] == ["restarts"]
+
+
+def test_the_channel_file_key_also_answers_to_its_former_name():
+    assert load_config(["channels=a.npz"]).channel_file == "a.npz" == load_config(["channel_file=a.npz"]).channel_file
+    assert load_config([]).channel_file is None

@@ -8,8 +8,8 @@ import stat
 import numpy as np
 import pytest
 
+from ristool.channels.draw import draw_channels
 from ristool.channels.files import load_channels, save_channels
-from ristool.channels.generate import generate_channels
 from ristool.errors import RistoolError
 from ristool.io_atomic import atomic_write, atomic_write_text, text_write
 from ristool.jobs.run_folder import write_run_folder
@@ -17,7 +17,7 @@ from ristool.jobs.run_folder import write_run_folder
 
 @pytest.fixture
 def channel_set(small_cfg):
-    return generate_channels(small_cfg)
+    return draw_channels(small_cfg)
 
 
 @pytest.mark.parametrize("suffix", [".npz", ".mat"])

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from typer.testing import CliRunner
 
 from ristool.channels.channel_set import Channels
-from ristool.channels.generate import generate_channels
+from ristool.channels.draw import draw_channels
 from ristool.cli import app
 from ristool.config.compose import load_config
 from ristool.rl.buffer import ReplayBuffer
@@ -33,7 +33,7 @@ runner = CliRunner()
 
 def small_channels(R: int = 3) -> Channels:
     cfg = load_config([*SMALL, f"profile.realizations={R}"])
-    return Channels.from_set(generate_channels(cfg), torch.device("cpu"), torch.complex64)
+    return Channels.from_set(draw_channels(cfg), torch.device("cpu"), torch.complex64)
 
 
 def test_gymnasium_env_checker_passes():
@@ -246,3 +246,23 @@ def test_a_training_step_never_waits_for_the_gpu():
         torch.cuda.set_sync_debug_mode("default")
     assert (agent.buffer.size, agent.updates, len(losses)) == (40, 25, 25)
     assert episodes.previous.device.type == "cuda" and torch.isfinite(torch.stack(losses)).all()
+
+
+def test_the_agent_draws_its_networks_from_its_generator_and_leaves_torchs_alone():
+    from ristool.rl.agent import DdpgAgent
+
+    cfg = load_config(["method=ddpg", "system=fig3", "profile.realizations=1"])
+    layout = Layout.of(Channels.from_set(draw_channels(cfg), torch.device("cpu"), torch.complex64))
+    torch.manual_seed(123)
+    before = torch.get_rng_state()
+
+    def agent(seed: int) -> DdpgAgent:
+        return DdpgAgent(cfg.method, layout, 10, 1, torch.device("cpu"), torch.Generator().manual_seed(seed))
+
+    a, b, c = agent(5), agent(5), agent(6)
+    assert torch.equal(torch.get_rng_state(), before)
+    weights = [torch.cat([p.detach().flatten() for p in x.actor.parameters()]) for x in (a, b, c)]
+    assert torch.equal(weights[0], weights[1]) and not torch.equal(weights[0], weights[2])
+    first = a.actor.inp.dynamic.weight.detach()  # PyTorch's default bound for a Linear layer, 1 / sqrt(fan_in)
+    bound = 1 / first.shape[1] ** 0.5
+    assert float(first.abs().max()) <= bound and float(first.abs().max()) > 0.9 * bound

@@ -12,7 +12,7 @@ import torch
 from typer.testing import CliRunner
 
 from ristool.channels.channel_set import Channels
-from ristool.channels.generate import generate_channels
+from ristool.channels.draw import draw_channels
 from ristool.cli import app
 from ristool.config.compose import load_config
 from ristool.config.schema import DdpgConfig
@@ -35,7 +35,7 @@ def case() -> dict[str, torch.Tensor]:
     """Per-realization sum rates / manifold's, on the same draws: the agents, theta = 1 and random phases (both
     with the hybrid's closed-form F)."""
     cfg = load_config([*SMALL, "method=manifold"])
-    channels = Channels.from_set(generate_channels(cfg), torch.device("cpu"), torch.complex64)
+    channels = Channels.from_set(draw_channels(cfg), torch.device("cpu"), torch.complex64)
 
     def rate(method: str, overrides: list[str] = ()) -> torch.Tensor:
         mcfg = load_config([*SMALL, f"method={method}", *overrides]).method
@@ -103,7 +103,7 @@ def test_a_later_episode_learns_as_well_as_the_first(tmp_path):
 
 def test_the_improved_agent_is_deterministic():
     cfg = load_config([*SMALL, "method=ddpg_hybrid", "method.steps_per_episode=60", "profile.realizations=1"])
-    channels = Channels.from_set(generate_channels(cfg), torch.device("cpu"), torch.complex64)
+    channels = Channels.from_set(draw_channels(cfg), torch.device("cpu"), torch.complex64)
     a, b = (get_method("ddpg_hybrid")(cfg.method, channels, torch.Generator().manual_seed(3)) for _ in range(2))
     assert torch.equal(a.F, b.F) and all(torch.equal(x, y) for x, y in zip(a.thetas, b.thetas, strict=True))
 
@@ -124,7 +124,7 @@ def test_method_ddpg_is_table1_with_every_option_off():
 
 def test_a_checkpoint_of_another_architecture_is_refused(tmp_path):
     cfg = load_config([*SMALL, "method=ddpg_hybrid"])
-    channels = Channels.from_set(generate_channels(cfg), torch.device("cpu"), torch.complex64)
+    channels = Channels.from_set(draw_channels(cfg), torch.device("cpu"), torch.complex64)
     layout = BatchedEnv(channels, precoder="wmmse", channel_state=False).layout
     state = {"layout": layout.describe(), "hidden": list(cfg.method.hidden), "agent": {"actor": {}}}
     check_compatible(state, layout, cfg.method, tmp_path)

@@ -25,23 +25,23 @@ SCALARS = ("pt_w", "noise_w", "bandwidth_hz")
 _LINK_KEY = re.compile(r"^[HG](\d+)$")
 
 
-def channels_to_arrays(channels: ChannelSet) -> dict[str, np.ndarray]:
-    arrays: dict[str, np.ndarray] = {"W": channels.W}
-    for i, h in enumerate(channels.H, start=1):
+def channels_to_arrays(channel_set: ChannelSet) -> dict[str, np.ndarray]:
+    arrays: dict[str, np.ndarray] = {"W": channel_set.W}
+    for i, h in enumerate(channel_set.H, start=1):
         arrays[f"H{i}"] = h
-    for i, g in enumerate(channels.G, start=1):
+    for i, g in enumerate(channel_set.G, start=1):
         if g is not None:
             arrays[f"G{i}"] = g
-    arrays.update({"pt_w": np.asarray(channels.pt_w), "noise_w": np.asarray(channels.noise_w)})
-    arrays["bandwidth_hz"] = np.asarray(channels.bandwidth_hz)
-    for key, value in channels.extras.items():
+    arrays.update({"pt_w": np.asarray(channel_set.pt_w), "noise_w": np.asarray(channel_set.noise_w)})
+    arrays["bandwidth_hz"] = np.asarray(channel_set.bandwidth_hz)
+    for key, value in channel_set.extras.items():
         arrays.setdefault(key, np.asarray(value))
     return arrays
 
 
-def channels_write(channels: ChannelSet, path: str | Path) -> Write:
+def channels_write(channel_set: ChannelSet, path: str | Path) -> Write:
     """The bytes of a channel file for `path`'s suffix: .npz, or .mat through scipy.io.savemat."""
-    arrays = channels_to_arrays(channels)
+    arrays = channels_to_arrays(channel_set)
     suffix = Path(path).suffix
     if suffix == ".mat":
         from scipy.io import savemat
@@ -52,9 +52,9 @@ def channels_write(channels: ChannelSet, path: str | Path) -> Write:
     raise RistoolError(f"channel file {path}: expected a .npz or .mat name")
 
 
-def save_channels(channels: ChannelSet, path: str | Path) -> Path:
-    """Write `channels` to `path` (.npz or .mat), atomically."""
-    return atomic_write(path, channels_write(channels, path))
+def save_channels(channel_set: ChannelSet, path: str | Path) -> Path:
+    """Write `channel_set` to `path` (.npz or .mat), atomically."""
+    return atomic_write(path, channels_write(channel_set, path))
 
 
 def _read_arrays(path: Path) -> dict[str, np.ndarray]:

@@ -126,11 +126,20 @@ def _schema_message(error: OmegaConfBaseException, where: str = "") -> str:
     return f"{full_key}: {message}" if full_key else message
 
 
+ALIASES = {"channels": "channel_file"}  # override keys of earlier versions -> their keys now
+
+
+def _unaliased(item: str) -> str:
+    key, _, value = item.partition("=")
+    return f"{ALIASES[key]}={value}" if key in ALIASES else item
+
+
 def compose_raw(overrides: list[str] | tuple[str, ...] = ()) -> DictConfig:
-    """The composed (not yet validated) config, overrides applied."""
+    """The composed (not yet validated) config, overrides applied (`ALIASES` renamed)."""
     for item in overrides:
         if not isinstance(item, str) or "=" not in item or item.startswith("="):
             raise RistoolError(f"override {item!r}: expected key=value (for example pt=10)")
+    overrides = [_unaliased(item) for item in overrides]
     groups = group_options()
     for item in overrides:
         key, _, value = item.partition("=")

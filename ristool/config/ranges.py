@@ -194,7 +194,7 @@ RANGES: dict[type, dict[str, Interval]] = {
 }
 
 # Path keys: checked for an empty or blank value here; files are checked where they are read.
-PATH_KEYS: dict[type, tuple[str, ...]] = {s.RootConfig: ("output_dir", "channels"), s.DdpgConfig: ("checkpoint",)}
+PATH_KEYS: dict[type, tuple[str, ...]] = {s.RootConfig: ("output_dir", "channel_file"), s.DdpgConfig: ("checkpoint",)}
 
 
 def numeric_fields(schema: type) -> list[tuple[str, bool]]:

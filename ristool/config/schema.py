@@ -286,7 +286,7 @@ class RootConfig:
     antennas: int = 8  # M (system.antennas)
     users: int = 8  # K (system.users)
     elements: int = 128  # N_i (system.elements)
-    channels: str | None = None  # a channel file (.npz or .mat) to read instead of generating
+    channel_file: str | None = None  # a channel file (.npz or .mat) to read instead of generating (also `channels=`)
     resume: bool = False  # train: continue the run in output_dir from its last checkpoint
     logger: Logger = Logger.none  # train: tb also writes TensorBoard scalars to output_dir/tb
     csi_error: float = 0.0  # methods design on H + E, E ~ CN(0, csi_error x the link's mean power); rates use H

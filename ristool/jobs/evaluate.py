@@ -19,8 +19,8 @@ import torch
 
 from ristool.channels.channel_set import Channels, ChannelSet
 from ristool.channels.csi import estimated_channels
+from ristool.channels.draw import draw_channels
 from ristool.channels.files import load_channels
-from ristool.channels.generate import generate_channels
 from ristool.config.schema import RootConfig
 from ristool.io_atomic import npz_write, text_write
 from ristool.jobs.run_folder import config_document, default_run_dir, write_run_folder
@@ -41,8 +41,8 @@ class Evaluation:
 
 
 def prepare_channels(cfg: RootConfig) -> ChannelSet:
-    """The channel file named by `channels=PATH`, or fresh draws of the configured system."""
-    return load_channels(cfg.channels) if cfg.channels else generate_channels(cfg)
+    """The channel file named by `channel_file=PATH`, or fresh draws of the configured system."""
+    return load_channels(cfg.channel_file) if cfg.channel_file else draw_channels(cfg)
 
 
 def achieved_sinr(channels: Channels, solution: Solution) -> torch.Tensor:
@@ -53,7 +53,7 @@ def achieved_sinr(channels: Channels, solution: Solution) -> torch.Tensor:
 
 def metrics_table(
     cfg: RootConfig,
-    channels: ChannelSet,
+    channel_set: ChannelSet,
     rho: torch.Tensor,
     share: torch.Tensor,
     power_w: torch.Tensor,
@@ -64,20 +64,20 @@ def metrics_table(
     transmit power [R] (the largest of any slot), the method's own columns."""
     rate = (torch.log2(1.0 + rho.double()) * share.double().to(rho.device)).sum(-1).cpu().numpy()
     mean_sinr = rho.double().mean(-1).cpu().numpy()
-    distance = channels.extras.get("distance_m")
+    distance = channel_set.extras.get("distance_m")
     table = pd.DataFrame(
         {
-            "realization": np.arange(channels.realizations),
+            "realization": np.arange(channel_set.realizations),
             "method": cfg.method.name,
             "hop": solution.hop,
             "distance_m": float(np.asarray(distance).reshape(-1)[0]) if distance is not None else np.nan,
-            "pt_w": channels.pt_w,
+            "pt_w": channel_set.pt_w,
             "seed": cfg.seed,
-            "users": channels.users,
+            "users": channel_set.users,
             "csi_error": cfg.csi_error,
             "phase_bits": cfg.ris.phase_bits if cfg.ris.phase_bits is not None else np.nan,
             "sum_rate_bps_hz": rate,
-            "throughput_bps": rate * channels.bandwidth_hz,
+            "throughput_bps": rate * channel_set.bandwidth_hz,
             "power_w": power_w.double().cpu().numpy(),
             "mean_sinr_db": 10.0 * np.log10(np.maximum(mean_sinr, 1e-300)),
         }

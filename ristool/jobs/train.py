@@ -22,7 +22,7 @@ import torch
 from tqdm import tqdm
 
 from ristool.channels.channel_set import Channels
-from ristool.channels.generate import generate_channels
+from ristool.channels.draw import draw_channels
 from ristool.config.compose import require_learner
 from ristool.config.schema import DdpgConfig, RootConfig
 from ristool.errors import RistoolError
@@ -73,7 +73,7 @@ class Training:
 
 
 def episode_channels(cfg: RootConfig, episode: int, device: torch.device) -> Channels:
-    return Channels.from_set(generate_channels(cfg, 1, stream=(episode,)), device, DTYPES[cfg.precision.value])
+    return Channels.from_set(draw_channels(cfg, 1, stream=(episode,)), device, DTYPES[cfg.precision.value])
 
 
 def reference_rate(cfg: RootConfig, channels: Channels, episode: int) -> float:

@@ -56,9 +56,9 @@ class DdpgAgent:
     def fresh(self) -> None:
         """New networks, optimisers and an empty replay buffer (the generator and noise schedule go on)."""
         cfg, layout, device = self.cfg, self.layout, self.device
-        torch.manual_seed(int(torch.randint(0, 2**62, (1,), generator=self.generator)))  # network initialisation
-        self.actor = Actor(layout, cfg.hidden, cfg.residual_scale, cfg.actor_zero_init).to(device)
-        self.critic = Critic(layout, cfg.hidden, cfg.critic_activation.value).to(device)
+        init = torch.Generator().manual_seed(int(torch.randint(0, 2**62, (1,), generator=self.generator)))
+        self.actor = Actor(layout, cfg.hidden, init, cfg.residual_scale, cfg.actor_zero_init).to(device)
+        self.critic = Critic(layout, cfg.hidden, init, cfg.critic_activation.value).to(device)
         self.actor_target = copy.deepcopy(self.actor).eval()
         self.critic_target = copy.deepcopy(self.critic).eval()
         decay = cfg.decay if cfg.decay_mode.value == "weight_decay" else 0.0
@@ -74,7 +74,7 @@ class DdpgAgent:
         self.critic_optim = torch.optim.Adam(self.critic.parameters(), lr=cfg.critic_lr, weight_decay=decay, fused=True)
         self.critic2: Critic | None = None
         if cfg.twin_critics:
-            self.critic2 = Critic(layout, cfg.hidden, cfg.critic_activation.value).to(device)
+            self.critic2 = Critic(layout, cfg.hidden, init, cfg.critic_activation.value).to(device)
             self.critic2_target = copy.deepcopy(self.critic2).eval()
             self.critic2_optim = torch.optim.Adam(
                 self.critic2.parameters(), lr=cfg.critic_lr, weight_decay=decay, fused=True
@@ -110,23 +110,23 @@ class DdpgAgent:
         """One minibatch update of critic and actor (and the targets every U updates); returns the losses as
         0-d tensors on the device (reading them is left to the caller, so a step never waits for a GPU)."""
         cfg = self.cfg
-        previous, action, reward, channels, index = self.buffer.sample(cfg.batch_size, self.generator)
+        previous, action, reward, features, index = self.buffer.sample(cfg.batch_size, self.generator)
         with torch.no_grad():
-            next_action = self.actor_target(action, channels, index)
+            next_action = self.actor_target(action, features, index)
             if cfg.target_noise_std > 0:
                 noise = torch.randn(next_action.shape, generator=self.generator).to(next_action.device)
                 noise = (cfg.target_noise_std * noise).clamp(-cfg.target_noise_clip, cfg.target_noise_clip)
                 next_action = project(next_action + noise, self.layout)
-            next_value = self.critic_target(action, channels, index, next_action)
+            next_value = self.critic_target(action, features, index, next_action)
             if self.critic2 is not None:
-                next_value = torch.minimum(next_value, self.critic2_target(action, channels, index, next_action))
+                next_value = torch.minimum(next_value, self.critic2_target(action, features, index, next_action))
             target = reward + cfg.gamma * next_value
         critics = [(self.critic, self.critic_optim)]
         if self.critic2 is not None:
             critics.append((self.critic2, self.critic2_optim))
         for critic, optim in critics:
             critic.train()
-            loss = (critic(previous, channels, index, action) - target).square().mean()
+            loss = (critic(previous, features, index, action) - target).square().mean()
             optim.zero_grad(set_to_none=True)
             loss.backward()
             optim.step()
@@ -139,7 +139,7 @@ class DdpgAgent:
             self.actor.train()
             self.critic.eval()
             self.critic.requires_grad_(False)  # the actor's gradient flows through Q; Q's own gradient is not needed
-            actor_loss = -self.critic(previous, channels, index, self.actor(previous, channels, index)).mean()
+            actor_loss = -self.critic(previous, features, index, self.actor(previous, features, index)).mean()
             self.actor_optim.zero_grad(set_to_none=True)
             actor_loss.backward()
             self.actor_optim.step()

@@ -29,21 +29,21 @@ class ReplayBuffer:
         self.action = torch.zeros((capacity, action_dim), device=device)
         self.reward = torch.zeros(capacity, device=device)
         self.slot = torch.zeros(capacity, dtype=torch.long)  # on the host: sampling never waits for a device
-        self.channels = torch.zeros((self.slots, channel_dim), device=device)
+        self.features = torch.zeros((self.slots, channel_dim), device=device)
         self.size = 0
         self.cursor = 0
         self.next_slot = 0
 
-    def add_channels(self, features: torch.Tensor) -> torch.Tensor:
+    def add_features(self, features: torch.Tensor) -> torch.Tensor:
         """Store the channel features [P, D_ch] of P new episodes; returns their slots [P] (a host tensor)."""
         P = features.shape[0]
         slots = (torch.arange(P) + self.next_slot) % self.slots
-        self.channels[slots.to(self.channels.device)] = features.to(self.channels.dtype)
+        self.features[slots.to(self.features.device)] = features.to(self.features.dtype)
         self.next_slot = int((self.next_slot + P) % self.slots)
         return slots
 
     def add(self, previous: torch.Tensor, action: torch.Tensor, reward: torch.Tensor, slots: torch.Tensor) -> None:
-        """Append P transitions; `slots` [P] is the host tensor `add_channels` returned. Index arithmetic stays
+        """Append P transitions; `slots` [P] is the host tensor `add_features` returned. Index arithmetic stays
         on the host, so that on a GPU nothing here waits for the device."""
         P = previous.shape[0]
         index = (torch.arange(P) + self.cursor) % self.capacity
@@ -60,7 +60,7 @@ class ReplayBuffer:
         unique, inverse = torch.unique(self.slot[index], return_inverse=True)  # on the host: no device sync
         device = self.previous.device
         index, unique, inverse = index.to(device), unique.to(device), inverse.to(device)
-        return self.previous[index], self.action[index], self.reward[index], self.channels[unique], inverse
+        return self.previous[index], self.action[index], self.reward[index], self.features[unique], inverse
 
     def bytes_per_transition(self) -> int:
         return sum(t[0].numel() * t.element_size() for t in (self.previous, self.action, self.reward, self.slot))
@@ -72,7 +72,7 @@ class ReplayBuffer:
             "action": self.action[:n].cpu(),
             "reward": self.reward[:n].cpu(),
             "slot": self.slot[:n].cpu(),
-            "channels": self.channels.cpu(),
+            "features": self.features.cpu(),
             "size": n,
             "cursor": self.cursor,
             "next_slot": self.next_slot,
@@ -83,5 +83,8 @@ class ReplayBuffer:
         device = self.previous.device
         for name in ("previous", "action", "reward", "slot"):
             getattr(self, name)[:n] = state[name].to(device)  # type: ignore[attr-defined]
-        self.channels.copy_(state["channels"].to(device))  # type: ignore[attr-defined]
+        features = (
+            state["features"] if "features" in state else state["channels"]
+        )  # checkpoints written before the rename
+        self.features.copy_(features.to(device))  # type: ignore[attr-defined]
         self.size, self.cursor, self.next_slot = n, int(state["cursor"]), int(state["next_slot"])  # type: ignore[call-overload]

@@ -9,9 +9,15 @@ part is constant within an episode, so a minibatch holds few distinct ones).
             a = project(o) (Table I), or with residual_scale c > 0: a = project(s_a + c tanh(o)), a move around
             the previous action s_a; `zero_init` zeroes the last layer, so that then the first action is s_a
     critic: x = W_1 [s, a] + b_1 -> BN -> act -> Linear -> act -> Linear(1),  act = ReLU or tanh (configurable)
+
+Every Linear layer starts as PyTorch's default (W ~ U(-1/sqrt(fan_in), 1/sqrt(fan_in)) through kaiming_uniform
+with a = sqrt(5), the same bound for b), drawn from the generator the network is given, in the order the layers
+are built; torch's global generator is neither read nor reseeded.
 """
 
 from __future__ import annotations
+
+import math
 
 import torch
 from torch import nn
@@ -19,20 +25,30 @@ from torch import nn
 from ristool.rl.spaces import Layout, project
 
 
+def _linear(in_dim: int, out_dim: int, generator: torch.Generator, bias: bool = True) -> nn.Linear:
+    """nn.Linear(in_dim, out_dim) with PyTorch's default initialisation drawn from `generator`."""
+    layer: nn.Linear = nn.utils.skip_init(nn.Linear, in_dim, out_dim, bias=bias)
+    nn.init.kaiming_uniform_(layer.weight, a=math.sqrt(5), generator=generator)
+    if layer.bias is not None:
+        bound = 1 / math.sqrt(in_dim) if in_dim > 0 else 0.0
+        nn.init.uniform_(layer.bias, -bound, bound, generator=generator)
+    return layer
+
+
 class SplitInput(nn.Module):
     """y = W_d x_d + W_c c[index] + b, with the channel term computed once per distinct channel row (none when
     the state holds no channel, D_ch = 0)."""
 
-    def __init__(self, dynamic_dim: int, channel_dim: int, width: int) -> None:
+    def __init__(self, dynamic_dim: int, channel_dim: int, width: int, generator: torch.Generator) -> None:
         super().__init__()
-        self.dynamic = nn.Linear(dynamic_dim, width)
-        self.channel = nn.Linear(channel_dim, width, bias=False) if channel_dim else None
+        self.dynamic = _linear(dynamic_dim, width, generator)
+        self.channel = _linear(channel_dim, width, generator, bias=False) if channel_dim else None
 
-    def forward(self, dynamic: torch.Tensor, channels: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
-        """dynamic [B, D_d]; channels [E, D_ch] the distinct channel features; index [B] into them."""
+    def forward(self, dynamic: torch.Tensor, features: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
+        """dynamic [B, D_d]; features [E, D_ch] the distinct channel features; index [B] into them."""
         if self.channel is None:
             return self.dynamic(dynamic)
-        return self.dynamic(dynamic) + self.channel(channels)[index]
+        return self.dynamic(dynamic) + self.channel(features)[index]
 
 
 def _activation(name: str) -> nn.Module:
@@ -40,17 +56,24 @@ def _activation(name: str) -> nn.Module:
 
 
 class Actor(nn.Module):
-    def __init__(self, layout: Layout, hidden: list[int], residual_scale: float = 0.0, zero_init: bool = False) -> None:
+    def __init__(
+        self,
+        layout: Layout,
+        hidden: list[int],
+        generator: torch.Generator,
+        residual_scale: float = 0.0,
+        zero_init: bool = False,
+    ) -> None:
         super().__init__()
         self.layout = layout
         self.residual_scale = residual_scale
-        self.inp = SplitInput(layout.action_dim, layout.channel_dim, hidden[0])
+        self.inp = SplitInput(layout.action_dim, layout.channel_dim, hidden[0], generator)
         self.body = nn.Sequential(
             nn.BatchNorm1d(hidden[0]),
             nn.ReLU(),
-            nn.Linear(hidden[0], hidden[1]),
+            _linear(hidden[0], hidden[1], generator),
             nn.ReLU(),
-            nn.Linear(hidden[1], layout.action_dim),
+            _linear(hidden[1], layout.action_dim, generator),
         )
         if zero_init:
             nn.init.zeros_(self.last.weight)
@@ -63,26 +86,26 @@ class Actor(nn.Module):
         assert isinstance(layer, nn.Linear)
         return layer
 
-    def forward(self, previous: torch.Tensor, channels: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
-        out = self.body(self.inp(previous, channels, index))
+    def forward(self, previous: torch.Tensor, features: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
+        out = self.body(self.inp(previous, features, index))
         if self.residual_scale > 0:
             return project(previous + self.residual_scale * torch.tanh(out), self.layout)
         return project(out, self.layout)
 
 
 class Critic(nn.Module):
-    def __init__(self, layout: Layout, hidden: list[int], activation: str = "relu") -> None:
+    def __init__(self, layout: Layout, hidden: list[int], generator: torch.Generator, activation: str = "relu") -> None:
         super().__init__()
-        self.inp = SplitInput(2 * layout.action_dim, layout.channel_dim, hidden[0])
+        self.inp = SplitInput(2 * layout.action_dim, layout.channel_dim, hidden[0], generator)
         self.body = nn.Sequential(
             nn.BatchNorm1d(hidden[0]),
             _activation(activation),
-            nn.Linear(hidden[0], hidden[1]),
+            _linear(hidden[0], hidden[1], generator),
             _activation(activation),
-            nn.Linear(hidden[1], 1),
+            _linear(hidden[1], 1, generator),
         )
 
     def forward(
-        self, previous: torch.Tensor, channels: torch.Tensor, index: torch.Tensor, action: torch.Tensor
+        self, previous: torch.Tensor, features: torch.Tensor, index: torch.Tensor, action: torch.Tensor
     ) -> torch.Tensor:
-        return self.body(self.inp(torch.cat([previous, action], -1), channels, index)).squeeze(-1)
+        return self.body(self.inp(torch.cat([previous, action], -1), features, index)).squeeze(-1)

@@ -44,7 +44,7 @@ def begin_episodes(
         agent.fresh()
     features = env.features.float()
     if slots is None:  # a resumed episode keeps its slot: minibatches see the same rows
-        slots = agent.buffer.add_channels(features)
+        slots = agent.buffer.add_features(features)
     if previous is None:
         previous = initial_action(env.channels, env.layout, agent.cfg.init.value, generator).float()
         initial_rate = env.rate(previous)

@@ -121,3 +121,18 @@ def aggregate(sweep_dir: Path) -> Aggregate:
         if tables.rewards is not None:
             tables.files += _write(tables.rewards, sweep_dir, REWARDS)
     return tables
+
+
+def sweep_summary(results: pd.DataFrame, swept: list[str]) -> pd.DataFrame:
+    """Per combination of the swept keys: mean sum rate and throughput (evaluate) or rewards (train)."""
+    keys = [key for key in swept if key in results.columns] or ["job"]
+    if "sum_rate_bps_hz" in results.columns:
+        table = results.groupby(keys, sort=True, dropna=False).agg(
+            rows=("sum_rate_bps_hz", "size"),
+            sum_rate_bps_hz=("sum_rate_bps_hz", "mean"),
+            throughput_gbps=("throughput_bps", lambda x: x.mean() / 1e9),
+        )
+    else:
+        columns = [c for c in ("final_average_reward", "best_reward", "final_over_reference") if c in results.columns]
+        table = results.groupby(keys, sort=True, dropna=False)[columns].mean()
+    return table.reset_index()

@@ -30,6 +30,7 @@ from itertools import product
 from pathlib import Path
 from typing import Any
 
+import pandas as pd
 import yaml
 from tqdm import tqdm
 
@@ -38,7 +39,7 @@ from ristool.config.compose import CONF_ENV, config_dir, load_config
 from ristool.errors import RistoolError
 from ristool.io_atomic import atomic_write_text
 from ristool.sweeps import launchers
-from ristool.sweeps.aggregate import Aggregate, aggregate
+from ristool.sweeps.aggregate import Aggregate, aggregate, sweep_summary
 from ristool.sweeps.ranges import expand_values
 from ristool.sweeps.runner import JOB_KINDS, JobSpec, failure_file, is_finished, quoted
 
@@ -77,6 +78,11 @@ class SweepResult:
     failures: list[Failure] = field(default_factory=list)
     tables: Aggregate | None = None
     swept: list[str] = field(default_factory=list)  # keys with more than one value
+
+    @property
+    def summary(self) -> pd.DataFrame | None:
+        """The results per combination of the swept keys (`aggregate.sweep_summary`); None if nothing finished."""
+        return None if self.tables is None else sweep_summary(self.tables.results, self.swept)
 
 
 def _key(item: str) -> str:

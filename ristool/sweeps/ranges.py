@@ -18,7 +18,7 @@ from decimal import Decimal, InvalidOperation
 
 from ristool.errors import RistoolError
 
-PATH_KEYS = ("channels", "output_dir")
+PATH_KEYS = ("channel_file", "channels", "output_dir")  # channels: the alias of channel_file
 MAX_VALUES = 100_000  # a range longer than this is surely a typo (0:1e9)
 _NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
 _RANGE = re.compile(rf"^\s*({_NUMBER})\s*:\s*({_NUMBER})\s*(?::\s*({_NUMBER})\s*)?$")

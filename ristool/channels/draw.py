@@ -132,7 +132,7 @@ def link_channel(
     return amplitude * _cn(rng, shape), beta
 
 
-def generate_channels(cfg: RootConfig, realizations: int | None = None, stream: tuple[int, ...] = ()) -> ChannelSet:
+def draw_channels(cfg: RootConfig, realizations: int | None = None, stream: tuple[int, ...] = ()) -> ChannelSet:
     """R = `realizations` (default `cfg.profile.realizations`) channel draws of the configured system.
 
     Reproducible: the draws depend only on `cfg`, `cfg.seed` and `stream` (e.g. an episode number, for one draw
