@@ -101,3 +101,9 @@ def keep_better_precoder(h: torch.Tensor, F: torch.Tensor, pt_w: float, noise_w:
     fresh = closed_form_precoder(h, pt_w, noise_w)
     better = sum_rate(h, fresh, noise_w) > sum_rate(h, F, noise_w)
     return torch.where(better[:, None, None], fresh, F)
+
+
+def best_closed_form_precoder(h: torch.Tensor, pt_w: float, noise_w: float) -> torch.Tensor:
+    """F [R, M, K] for h [R, K, M]: per realization the better (by sum rate) of RZF and `closed_form_precoder`
+    (ZF water-filling for K <= M): the precoder a phase candidate is scored with."""
+    return keep_better_precoder(h, rzf_precoder(h, pt_w, noise_w), pt_w, noise_w)

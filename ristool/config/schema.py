@@ -311,16 +311,23 @@ class Method:
     schema: type
     solver: str
     help: str
+    label: str  # in the figures' legends
     learner: bool = False
 
 
 METHODS: dict[str, Method] = {
-    "zf": Method(ZfConfig, "ristool.methods.zero_forcing.solve_zf", "ZF on the direct channel, no RIS"),
-    "random": Method(RandomConfig, "ristool.methods.random_phase.solve_random", "random phases, then ZF"),
-    "ao": Method(AoConfig, "ristool.methods.alternating.solve_ao", "SDR + alternating optimisation, one hop"),
-    "manifold": Method(ManifoldConfig, "ristool.methods.manifold.solve_manifold", "WMMSE + manifold ascent, any hop"),
-    "ddpg": Method(DdpgConfig, "ristool.methods.ddpg.solve_ddpg", "the DDPG agent of Table I", learner=True),
-    "ddpg_hybrid": Method(DdpgConfig, "ristool.methods.ddpg.solve_ddpg", "DDPG on the phases, F in closed form", True),
+    "zf": Method(ZfConfig, "ristool.methods.zero_forcing.solve_zf", "ZF on the direct channel, no RIS", "ZF, no RIS"),
+    "random": Method(RandomConfig, "ristool.methods.random_phase.solve_random", "random phases, then ZF", "random RIS"),
+    "ao": Method(
+        AoConfig, "ristool.methods.alternating.solve_ao", "SDR + alternating optimisation, one hop", "AO (Wu & Zhang)"
+    ),
+    "manifold": Method(
+        ManifoldConfig, "ristool.methods.manifold.solve_manifold", "WMMSE + manifold ascent, any hop", "manifold"
+    ),
+    "ddpg": Method(DdpgConfig, "ristool.methods.ddpg.solve_ddpg", "the DDPG agent of Table I", "DDPG (Table I)", True),
+    "ddpg_hybrid": Method(
+        DdpgConfig, "ristool.methods.ddpg.solve_ddpg", "DDPG on the phases, F in closed form", "DDPG hybrid", True
+    ),
 }
 """The one table of methods: the config's schemas, the ConfigStore bases, the CLI help and the solvers read it;
 `conf/method/NAME.yaml` is each one's preset (a test checks that the two agree)."""

@@ -10,21 +10,15 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
+from ristool.config.schema import METHODS
+
 THRESHOLD_BPS = 1e9
 COLUMNS = ("method", "hop", "distance_m", "throughput_bps")
-NAMES = {
-    "zf": "ZF, no RIS",
-    "ao": "AO (Wu & Zhang)",
-    "ddpg": "DDPG (Table I)",
-    "ddpg_hybrid": "DDPG hybrid",
-    "manifold": "manifold",
-    "random": "random RIS",
-}
-ORDER = {"zf": 0, "ao": 1, "ddpg": 2, "ddpg_hybrid": 3, "manifold": 4, "random": 5}
+ORDER = {"zf": 0, "ao": 1, "ddpg": 2, "ddpg_hybrid": 3, "manifold": 4, "random": 5}  # the reach table's rows
 
 
 def scheme_label(method: str, hop: int) -> str:
-    name = NAMES.get(method, method)
+    name = METHODS[method].label if method in METHODS else method
     return name if method == "zf" or hop == 0 else f"{name}, {hop}-hop"
 
 

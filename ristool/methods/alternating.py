@@ -40,7 +40,7 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from ristool.beamforming.precoding import keep_better_precoder, rzf_precoder
+from ristool.beamforming.precoding import best_closed_form_precoder, keep_better_precoder, rzf_precoder
 from ristool.beamforming.wmmse import mmse_receivers, wmmse
 from ristool.channels.channel_set import Channels
 from ristool.config.schema import AoConfig
@@ -106,11 +106,6 @@ def _rates(
     return sum_rate(h, F[None].expand(thetas.shape[0], -1, -1), noise_w)
 
 
-def closed_form_precoders(h: torch.Tensor, pt_w: float, noise_w: float) -> torch.Tensor:
-    """F [S, M, K] for channels h [S, K, M]: the better (by sum rate) of RZF and, for K <= M, ZF water-filling."""
-    return keep_better_precoder(h, rzf_precoder(h, pt_w, noise_w), pt_w, noise_w)
-
-
 def sdr_start(
     c: torch.Tensor,
     D: torch.Tensor,
@@ -122,13 +117,13 @@ def sdr_start(
     rng: np.random.Generator,
 ) -> torch.Tensor:
     """Stage 1, the starting phases theta [N]: Gaussian randomisation of the total-gain SDR, with `start` (the
-    phases `method=random` draws) as one more candidate, each scored by `closed_form_precoders`' sum rate."""
+    phases `method=random` draws) as one more candidate, each scored by its sum rate with `best_closed_form_precoder`."""
     Q = (D[:, :, None] * U[None]).numpy()  # Q_k = diag(D_k) U: [K, N, M]
     Psi, b = gain_quadratic(c.numpy(), Q)
     V, _ = solve_sdr(_homogenise(Psi, b), cfg.gain_sdr_eps, cfg.gain_sdr_max_iters)
     candidates = torch.cat([start[None], torch.as_tensor(gaussian_randomization(V, cfg.randomizations, rng))])
     h = c[None] + (D[None] * candidates[:, None, :]) @ U[None]
-    rates = sum_rate(h, closed_form_precoders(h, pt_w, noise_w), noise_w)
+    rates = sum_rate(h, best_closed_form_precoder(h, pt_w, noise_w), noise_w)
     return candidates[int(torch.argmax(rates))]
 
 

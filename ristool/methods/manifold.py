@@ -28,7 +28,7 @@ from __future__ import annotations
 
 import torch
 
-from ristool.beamforming.precoding import keep_better_precoder, rzf_precoder
+from ristool.beamforming.precoding import best_closed_form_precoder, keep_better_precoder, rzf_precoder
 from ristool.beamforming.wmmse import wmmse
 from ristool.channels.channel_set import Channels
 from ristool.config.schema import ManifoldConfig
@@ -154,7 +154,7 @@ def solve_manifold(cfg: ManifoldConfig, channels: Channels, generator: torch.Gen
     rate = sum_rate(h, F, noise_w)
     # the random start with ZF water-filling, so that manifold is never below method=random
     h0 = effective_channel(channels.W, channels.H, channels.G, start)
-    F0 = keep_better_precoder(h0, rzf_precoder(h0, pt_w, noise_w), pt_w, noise_w)
+    F0 = best_closed_form_precoder(h0, pt_w, noise_w)
     rate0 = sum_rate(h0, F0, noise_w)
 
     rate_rs = rate.reshape(S, R)
