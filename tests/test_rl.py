@@ -67,6 +67,19 @@ def test_buffer_memory_per_transition_does_not_grow_with_the_channel():
     assert large.slots == 12  # one channel row per episode still referenced, not one per transition
 
 
+def test_a_buffer_saved_before_the_features_rename_loads():
+    generator = torch.Generator().manual_seed(0)
+    buffer = ReplayBuffer(50, 4, 6, 10, 1, torch.device("cpu"))
+    slots = buffer.add_features(torch.randn(1, 6, generator=generator))
+    buffer.add(torch.randn(1, 4), torch.randn(1, 4), torch.ones(1), slots)
+    state = buffer.state_dict()
+    old = {("channels" if key == "features" else key): value for key, value in state.items()}
+    for saved in (state, old):
+        loaded = ReplayBuffer(50, 4, 6, 10, 1, torch.device("cpu"))
+        loaded.load_state_dict(saved)
+        assert torch.equal(loaded.features, buffer.features) and loaded.size == 1
+
+
 def run_train(tmp_path, name, *extra):
     out = tmp_path / name
     result = runner.invoke(app, ["train", *TRAIN, f"output_dir={out}", *extra])

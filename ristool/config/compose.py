@@ -9,6 +9,7 @@ from __future__ import annotations
 import os
 import re
 from dataclasses import asdict
+from functools import cache
 from pathlib import Path
 from typing import Any
 
@@ -73,10 +74,11 @@ def group_bases() -> dict[str, dict[str, type]]:
     return bases
 
 
+@cache
 def store_schemas() -> None:
-    """Put the schemas' defaults into Hydra's ConfigStore: `ristool_defaults` (the whole `RootConfig`, the base of
-    conf/config.yaml) and the per-option bases of `group_bases()`. The values stay untyped there: `validate`
-    checks types afterwards, so that every error names its key the same way."""
+    """Put the schemas' defaults into Hydra's ConfigStore (a process-wide singleton, so once): `ristool_defaults`
+    (the whole `RootConfig`, the base of conf/config.yaml) and the per-option bases of `group_bases()`. The values
+    stay untyped there: `validate` checks types afterwards, so that every error names its key the same way."""
     store = ConfigStore.instance()
     store.store(name=ROOT_BASE, node=schema_defaults(RootConfig))
     for group, bases in group_bases().items():
