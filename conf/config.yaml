@@ -1,9 +1,7 @@
 # ristool's root config. The keys, their types and their defaults are the schemas in ristool/config/schema.py
 # (`ristool_defaults`, first below): the paper's Fig. 2 setting. This file holds the links from the top-level keys
 # that researchers override on the command line (`ristool evaluate method=zf distance=10 pt=10`) to the groups.
-# Top-level keys: hop, pt, distance, seed, device (auto | cpu | cuda), precision (complex64 | complex128),
-# output_dir, antennas, users, elements, channel_file (a channel file to read instead of generating; `channels=`
-# is accepted too), resume, logger (none | tb), csi_error, and ris.phase_bits / ris.local_search / ris.local_search_sweeps.
+# The top-level keys and what they mean: `ristool evaluate --help` and RootConfig.
 defaults:
   - ristool_defaults
   - _self_

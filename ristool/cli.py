@@ -92,14 +92,14 @@ def evaluate(overrides: list[str] = OVERRIDES) -> None:
 def generate(overrides: list[str] = OVERRIDES) -> None:
     """Draw the channel realizations the config describes and write them to channels.npz."""
     from ristool.jobs.generate import generate as run_generate
-    from ristool.report import print_generation
+    from ristool.report import print_summary
 
     try:
         cfg = _load(overrides)
         result = run_generate(cfg, overrides or [])
     except RistoolError as error:
         raise _fail(str(error)) from None
-    print_generation(result)
+    print_summary(result.summary, title="generate")
 
 
 @app.command(epilog=EPILOG)

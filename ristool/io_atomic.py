@@ -19,6 +19,15 @@ Write = Callable[[IO[bytes]], Any]
 
 
 def _umask() -> int:
+    """The process's umask, read without changing it where the system says it (Linux: /proc/self/status); else
+    by setting and restoring it, which is not safe while another thread creates files."""
+    try:
+        with open("/proc/self/status") as status:
+            for line in status:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except OSError:
+        pass
     mask = os.umask(0)
     os.umask(mask)
     return mask
@@ -64,7 +73,3 @@ def npz_write(arrays: dict[str, np.ndarray]) -> Write:
 def atomic_write_text(path: str | Path, text: str) -> Path:
     return atomic_write(path, text_write(text))
 
-
-def save_npz(path: str | Path, arrays: dict[str, np.ndarray]) -> Path:
-    """`np.savez` of `arrays` to `path`, atomically."""
-    return atomic_write(path, npz_write(arrays))

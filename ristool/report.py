@@ -23,21 +23,6 @@ def print_summary(summary: dict[str, Any], title: str) -> None:
     Console().print(table)
 
 
-def print_generation(result: Any) -> None:
-    channels = result.channel_set
-    summary: dict[str, Any] = {
-        "realizations": channels.realizations,
-        "antennas (M)": channels.antennas,
-        "users (K)": channels.users,
-        "RIS elements": ", ".join(map(str, channels.elements)) or "-",
-        "noise_w": channels.noise_w,
-    }
-    summary.update({f"mean gain {link} (dB)": value for link, value in result.link_gains_db.items()})
-    summary["direct SNR, 1 antenna (dB)"] = result.direct_snr_db
-    summary["file"] = str(result.run_dir / "channels.npz")
-    print_summary(summary, title="generate")
-
-
 MAX_ROWS = 40
 
 

@@ -216,7 +216,7 @@ def _file(path: Path) -> tuple[dict[str, Any], list[str], bool]:
     return content, defaults, "# @package _global_" in text
 
 
-def _inherited(group: str, defaults: list[str], is_global: bool) -> dict[str, Any]:
+def _inherited(group: str, defaults: list[str], is_global: bool, conf: Path = CONF) -> dict[str, Any]:
     """What a file of `group` builds on before its own lines: the schema's defaults at its package, then the
     entries of its defaults list (a `base_<option>` is that option's schema; another name is that file)."""
     root = _declared(RootConfig)
@@ -230,9 +230,24 @@ def _inherited(group: str, defaults: list[str], is_global: bool) -> dict[str, An
         if name.startswith("base_"):
             node = _merged(node, _declared(GROUP_OPTION_SCHEMAS[group][name.removeprefix("base_")]))
         else:
-            content, parents, parent_global = _file(CONF / group / f"{name}.yaml")
-            node = _merged(_inherited(group, parents, parent_global), content)
+            content, parents, parent_global = _file(conf / group / f"{name}.yaml")
+            node = _merged(_inherited(group, parents, parent_global, conf), content)
     return node
+
+
+def _repeated(path: Path) -> list[str]:
+    """The keys of conf file `path` (in `conf/GROUP/`) whose value equals the one it builds on."""
+    group = path.parent.name
+    content, defaults, is_global = _file(path)
+    inherited = _inherited(group, defaults, is_global, path.parent.parent)
+    if group == "launcher":
+        inherited = _merged(_declared(LAUNCHER_SCHEMAS[path.stem]), inherited)
+    return [key for key, value in _leaves(content) if _at(inherited, key) == value]
+
+
+def _links() -> set[str]:
+    """The keys conf/config.yaml links to a top-level key (system.antennas, scenario.distance_m, ...)."""
+    return {key for key, _ in _leaves(_file(CONF / "config.yaml")[0])}
 
 
 def _conf_files() -> list[Path]:
@@ -241,13 +256,12 @@ def _conf_files() -> list[Path]:
 
 @pytest.mark.parametrize("path", _conf_files(), ids=lambda p: f"{p.parent.name}/{p.stem}")
 def test_a_conf_file_sets_only_what_differs_from_what_it_builds_on(path):
-    group = path.parent.name
-    content, defaults, is_global = _file(path)
-    inherited = _inherited(group, defaults, is_global)
-    if group == "launcher":
-        inherited = _merged(_declared(LAUNCHER_SCHEMAS[path.stem]), inherited)
-    repeated = [key for key, value in _leaves(content) if _at(inherited, key) == value]
+    repeated = _repeated(path)
     assert not repeated, f"{path.relative_to(CONF)} repeats the value it builds on: {', '.join(repeated)}"
+    content, _, is_global = _file(path)
+    package = "" if is_global else f"{path.parent.name}."
+    cut = sorted({package + key for key, _ in _leaves(content)} & _links())
+    assert not cut, f"{path.relative_to(CONF)} sets {', '.join(cut)}, which config.yaml links to a top-level key"
 
 
 def test_the_root_config_holds_only_links_and_every_linked_field_has_no_value_of_its_own():
@@ -262,11 +276,19 @@ def test_the_root_config_holds_only_links_and_every_linked_field_has_no_value_of
 
 
 def test_a_field_without_a_default_is_always_linked():
-    """A MISSING field is filled by exactly one link, in config.yaml or in the one option file its schema serves."""
-    linked = {key for key, _ in _leaves(_file(CONF / "config.yaml")[0])}
+    """A MISSING field is filled by one link, in config.yaml or in the one option file its schema serves, or it
+    is an option's name, which each option file of the group sets to its own name."""
+    linked = _links()
+    names = set()
     for key, value in _leaves(_declared(RootConfig)):
-        if value is MISSING:
+        if value is MISSING and key.endswith(".name"):
+            names.add(key.removesuffix(".name"))
+        elif value is MISSING:
             assert key in linked, key
+    assert names == {"system", "scenario", "profile"}
+    for group in sorted(names):
+        for option in group_options()[group]:
+            assert getattr(load_config([f"{group}={option}"]), group).name == option, (group, option)
     ddpg = _file(CONF / "method" / "ddpg.yaml")[0]
     for name, value in _declared(GROUP_OPTION_SCHEMAS["method"]["ddpg"]).items():
         if value is MISSING:
@@ -279,11 +301,15 @@ def test_fig3_is_fig2_with_the_papers_differences():
     assert dict(_leaves(content)) == {"pt": 5.0, "users": 4, "elements": 64, "system.name": "fig3"}
 
 
-def test_a_repeated_value_is_caught():
-    """The check above on a file written to fail it: a method option that restates a default."""
-    inherited = _inherited("method", ["base_manifold"], False)
-    assert _at(inherited, "restarts") == 2 and _at(inherited, "tolerance") == 1e-5
-    assert [k for k, v in _leaves({"restarts": 2, "tolerance": 1e-4}) if _at(inherited, k) == v] == ["restarts"]
+def test_a_repeated_value_is_caught(tmp_path):
+    """The check above on files written to fail it: options that restate a schema default or their parent's."""
+    (tmp_path / "method").mkdir()
+    mine = tmp_path / "method" / "mine.yaml"
+    mine.write_text("defaults:\n  - base_manifold\n  - _self_\nrestarts: 2\ntolerance: 1.0e-4\n")
+    assert _repeated(mine) == ["restarts"]
+    derived = tmp_path / "method" / "derived.yaml"
+    derived.write_text("defaults:\n  - mine\n  - _self_\ntolerance: 1.0e-4\nstep_rad: 0.25\n")
+    assert _repeated(derived) == ["tolerance"]
 
 
 def test_the_channel_file_key_also_answers_to_its_former_name():

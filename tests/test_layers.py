@@ -83,17 +83,22 @@ def test_no_import_loop_inside_a_package():
                 visit(name, [*trail, name])
 
     for module in sorted(graph):
-        if not module.endswith("__init__") and module.count(".") >= 2:
+        if module.count(".") >= 2:  # a module inside a package
             visit(module, [module])
     assert not cycles, "\n".join(sorted(set(cycles)))
 
 
-def test_the_method_table_names_a_solver_in_methods_for_every_method():
-    from ristool.cli import EPILOG
+def test_the_method_table_names_a_solver_in_methods_for_every_method_and_the_help_lists_them():
+    from typer.testing import CliRunner
+
+    from ristool.cli import app
     from ristool.config.schema import METHODS
     from ristool.methods import get_method
 
+    shown = CliRunner().invoke(app, ["evaluate", "--help"], terminal_width=200).output
+    lines = [" ".join(line.split()) for line in shown.splitlines()]
     for name, method in METHODS.items():
         solver = get_method(name)
-        assert solver.__module__.startswith("ristool.methods."), name
-        assert callable(solver) and f"{name:<12} {method.help}" in EPILOG, name
+        assert callable(solver) and solver.__module__.startswith("ristool.methods."), name
+        assert f"{name} {method.help}" in lines, name
+    assert f"method={'|'.join(METHODS)}" in " ".join(lines)

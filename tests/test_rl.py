@@ -276,6 +276,29 @@ def test_the_agent_draws_its_networks_from_its_generator_and_leaves_torchs_alone
     assert torch.equal(torch.get_rng_state(), before)
     weights = [torch.cat([p.detach().flatten() for p in x.actor.parameters()]) for x in (a, b, c)]
     assert torch.equal(weights[0], weights[1]) and not torch.equal(weights[0], weights[2])
-    first = a.actor.inp.dynamic.weight.detach()  # PyTorch's default bound for a Linear layer, 1 / sqrt(fan_in)
-    bound = 1 / first.shape[1] ** 0.5
-    assert float(first.abs().max()) <= bound and float(first.abs().max()) > 0.9 * bound
+
+
+def test_a_layer_starts_as_torchs_own_linear_layer_seeded_the_same():
+    """The networks' weights are those nn.Linear draws after torch.manual_seed, so runs from before the agent
+    stopped reseeding torch's generator reproduce."""
+    from ristool.rl.networks import _linear
+
+    for bias in (True, False):
+        ours = _linear(7, 5, torch.Generator().manual_seed(11), bias=bias)
+        with torch.random.fork_rng():
+            torch.manual_seed(11)
+            theirs = torch.nn.Linear(7, 5, bias=bias)
+        assert torch.equal(ours.weight, theirs.weight)
+        assert (ours.bias is None) == (theirs.bias is None) and (
+            ours.bias is None or torch.equal(ours.bias, theirs.bias)
+        )
+
+
+def test_resuming_a_finished_run_reports_the_same_summary(tmp_path):
+    from ristool.jobs.train import train
+
+    overrides = [*TRAIN, f"output_dir={tmp_path / 'run'}", "method.reference=random"]
+    first = train(load_config(overrides, job="train"), overrides).summary
+    again = train(load_config([*overrides, "resume=true"], job="train"), overrides).summary
+    assert 0 < float(first["final_over_initial"]) < 10 and 0 < float(first["final_over_reference"]) < 10
+    assert again == first

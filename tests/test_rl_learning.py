@@ -4,8 +4,6 @@ Seeded and deterministic; the thresholds are requirements, not measured values (
 
 from __future__ import annotations
 
-import dataclasses
-
 import pandas as pd
 import pytest
 import torch
@@ -15,7 +13,6 @@ from ristool.channels.channel_set import Channels
 from ristool.channels.draw import draw_channels
 from ristool.cli import app
 from ristool.config.compose import load_config
-from ristool.config.schema import DdpgConfig
 from ristool.errors import RistoolError
 from ristool.methods import get_method
 from ristool.rl.checkpoint import check_compatible
@@ -109,17 +106,18 @@ def test_the_improved_agent_is_deterministic():
 
 
 def test_method_ddpg_is_table1_with_every_option_off():
-    cfg = load_config(["method=ddpg"])
-    method = cfg.method
-    assert method == dataclasses.replace(DdpgConfig(), steps_per_episode=cfg.profile.steps_per_episode)
-    table1 = (method.gamma, method.actor_lr, method.critic_lr, method.tau, method.decay, method.buffer_size)
-    assert table1 == (0.99, 1e-3, 1e-3, 1e-3, 0.005, 100_000)
-    assert (method.batch_size, method.target_every, method.precoder.value, method.fresh_per_episode) == (
-        16,
-        1,
-        "actor",
-        False,
-    )
+    cfg = load_config(["method=ddpg", "profile=paper"])
+    m = cfg.method
+    # Table I, written out: beta, mu_a, mu_c, tau_a = tau_c, lambda_a = lambda_c, D, W, U; Z and T (profile=paper)
+    table1 = (m.gamma, m.actor_lr, m.critic_lr, m.tau, m.decay, m.buffer_size, m.batch_size, m.target_every)
+    assert table1 == (0.99, 1e-3, 1e-3, 1e-3, 0.005, 100_000, 16, 1)
+    assert (cfg.profile.episodes, cfg.profile.steps_per_episode, m.steps_per_episode) == (5000, 20000, 20000)
+    # every option beyond Table I off (docs/model.md, "Beyond Table I")
+    beyond = (m.precoder.value, m.residual_scale, m.actor_zero_init, m.fresh_per_episode, m.reward_normalisation.value)
+    assert beyond == ("actor", 0.0, False, False, "none")
+    td3 = (m.twin_critics, m.target_noise_std, m.policy_delay, m.updates_per_step, m.channel_state, m.penalty)
+    assert td3 == (False, 0.0, 1, 1, True, 0.0)
+    assert m.decay_mode.value == "weight_decay" and m.online
 
 
 def test_a_checkpoint_of_another_architecture_is_refused(tmp_path):

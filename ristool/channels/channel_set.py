@@ -1,5 +1,5 @@
 """The two containers of R channel realizations of the multi-hop RIS system: `ChannelSet` as numpy arrays
-(generation, files) and `Channels` as torch tensors on one device (the maths, the back ends, the agent).
+(as drawn or read from a file) and `Channels` as torch tensors on one device (the maths, the back ends, the agent).
 
 Shapes (R realizations, M BS antennas, K users, I RISs with N_1..N_I elements):
     W       : [R, K, M] complex, direct BS -> user rows w_k

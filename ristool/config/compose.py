@@ -20,7 +20,7 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
 from ristool.config.ranges import check_ranges
-from ristool.config.schema import DDPG_METHODS, GROUP_OPTION_SCHEMAS, RootConfig
+from ristool.config.schema import DDPG_METHODS, GROUP_OPTION_SCHEMAS, TRAIN_METHOD, DdpgConfig, RootConfig
 from ristool.errors import RistoolError
 
 CONF_ENV = "RISTOOL_CONF_DIR"
@@ -75,15 +75,22 @@ def group_bases() -> dict[str, dict[str, type]]:
 
 
 @cache
-def store_schemas() -> None:
-    """Put the schemas' defaults into Hydra's ConfigStore (a process-wide singleton, so once): `ristool_defaults`
-    (the whole `RootConfig`, the base of conf/config.yaml) and the per-option bases of `group_bases()`. The values
-    stay untyped there: `validate` checks types afterwards, so that every error names its key the same way."""
-    store = ConfigStore.instance()
-    store.store(name=ROOT_BASE, node=schema_defaults(RootConfig))
+def _bases() -> tuple[tuple[str | None, str, dict[str, Any]], ...]:
+    """(group, name, node) of every ConfigStore entry `store_schemas` makes, computed once."""
+    entries: list[tuple[str | None, str, dict[str, Any]]] = [(None, ROOT_BASE, schema_defaults(RootConfig))]
     for group, bases in group_bases().items():
-        for name, schema in bases.items():
-            store.store(group=group, name=name, node=schema_defaults(schema))
+        entries += [(group, name, schema_defaults(schema)) for name, schema in bases.items()]
+    return tuple(entries)
+
+
+def store_schemas() -> None:
+    """Put the schemas' defaults into Hydra's ConfigStore: `ristool_defaults` (the whole `RootConfig`, the base of
+    conf/config.yaml) and the per-option bases of `group_bases()`. The values stay untyped there: `validate`
+    checks types afterwards, so that every error names its key the same way. Called before every composition:
+    Hydra's launchers restore the store to its state at launch in each job."""
+    store = ConfigStore.instance()
+    for group, name, node in _bases():
+        store.store(group=group, name=name, node=node)
 
 
 def _one_line(message: str) -> str:
@@ -128,12 +135,16 @@ def _schema_message(error: OmegaConfBaseException, where: str = "") -> str:
     return f"{full_key}: {message}" if full_key else message
 
 
-ALIASES = {"channels": "channel_file"}  # override keys of earlier versions -> their keys now
+ALIASES = {"channels": "channel_file"}  # keys of earlier versions -> their names now
 
 
-def _unaliased(item: str) -> str:
+def _unaliased(item: str, root_keys: str) -> str:
+    """`channels=x` -> `channel_file=x`, unless the conf folder is of an earlier version and still declares
+    `channels` (its config.yaml text is `root_keys`); `validate` renames it there."""
     key, _, value = item.partition("=")
-    return f"{ALIASES[key]}={value}" if key in ALIASES else item
+    if key in ALIASES and not re.search(rf"^{key}:", root_keys, re.MULTILINE):
+        return f"{ALIASES[key]}={value}"
+    return item
 
 
 def compose_raw(overrides: list[str] | tuple[str, ...] = ()) -> DictConfig:
@@ -141,7 +152,8 @@ def compose_raw(overrides: list[str] | tuple[str, ...] = ()) -> DictConfig:
     for item in overrides:
         if not isinstance(item, str) or "=" not in item or item.startswith("="):
             raise RistoolError(f"override {item!r}: expected key=value (for example pt=10)")
-    overrides = [_unaliased(item) for item in overrides]
+    root_keys = (config_dir() / "config.yaml").read_text()
+    overrides = [_unaliased(item, root_keys) for item in overrides]
     groups = group_options()
     for item in overrides:
         key, _, value = item.partition("=")
@@ -166,6 +178,10 @@ def validate(raw: DictConfig) -> RootConfig:
     """Merge `raw` into the schemas, resolve interpolations and check values; returns plain dataclasses."""
     node = OmegaConf.create(OmegaConf.to_container(raw, resolve=False))
     assert isinstance(node, DictConfig)
+    for old, new in ALIASES.items():  # a conf/ folder of an earlier version (RISTOOL_CONF_DIR) names the old key
+        if old in node:
+            value = node.pop(old)
+            node[new] = value if node.get(new) is None else node[new]
     groups: dict[str, Any] = {}
     for group, schemas in GROUP_OPTION_SCHEMAS.items():
         sub = node.pop(group, None)
@@ -192,9 +208,9 @@ def validate(raw: DictConfig) -> RootConfig:
 
 def load_config(overrides: list[str] | tuple[str, ...] = (), job: str = "evaluate") -> RootConfig:
     """Compose `conf/config.yaml` with `overrides` and return the checked, typed config. For `job="train"` the
-    method defaults to the first learner (`method=ddpg`) and must be a learner (`require_learner`)."""
+    method defaults to `TRAIN_METHOD` (`method=ddpg`) and must run the agent (`require_learner`)."""
     if job == "train":
-        overrides = [f"method={DDPG_METHODS[0]}", *overrides]
+        overrides = [f"method={TRAIN_METHOD}", *overrides]
     cfg = validate(compose_raw(overrides))
     if job == "train":
         require_learner(cfg)
@@ -238,7 +254,7 @@ def check_values(cfg: RootConfig) -> None:
             sc.user_hops,
         )
     method = cfg.method
-    if getattr(method, "name", None) in DDPG_METHODS:
+    if isinstance(method, DdpgConfig):
         _require(
             method.buffer_size >= method.batch_size,
             "method.buffer_size",

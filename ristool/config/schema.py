@@ -59,7 +59,7 @@ class AtmosphereConfig:
 class SystemConfig:
     """Radio system: array sizes, carrier, band, power and the gains the paper leaves open (docs/model.md)."""
 
-    name: str = "fig2"
+    name: str = MISSING  # the option's name, set by conf/system/<option>.yaml
     antennas: int = MISSING  # M, BS antennas (ULA): the top-level `antennas`
     users: int = MISSING  # K, single-antenna users: `users`
     elements: int = MISSING  # N_i, elements of every RIS (UPA): `elements`
@@ -88,7 +88,7 @@ class LastRis(str, Enum):
 class ScenarioConfig:
     """Geometry of BS, RIS chain and users (docs/model.md, "Geometry")."""
 
-    name: str = "chain"
+    name: str = MISSING  # set by conf/scenario/<option>.yaml
     distance_m: float = MISSING  # BS to every user: the top-level `distance`
     user_half_width_m: float = 1.0  # users spread across the corridor, |y| <= min(this, distance / 2)
     ris_offset_m: float = 1.5  # RISs 2..I hang on the walls of a corridor along the BS-user axis, this far to each side
@@ -256,7 +256,7 @@ class DdpgConfig:
 class ProfileConfig:
     """Budgets: channel realizations an evaluation averages over; DDPG's episodes Z and steps T."""
 
-    name: str = "quick"
+    name: str = MISSING  # set by conf/profile/<option>.yaml
     realizations: int = 32
     episodes: int = 4  # Z
     steps_per_episode: int = 500  # T
@@ -305,14 +305,13 @@ class Method:
     solver: the import path of `solve(cfg, channels, generator) -> Solution` in `ristool/methods/`, imported when
     the method runs (by `methods.base.get_method`, through Hydra's `get_method`, as for a `_target_`), so that the
     config layer names the solvers without importing anything above it.
-    learner: the method is the DDPG agent, which `ristool train` trains.
+    The methods whose schema is `DdpgConfig` run the agent (`DDPG_METHODS`), which `ristool train` trains.
     """
 
     schema: type
     solver: str
     help: str
     label: str  # in the figures' legends
-    learner: bool = False
 
 
 METHODS: dict[str, Method] = {
@@ -324,16 +323,18 @@ METHODS: dict[str, Method] = {
     "manifold": Method(
         ManifoldConfig, "ristool.methods.manifold.solve_manifold", "WMMSE + manifold ascent, any hop", "manifold"
     ),
-    "ddpg": Method(DdpgConfig, "ristool.methods.ddpg.solve_ddpg", "the DDPG agent of Table I", "DDPG (Table I)", True),
+    "ddpg": Method(DdpgConfig, "ristool.methods.ddpg.solve_ddpg", "the DDPG agent of Table I", "DDPG (Table I)"),
     "ddpg_hybrid": Method(
-        DdpgConfig, "ristool.methods.ddpg.solve_ddpg", "DDPG on the phases, F in closed form", "DDPG hybrid", True
+        DdpgConfig, "ristool.methods.ddpg.solve_ddpg", "DDPG on the phases, F in closed form", "DDPG hybrid"
     ),
 }
 """The one table of methods: the config's schemas, the ConfigStore bases, the CLI help and the solvers read it;
 `conf/method/NAME.yaml` is each one's preset (a test checks that the two agree)."""
 
-DDPG_METHODS = tuple(name for name, method in METHODS.items() if method.learner)
-"""The methods that run the agent, Table I's first: `ristool train` (and a sweep's job=train) defaults to it."""
+DDPG_METHODS = tuple(name for name, method in METHODS.items() if method.schema is DdpgConfig)
+"""The methods that run the agent (one code path, `DdpgConfig`), Table I's first."""
+TRAIN_METHOD = DDPG_METHODS[0]
+"""The method `ristool train` (and a sweep's job=train) runs unless told otherwise: Table I's agent."""
 
 GROUP_OPTION_SCHEMAS: dict[str, dict[str, type]] = {
     "channel": {"rayleigh": RayleighConfig, "los": LosConfig, "multiray": MultirayConfig},

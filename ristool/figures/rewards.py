@@ -13,7 +13,7 @@ from __future__ import annotations
 import pandas as pd
 from matplotlib.figure import Figure
 
-from ristool.config.schema import DDPG_METHODS
+from ristool.config.schema import TRAIN_METHOD
 
 COLUMNS = ("pt_w", "seed", "step", "reward", "average_reward")
 
@@ -39,7 +39,7 @@ def steps_to_settle(table: pd.DataFrame, fraction: float = 0.9) -> float:
 
 def agents(table: pd.DataFrame) -> pd.DataFrame:
     """`table` with a `method` column: the Table I agent (`ddpg`, train's default) where a row names none."""
-    default = DDPG_METHODS[0]
+    default = TRAIN_METHOD
     method = table["method"].fillna(default) if "method" in table.columns else default
     return table.assign(method=method)
 
@@ -72,7 +72,7 @@ def reference_table(table: pd.DataFrame) -> pd.DataFrame:
 def render(table: pd.DataFrame) -> tuple[Figure, pd.DataFrame]:
     table = agents(table)
     reference = reference_table(table).set_index(["method", "pt_w"])
-    methods = list(dict.fromkeys(sorted(table["method"].unique(), key=lambda m: (m != DDPG_METHODS[0], m))))
+    methods = list(dict.fromkeys(sorted(table["method"].unique(), key=lambda m: (m != TRAIN_METHOD, m))))
     figure = Figure(figsize=(10.0, 3.8 * len(methods)), layout="constrained")
     grid = figure.subplots(len(methods), 2, sharey=True, squeeze=False)
     for axes, method in zip(grid, methods, strict=True):

@@ -21,7 +21,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 from matplotlib.ticker import LogLocator, NullFormatter, ScalarFormatter
 
-from ristool.figures.throughput import curves, reach_m
+from ristool.figures.throughput import curves, reach_m, scheme_label
 
 COLUMNS = ("method", "hop", "distance_m", "throughput_bps")
 KNOBS = {  # key -> (axis label, the Fig. 2 default's value as the sweep writes it)
@@ -98,7 +98,7 @@ def render(table: pd.DataFrame) -> tuple[Figure, pd.DataFrame]:
     numbers = reach_by_knob(table)
     knobs = list(dict.fromkeys(numbers["knob"]))
     figure = Figure(figsize=(10.0, 3.2 * ((len(knobs) + 1) // 2)), layout="constrained")
-    labels = {"zf": "ZF, no RIS", "one_hop": "manifold, 1-hop", "two_hop": "manifold, 2-hop"}
+    labels = {name: scheme_label(method, hop) for name, (method, hop) in SCHEMES.items()}
     for i, knob in enumerate(knobs):
         ax = figure.add_subplot((len(knobs) + 1) // 2, 2, i + 1)
         rows = numbers[numbers["knob"] == knob]

@@ -14,7 +14,6 @@ from ristool.config.schema import METHODS
 
 THRESHOLD_BPS = 1e9
 COLUMNS = ("method", "hop", "distance_m", "throughput_bps")
-ORDER = {"zf": 0, "ao": 1, "ddpg": 2, "ddpg_hybrid": 3, "manifold": 4, "random": 5}  # the reach table's rows
 
 
 def scheme_label(method: str, hop: int) -> str:
@@ -62,7 +61,8 @@ def reach_table(table: pd.DataFrame) -> pd.DataFrame:
             }
         )
     reach = pd.DataFrame(rows)
-    return reach.sort_values(["method", "hop"], key=lambda s: s.map(ORDER) if s.name == "method" else s)
+    order = {name: i for i, name in enumerate(METHODS)}  # the method table's order, then by hop
+    return reach.sort_values(["method", "hop"], key=lambda s: s.map(order) if s.name == "method" else s)
 
 
 def render(table: pd.DataFrame) -> tuple[Figure, pd.DataFrame]:

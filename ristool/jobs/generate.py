@@ -13,6 +13,8 @@ from ristool.channels.files import channels_write
 from ristool.config.schema import RootConfig
 from ristool.jobs.run_folder import config_document, default_run_dir, write_run_folder
 
+CHANNEL_FILE = "channels.npz"
+
 
 @dataclass
 class Generation:
@@ -20,6 +22,22 @@ class Generation:
     channel_set: ChannelSet
     link_gains_db: dict[str, float]  # mean large-scale gain of each link, element to element
     direct_snr_db: float  # P_t beta_W / sigma^2: one BS antenna to one user, all power, no array gain
+
+    @property
+    def summary(self) -> dict[str, object]:
+        """What `ristool generate` prints: the sizes, the noise, each link's mean gain and the direct SNR."""
+        s = self.channel_set
+        out: dict[str, object] = {
+            "realizations": s.realizations,
+            "antennas (M)": s.antennas,
+            "users (K)": s.users,
+            "RIS elements": ", ".join(map(str, s.elements)) or "-",
+            "noise_w": s.noise_w,
+        }
+        out.update({f"mean gain {link} (dB)": value for link, value in self.link_gains_db.items()})
+        out["direct SNR, 1 antenna (dB)"] = self.direct_snr_db
+        out["file"] = str(self.run_dir / CHANNEL_FILE)
+        return out
 
 
 def mean_link_gains_db(channel_set: ChannelSet) -> dict[str, float]:
@@ -39,7 +57,7 @@ def generate(cfg: RootConfig, overrides: list[str]) -> Generation:
     run_dir = Path(cfg.output_dir) if cfg.output_dir else default_run_dir("generate")
     write_run_folder(
         run_dir,
-        {"channels.npz": channels_write(channel_set, "channels.npz")},
+        {CHANNEL_FILE: channels_write(channel_set, CHANNEL_FILE)},
         config_document(cfg, overrides, "cpu"),
     )
     gains = mean_link_gains_db(channel_set)

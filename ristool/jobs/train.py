@@ -42,6 +42,11 @@ SYNC_EVERY = 50  # steps between reads of the device-side rewards and losses
 REFERENCE_SEED_OFFSET = 104_729  # the reference method's generator: seed + this + episode
 
 
+def _ratio(value: float, yardstick: float) -> float:
+    """value / yardstick, NaN where the yardstick is not a positive number (a rate that underflowed to 0)."""
+    return value / yardstick if yardstick > 0 else math.nan
+
+
 @dataclass
 class Training:
     method: str
@@ -63,11 +68,11 @@ class Training:
             "steps": self.steps,
             "final_average_reward": self.final_average_reward,
             "best_reward": self.best_reward,
-            "final_over_initial": self.final_average_reward / self.final_initial_bps_hz,
+            "final_over_initial": _ratio(self.final_average_reward, self.final_initial_bps_hz),
         }
         if self.reference:
             out["reference"] = self.reference
-            out["final_over_reference"] = self.final_average_reward / self.final_reference_bps_hz
+            out["final_over_reference"] = _ratio(self.final_average_reward, self.final_reference_bps_hz)
         out["run_dir"] = str(self.run_dir)
         return out
 
@@ -186,7 +191,6 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
     total = Z * T
     progress = tqdm(total=total, initial=run.episode * T + run.episode_step, desc="train", unit="step", disable=None)
     no_loss = torch.zeros(2, device=device)
-    final_reference = final_initial = math.nan  # the summary's yardsticks (issue 11 item 6)
     while run.episode < Z:
         episode = run.episode
         channels = episode_channels(cfg, episode, device)
@@ -202,7 +206,7 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
             run.initial_rate if resumed else None,
         )
         run.slot, run.initial_rate = episodes.slots, episodes.initial_rate
-        final_reference, final_initial = reference, float(episodes.initial_rate[0])  # one read per episode
+        run.last_reference_bps_hz, run.last_initial_bps_hz = reference, float(episodes.initial_rate[0])  # one read
         while run.episode_step < T:
             _, reward, update_losses = rollout_step(agent, episodes)
             losses = torch.stack(update_losses) if update_losses is not None else no_loss
@@ -230,6 +234,6 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
         final_average_reward=average,
         best_reward=run.best,
         reference=mcfg.reference,
-        final_reference_bps_hz=final_reference,
-        final_initial_bps_hz=final_initial,
+        final_reference_bps_hz=run.last_reference_bps_hz,
+        final_initial_bps_hz=run.last_initial_bps_hz,
     )

@@ -28,7 +28,7 @@ def _problem(n: int) -> tuple[Any, Any, Any]:
     return problem, P, V
 
 
-def solve_sdr(P: np.ndarray, eps: float = 1e-4, max_iters: int = 100_000) -> tuple[np.ndarray, float]:
+def solve_sdr(P: np.ndarray, eps: float, max_iters: int = 100_000) -> tuple[np.ndarray, float]:
     """(V, value) of the relaxation of max v^H P v over |v_n| = 1; P is [n, n] Hermitian.
 
     eps: SCS's eps_abs and eps_rel (on P scaled to spectral norm 1); max_iters caps SCS's iterations (the result

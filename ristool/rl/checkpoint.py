@@ -23,7 +23,8 @@ from ristool.rl.spaces import Layout
 class TrainingState:
     """Where a training run stands: the episode and its step, the rows of rewards.csv a checkpoint covers, the
     running reward sum and best of the episode, and the episode's current action [1, D_a], buffer slot [1] and
-    initial action's rate [1] (None between episodes)."""
+    initial action's rate [1] (None between episodes); the latest episode's yardsticks (bit/s/Hz: its initial
+    action's rate and the reference method's, NaN if none), which a summary of a finished run still reports."""
 
     episode: int = 0
     episode_step: int = 0
@@ -33,6 +34,8 @@ class TrainingState:
     previous: torch.Tensor | None = None
     slot: torch.Tensor | None = None
     initial_rate: torch.Tensor | None = None
+    last_initial_bps_hz: float = math.nan
+    last_reference_bps_hz: float = math.nan
 
     def payload(self) -> dict[str, object]:
         def tensor(x: torch.Tensor | None, dtype: torch.dtype = torch.float32) -> torch.Tensor:
@@ -47,6 +50,8 @@ class TrainingState:
             "previous": tensor(self.previous),
             "slot": tensor(self.slot, torch.long),
             "initial_rate": tensor(self.initial_rate),
+            "last_initial_bps_hz": self.last_initial_bps_hz,
+            "last_reference_bps_hz": self.last_reference_bps_hz,
         }
 
     @classmethod
@@ -65,6 +70,8 @@ class TrainingState:
             previous=previous.to(device) if previous is not None else None,
             slot=tensor("slot"),
             initial_rate=initial_rate.to(device) if initial_rate is not None else None,
+            last_initial_bps_hz=float(state.get("last_initial_bps_hz", math.nan)),  # absent before they were kept
+            last_reference_bps_hz=float(state.get("last_reference_bps_hz", math.nan)),
         )
 
 

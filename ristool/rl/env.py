@@ -118,7 +118,7 @@ class RisBeamformingEnv(gym.Env):
 
     metadata = {"render_modes": []}
 
-    def __init__(self, channels: Channels, steps: int, penalty: float = 0.0, init: str = "svd") -> None:
+    def __init__(self, channels: Channels, steps: int, penalty: float = 0.0, init: str = DdpgConfig.init.value) -> None:
         super().__init__()
         self.all_channels = channels
         self.layout = Layout.of(channels)

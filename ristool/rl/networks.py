@@ -61,8 +61,8 @@ class Actor(nn.Module):
         layout: Layout,
         hidden: list[int],
         generator: torch.Generator,
-        residual_scale: float = 0.0,
-        zero_init: bool = False,
+        residual_scale: float,
+        zero_init: bool,
     ) -> None:
         super().__init__()
         self.layout = layout
@@ -94,7 +94,7 @@ class Actor(nn.Module):
 
 
 class Critic(nn.Module):
-    def __init__(self, layout: Layout, hidden: list[int], generator: torch.Generator, activation: str = "relu") -> None:
+    def __init__(self, layout: Layout, hidden: list[int], generator: torch.Generator, activation: str) -> None:
         super().__init__()
         self.inp = SplitInput(2 * layout.action_dim, layout.channel_dim, hidden[0], generator)
         self.body = nn.Sequential(

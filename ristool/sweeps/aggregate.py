@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from ristool.config.schema import DDPG_METHODS
+from ristool.config.schema import TRAIN_METHOD
 from ristool.errors import RistoolError
 from ristool.io_atomic import atomic_write
 from ristool.io_tables import read_table
@@ -100,7 +100,7 @@ def read_job_tables(sweep_dir: Path) -> Aggregate:
         else:
             rewards.append(_with_params(_read_job_table(folder, "rewards.csv"), result))
             # a sweep written before train summaries named their method: method=NAME if swept, else the default
-            summary = {"method": result["params"].get("method", DDPG_METHODS[0]), **result.get("summary", {})}
+            summary = {"method": result["params"].get("method", TRAIN_METHOD), **result.get("summary", {})}
             results.append(_with_params(pd.DataFrame([summary]), result))
     if not results:
         raise RistoolError(f"{sweep_dir}: no finished jobs to aggregate")
@@ -133,6 +133,7 @@ def sweep_summary(results: pd.DataFrame, swept: list[str]) -> pd.DataFrame:
             throughput_gbps=("throughput_bps", lambda x: x.mean() / 1e9),
         )
     else:
-        columns = [c for c in ("final_average_reward", "best_reward", "final_over_reference") if c in results.columns]
+        measured = ("final_average_reward", "best_reward", "final_over_initial", "final_over_reference")
+        columns = [c for c in measured if c in results.columns]
         table = results.groupby(keys, sort=True, dropna=False)[columns].mean()
     return table.reset_index()

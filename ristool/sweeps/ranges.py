@@ -6,7 +6,8 @@
     expand_values("seed", "0:2,10")       -> ["0", "1", "2", "10"]
 
 Commas inside brackets or quotes do not split (`method.hidden=[128,128]` is one value). An item holding ':' is
-a range unless the key holds a path (`channels`, `output_dir`, `...checkpoint`); an empty or malformed range is a
+a range unless the key holds a path (`config.ranges.PATH_KEYS`: `channel_file` or its alias `channels`,
+`output_dir`, `method.checkpoint`); an empty or malformed range is a
 `RistoolError` naming the key.
 """
 
@@ -16,9 +17,13 @@ import math
 import re
 from decimal import Decimal, InvalidOperation
 
+from ristool.config import ranges
+from ristool.config.compose import ALIASES
+from ristool.config.schema import RootConfig
 from ristool.errors import RistoolError
 
-PATH_KEYS = ("channel_file", "channels", "output_dir")  # channels: the alias of channel_file
+_PATHS = ranges.PATH_KEYS[RootConfig]
+PATH_KEYS = (*_PATHS, *(old for old, new in ALIASES.items() if new in _PATHS))  # top-level keys holding a path
 MAX_VALUES = 100_000  # a range longer than this is surely a typo (0:1e9)
 _NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
 _RANGE = re.compile(rf"^\s*({_NUMBER})\s*:\s*({_NUMBER})\s*(?::\s*({_NUMBER})\s*)?$")
