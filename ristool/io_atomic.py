@@ -72,4 +72,3 @@ def npz_write(arrays: dict[str, np.ndarray]) -> Write:
 
 def atomic_write_text(path: str | Path, text: str) -> Path:
     return atomic_write(path, text_write(text))
-
