@@ -4,6 +4,7 @@
     ristool generate system=fig3 profile.realizations=100
     ristool sweep method=zf,manifold distance=1:20 output_dir=results/fig2
     ristool plot fig2
+    ristool config system=fig3 method=ddpg_hybrid     (the resolved config, every key and its value)
 
 Everything after the job name is a Hydra override (key=value, group=option). Bad input ends in one line on
 stderr and exit code 2.
@@ -85,7 +86,8 @@ def evaluate(overrides: list[str] = OVERRIDES) -> None:
         yardsticks = learner_yardsticks(cfg, result)
     except RistoolError as error:
         raise _fail(str(error)) from None
-    print_summary({**result.summary, **yardsticks}, title=f"evaluate: {cfg.method.name}")
+    summary = {key: value for key, value in result.summary.items() if key != "run_dir"}
+    print_summary({**summary, **yardsticks, "run_dir": result.summary["run_dir"]}, title=f"evaluate: {cfg.method.name}")
 
 
 @app.command(epilog=EPILOG)
@@ -113,7 +115,7 @@ def train(overrides: list[str] = OVERRIDES) -> None:
         result = run_train(cfg, overrides or [])
     except RistoolError as error:
         raise _fail(str(error)) from None
-    print_summary(result.summary, title=f"train: {cfg.method.name}")
+    print_summary(result.summary, title=f"train: {cfg.method.name} (rewards in bit/s/Hz)")
 
 
 @app.command(epilog=EPILOG)
@@ -141,6 +143,19 @@ def sweep(overrides: list[str] = OVERRIDES) -> None:
     print_sweep(result)
     if result.failures:
         raise typer.Exit(EXIT_FAILED)
+
+
+@app.command(name="config", epilog=EPILOG)
+def show_config(overrides: list[str] = OVERRIDES) -> None:
+    """Print the resolved config that these overrides give (every key and its value, as a run's config.yaml
+    holds it), without running anything."""
+    from ristool.config.compose import to_yaml
+
+    try:
+        cfg = _load(overrides)
+    except RistoolError as error:
+        raise _fail(str(error)) from None
+    typer.echo(to_yaml(cfg), nl=False)
 
 
 @app.command()

@@ -19,8 +19,8 @@ Write = Callable[[IO[bytes]], Any]
 
 
 def _umask() -> int:
-    """The process's umask, read without changing it where the system says it (Linux: /proc/self/status); else
-    by setting and restoring it, which is not safe while another thread creates files."""
+    """The process's umask. On Linux it is read from /proc/self/status, leaving it alone; elsewhere it is set
+    and restored, which is not safe while another thread creates files."""
     try:
         with open("/proc/self/status") as status:
             for line in status:
@@ -61,14 +61,14 @@ def atomic_write(path: str | Path, write: Write) -> Path:
     return path
 
 
-def text_write(text: str) -> Write:
+def text_writer(text: str) -> Write:
     return lambda f: f.write(text.encode("utf-8"))
 
 
-def npz_write(arrays: dict[str, np.ndarray]) -> Write:
+def npz_writer(arrays: dict[str, np.ndarray]) -> Write:
     """`np.savez` of `arrays` (never pickles: object arrays are refused by the readers)."""
     return lambda f: np.savez(f, **arrays)  # type: ignore[arg-type]
 
 
 def atomic_write_text(path: str | Path, text: str) -> Path:
-    return atomic_write(path, text_write(text))
+    return atomic_write(path, text_writer(text))

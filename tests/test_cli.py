@@ -198,6 +198,10 @@ def test_help_lists_the_groups_and_options():
         (["evaluate", "system.frequency_hz=0"], "frequency_hz"),
         (["evaluate", "channels=/no/such/file.npz"], "no such file"),
         (["generate", "profile.realizations=0"], "profile.realizations"),
+        (["evaluate", "system.name=???"], "system.name: no value (every option file of system sets it"),
+        (["train", "method=ddpg", "method.steps_per_episode=???"], "method.steps_per_episode: no value"),
+        (["evaluate", "channels=a.npz", "channel_file=b.npz"], "channels: the former name of channel_file"),
+        (["config", "colour=blue"], "colour: unknown config key"),
     ],
 )
 def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, args, message):
@@ -237,3 +241,21 @@ def test_entry_point_runs_from_any_directory(tmp_path):
     )
     assert proc.returncode == 0, proc.stderr
     assert (tmp_path / "x" / "metrics.csv").is_file()
+
+
+def test_output_dir_naming_a_file_is_refused_and_the_file_kept(tmp_path):
+    taken = tmp_path / "notes.txt"
+    taken.write_text("mine\n")
+    result = invoke("evaluate", "method=zf", *SMALL, f"output_dir={taken}")
+    assert result.exit_code == 2 and "output_dir: expected a folder or a path not there yet" in result.output
+    assert taken.read_text() == "mine\n" and sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]
+
+
+def test_config_prints_the_resolved_config_and_runs_nothing(tmp_path):
+    result = invoke("config", "system=fig3", "method=manifold", "method.restarts=3", f"output_dir={tmp_path / 'x'}")
+    assert result.exit_code == 0, result.output
+    shown = yaml.safe_load(result.output)
+    assert (shown["users"], shown["elements"], shown["pt"]) == (4, 64, 5.0)  # the paper's Fig. 3 setting
+    assert shown["system"]["users"] == 4 and shown["system"]["name"] == "fig3"
+    assert shown["method"] == {**shown["method"], "name": "manifold", "restarts": 3, "max_iterations": 200}
+    assert not (tmp_path / "x").exists()

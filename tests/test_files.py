@@ -11,7 +11,7 @@ import pytest
 from ristool.channels.draw import draw_channels
 from ristool.channels.files import load_channels, save_channels
 from ristool.errors import RistoolError
-from ristool.io_atomic import atomic_write, atomic_write_text, text_write
+from ristool.io_atomic import atomic_write, atomic_write_text, text_writer
 from ristool.jobs.run_folder import write_run_folder
 
 
@@ -126,7 +126,7 @@ def test_written_files_and_run_folders_have_the_modes_of_a_plain_write(tmp_path)
     old = os.umask(0o027)
     try:
         path = atomic_write_text(tmp_path / "a.txt", "x")
-        run = write_run_folder(tmp_path / "run", {"metrics.csv": text_write("a\n1\n")}, "seed: 0\n")
+        run = write_run_folder(tmp_path / "run", {"metrics.csv": text_writer("a\n1\n")}, "seed: 0\n")
     finally:
         os.umask(old)
     assert stat.S_IMODE(path.stat().st_mode) == 0o640

@@ -19,7 +19,7 @@ import numpy as np
 
 from ristool.channels.channel_set import ChannelSet
 from ristool.errors import RistoolError
-from ristool.io_atomic import Write, atomic_write, npz_write
+from ristool.io_atomic import Write, atomic_write, npz_writer
 
 SCALARS = ("pt_w", "noise_w", "bandwidth_hz")
 _LINK_KEY = re.compile(r"^[HG](\d+)$")
@@ -39,7 +39,7 @@ def channels_to_arrays(channel_set: ChannelSet) -> dict[str, np.ndarray]:
     return arrays
 
 
-def channels_write(channel_set: ChannelSet, path: str | Path) -> Write:
+def channels_writer(channel_set: ChannelSet, path: str | Path) -> Write:
     """The bytes of a channel file for `path`'s suffix: .npz, or .mat through scipy.io.savemat."""
     arrays = channels_to_arrays(channel_set)
     suffix = Path(path).suffix
@@ -48,13 +48,13 @@ def channels_write(channel_set: ChannelSet, path: str | Path) -> Write:
 
         return lambda f: savemat(f, arrays, do_compression=False, oned_as="column")
     if suffix == ".npz":
-        return npz_write(arrays)
+        return npz_writer(arrays)
     raise RistoolError(f"channel file {path}: expected a .npz or .mat name")
 
 
 def save_channels(channel_set: ChannelSet, path: str | Path) -> Path:
     """Write `channel_set` to `path` (.npz or .mat), atomically."""
-    return atomic_write(path, channels_write(channel_set, path))
+    return atomic_write(path, channels_writer(channel_set, path))
 
 
 def _read_arrays(path: Path) -> dict[str, np.ndarray]:

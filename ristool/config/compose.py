@@ -17,10 +17,10 @@ from hydra import compose, initialize_config_dir
 from hydra.core.config_store import ConfigStore
 from hydra.errors import HydraException, MissingConfigException, OverrideParseException
 from omegaconf import DictConfig, OmegaConf
-from omegaconf.errors import OmegaConfBaseException
+from omegaconf.errors import MissingMandatoryValue, OmegaConfBaseException
 
 from ristool.config.ranges import check_ranges
-from ristool.config.schema import DDPG_METHODS, GROUP_OPTION_SCHEMAS, TRAIN_METHOD, DdpgConfig, RootConfig
+from ristool.config.schema import DDPG_METHODS, GROUP_OPTION_SCHEMAS, METHODS, TRAIN_METHOD, DdpgConfig, RootConfig
 from ristool.errors import RistoolError
 
 CONF_ENV = "RISTOOL_CONF_DIR"
@@ -75,7 +75,7 @@ def group_bases() -> dict[str, dict[str, type]]:
 
 
 @cache
-def _bases() -> tuple[tuple[str | None, str, dict[str, Any]], ...]:
+def _store_entries() -> tuple[tuple[str | None, str, dict[str, Any]], ...]:
     """(group, name, node) of every ConfigStore entry `store_schemas` makes, computed once."""
     entries: list[tuple[str | None, str, dict[str, Any]]] = [(None, ROOT_BASE, schema_defaults(RootConfig))]
     for group, bases in group_bases().items():
@@ -89,7 +89,7 @@ def store_schemas() -> None:
     checks types afterwards, so that every error names its key the same way. Called before every composition:
     Hydra's launchers restore the store to its state at launch in each job."""
     store = ConfigStore.instance()
-    for group, name, node in _bases():
+    for group, name, node in _store_entries():
         store.store(group=group, name=name, node=node)
 
 
@@ -138,13 +138,20 @@ def _schema_message(error: OmegaConfBaseException, where: str = "") -> str:
 ALIASES = {"channels": "channel_file"}  # keys of earlier versions -> their names now
 
 
-def _unaliased(item: str, root_keys: str) -> str:
-    """`channels=x` -> `channel_file=x`, unless the conf folder is of an earlier version and still declares
-    `channels` (its config.yaml text is `root_keys`); `validate` renames it there."""
-    key, _, value = item.partition("=")
-    if key in ALIASES and not re.search(rf"^{key}:", root_keys, re.MULTILINE):
-        return f"{ALIASES[key]}={value}"
-    return item
+def _unaliased(overrides: list[str]) -> list[str]:
+    """`channels=x` -> `channel_file=x`, unless conf/config.yaml is of an earlier version and still declares
+    `channels` (`validate` renames it there). A key given under both names is refused."""
+    keys = [item.partition("=")[0].lstrip("+~") for item in overrides]
+    for old, new in ALIASES.items():
+        if old in keys and new in keys:
+            raise RistoolError(f"{old}: the former name of {new}; give one of the two")
+    declared = OmegaConf.load(config_dir() / "config.yaml")
+    renamed = {old: new for old, new in ALIASES.items() if old not in declared}
+    out = []
+    for item in overrides:
+        key, _, value = item.partition("=")
+        out.append(f"{renamed[key]}={value}" if key in renamed else item)
+    return out
 
 
 def compose_raw(overrides: list[str] | tuple[str, ...] = ()) -> DictConfig:
@@ -152,8 +159,7 @@ def compose_raw(overrides: list[str] | tuple[str, ...] = ()) -> DictConfig:
     for item in overrides:
         if not isinstance(item, str) or "=" not in item or item.startswith("="):
             raise RistoolError(f"override {item!r}: expected key=value (for example pt=10)")
-    root_keys = (config_dir() / "config.yaml").read_text()
-    overrides = [_unaliased(item, root_keys) for item in overrides]
+    overrides = _unaliased(list(overrides))
     groups = group_options()
     for item in overrides:
         key, _, value = item.partition("=")
@@ -193,17 +199,30 @@ def validate(raw: DictConfig) -> RootConfig:
         OmegaConf.resolve(node)
     except OmegaConfBaseException as error:
         raise RistoolError(_schema_message(error)) from None
-    typed = _typed_node(node, RootConfig, "")
-    cfg: RootConfig = OmegaConf.to_object(typed)  # type: ignore[assignment]
+    cfg: RootConfig = _as_object(_typed_node(node, RootConfig, ""), "")
     top = OmegaConf.create(asdict(cfg))
     for group, (sub, schema) in groups.items():
         # group nodes may interpolate top-level keys: resolve them against the root
         holder = OmegaConf.merge(top, {group: sub})
         assert isinstance(holder, DictConfig)
         OmegaConf.resolve(holder)
-        setattr(cfg, group, OmegaConf.to_object(_typed_node(holder[group], schema, group)))
+        setattr(cfg, group, _as_object(_typed_node(holder[group], schema, group), group))
     check_values(cfg)
     return cfg
+
+
+def _as_object(node: Any, where: str) -> Any:
+    """The dataclass of a typed node; a key left without a value (a preset that does not set its `name`, an
+    override `key=???`) is a `RistoolError` naming it."""
+    try:
+        return OmegaConf.to_object(node)
+    except MissingMandatoryValue as error:
+        key = ".".join(part for part in (where, str(getattr(error, "full_key", "") or "")) if part)
+        group = key.split(".")[0]
+        hint = f"every option file of {group} sets it" if key.endswith(".name") else "give it a value"
+        raise RistoolError(f"{key}: no value ({hint}, e.g. {key}=...)") from None
+    except OmegaConfBaseException as error:
+        raise RistoolError(_schema_message(error, where)) from None
 
 
 def load_config(overrides: list[str] | tuple[str, ...] = (), job: str = "evaluate") -> RootConfig:
@@ -233,6 +252,12 @@ def check_values(cfg: RootConfig) -> None:
     """Every key's range (`ranges.RANGES`), then the checks that join several keys. Raises `RistoolError`
     naming the key."""
     check_ranges(cfg)
+    _require(
+        cfg.output_dir is None or not Path(cfg.output_dir).exists() or Path(cfg.output_dir).is_dir(),
+        "output_dir",
+        "a folder or a path not there yet, not a file",
+        cfg.output_dir,
+    )
     s, sc = cfg.system, cfg.scenario
     _require(
         s.hop <= sc.max_ris,
@@ -264,7 +289,7 @@ def check_values(cfg: RootConfig) -> None:
         _require(
             len(method.hidden) == 2 and min(method.hidden) >= 1, "method.hidden", "two positive widths", method.hidden
         )
-        classical = [name for name in GROUP_OPTION_SCHEMAS["method"] if name not in DDPG_METHODS]
+        classical = [name for name in METHODS if name not in DDPG_METHODS]
         _require(
             method.reference is None or method.reference in classical,
             "method.reference",

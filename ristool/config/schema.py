@@ -328,13 +328,14 @@ METHODS: dict[str, Method] = {
         DdpgConfig, "ristool.methods.ddpg.solve_ddpg", "DDPG on the phases, F in closed form", "DDPG hybrid"
     ),
 }
-"""The one table of methods: the config's schemas, the ConfigStore bases, the CLI help and the solvers read it;
-`conf/method/NAME.yaml` is each one's preset (a test checks that the two agree)."""
+"""The one table of methods: the config's schemas, the ConfigStore bases, the CLI help, the figures' labels and
+order and the solvers read it; `conf/method/NAME.yaml` is each one's preset (a test checks that the two agree)."""
 
 DDPG_METHODS = tuple(name for name, method in METHODS.items() if method.schema is DdpgConfig)
 """The methods that run the agent (one code path, `DdpgConfig`), Table I's first."""
-TRAIN_METHOD = DDPG_METHODS[0]
+TRAIN_METHOD = "ddpg"
 """The method `ristool train` (and a sweep's job=train) runs unless told otherwise: Table I's agent."""
+assert TRAIN_METHOD in DDPG_METHODS
 
 GROUP_OPTION_SCHEMAS: dict[str, dict[str, type]] = {
     "channel": {"rayleigh": RayleighConfig, "los": LosConfig, "multiray": MultirayConfig},

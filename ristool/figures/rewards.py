@@ -39,8 +39,7 @@ def steps_to_settle(table: pd.DataFrame, fraction: float = 0.9) -> float:
 
 def agents(table: pd.DataFrame) -> pd.DataFrame:
     """`table` with a `method` column: the Table I agent (`ddpg`, train's default) where a row names none."""
-    default = TRAIN_METHOD
-    method = table["method"].fillna(default) if "method" in table.columns else default
+    method = table["method"].fillna(TRAIN_METHOD) if "method" in table.columns else TRAIN_METHOD
     return table.assign(method=method)
 
 

@@ -22,7 +22,7 @@ from ristool.channels.csi import estimated_channels
 from ristool.channels.draw import draw_channels
 from ristool.channels.files import load_channels
 from ristool.config.schema import RootConfig
-from ristool.io_atomic import npz_write, text_write
+from ristool.io_atomic import npz_writer, text_writer
 from ristool.jobs.run_folder import config_document, default_run_dir, write_run_folder
 from ristool.methods import Solution, get_method
 from ristool.methods.phase_quantization import apply_phase_bits
@@ -169,8 +169,8 @@ def evaluate(cfg: RootConfig, overrides: list[str]) -> Evaluation:
 
     run_dir = Path(cfg.output_dir) if cfg.output_dir else default_run_dir("evaluate")
     files = {
-        "metrics.csv": text_write(metrics.to_csv(index=False)),
-        "solution.npz": npz_write(arrays),
+        "metrics.csv": text_writer(metrics.to_csv(index=False)),
+        "solution.npz": npz_writer(arrays),
     }
     write_run_folder(run_dir, files, config_document(cfg, overrides, str(device)))
     rate = metrics["sum_rate_bps_hz"]

@@ -9,7 +9,7 @@ import numpy as np
 
 from ristool.channels.channel_set import ChannelSet
 from ristool.channels.draw import draw_channels
-from ristool.channels.files import channels_write
+from ristool.channels.files import channels_writer
 from ristool.config.schema import RootConfig
 from ristool.jobs.run_folder import config_document, default_run_dir, write_run_folder
 
@@ -57,7 +57,7 @@ def generate(cfg: RootConfig, overrides: list[str]) -> Generation:
     run_dir = Path(cfg.output_dir) if cfg.output_dir else default_run_dir("generate")
     write_run_folder(
         run_dir,
-        {CHANNEL_FILE: channels_write(channel_set, CHANNEL_FILE)},
+        {CHANNEL_FILE: channels_writer(channel_set, CHANNEL_FILE)},
         config_document(cfg, overrides, "cpu"),
     )
     gains = mean_link_gains_db(channel_set)

@@ -21,7 +21,7 @@ import yaml
 from ristool import __version__
 from ristool.config.compose import to_yaml
 from ristool.config.schema import RootConfig
-from ristool.io_atomic import Write, atomic_write, staging_dir, text_write
+from ristool.io_atomic import Write, atomic_write, staging_dir, text_writer
 
 
 def default_run_dir(job: str, now: dt.datetime | None = None) -> Path:
@@ -86,7 +86,7 @@ def config_document(cfg: RootConfig, overrides: list[str], device: str) -> str:
 def write_run_folder(run_dir: Path, files: dict[str, Write], config_text: str) -> Path:
     """Write `config.yaml` and `files` (name -> `Write`) into `run_dir`; all or nothing for a new folder."""
     run_dir = Path(run_dir)
-    files = {"config.yaml": text_write(config_text), **files}
+    files = {"config.yaml": text_writer(config_text), **files}
     if run_dir.exists():
         for name, write in files.items():
             atomic_write(run_dir / name, write)
