@@ -3,6 +3,8 @@ phases against the known quantisation loss, imperfect CSI."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 import torch
@@ -213,3 +215,10 @@ def test_local_search_never_lowers_the_rate(multi_user):
     plain = rates(multi_user, apply_phase_bits(solution, multi_user, 1, search=False, sweeps=1))
     searched = rates(multi_user, apply_phase_bits(solution, multi_user, 1, search=True, sweeps=2))
     assert np.all(searched >= plain - 1e-9) and searched.mean() > plain.mean()
+
+
+def test_a_fraction_of_a_yardstick_that_is_zero_or_unmeasured_is_nan():
+    from ristool.methods.base import fraction_of
+
+    assert fraction_of(3.0, 4.0) == 0.75
+    assert all(math.isnan(fraction_of(3.0, y)) for y in (0.0, -1.0, math.nan))

@@ -187,7 +187,8 @@ def validate(raw: DictConfig) -> RootConfig:
     for old, new in ALIASES.items():  # a conf/ folder of an earlier version (RISTOOL_CONF_DIR) names the old key
         if old in node:
             value = node.pop(old)
-            node[new] = value if node.get(new) is None else node[new]
+            if node.get(new) is None:
+                node[new] = value
     groups: dict[str, Any] = {}
     for group, schemas in GROUP_OPTION_SCHEMAS.items():
         sub = node.pop(group, None)

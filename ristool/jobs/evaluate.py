@@ -194,7 +194,7 @@ def learner_yardsticks(cfg: RootConfig, evaluation: Evaluation) -> dict[str, obj
     `method.reference`'s on the same draws (the names as in a train summary). Empty for other methods or with
     user slots."""
     from ristool.config.schema import DDPG_METHODS
-    from ristool.methods.base import reference_sum_rates
+    from ristool.methods.base import fraction_of, reference_sum_rates
     from ristool.rl.env import initial_action, make_env
 
     mcfg = cfg.method
@@ -204,9 +204,9 @@ def learner_yardsticks(cfg: RootConfig, evaluation: Evaluation) -> dict[str, obj
     rate = float(evaluation.metrics["sum_rate_bps_hz"].mean())
     env = make_env(mcfg, channels)
     start = initial_action(channels, env.layout, mcfg.init.value, torch.Generator().manual_seed(cfg.seed)).float()
-    out: dict[str, object] = {"sum_rate_over_initial": rate / float(env.rate(start).double().mean())}
+    out: dict[str, object] = {"sum_rate_over_initial": fraction_of(rate, float(env.rate(start).double().mean()))}
     if mcfg.reference:
         reference = reference_sum_rates(mcfg.reference, channels, torch.Generator().manual_seed(cfg.seed))
         out["reference"] = mcfg.reference
-        out["sum_rate_over_reference"] = rate / float(reference.double().mean())
+        out["sum_rate_over_reference"] = fraction_of(rate, float(reference.double().mean()))
     return out

@@ -28,7 +28,7 @@ from ristool.config.schema import DdpgConfig, RootConfig
 from ristool.errors import RistoolError
 from ristool.io_atomic import atomic_write_text
 from ristool.jobs.run_folder import config_document, default_run_dir
-from ristool.methods.base import reference_sum_rates
+from ristool.methods.base import fraction_of, reference_sum_rates
 from ristool.rl.agent import DdpgAgent
 from ristool.rl.checkpoint import TrainingState, check_compatible, checkpoint_payload, load_checkpoint, save_checkpoint
 from ristool.rl.env import make_env
@@ -40,11 +40,6 @@ REWARDS = "rewards.csv"
 COLUMNS = ["episode", "step", "episode_step", "reward", "average_reward", "pt_w", "seed", "reference_bps_hz"]
 SYNC_EVERY = 50  # steps between reads of the device-side rewards and losses
 REFERENCE_SEED_OFFSET = 104_729  # the reference method's generator: seed + this + episode
-
-
-def _ratio(value: float, yardstick: float) -> float:
-    """value / yardstick, NaN where the yardstick is not a positive number (a rate that underflowed to 0)."""
-    return value / yardstick if yardstick > 0 else math.nan
 
 
 @dataclass
@@ -68,11 +63,11 @@ class Training:
             "steps": self.steps,
             "final_average_reward": self.final_average_reward,
             "best_reward": self.best_reward,
-            "final_over_initial": _ratio(self.final_average_reward, self.final_initial_bps_hz),
+            "final_over_initial": fraction_of(self.final_average_reward, self.final_initial_bps_hz),
         }
         if self.reference:
             out["reference"] = self.reference
-            out["final_over_reference"] = _ratio(self.final_average_reward, self.final_reference_bps_hz)
+            out["final_over_reference"] = fraction_of(self.final_average_reward, self.final_reference_bps_hz)
         out["run_dir"] = str(self.run_dir)
         return out
 

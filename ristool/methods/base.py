@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -45,6 +46,12 @@ def get_method(name: str) -> Solver:
     if name not in METHODS:
         raise RistoolError(f"method={name}: unknown method; expected one of: {', '.join(sorted(METHODS))}")
     return hydra.utils.get_method(METHODS[name].solver)
+
+
+def fraction_of(value: float, yardstick: float) -> float:
+    """value / yardstick, the way a learner's rate is judged against a yardstick's; NaN where the yardstick is not
+    a positive number (a rate that underflowed to 0, or none measured)."""
+    return value / yardstick if yardstick > 0 else math.nan
 
 
 def reference_sum_rates(name: str, channels: Channels, generator: torch.Generator) -> torch.Tensor:
