@@ -11,6 +11,7 @@ import pytest
 from typer.testing import CliRunner
 
 from ristool.cli import app
+from ristool.figures.rewards import render as render_rewards
 from ristool.figures.throughput import reach_m, reach_table
 
 runner = CliRunner()
@@ -91,7 +92,8 @@ def test_fig3_from_saved_rewards_csv(tmp_path):
     assert set(numbers["method"]) == {"ddpg"}  # no method column: the Table I agent
     assert list(numbers["seeds"]) == [2, 2, 2]
     assert numbers["final_reward"].is_monotonic_increasing
-    assert numbers.loc[30.0, "manifold_bps_hz"] == pytest.approx(30 / 8)
+    assert numbers.loc[30.0, "reference_bps_hz"] == pytest.approx(30 / 8)
+    assert set(numbers["reference"]) == {"manifold"}  # unnamed: method.reference's default
 
 
 @pytest.mark.parametrize("content", [None, b"method,hop\nzf,0\n", b"\x00\x01garbage"])
@@ -171,7 +173,8 @@ def test_sensitivity_finds_each_schemes_reach_and_the_papers_regime(tmp_path):
     assert len(at_x) == 1 and at_x["zf_reach_m"].iloc[0] == pytest.approx(13.0)  # to the more specific knob
 
 
-def test_fig3_draws_each_agent_against_manifold(tmp_path):
+@pytest.mark.parametrize("reference", [None, "zf"])
+def test_fig3_draws_each_agent_against_its_reference(tmp_path, reference):
     results = tmp_path / "fig3"
     results.mkdir()
     steps = np.arange(100)
@@ -190,10 +193,16 @@ def test_fig3_draws_each_agent_against_manifold(tmp_path):
         for method, level in ((None, 0.5), ("ddpg_hybrid", 1.9))
         for seed in range(2)
     ]
-    pd.concat(rows).to_csv(results / "rewards.csv", index=False)
+    table = pd.concat(rows)
+    if reference:  # a sweep that set method.reference has it as a column
+        table["method.reference"] = reference
+    table.to_csv(results / "rewards.csv", index=False)
     out = tmp_path / "figures"
     result = runner.invoke(app, ["plot", "fig3", "--results", str(results), "--out", str(out)])
     assert result.exit_code == 0, result.output
     numbers = pd.read_csv(out / "fig3_rewards.csv").set_index("method")
     assert list(numbers.index) == ["ddpg", "ddpg_hybrid"]  # a row without a method is the Table I agent
-    np.testing.assert_allclose(numbers["final_fraction_of_manifold"], [0.25, 0.95])
+    np.testing.assert_allclose(numbers["final_fraction_of_reference"], [0.25, 0.95])
+    assert list(numbers["reference"]) == [reference or "manifold"] * 2
+    figure, _ = render_rewards(table)
+    assert f"dashed: {reference or 'manifold'} on the same channels" in figure.get_suptitle()

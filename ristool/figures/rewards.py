@@ -1,10 +1,11 @@
 """Fig. 3: the agents' reward versus training step for each transmit power.
 
 Input: the rows of a Fig. 3 training sweep (`rewards.parquet`), columns pt_w, seed, step, reward, average_reward
-and, where present, method (the agent: `ddpg`, Table I, where absent) and reference_bps_hz (manifold's sum rate
-on the episode's channel). One row of panels per agent. Left: the instant reward; right: the running average
-reward of the episode. Lines are means over seeds at each step of the run, bands span the seeds' minimum to
-maximum; the dashed lines are the manifold reference on the same channels. `make reproduce` trains one episode
+and, where present, method (the agent: `ddpg`, Table I, where absent), reference_bps_hz (`method.reference`'s
+sum rate on the episode's channel) and `method.reference` (its name, where the sweep set it; else the schema's
+default, manifold). One row of panels per agent. Left: the instant reward; right: the running average reward of
+the episode. Lines are means over seeds at each step of the run, bands span the seeds' minimum to maximum; the
+dashed lines are the reference on the same channels. `make reproduce` trains one episode
 per seed, so a curve is one run's steps, not episodes glued end to end.
 """
 
@@ -13,7 +14,8 @@ from __future__ import annotations
 import pandas as pd
 from matplotlib.figure import Figure
 
-from ristool.config.schema import TRAIN_METHOD
+from ristool.config.schema import TRAIN_METHOD, DdpgConfig
+from ristool.methods.base import fraction_of
 
 COLUMNS = ("pt_w", "seed", "step", "reward", "average_reward")
 
@@ -38,19 +40,22 @@ def steps_to_settle(table: pd.DataFrame, fraction: float = 0.9) -> float:
 
 
 def agents(table: pd.DataFrame) -> pd.DataFrame:
-    """`table` with a `method` column: the Table I agent (`ddpg`, train's default) where a row names none."""
+    """`table` with a `method` column (the Table I agent, train's default, where a row names none) and a
+    `reference` column (the name of the method its reference_bps_hz is, `DdpgConfig`'s default where unnamed)."""
     method = table["method"].fillna(TRAIN_METHOD) if "method" in table.columns else TRAIN_METHOD
-    return table.assign(method=method)
+    default = DdpgConfig.reference
+    named = table["method.reference"].fillna(default) if "method.reference" in table.columns else default
+    return table.assign(method=method, reference=named)
 
 
 def reference_table(table: pd.DataFrame) -> pd.DataFrame:
-    """Per agent and transmit power: seeds, steps, mean reward over the last 10 % of steps, the first episode's
-    mean reward, the steps to 90 % of the episode's final average reward, manifold's mean value, and the final
-    reward as a fraction of manifold's."""
+    """Per agent and transmit power: seeds, steps, mean reward over the last 10 % of steps, the first
+    episode's mean reward, the steps to 90 % of the episode's final average reward, the reference's mean sum rate,
+    and the final reward as a fraction of it."""
     rows = []
     for (method, pt_w), group in agents(table).groupby(["method", "pt_w"]):
         last = group[group["step"] >= group["step"].max() * 0.9]
-        manifold = float(group["reference_bps_hz"].mean()) if "reference_bps_hz" in group else float("nan")
+        value = float(group["reference_bps_hz"].mean()) if "reference_bps_hz" in group else float("nan")
         final = float(last["reward"].mean())
         rows.append(
             {
@@ -61,8 +66,9 @@ def reference_table(table: pd.DataFrame) -> pd.DataFrame:
                 "final_reward": final,
                 "first_episode_reward": float(with_episodes(group).query("episode == 0")["reward"].mean()),
                 "steps_to_90pct": steps_to_settle(group),
-                "manifold_bps_hz": manifold,
-                "final_fraction_of_manifold": final / manifold,
+                "reference": " / ".join(sorted(map(str, group["reference"].unique()))),
+                "reference_bps_hz": value,
+                "final_fraction_of_reference": fraction_of(final, value),
             }
         )
     return pd.DataFrame(rows)
@@ -83,8 +89,8 @@ def render(table: pd.DataFrame) -> tuple[Figure, pd.DataFrame]:
                 stats = per_step[column].agg(["mean", "min", "max"])
                 ax.plot(stats.index, stats["mean"], color=color, linewidth=0.8, label=f"Pt = {pt_w:g} W")
                 ax.fill_between(stats.index, stats["min"], stats["max"], color=color, alpha=0.15, linewidth=0)
-                if pd.notna(stats_row["manifold_bps_hz"]):
-                    ax.axhline(stats_row["manifold_bps_hz"], color=color, linestyle="--", linewidth=1)
+                if pd.notna(stats_row["reference_bps_hz"]):
+                    ax.axhline(stats_row["reference_bps_hz"], color=color, linestyle="--", linewidth=1)
         seeds = int(reference.loc[method, "seeds"].min())
         for ax, what in zip(axes, ("instant reward", "average reward of the episode"), strict=True):
             ax.set_xlabel("training step")
@@ -92,5 +98,6 @@ def render(table: pd.DataFrame) -> tuple[Figure, pd.DataFrame]:
             ax.grid(True, alpha=0.3)
         axes[0].set_ylabel("reward = sum rate (bit/s/Hz)")
         axes[1].legend(fontsize=8)
-    figure.suptitle("Lines: mean over seeds; bands: min to max; dashed: manifold on the same channels", fontsize=9)
+    names = " / ".join(sorted(map(str, table["reference"].dropna().unique()))) or "no reference"
+    figure.suptitle(f"Lines: mean over seeds; bands: min to max; dashed: {names} on the same channels", fontsize=9)
     return figure, reference.reset_index()
