@@ -60,17 +60,17 @@ class Channels:
     bandwidth_hz: float
 
     @classmethod
-    def from_set(cls, channels: ChannelSet, device: torch.device, dtype: torch.dtype) -> Channels:
+    def from_set(cls, channel_set: ChannelSet, device: torch.device, dtype: torch.dtype) -> Channels:
         def put(a: np.ndarray) -> torch.Tensor:
             return torch.as_tensor(np.ascontiguousarray(a)).to(device=device, dtype=dtype)
 
         return cls(
-            W=put(channels.W),
-            H=[put(h) for h in channels.H],
-            G=[None if g is None else put(g) for g in channels.G],
-            pt_w=channels.pt_w,
-            noise_w=channels.noise_w,
-            bandwidth_hz=channels.bandwidth_hz,
+            W=put(channel_set.W),
+            H=[put(h) for h in channel_set.H],
+            G=[None if g is None else put(g) for g in channel_set.G],
+            pt_w=channel_set.pt_w,
+            noise_w=channel_set.noise_w,
+            bandwidth_hz=channel_set.bandwidth_hz,
         )
 
     @property
@@ -89,3 +89,7 @@ class Channels:
         H = [link(h) for h in self.H]
         G = [None if g is None else link(g) for g in self.G]
         return replace(self, W=W, H=H, G=G)
+
+    def realization(self, r: int) -> Channels:
+        """Realization r alone, [1, ...] on every link."""
+        return self.map(lambda link: link[r : r + 1])

@@ -211,11 +211,18 @@ def numeric_fields(schema: type) -> list[tuple[str, bool]]:
     return found
 
 
+def _nested(schema: type, prefix: str = "") -> dict[type, str]:
+    """Each dataclass schema reachable from `schema` through its fields, with the key prefix a user types."""
+    found = {schema: prefix}
+    for name, hint in typing.get_type_hints(schema).items():
+        if is_dataclass(hint):
+            found.update(_nested(hint, f"{prefix}{name}."))  # type: ignore[arg-type]
+    return found
+
+
 def all_schemas() -> list[type]:
     """Every schema of the config and the sweep launchers."""
-    groups = [schema for options in s.GROUP_OPTION_SCHEMAS.values() for schema in options.values()]
-    nested = [s.RootConfig, s.SystemConfig, s.AtmosphereConfig, s.ScenarioConfig, s.ProfileConfig, s.RisConfig]
-    return list(dict.fromkeys([*nested, *groups, *s.LAUNCHER_SCHEMAS.values()]))  # DdpgConfig serves two options
+    return list(_prefixes())
 
 
 def check_ranges(obj: Any, prefix: str = "") -> None:
@@ -236,15 +243,9 @@ def check_ranges(obj: Any, prefix: str = "") -> None:
 
 
 def _prefixes() -> dict[type, str]:
-    """Where each schema sits in the config, as the key prefix a user types."""
-    where: dict[type, str] = {
-        s.RootConfig: "",
-        s.SystemConfig: "system.",
-        s.AtmosphereConfig: "system.atmosphere.",
-        s.ScenarioConfig: "scenario.",
-        s.ProfileConfig: "profile.",
-        s.RisConfig: "ris.",
-    }
+    """Where each schema sits in the config, as the key prefix a user types: the root's nested schemas
+    (`system.atmosphere.`), then each group option's (`method.(ddpg, ddpg_hybrid) `) and each launcher's."""
+    where = _nested(s.RootConfig)
     for group, options in s.GROUP_OPTION_SCHEMAS.items():
         for schema in dict.fromkeys(options.values()):  # one schema may serve several options (ddpg, ddpg_hybrid)
             names = ", ".join(name for name, other in options.items() if other is schema)

@@ -25,15 +25,10 @@ from ristool.rl.env import make_env
 from ristool.rl.rollout import begin_episodes, rollout_step
 
 
-def _realization(channels: Channels, r: int) -> Channels:
-    """Realization r alone, [1, ...] on every link."""
-    return channels.map(lambda link: link[r : r + 1])
-
-
 def solve_ddpg(cfg: DdpgConfig, channels: Channels, generator: torch.Generator) -> Solution:
     R = channels.shape[0]
     if cfg.fresh_per_episode and R > 1:  # one channel = one problem: an agent of its own per realization
-        parts = [solve_ddpg(cfg, _realization(channels, r), generator) for r in range(R)]
+        parts = [solve_ddpg(cfg, channels.realization(r), generator) for r in range(R)]
         thetas = [torch.cat([p.thetas[i] for p in parts]) for i in range(len(parts[0].thetas))]
         return Solution(F=torch.cat([p.F for p in parts]), thetas=thetas)
     steps = cfg.steps_per_episode

@@ -83,8 +83,6 @@ class ReplayBuffer:
         device = self.previous.device
         for name in ("previous", "action", "reward", "slot"):
             getattr(self, name)[:n] = state[name].to(device)  # type: ignore[attr-defined]
-        features = (
-            state["features"] if "features" in state else state["channels"]
-        )  # checkpoints written before the rename
-        self.features.copy_(features.to(device))  # type: ignore[attr-defined]
+        saved = state["features"] if "features" in state else state["channels"]  # "channels": before the rename
+        self.features.copy_(saved.to(device))  # type: ignore[attr-defined]
         self.size, self.cursor, self.next_slot = n, int(state["cursor"]), int(state["next_slot"])  # type: ignore[call-overload]

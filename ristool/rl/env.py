@@ -140,7 +140,7 @@ class RisBeamformingEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None) -> tuple[np.ndarray, dict]:
         super().reset(seed=seed)
         r = int(self.np_random.integers(self.all_channels.shape[0]))
-        one = self.all_channels.map(lambda link: link[r : r + 1])
+        one = self.all_channels.realization(r)
         self._env = BatchedEnv(one, self.penalty)
         generator = torch.Generator().manual_seed(int(self.np_random.integers(2**31)))
         self._previous = initial_action(one, self.layout, self.init, generator).float()

@@ -110,7 +110,7 @@ def parse_request(overrides: list[str]) -> SweepRequest:
             output_dir = value.strip() or None
         elif key == "resume":
             raise RistoolError("resume: a sweep resumes by itself; run the same command with the same output_dir")
-        elif key in grid or ALIASES.get(key, key) in {ALIASES.get(k, k) for k in grid}:
+        elif ALIASES.get(key, key) in {ALIASES.get(k, k) for k in grid}:
             # the user's spelling of a renamed key is kept: a sweep folder started with it resumes as it was
             raise RistoolError(f"{key}: given twice; list its values once, e.g. {key}=a,b,c")
         else:
