@@ -63,7 +63,13 @@ def wmmse_step(h: torch.Tensor, F: torch.Tensor, pt_w: float, noise_w: float) ->
         low = torch.where(too_much, mid, low)
         high = torch.where(too_much, high, mid)
     mu = torch.where(interior, zero, high)
-    inverse = V @ torch.diag_embed((1.0 / (eigenvalues + mu).clamp_min(1e-300)).to(V.dtype)) @ V.mH
+    # (A + mu I)^+ on A's range only, as `power` counts it: B has no part in A's null space (a user whose
+    # column carries no power has u_k = 0, so neither A nor B sees h_k), and dividing by a clamped zero
+    # eigenvalue there would blow up F, whose rescaling below would then send it to zero.
+    inverse_eigenvalues = torch.where(
+        eigenvalues > tiny, 1.0 / (eigenvalues + mu).clamp_min(1e-300), torch.zeros_like(eigenvalues)
+    )
+    inverse = V @ torch.diag_embed(inverse_eigenvalues.to(V.dtype)) @ V.mH
     F_new = inverse @ B
     excess = (F_new.abs().square().sum((-2, -1)) / pt_w).clamp_min(1.0)
     F_new = F_new / excess.sqrt()[..., None, None]  # bisection tolerance: never above P_t
