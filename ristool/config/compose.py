@@ -20,7 +20,15 @@ from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import MissingMandatoryValue, OmegaConfBaseException
 
 from ristool.config.ranges import check_ranges
-from ristool.config.schema import DDPG_METHODS, GROUP_OPTION_SCHEMAS, METHODS, TRAIN_METHOD, DdpgConfig, RootConfig
+from ristool.config.schema import (
+    GROUP_OPTION_SCHEMAS,
+    LEARNERS,
+    METHODS,
+    TRAIN_METHOD,
+    DdpgConfig,
+    EsConfig,
+    RootConfig,
+)
 from ristool.errors import RistoolError
 
 CONF_ENV = "RISTOOL_CONF_DIR"
@@ -238,10 +246,10 @@ def load_config(overrides: list[str] | tuple[str, ...] = (), job: str = "evaluat
 
 
 def require_learner(cfg: RootConfig) -> None:
-    """Refuse a method that `ristool train` cannot train (anything but the DDPG agent), by name."""
-    if cfg.method.name not in DDPG_METHODS:
-        options = " or ".join(f"method={name}" for name in DDPG_METHODS)
-        raise RistoolError(f"method={cfg.method.name}: train trains a DDPG agent; expected {options}")
+    """Refuse a method that `ristool train` cannot train (one that does not learn from rewards), by name."""
+    if cfg.method.name not in LEARNERS:
+        options = " or ".join(f"method={name}" for name in LEARNERS)
+        raise RistoolError(f"method={cfg.method.name}: train trains a learner; expected {options}")
 
 
 def _require(condition: bool, key: str, expected: str, value: Any) -> None:
@@ -280,6 +288,16 @@ def check_values(cfg: RootConfig) -> None:
             sc.user_hops,
         )
     method = cfg.method
+    if isinstance(method, EsConfig):
+        _require(method.population % 2 == 0, "method.population", "an even count (antithetic pairs)", method.population)
+    if isinstance(method, (DdpgConfig, EsConfig)):
+        classical = [name for name in METHODS if name not in LEARNERS]
+        _require(
+            method.reference is None or method.reference in classical,
+            "method.reference",
+            f"null or one of {', '.join(classical)}",
+            method.reference,
+        )
     if isinstance(method, DdpgConfig):
         _require(
             method.buffer_size >= method.batch_size,
@@ -289,13 +307,6 @@ def check_values(cfg: RootConfig) -> None:
         )
         _require(
             len(method.hidden) == 2 and min(method.hidden) >= 1, "method.hidden", "two positive widths", method.hidden
-        )
-        classical = [name for name in METHODS if name not in DDPG_METHODS]
-        _require(
-            method.reference is None or method.reference in classical,
-            "method.reference",
-            f"null or one of {', '.join(classical)}",
-            method.reference,
         )
 
 

@@ -171,6 +171,13 @@ RANGES: dict[type, dict[str, Interval]] = {
         "policy_delay": COUNT,
         "updates_per_step": COUNT,
     },
+    s.EsConfig: {
+        "population": Interval(2, 65536, what="perturbed actions per step, even"),
+        "sigma_rad": Interval(0, math.pi, open_low=True, what="rad"),
+        "lr_rad": Interval(0, math.pi, open_low=True, what="rad"),
+        "evaluations": COUNT,
+        "wmmse_steps": at_least(0, "WMMSE updates"),
+    },
     s.ProfileConfig: {
         "realizations": COUNT,
         "episodes": COUNT,

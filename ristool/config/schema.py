@@ -252,6 +252,38 @@ class DdpgConfig:
     online: bool = True  # evaluate: explore and learn while solving; false: the (checkpoint's) policy, frozen
 
 
+class PhasePrecoder(str, Enum):
+    """How a phase learner's F follows each action's phases theta (from the effective channel h(theta) alone)."""
+
+    zf = "zf"  # ZF with water-filling on h(theta) (regularised ZF when K > M)
+    wmmse = "wmmse"  # `wmmse_steps` WMMSE updates from that ZF, afresh for every action (ddpg_hybrid's F)
+    tracking = "tracking"  # `wmmse_steps` WMMSE updates from the current phases' F, which is kept between steps
+
+
+class PhaseStart(str, Enum):
+    """Where a phase learner starts: every theta = 1, the spectral closed form, or the better of the two."""
+
+    ones = "ones"
+    spectral = "spectral"
+    best = "best"
+
+
+@dataclass
+class EsConfig:
+    """The reward-only population learner (antithetic evolution strategies on the RIS angles, Adam); F from each
+    action's effective channel (docs/model.md, "Learning from rewards alone")."""
+
+    name: str = "es"
+    population: int = 64  # P perturbed actions per step (antithetic pairs; P + 1 reward evaluations a step)
+    sigma_rad: float = 0.1  # standard deviation of each angle's perturbation
+    lr_rad: float = 0.02  # Adam's step size on the angles
+    evaluations: int = 20_000  # evaluate: reward evaluations per realization, the start's included
+    precoder: PhasePrecoder = PhasePrecoder.tracking
+    wmmse_steps: int = 1  # precoder = wmmse | tracking: WMMSE updates per action
+    start: PhaseStart = PhaseStart.best
+    reference: str | None = "manifold"  # train: this method's sum rate on each episode's channel, per row; None: off
+
+
 @dataclass
 class ProfileConfig:
     """Budgets: channel realizations an evaluation averages over; DDPG's episodes Z and steps T."""
@@ -327,12 +359,17 @@ METHODS: dict[str, Method] = {
     "ddpg_hybrid": Method(
         DdpgConfig, "ristool.methods.ddpg.solve_ddpg", "DDPG on the phases, F in closed form", "DDPG hybrid"
     ),
+    "es": Method(
+        EsConfig, "ristool.methods.population.solve_es", "evolution strategies on the phases, from rewards", "ES"
+    ),
 }
 """The one table of methods: the config's schemas, the ConfigStore bases, the CLI help, the figures' labels and
 order and the solvers read it; `conf/method/NAME.yaml` is each one's preset (a test checks that the two agree)."""
 
 DDPG_METHODS = tuple(name for name, method in METHODS.items() if method.schema is DdpgConfig)
 """The methods that run the agent (one code path, `DdpgConfig`), Table I's first."""
+LEARNERS = tuple(name for name, method in METHODS.items() if method.schema in (DdpgConfig, EsConfig))
+"""The methods that learn from rewards, which `ristool train` trains: both DDPG agents and the population learner."""
 TRAIN_METHOD = "ddpg"
 """The method `ristool train` (and a sweep's job=train) runs unless told otherwise: Table I's agent."""
 assert TRAIN_METHOD in DDPG_METHODS

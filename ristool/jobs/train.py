@@ -24,20 +24,28 @@ from tqdm import tqdm
 from ristool.channels.channel_set import Channels
 from ristool.channels.draw import draw_channels
 from ristool.config.compose import require_learner
-from ristool.config.schema import DdpgConfig, RootConfig
+from ristool.config.schema import DdpgConfig, EsConfig, RootConfig
 from ristool.errors import RistoolError
 from ristool.io_atomic import atomic_write_text
 from ristool.jobs.run_folder import config_document, default_run_dir
 from ristool.methods.base import fraction_of, reference_sum_rates
-from ristool.rl.agent import DdpgAgent
-from ristool.rl.checkpoint import TrainingState, check_compatible, checkpoint_payload, load_checkpoint, save_checkpoint
-from ristool.rl.env import make_env
-from ristool.rl.rollout import begin_episodes, rollout_step
+from ristool.rl.checkpoint import TrainingState, load_checkpoint, save_checkpoint
+from ristool.rl.learners import make_learner
 from ristool.system_model import DTYPES, resolve_device
 
 CHECKPOINT = "checkpoint.pt"
 REWARDS = "rewards.csv"
-COLUMNS = ["episode", "step", "episode_step", "reward", "average_reward", "pt_w", "seed", "reference_bps_hz"]
+COLUMNS = [
+    "episode",
+    "step",
+    "episode_step",
+    "reward",
+    "average_reward",
+    "pt_w",
+    "seed",
+    "reference_bps_hz",
+    "evaluations",  # reward evaluations spent in the episode up to this step, its start's included
+]
 SYNC_EVERY = 50  # steps between reads of the device-side rewards and losses
 REFERENCE_SEED_OFFSET = 104_729  # the reference method's generator: seed + this + episode
 
@@ -52,6 +60,8 @@ class Training:
     reference: str | None = None  # method.reference
     final_reference_bps_hz: float = math.nan  # its sum rate on the final episode's channel
     final_initial_bps_hz: float = math.nan  # the rate of the final episode's initial action (learning off)
+    final_reward: float = math.nan  # the reward of the final step: the action the learner ends on
+    evaluations: int = 0  # reward evaluations per episode, its start's included
 
     @property
     def summary(self) -> dict[str, object]:
@@ -64,10 +74,12 @@ class Training:
             "final_average_reward": self.final_average_reward,
             "best_reward": self.best_reward,
             "final_over_initial": fraction_of(self.final_average_reward, self.final_initial_bps_hz),
+            "evaluations": self.evaluations,
         }
         if self.reference:
             out["reference"] = self.reference
             out["final_over_reference"] = fraction_of(self.final_average_reward, self.final_reference_bps_hz)
+            out["final_reward_over_reference"] = fraction_of(self.final_reward, self.final_reference_bps_hz)
         out["run_dir"] = str(self.run_dir)
         return out
 
@@ -117,7 +129,7 @@ def tensorboard_writer(cfg: RootConfig, run_dir: Path) -> Any:
 
 def train(cfg: RootConfig, overrides: list[str]) -> Training:
     require_learner(cfg)
-    mcfg: DdpgConfig = cfg.method
+    mcfg: DdpgConfig | EsConfig = cfg.method
     device = resolve_device(cfg.device.value)
     run_dir = Path(cfg.output_dir) if cfg.output_dir else default_run_dir("train")
     checkpoint_path, rewards_path = run_dir / CHECKPOINT, run_dir / REWARDS
@@ -134,14 +146,12 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
         stale.unlink(missing_ok=True)  # a temporary file of a write that a kill interrupted
     Z, T = cfg.profile.episodes, cfg.profile.steps_per_episode
     channels = episode_channels(cfg, 0, device)
-    layout = make_env(mcfg, channels).layout
     generator = torch.Generator().manual_seed(cfg.seed)
-    agent = DdpgAgent(mcfg, layout, T, 1, device, generator)
+    learner = make_learner(mcfg, channels, T, generator)
     run = TrainingState()
     if resume:
         state = load_checkpoint(checkpoint_path)
-        check_compatible(state, layout, mcfg, checkpoint_path)
-        agent.load_state_dict(state["agent"])
+        learner.load(state, checkpoint_path)
         run = TrainingState.from_payload(state, device)
         _truncate_rows(rewards_path, run.rows)
     else:
@@ -169,6 +179,7 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
                 )
             run.reward_sum = r if ep_step == 0 else run.reward_sum + r
             run.best = max(run.best, r)
+            run.last_reward = r
             average = run.reward_sum / (int(ep_step) + 1)  # type: ignore[call-overload]
             rows.append([*meta[:3], r, average, *meta[3:]])
             if writer is not None:
@@ -181,41 +192,31 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
         _append_rows(rewards_path, rows)
         run.rows += len(rows)
         rows.clear()
-        save_checkpoint(checkpoint_path, checkpoint_payload(agent.state_dict(), layout, mcfg, run))
+        save_checkpoint(checkpoint_path, learner.payload(run))
 
     total = Z * T
     progress = tqdm(total=total, initial=run.episode * T + run.episode_step, desc="train", unit="step", disable=None)
-    no_loss = torch.zeros(2, device=device)
     while run.episode < Z:
         episode = run.episode
         channels = episode_channels(cfg, episode, device)
-        env = make_env(mcfg, channels)
         reference = reference_rate(cfg, channels, episode)
-        resumed = run.episode_step > 0 and run.previous is not None
-        episodes = begin_episodes(
-            agent,
-            env,
-            generator,
-            run.previous if resumed else None,
-            run.slot if resumed else None,
-            run.initial_rate if resumed else None,
-        )
-        run.slot, run.initial_rate = episodes.slots, episodes.initial_rate
-        run.last_reference_bps_hz, run.last_initial_bps_hz = reference, float(episodes.initial_rate[0])  # one read
+        learner.begin_episode(channels, run)
+        assert run.initial_rate is not None
+        run.last_reference_bps_hz, run.last_initial_bps_hz = reference, float(run.initial_rate[0])  # one read
         while run.episode_step < T:
-            _, reward, update_losses = rollout_step(agent, episodes)
-            losses = torch.stack(update_losses) if update_losses is not None else no_loss
+            reward, losses = learner.step(run)
             step = episode * T + run.episode_step
             values = torch.cat([reward[:1].to(losses.dtype), losses])
-            pending.append(([episode, step, run.episode_step, channels.pt_w, cfg.seed, reference], values))
-            run.previous = episodes.previous
+            evaluations = learner.start_evaluations + (run.episode_step + 1) * learner.evaluations_per_step
+            meta = [episode, step, run.episode_step, channels.pt_w, cfg.seed, reference, evaluations]
+            pending.append((meta, values))
             run.episode_step += 1
             progress.update(1)
             if (step + 1) % cfg.profile.checkpoint_every == 0:
                 checkpoint()
             elif len(pending) >= SYNC_EVERY:
                 drain()
-        agent.end_episode()
+        learner.end_episode()
         run.episode, run.episode_step, run.previous, run.slot, run.initial_rate = episode + 1, 0, None, None, None
     progress.close()
     checkpoint()
@@ -231,4 +232,6 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
         reference=mcfg.reference,
         final_reference_bps_hz=run.last_reference_bps_hz,
         final_initial_bps_hz=run.last_initial_bps_hz,
+        final_reward=run.last_reward,
+        evaluations=learner.start_evaluations + T * learner.evaluations_per_step,
     )

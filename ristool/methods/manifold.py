@@ -29,6 +29,7 @@ from __future__ import annotations
 import torch
 
 from ristool.beamforming.precoding import best_closed_form_precoder, keep_better_precoder, rzf_precoder
+from ristool.beamforming.spectral import spectral_phases
 from ristool.beamforming.wmmse import wmmse
 from ristool.channels.channel_set import Channels
 from ristool.config.schema import ManifoldConfig
@@ -86,26 +87,6 @@ def riemannian_ascent(
             step_size = torch.where(accepted, step_size, alpha.clamp_min(1e-6))
             theta = new_theta
     return theta.detach(), step_size
-
-
-def spectral_phases(channels: Channels, thetas: list[torch.Tensor]) -> list[torch.Tensor]:
-    """Phases maximising the total channel gain of each RIS in turn (the others as they stand); [R, N_i] each."""
-    thetas = list(thetas)
-    for i in range(len(thetas)):
-        c, D, U = ris_linear_form(channels.W, channels.H, channels.G, thetas, i)
-        work = torch.complex128
-        c, D, U = c.to(work), D.to(work), U.to(work)
-        psi = (D.mH @ D) * (U @ U.mH).conj()  # [R, N, N]
-        b = (D.conj() * (c @ U.mH)).sum(-2)  # [R, N]
-        R, N = b.shape
-        P = torch.zeros((R, N + 1, N + 1), dtype=work, device=b.device)
-        P[:, :N, :N], P[:, :N, N], P[:, N, :N] = psi, b, b.conj()
-        scale = P.abs().amax((-2, -1), keepdim=True).clamp_min(1e-300)
-        vector = torch.linalg.eigh(P / scale).eigenvectors[..., -1]  # principal eigenvector [R, N + 1]
-        ratio = vector[:, :N] * vector[:, N:].conj()
-        phases = torch.where(ratio.abs() > 0, ratio / ratio.abs().clamp_min(1e-300), torch.ones_like(ratio))
-        thetas[i] = phases.to(thetas[i].dtype)
-    return thetas
 
 
 def _repeat(channels: Channels, times: int) -> Channels:

@@ -36,6 +36,7 @@ class TrainingState:
     initial_rate: torch.Tensor | None = None
     last_initial_bps_hz: float = math.nan
     last_reference_bps_hz: float = math.nan
+    last_reward: float = math.nan  # the latest row's reward
 
     def payload(self) -> dict[str, object]:
         def tensor(x: torch.Tensor | None, dtype: torch.dtype = torch.float32) -> torch.Tensor:
@@ -52,6 +53,7 @@ class TrainingState:
             "initial_rate": tensor(self.initial_rate),
             "last_initial_bps_hz": self.last_initial_bps_hz,
             "last_reference_bps_hz": self.last_reference_bps_hz,
+            "last_reward": self.last_reward,
         }
 
     @classmethod
@@ -72,6 +74,7 @@ class TrainingState:
             initial_rate=initial_rate.to(device) if initial_rate is not None else None,
             last_initial_bps_hz=float(state.get("last_initial_bps_hz", math.nan)),  # absent before they were kept
             last_reference_bps_hz=float(state.get("last_reference_bps_hz", math.nan)),
+            last_reward=float(state.get("last_reward", math.nan)),
         )
 
 

@@ -1,0 +1,130 @@
+"""The learners `ristool train` steps through its one episode loop: each begins an episode on a channel, takes
+a step (its reward [1] and losses [2] on the device), ends the episode, and writes and reads its checkpoint.
+
+    DdpgLearner        Algorithm 1 (method=ddpg, ddpg_hybrid): one `rl.rollout.rollout_step` a step,
+                       one reward evaluation a step (and one for the episode's initial action)
+    PopulationLearner  method=es (`rl.population`): one ES step a step, P + 1 reward evaluations
+                       (and one per starting candidate)
+
+A step's reward is the rate of the action the learner stands on: DDPG's exploring action, ES's current phases.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Protocol
+
+import torch
+
+from ristool.channels.channel_set import Channels
+from ristool.config.schema import DdpgConfig, EsConfig
+from ristool.errors import RistoolError
+from ristool.rl.agent import DdpgAgent
+from ristool.rl.checkpoint import TrainingState, check_compatible, checkpoint_payload
+from ristool.rl.env import make_env
+from ristool.rl.population import PopulationSearch, start_angles
+from ristool.rl.rollout import Episodes, begin_episodes, rollout_step
+from ristool.rl.spaces import Layout
+
+
+class Learner(Protocol):
+    start_evaluations: int  # reward evaluations before the first step of an episode
+    evaluations_per_step: int
+
+    def load(self, state: dict, path: Path) -> None: ...
+    def begin_episode(self, channels: Channels, run: TrainingState) -> None: ...
+    def step(self, run: TrainingState) -> tuple[torch.Tensor, torch.Tensor]: ...
+    def end_episode(self) -> None: ...
+    def payload(self, run: TrainingState) -> dict: ...
+
+
+def make_learner(
+    cfg: DdpgConfig | EsConfig, channels: Channels, steps_per_episode: int, generator: torch.Generator
+) -> Learner:
+    """The learner of `cfg`'s method, made for the system of `channels` (one realization)."""
+    if isinstance(cfg, EsConfig):
+        return PopulationLearner(cfg, channels, generator)
+    return DdpgLearner(cfg, channels, steps_per_episode, generator)
+
+
+class DdpgLearner:
+    start_evaluations = 1
+    evaluations_per_step = 1
+
+    def __init__(self, cfg: DdpgConfig, channels: Channels, steps: int, generator: torch.Generator) -> None:
+        self.cfg, self.generator = cfg, generator
+        self.layout = make_env(cfg, channels).layout
+        self.agent = DdpgAgent(cfg, self.layout, steps, 1, channels.W.device, generator)
+        self.episodes: Episodes | None = None
+
+    def load(self, state: dict, path: Path) -> None:
+        check_compatible(state, self.layout, self.cfg, path)
+        self.agent.load_state_dict(state["agent"])
+
+    def begin_episode(self, channels: Channels, run: TrainingState) -> None:
+        """A new episode on `channels`, or the resumed one (`run` holds its previous action, slot, initial rate)."""
+        resumed = run.episode_step > 0 and run.previous is not None
+        self.episodes = begin_episodes(
+            self.agent,
+            make_env(self.cfg, channels),
+            self.generator,
+            run.previous if resumed else None,
+            run.slot if resumed else None,
+            run.initial_rate if resumed else None,
+        )
+        run.slot, run.initial_rate = self.episodes.slots, self.episodes.initial_rate
+
+    def step(self, run: TrainingState) -> tuple[torch.Tensor, torch.Tensor]:
+        assert self.episodes is not None
+        _, reward, update_losses = rollout_step(self.agent, self.episodes)
+        run.previous = self.episodes.previous
+        losses = torch.stack(update_losses) if update_losses is not None else reward.new_zeros(2)
+        return reward, losses
+
+    def end_episode(self) -> None:
+        self.agent.end_episode()
+
+    def payload(self, run: TrainingState) -> dict:
+        return checkpoint_payload(self.agent.state_dict(), self.layout, self.cfg, run)
+
+
+class PopulationLearner:
+    evaluations_per_step: int
+
+    def __init__(self, cfg: EsConfig, channels: Channels, generator: torch.Generator) -> None:
+        self.cfg, self.generator = cfg, generator
+        self.layout = Layout.of(channels, phases_only=True, channel_state=False)
+        self.start_evaluations = start_angles(channels, cfg.start.value).shape[1]
+        self.evaluations_per_step = cfg.population + 1
+        self.search: PopulationSearch | None = None
+        self.saved: dict | None = None  # a resumed episode's search, until its channel is there
+
+    def load(self, state: dict, path: Path) -> None:
+        if state.get("learner") != self.cfg.name or state.get("layout") != self.layout.describe():
+            raise RistoolError(
+                f"checkpoint {path}: made for {state.get('learner', 'ddpg')} on {state.get('layout')}, "
+                f"but this config has {self.cfg.name} on {self.layout.describe()}"
+            )
+        self.generator.set_state(state["agent"]["generator"])
+        self.saved = state["agent"].get("search")
+
+    def begin_episode(self, channels: Channels, run: TrainingState) -> None:
+        if run.episode_step > 0 and self.saved is not None:
+            self.search = PopulationSearch.from_state(self.cfg, channels, self.saved)
+        else:
+            self.search = PopulationSearch.begin(self.cfg, channels)
+        self.saved = None
+        run.initial_rate = self.search.initial_rate
+
+    def step(self, run: TrainingState) -> tuple[torch.Tensor, torch.Tensor]:
+        assert self.search is not None
+        reward = self.search.step(self.generator)
+        return reward, reward.new_zeros(2)
+
+    def end_episode(self) -> None:
+        self.search = None
+
+    def payload(self, run: TrainingState) -> dict:
+        search = self.search.state_dict() if self.search is not None else None
+        agent = {"generator": self.generator.get_state(), "search": search}
+        return {"agent": agent, "learner": self.cfg.name, "layout": self.layout.describe(), **run.payload()}
