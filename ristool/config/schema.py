@@ -274,9 +274,9 @@ class EsConfig:
     action's effective channel (docs/model.md, "Learning from rewards alone")."""
 
     name: str = "es"
-    population: int = 64  # P perturbed actions per step (antithetic pairs; P + 1 reward evaluations a step)
+    population: int = 32  # P perturbed actions per step (antithetic pairs; P + 1 reward evaluations a step)
     sigma_rad: float = 0.1  # standard deviation of each angle's perturbation
-    lr_rad: float = 0.02  # Adam's step size on the angles
+    lr_rad: float = 0.05  # Adam's step size on the angles
     evaluations: int = 20_000  # evaluate: reward evaluations per realization, the start's included
     precoder: PhasePrecoder = PhasePrecoder.tracking
     wmmse_steps: int = 1  # precoder = wmmse | tracking: WMMSE updates per action

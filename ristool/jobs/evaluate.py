@@ -190,22 +190,23 @@ def evaluate(cfg: RootConfig, overrides: list[str]) -> Evaluation:
 
 
 def learner_yardsticks(cfg: RootConfig, evaluation: Evaluation) -> dict[str, object]:
-    """For a DDPG method: its mean sum rate as a fraction of its own initial action's (learning off) and of
-    `method.reference`'s on the same draws (the names as in a train summary). Empty for other methods or with
-    user slots."""
-    from ristool.config.schema import DDPG_METHODS
+    """For a learner (`LEARNERS`): its mean sum rate as a fraction of its own start's (learning off, the
+    `initial_bps_hz` column) and of `method.reference`'s on the same draws (the names as in a train summary), and
+    the reward evaluations it spent per realization. Empty for other methods or with user slots."""
+    from ristool.config.schema import LEARNERS
     from ristool.methods.base import fraction_of, reference_sum_rates
-    from ristool.rl.env import initial_action, make_env
 
     mcfg = cfg.method
-    if mcfg.name not in DDPG_METHODS or int(evaluation.summary["slots"]) != 1:  # type: ignore[call-overload]
+    metrics = evaluation.metrics
+    if mcfg.name not in LEARNERS or int(evaluation.summary["slots"]) != 1:  # type: ignore[call-overload]
         return {}
-    channels = evaluation.channels
-    rate = float(evaluation.metrics["sum_rate_bps_hz"].mean())
-    env = make_env(mcfg, channels)
-    start = initial_action(channels, env.layout, mcfg.init.value, torch.Generator().manual_seed(cfg.seed)).float()
-    out: dict[str, object] = {"sum_rate_over_initial": fraction_of(rate, float(env.rate(start).double().mean()))}
+    rate = float(metrics["sum_rate_bps_hz"].mean())
+    out: dict[str, object] = {}
+    if {"evaluations", "initial_bps_hz"} <= set(metrics.columns):
+        out["evaluations"] = int(metrics["evaluations"].max())
+        out["sum_rate_over_initial"] = fraction_of(rate, float(metrics["initial_bps_hz"].mean()))
     if mcfg.reference:
+        channels = evaluation.channels
         reference = reference_sum_rates(mcfg.reference, channels, torch.Generator().manual_seed(cfg.seed))
         out["reference"] = mcfg.reference
         out["sum_rate_over_reference"] = fraction_of(rate, float(reference.double().mean()))

@@ -36,6 +36,7 @@ class Learner(Protocol):
     def step(self, run: TrainingState) -> tuple[torch.Tensor, torch.Tensor]: ...
     def end_episode(self) -> None: ...
     def payload(self, run: TrainingState) -> dict: ...
+    def best_rate(self) -> float: ...  # the best sum rate among the episode's evaluated actions so far
 
 
 def make_learner(
@@ -73,16 +74,21 @@ class DdpgLearner:
             run.initial_rate if resumed else None,
         )
         run.slot, run.initial_rate = self.episodes.slots, self.episodes.initial_rate
+        self.best = self.episodes.initial_rate.clone()
 
     def step(self, run: TrainingState) -> tuple[torch.Tensor, torch.Tensor]:
         assert self.episodes is not None
-        _, reward, update_losses = rollout_step(self.agent, self.episodes)
+        action, reward, update_losses = rollout_step(self.agent, self.episodes)
         run.previous = self.episodes.previous
+        self.best = torch.maximum(self.best, reward if not self.cfg.penalty else self.episodes.env.rate(action))
         losses = torch.stack(update_losses) if update_losses is not None else reward.new_zeros(2)
         return reward, losses
 
     def end_episode(self) -> None:
         self.agent.end_episode()
+
+    def best_rate(self) -> float:
+        return float(self.best[0])
 
     def payload(self, run: TrainingState) -> dict:
         return checkpoint_payload(self.agent.state_dict(), self.layout, self.cfg, run)
@@ -123,6 +129,10 @@ class PopulationLearner:
 
     def end_episode(self) -> None:
         self.search = None
+
+    def best_rate(self) -> float:
+        assert self.search is not None
+        return float(self.search.best_rate[0])
 
     def payload(self, run: TrainingState) -> dict:
         search = self.search.state_dict() if self.search is not None else None

@@ -44,7 +44,11 @@ def action_precoder(
     if precoder == "zf":
         return closed_form_precoder(h, pt_w, noise_w)
     if precoder == "wmmse" or F_start is None:
-        start = closed_form_precoder(h, pt_w, noise_w) if precoder == "wmmse" else best_closed_form_precoder(h, pt_w, noise_w)
+        start = (
+            closed_form_precoder(h, pt_w, noise_w)
+            if precoder == "wmmse"
+            else best_closed_form_precoder(h, pt_w, noise_w)
+        )
         return wmmse(h, start, pt_w, noise_w, wmmse_steps)
     return wmmse(h, F_start, pt_w, noise_w, wmmse_steps)
 
