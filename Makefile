@@ -40,19 +40,24 @@ lint: $(STAMP) ## ruff and mypy
 bench: $(STAMP) ## speed of the batched paths on this machine: prints a table, writes results/bench/bench.csv
 	$(BIN)/python -m ristool.bench
 
-# Budgets of `make reproduce` beyond the profile's. The quick profile runs AO to convergence on 8 draws at 9
-# distances, both DDPG agents online on 4 draws of 100 steps at 10 distances, and Fig. 3 as one 1500-step
-# episode per seed and agent (a curve is one run's steps), so that everything takes about 15 minutes on 2 cores;
-# paper runs them whole.
+# Budgets of `make reproduce` beyond the profile's. The quick profile runs AO to convergence on 8 draws at 5
+# distances, both DDPG agents online on 4 draws of 100 steps at 10 distances, the population learner (method=es)
+# online on 8 draws of 20,000 reward evaluations at the same 10 distances, and Fig. 3 as one episode per seed and
+# learner (a curve is one run's steps): 1500 steps for the DDPG agents, 600 ES steps (19,802 evaluations, about
+# Table I's 20,000 steps) for es, so that everything takes about 15 minutes on 2 cores; paper runs them whole.
 ifeq ($(PROFILE),paper)
 FIG2_AO := distance=1:20
 FIG2_DDPG := distance=1:20
+FIG2_ES := distance=1:20 method.evaluations=200000
 FIG3_RUN :=
+FIG3_ES_RUN :=
 FIG3_SEEDS := 0:4
 else
-FIG2_AO := distance=4:20:2 profile.realizations=8
+FIG2_AO := distance=4:20:4 profile.realizations=8
 FIG2_DDPG := distance=2:20:2 profile.realizations=4 method.steps_per_episode=100
+FIG2_ES := distance=2:20:2 profile.realizations=8
 FIG3_RUN := profile.episodes=1 profile.steps_per_episode=1500 profile.checkpoint_every=500
+FIG3_ES_RUN := profile.episodes=1 profile.steps_per_episode=600 profile.checkpoint_every=200
 FIG3_SEEDS := 0:2
 endif
 SWEEP = $(BIN)/ristool sweep profile=$(PROFILE)
@@ -66,9 +71,13 @@ reproduce: $(STAMP) ## both figures from nothing (PROFILE=quick|paper): sweeps i
 	$(SWEEP) method=manifold hop=1,2 distance=1:20 output_dir=results/fig2; stage fig2_manifold; \
 	$(SWEEP) method=ao hop=1 $(FIG2_AO) output_dir=results/fig2; stage fig2_ao; \
 	$(SWEEP) method=ddpg,ddpg_hybrid hop=1,2 $(FIG2_DDPG) output_dir=results/fig2; stage fig2_ddpg; \
+	$(SWEEP) method=es hop=1,2 $(FIG2_ES) output_dir=results/fig2; stage fig2_es; \
 	$(SWEEP) job=train method=ddpg,ddpg_hybrid system=fig3 pt=5,20,30 seed=$(FIG3_SEEDS) $(FIG3_RUN) \
 		output_dir=results/fig3; stage fig3_train; \
-	$(BIN)/ristool plot fig2; $(BIN)/ristool plot fig3; stage plots
+	$(SWEEP) job=train method=es system=fig3 pt=5,20,30 seed=$(FIG3_SEEDS) $(FIG3_ES_RUN) \
+		output_dir=results/fig3; stage fig3_es; \
+	$(BIN)/ristool plot fig2; $(BIN)/ristool plot fig3; \
+	$(BIN)/ristool plot fig3 --x evaluations --out results/figures/evaluations; stage plots
 	@cat $(TIMES)
 
 # The sensitivity study (REPRODUCTION.md): the 1 Gbit/s reach of ZF, one hop and two hops as each knob the paper

@@ -13,6 +13,10 @@ Parts (`--part`), each writing `<part>.csv` and `<part>.md` under `--out`:
               draws below ZF without RIS
     quality   evaluations and wall seconds to reach 0.90 and 0.95 of manifold, method=es and ddpg_hybrid, on a
               Fig. 3 channel and a Fig. 2 two-hop channel
+    equal     DDPG at equal evaluations: ddpg_hybrid playing P = 32 copies of the channel (P exploratory actions a
+              step in its buffer) beside method=es and the one-copy hybrid, at 5,000, 20,000 and 200,000
+              evaluations, with the cosine between each learner's ascent direction (ES: its gradient estimate;
+              DDPG: the critic's dQ/dphi at the policy's action) and the true dr/dphi at the end
 
 A channel's learner runs through `rl.learners` (as `ristool train` steps it) or, for fig2, `rl.population`
 batched over the draws (as `ristool evaluate` runs it). One process on one thread (torch.set_num_threads(1)).
@@ -27,6 +31,7 @@ import math
 import time
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import torch
 
@@ -37,8 +42,8 @@ from ristool.jobs.evaluate import prepare_channels
 from ristool.jobs.train import episode_channels, reference_rate
 from ristool.methods.base import get_method, reference_sum_rates
 from ristool.rl.checkpoint import TrainingState
-from ristool.rl.learners import make_learner
-from ristool.rl.population import PopulationSearch
+from ristool.rl.learners import DdpgLearner, Learner, PopulationLearner, make_learner
+from ristool.rl.population import PopulationSearch, angles_to_thetas
 from ristool.system_model import DTYPES, effective_channel, sum_rate
 
 SETTINGS: dict[str, list[str]] = {
@@ -64,22 +69,33 @@ VARIANTS: dict[str, list[str]] = {
     "es, lr 0.1": ["method.lr_rad=0.1"],
     "es, sigma 0.05": ["method.sigma_rad=0.05"],
     "es, 2 WMMSE steps": ["method.wmmse_steps=2"],
+    "es, no RZF refresh": ["method.refresh=0"],
 }
 CPU = torch.device("cpu")
 
 
 def trace_learner(
-    overrides: list[str], budget: int, marks: tuple[int, ...], targets: tuple[float, ...] = ()
+    overrides: list[str],
+    budget: int,
+    marks: tuple[int, ...],
+    targets: tuple[float, ...] = (),
+    parallel: int = 1,
+    cosine: bool = False,
 ) -> dict[str, object]:
     """One learner on the channel `ristool train` plays as episode 0 of `overrides`: its best rate over the
     reference's at its start and at each mark of reward evaluations, and the evaluations and wall seconds at
-    which it first reaches each target fraction (NaN: not within `budget`)."""
+    which it first reaches each target fraction (NaN: not within `budget`). `parallel` > 1: a DDPG learner on
+    that many copies of the channel; `cosine`: its ascent direction against the true gradient at the end."""
     cfg = load_config(overrides)
     channels = episode_channels(cfg, 0, CPU)
     reference = reference_rate(cfg, channels, 0)
     generator = torch.Generator().manual_seed(cfg.seed)
     start = time.perf_counter()
-    learner = make_learner(cfg.method, channels, budget, generator)
+    learner: Learner
+    if parallel > 1:
+        learner = DdpgLearner(cfg.method, channels, budget // parallel, generator, parallel)
+    else:
+        learner = make_learner(cfg.method, channels, budget, generator)
     run = TrainingState()
     learner.begin_episode(channels, run)
     evaluations = learner.start_evaluations
@@ -102,7 +118,50 @@ def trace_learner(
         row[f"evaluations to {target:.2f}"] = math.nan
         row[f"seconds to {target:.2f}"] = math.nan
     row["wall_s"] = time.perf_counter() - start
+    if cosine:
+        row["cosine"] = ascent_cosine(learner, channels)
     return row
+
+
+def _cosine(a: torch.Tensor, b: torch.Tensor) -> float:
+    return float(torch.nn.functional.cosine_similarity(a.double().reshape(-1), b.double().reshape(-1), dim=0))
+
+
+def ascent_cosine(learner: Learner, channels: Channels, repeats: int = 8) -> float:
+    """Mean cosine, in the space of the RIS angles phi, between the direction the learner ascends and the true
+    gradient dr/dphi of the sum rate with F held at the current phases' F (ES) or given by its closed form (DDPG):
+    for ES its gradient estimate (one step's P perturbations; `repeats` draws), for DDPG the critic's dQ/dphi at
+    the noise-free action mu(s) (a phases-only agent, method=ddpg_hybrid)."""
+    elements = [h.shape[1] for h in channels.H]
+    if isinstance(learner, PopulationLearner):
+        search = learner.search
+        assert search is not None
+        angles = search.angles.detach().clone().requires_grad_(True)
+        h = effective_channel(channels.W, channels.H, channels.G, angles_to_thetas(angles, elements, channels.W.dtype))
+        sum_rate(h, search.F.detach(), channels.noise_w).sum().backward()
+        probe = torch.Generator().manual_seed(12345)
+        true = angles.grad
+        assert true is not None
+        estimates = [search.evaluate_population(probe)[0] for _ in range(repeats)]
+        return float(np.mean([_cosine(g, true) for g in estimates]))
+    assert isinstance(learner, DdpgLearner) and learner.episodes is not None
+    agent, episodes = learner.agent, learner.episodes
+    previous, features = episodes.previous[:1], episodes.features[:1]
+    action = agent.act(previous, features, explore=False).detach()
+    blocks = action.split([2 * n for n in elements], -1)  # [Re theta_i, Im theta_i] per RIS
+    angles = torch.cat([torch.atan2(b[:, n:], b[:, :n]) for b, n in zip(blocks, elements, strict=True)], -1)
+    angles = angles.requires_grad_(True)
+
+    def as_action(phi: torch.Tensor) -> torch.Tensor:
+        return torch.cat([torch.cat([p.cos(), p.sin()], -1) for p in phi.split(elements, -1)], -1)
+
+    true = torch.autograd.grad(episodes.env.rate(as_action(angles)).sum(), angles)[0]
+    agent.critic.eval()
+    slots = torch.zeros(1, dtype=torch.long)
+    q = agent.critic(previous, features, slots, as_action(angles)).sum()
+    learnt = torch.autograd.grad(q, angles)[0]
+    agent.critic.train()
+    return _cosine(learnt, true)
 
 
 def part_ablation() -> pd.DataFrame:
@@ -165,6 +224,32 @@ def part_quality() -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def part_equal() -> pd.DataFrame:
+    """DDPG given P = 32 exploratory actions a step against method=es and the one-copy hybrid, equal budgets."""
+    rows = []
+    marks = (5_000, 20_000, 200_000)
+    for setting in ("fig3 20 W seed 5", "fig2 2 hops 10 m"):
+        learners = (
+            ("es", ["method=es"], 1, 200_000),
+            ("ddpg_hybrid x 32 copies", ["method=ddpg_hybrid"], 32, 200_000),
+            (
+                "ddpg_hybrid x 32 copies, 4 updates a step",
+                ["method=ddpg_hybrid", "method.updates_per_step=4"],
+                32,
+                200_000,
+            ),
+            ("ddpg_hybrid", ["method=ddpg_hybrid"], 1, 20_000),
+        )
+        for name, extra, parallel, budget in learners:
+            row = trace_learner([*SETTINGS[setting], *extra], budget, marks, parallel=parallel, cosine=True)
+            for mark in marks:
+                if mark > budget:
+                    row[f"@{mark}"] = math.nan
+            rows.append({"learner": name, "setting": setting, **row})
+            print(name, setting, row, flush=True)
+    return pd.DataFrame(rows)
+
+
 def markdown(table: pd.DataFrame) -> str:
     """The table as markdown, fractions to 3 decimals."""
     columns = list(table.columns)
@@ -182,7 +267,7 @@ def markdown(table: pd.DataFrame) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--part", choices=["ablation", "fig3", "fig2", "quality"], required=True)
+    parser.add_argument("--part", choices=["ablation", "fig3", "fig2", "quality", "equal"], required=True)
     parser.add_argument("--out", type=Path, default=Path("results/learners"))
     parser.add_argument("--draws", type=int, default=8, help="fig2: draws per point")
     args = parser.parse_args()
@@ -192,6 +277,7 @@ def main() -> None:
         "fig3": part_fig3,
         "fig2": lambda: part_fig2(args.draws),
         "quality": part_quality,
+        "equal": part_equal,
     }[args.part]()
     args.out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(args.out / f"{args.part}.csv", table.to_csv(index=False))

@@ -166,12 +166,13 @@ def plot(
     ),
     results_dir: str = typer.Option(None, "--results", help="The sweep folder to read (default results/FIGURE)."),
     figures_dir: str = typer.Option("results/figures", "--out", help="Where FIGURE.png and FIGURE.pdf go."),
+    x: str = typer.Option("step", "--x", help="fig3's horizontal axis: step, or evaluations (reward evaluations)."),
 ) -> None:
     """Render a figure from saved sweep results (never recomputes): PNG and PDF in results/figures/."""
     from ristool.jobs.plot import plot as run_plot
 
     try:
-        written = run_plot(figure, results_dir, figures_dir)
+        written = run_plot(figure, results_dir, figures_dir, x)
     except RistoolError as error:
         raise _fail(str(error)) from None
     for path in written:

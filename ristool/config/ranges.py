@@ -177,6 +177,7 @@ RANGES: dict[type, dict[str, Interval]] = {
         "lr_rad": Interval(0, math.pi, open_low=True, what="rad"),
         "evaluations": COUNT,
         "wmmse_steps": at_least(0, "WMMSE updates"),
+        "refresh": Interval(0, 1, open_high=True, what="share of the power"),
     },
     s.ProfileConfig: {
         "realizations": COUNT,

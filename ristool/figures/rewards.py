@@ -27,14 +27,24 @@ def with_episodes(table: pd.DataFrame) -> pd.DataFrame:
     return table.assign(episode=0, episode_step=table["step"])
 
 
-def steps_to_settle(table: pd.DataFrame, fraction: float = 0.9) -> float:
-    """Mean over the (seed, episode) runs of the first episode step at which the running average reward reaches
-    `fraction` of its value at the episode's end: how fast learning settles within an episode."""
+def with_evaluations(table: pd.DataFrame) -> pd.DataFrame:
+    """`table` with its `evaluations` column (reward evaluations in the episode up to each step); a table of a
+    DDPG run made before rows carried it has one per step after its initial action's."""
+    table = with_episodes(table)
+    if "evaluations" in table.columns:
+        return table
+    return table.assign(evaluations=table["episode_step"] + 2)
+
+
+def steps_to_settle(table: pd.DataFrame, fraction: float = 0.9, column: str = "episode_step") -> float:
+    """Mean over the (seed, episode) runs of the first episode step (or, with column="evaluations", reward
+    evaluation) at which the running average reward reaches `fraction` of its value at the episode's end: how fast
+    learning settles within an episode."""
     steps = []
-    for _, run in with_episodes(table).groupby(["seed", "episode"]):
+    for _, run in with_evaluations(table).groupby(["seed", "episode"]):
         run = run.sort_values("episode_step")
         final = run["average_reward"].iloc[-1]
-        reached = run["episode_step"][run["average_reward"] >= fraction * final]
+        reached = run[column][run["average_reward"] >= fraction * final]
         steps.append(float(reached.iloc[0]) if len(reached) else float("nan"))
     return float(pd.Series(steps).mean())
 
@@ -66,6 +76,8 @@ def reference_table(table: pd.DataFrame) -> pd.DataFrame:
                 "final_reward": final,
                 "first_episode_reward": float(with_episodes(group).query("episode == 0")["reward"].mean()),
                 "steps_to_90pct": steps_to_settle(group),
+                "evaluations": int(with_evaluations(group)["evaluations"].max()),
+                "evaluations_to_90pct": steps_to_settle(group, column="evaluations"),
                 "reference": " / ".join(sorted(map(str, group["reference"].unique()))),
                 "reference_bps_hz": value,
                 "final_fraction_of_reference": fraction_of(final, value),
@@ -74,8 +86,14 @@ def reference_table(table: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def render(table: pd.DataFrame) -> tuple[Figure, pd.DataFrame]:
-    table = agents(table)
+X_AXES = {"step": ("step", "training step"), "evaluations": ("evaluations", "reward evaluations in the episode")}
+
+
+def render(table: pd.DataFrame, x: str = "step") -> tuple[Figure, pd.DataFrame]:
+    """The figure with `x` on its axis: the training step, or the reward evaluations spent (learners that
+    evaluate many actions a step, method=es, side by side with DDPG at equal evaluations)."""
+    column, label = X_AXES[x]
+    table = with_evaluations(agents(table))
     reference = reference_table(table).set_index(["method", "pt_w"])
     methods = list(dict.fromkeys(sorted(table["method"].unique(), key=lambda m: (m != TRAIN_METHOD, m))))
     figure = Figure(figsize=(10.0, 3.8 * len(methods)), layout="constrained")
@@ -83,7 +101,7 @@ def render(table: pd.DataFrame) -> tuple[Figure, pd.DataFrame]:
     for axes, method in zip(grid, methods, strict=True):
         rows = table[table["method"] == method]
         for (pt_w, group), color in zip(rows.groupby("pt_w"), ("C0", "C1", "C2", "C3", "C4", "C5") * 4, strict=False):
-            per_step = group.groupby("step")
+            per_step = group.groupby(column)
             stats_row = reference.loc[(method, pt_w)]
             for ax, column in zip(axes, ("reward", "average_reward"), strict=True):
                 stats = per_step[column].agg(["mean", "min", "max"])
@@ -93,7 +111,7 @@ def render(table: pd.DataFrame) -> tuple[Figure, pd.DataFrame]:
                     ax.axhline(stats_row["reference_bps_hz"], color=color, linestyle="--", linewidth=1)
         seeds = int(reference.loc[method, "seeds"].min())
         for ax, what in zip(axes, ("instant reward", "average reward of the episode"), strict=True):
-            ax.set_xlabel("training step")
+            ax.set_xlabel(label)
             ax.set_title(f"{method}: {what} ({seeds} seeds)", fontsize=9)
             ax.grid(True, alpha=0.3)
         axes[0].set_ylabel("reward = sum rate (bit/s/Hz)")

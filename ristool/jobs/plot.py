@@ -42,7 +42,8 @@ def load_table(folder: Path, stem: str, hint: str = "") -> pd.DataFrame:
     raise RistoolError(f"{folder}: no {stem}.parquet or {stem}.csv yet; run the figure's sweep first{hint}")
 
 
-def plot(figure: str, results_dir: str | None, figures_dir: str) -> list[Path]:
+def plot(figure: str, results_dir: str | None, figures_dir: str, x: str = "step") -> list[Path]:
+    """Draw `figure` from its table; `x` (fig3 only): `step` or `evaluations` on the horizontal axis."""
     if figure not in FIGURES:
         raise RistoolError(f"figure {figure!r}: expected one of {', '.join(FIGURES)}")
     stem, columns, render, numbers_name, job = FIGURES[figure]
@@ -54,7 +55,9 @@ def plot(figure: str, results_dir: str | None, figures_dir: str) -> list[Path]:
     if missing or table.empty:
         what = f"lacks the columns {', '.join(missing)}" if missing else "has no rows"
         raise RistoolError(f"{folder / stem}: {what}; is it a {figure} sweep ({job})?")
-    drawn, numbers = render(table)
+    if x not in rewards.X_AXES or (x != "step" and figure != "fig3"):
+        raise RistoolError(f"--x {x}: expected step or evaluations (fig3 only)")
+    drawn, numbers = rewards.render(table, x) if figure == "fig3" else render(table)
     out = Path(figures_dir)
     written = []
     for suffix in ("png", "pdf"):

@@ -208,7 +208,7 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
             step = episode * T + run.episode_step
             values = torch.cat([reward[:1].to(losses.dtype), losses])
             evaluations = learner.start_evaluations + (run.episode_step + 1) * learner.evaluations_per_step
-            meta = [episode, step, run.episode_step, channels.pt_w, cfg.seed, reference, evaluations]
+            meta: list[object] = [episode, step, run.episode_step, channels.pt_w, cfg.seed, reference, evaluations]
             pending.append((meta, values))
             run.episode_step += 1
             progress.update(1)

@@ -49,13 +49,18 @@ def make_learner(
 
 
 class DdpgLearner:
-    start_evaluations = 1
-    evaluations_per_step = 1
+    """Algorithm 1 on one channel; with `parallel` = P > 1 the episode is played by P copies of the channel at once
+    (P exploratory actions a step in the buffer: DDPG given a population learner's evaluations per step)."""
 
-    def __init__(self, cfg: DdpgConfig, channels: Channels, steps: int, generator: torch.Generator) -> None:
-        self.cfg, self.generator = cfg, generator
+    start_evaluations = 1
+
+    def __init__(
+        self, cfg: DdpgConfig, channels: Channels, steps: int, generator: torch.Generator, parallel: int = 1
+    ) -> None:
+        self.cfg, self.generator, self.parallel = cfg, generator, parallel
+        self.evaluations_per_step = parallel
         self.layout = make_env(cfg, channels).layout
-        self.agent = DdpgAgent(cfg, self.layout, steps, 1, channels.W.device, generator)
+        self.agent = DdpgAgent(cfg, self.layout, steps, parallel, channels.W.device, generator)
         self.episodes: Episodes | None = None
 
     def load(self, state: dict, path: Path) -> None:
@@ -65,6 +70,8 @@ class DdpgLearner:
     def begin_episode(self, channels: Channels, run: TrainingState) -> None:
         """A new episode on `channels`, or the resumed one (`run` holds its previous action, slot, initial rate)."""
         resumed = run.episode_step > 0 and run.previous is not None
+        if self.parallel > 1:
+            channels = channels.map(lambda link: link.expand(self.parallel, *link.shape[1:]))
         self.episodes = begin_episodes(
             self.agent,
             make_env(self.cfg, channels),
@@ -88,7 +95,7 @@ class DdpgLearner:
         self.agent.end_episode()
 
     def best_rate(self) -> float:
-        return float(self.best[0])
+        return float(self.best.max())
 
     def payload(self, run: TrainingState) -> dict:
         return checkpoint_payload(self.agent.state_dict(), self.layout, self.cfg, run)

@@ -9,19 +9,21 @@ R episodes (channels) are searched at once. The angles phi [R, D] (D = sum_i N_i
 
 (Salimans et al., "Evolution Strategies as a Scalable Alternative to Reinforcement Learning", 2017). The search
 sees only the reward r(a) of each action; F comes from the action's effective channel h(theta) (`precoder`):
-ZF with water-filling, a few WMMSE steps from it, or `tracking`: WMMSE steps from the current phases' F, kept
-from step to step, so that F follows the search as manifold's F follows its ascent. A step evaluates the current
+ZF with water-filling, a few WMMSE steps from it, or `tracking`: WMMSE steps from the current phases' F (with a
+small share of RZF mixed in), kept from step to step, so that F follows the search as manifold's F follows its
+ascent. A step evaluates the current
 phases and the P perturbations in one batched call, P + 1 reward evaluations. The best action evaluated (phases
 and its F) is the answer, so no episode ends below its start.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import torch
 
-from ristool.beamforming.precoding import best_closed_form_precoder, closed_form_precoder
+from ristool.beamforming.precoding import best_closed_form_precoder, closed_form_precoder, rzf_precoder
 from ristool.beamforming.spectral import spectral_phases
 from ristool.beamforming.wmmse import wmmse
 from ristool.channels.channel_set import Channels
@@ -36,25 +38,39 @@ def angles_to_thetas(angles: torch.Tensor, elements: list[int], dtype: torch.dty
 
 
 def action_precoder(
-    h: torch.Tensor, F_start: torch.Tensor | None, pt_w: float, noise_w: float, precoder: str, wmmse_steps: int
+    h: torch.Tensor,
+    F_start: torch.Tensor | None,
+    pt_w: float,
+    noise_w: float,
+    precoder: str,
+    wmmse_steps: int,
+    refresh: float = 0.0,
 ) -> torch.Tensor:
     """F [B, M, K] for effective channels h [B, K, M]: zf: `closed_form_precoder`; wmmse: `wmmse_steps` WMMSE
-    updates from it; tracking: `wmmse_steps` updates from F_start [B, M, K] (the current phases' F), or from
-    `best_closed_form_precoder` where there is none yet. tr(F F^H) <= P_t."""
+    updates from it; tracking: `wmmse_steps` updates from
+
+        sqrt(1 - refresh) F_start + sqrt(refresh) F_rzf(h)
+
+    (F_start [B, M, K] the current phases' F; the RZF share lets a user whom F_start switched off come back, which
+    WMMSE alone never does), or from `best_closed_form_precoder` where there is no F_start yet. tr(F F^H) <= P_t."""
     if precoder == "zf":
         return closed_form_precoder(h, pt_w, noise_w)
-    if precoder == "wmmse" or F_start is None:
-        start = (
-            closed_form_precoder(h, pt_w, noise_w)
-            if precoder == "wmmse"
-            else best_closed_form_precoder(h, pt_w, noise_w)
-        )
-        return wmmse(h, start, pt_w, noise_w, wmmse_steps)
+    if precoder == "wmmse":
+        return wmmse(h, closed_form_precoder(h, pt_w, noise_w), pt_w, noise_w, wmmse_steps)
+    if F_start is None:
+        return wmmse(h, best_closed_form_precoder(h, pt_w, noise_w), pt_w, noise_w, wmmse_steps)
+    if refresh > 0:
+        F_start = math.sqrt(1 - refresh) * F_start + math.sqrt(refresh) * rzf_precoder(h, pt_w, noise_w)
     return wmmse(h, F_start, pt_w, noise_w, wmmse_steps)
 
 
 def action_rates(
-    channels: Channels, angles: torch.Tensor, F_start: torch.Tensor | None, precoder: str, wmmse_steps: int
+    channels: Channels,
+    angles: torch.Tensor,
+    F_start: torch.Tensor | None,
+    precoder: str,
+    wmmse_steps: int,
+    refresh: float = 0.0,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """Reward evaluations of Q actions per episode in one batched call: angles [R, Q, D], F_start [R, M, K] or
     None (shared by an episode's Q actions) -> (sum rates [R, Q] in bit/s/Hz, their F [R, Q, M, K])."""
@@ -65,7 +81,7 @@ def action_rates(
     thetas = angles_to_thetas(angles, elements, channels.W.dtype)
     h = effective_channel(wide.W, wide.H, wide.G, thetas).reshape(R * Q, K, M)
     start = None if F_start is None else F_start.unsqueeze(1).expand(R, Q, M, K).reshape(R * Q, M, K)
-    F = action_precoder(h, start, channels.pt_w, channels.noise_w, precoder, wmmse_steps)
+    F = action_precoder(h, start, channels.pt_w, channels.noise_w, precoder, wmmse_steps, refresh)
     return sum_rate(h, F, channels.noise_w).reshape(R, Q), F.reshape(R, Q, M, K)
 
 
@@ -114,22 +130,31 @@ class PopulationSearch:
             cfg, channels, angles, optimiser, best_F, rate, angles.detach().clone(), best_F, rate, candidates.shape[1]
         )
 
-    def step(self, generator: torch.Generator) -> torch.Tensor:
-        """One ES step (P + 1 reward evaluations per episode); returns the rate [R] of the phases it started from."""
+    def evaluate_population(
+        self, generator: torch.Generator
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+        """The current phases and P antithetic perturbations, evaluated in one batched call: (the ES gradient
+        estimate g [R, D], the candidates' angles [R, P + 1, D], rates [R, P + 1], F [R, P + 1, M, K]); the
+        current phases are candidate 0."""
         cfg = self.cfg
         R, D = self.angles.shape
         half = cfg.population // 2
         eps = torch.randn((R, half, D), generator=generator, dtype=torch.float32).to(self.angles)
         centre = self.angles.detach().unsqueeze(1)
         candidates = torch.cat([centre, centre + cfg.sigma_rad * eps, centre - cfg.sigma_rad * eps], 1)
-        rates, F = action_rates(self.channels, candidates, self.F, cfg.precoder.value, cfg.wmmse_steps)
-        self.evaluations += candidates.shape[1]
-        self._keep_best(candidates, rates, F)
-        if cfg.precoder.value == "tracking":
-            self.F = F[:, 0]
+        rates, F = action_rates(self.channels, candidates, self.F, cfg.precoder.value, cfg.wmmse_steps, cfg.refresh)
         perturbed = rates[:, 1:]
         z = (perturbed - perturbed.mean(1, keepdim=True)) / perturbed.std(1, keepdim=True).clamp_min(1e-12)
         gradient = ((z[:, :half] - z[:, half:]).unsqueeze(-1) * eps).sum(1) / (2 * half * cfg.sigma_rad)
+        return gradient, candidates, rates, F
+
+    def step(self, generator: torch.Generator) -> torch.Tensor:
+        """One ES step (P + 1 reward evaluations per episode); returns the rate [R] of the phases it started from."""
+        gradient, candidates, rates, F = self.evaluate_population(generator)
+        self.evaluations += candidates.shape[1]
+        self._keep_best(candidates, rates, F)
+        if self.cfg.precoder.value == "tracking":
+            self.F = F[:, 0]
         self.angles.grad = gradient.to(self.angles.dtype)
         self.optimiser.step()
         return rates[:, 0]
