@@ -3,6 +3,8 @@ fraction of `method.reference`'s (manifold's) on the same channel, at budgets co
 
 Parts (`--part`), each writing `<part>.csv` and `<part>.md` under `--out`:
 
+    ceiling   the sum rate each choice of F gives at manifold's own phases, per channel model (the cap it puts on
+              any phase learner), and its cost per reward evaluation
     ablation  method=es and its variants (one change each) on nine single channels (Fig. 3 at 5, 20, 30 W,
               Fig. 2 at one and two hops, the multiray and LOS channel models): the start ("off"), the fraction at
               5,000 and 20,000 evaluations, wall seconds
@@ -22,6 +24,7 @@ A channel's learner runs through `rl.learners` (as `ristool train` steps it) or,
 batched over the draws (as `ristool evaluate` runs it). One process on one thread (torch.set_num_threads(1)).
 
     python -m ristool.bench_learners --part ablation --out results/learners
+    python -m ristool.bench_learners --out results/learners --assemble docs/ablation.md BENCHMARKS.md
 """
 
 from __future__ import annotations
@@ -43,7 +46,7 @@ from ristool.jobs.train import episode_channels, reference_rate
 from ristool.methods.base import get_method, reference_sum_rates
 from ristool.rl.checkpoint import TrainingState
 from ristool.rl.learners import DdpgLearner, Learner, PopulationLearner, make_learner
-from ristool.rl.population import PopulationSearch, angles_to_thetas
+from ristool.rl.population import PopulationSearch, action_precoder, angles_to_thetas
 from ristool.system_model import DTYPES, effective_channel, sum_rate
 
 SETTINGS: dict[str, list[str]] = {
@@ -174,6 +177,49 @@ def part_ablation() -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def part_ceiling(draws: int = 16) -> pd.DataFrame:
+    """The ceiling each choice of F puts on a phase learner: on Fig. 3 draws at 20 W (seed 6) and manifold's own
+    phases, the sum rate of each F over manifold's, per channel model, and its cost per reward evaluation
+    (milliseconds of one thread per action, batched over the draws). `tracking` is F after 200 steps of the
+    tracking chain at those fixed phases (what the kept F becomes once the phases settle)."""
+    rows = []
+    for model in ("rayleigh", "los", "multiray"):
+        cfg = load_config(["system=fig3", "pt=20", "seed=6", f"channel={model}", f"profile.realizations={draws}"])
+        channels = Channels.from_set(prepare_channels(cfg), CPU, DTYPES[cfg.precision.value])
+        manifold = get_method("manifold")(load_config(["method=manifold"]).method, channels, torch.Generator())
+        h = effective_channel(channels.W, channels.H, channels.G, manifold.thetas)
+        reference = sum_rate(h, manifold.F, channels.noise_w).double()
+        es = load_config(["method=es"]).method
+        choices = [
+            ("zf (ZF + water-filling)", "zf", 0, None),
+            ("wmmse, 1 step (ddpg_hybrid's)", "wmmse", 1, None),
+            ("wmmse, 3 steps", "wmmse", 3, None),
+            ("wmmse, 10 steps", "wmmse", 10, None),
+            ("tracking, 1 step an action (es)", "tracking", es.wmmse_steps, 200),
+        ]
+        for name, precoder, steps, chain in choices:
+            started = time.perf_counter()
+            F = action_precoder(h, None, channels.pt_w, channels.noise_w, precoder, steps)
+            per_action_ms = (time.perf_counter() - started) * 1e3 / draws
+            if chain:
+                started = time.perf_counter()
+                for _ in range(chain):
+                    F = action_precoder(h, F, channels.pt_w, channels.noise_w, precoder, steps, es.refresh)
+                per_action_ms = (time.perf_counter() - started) * 1e3 / (draws * chain)
+            fraction = sum_rate(h, F, channels.noise_w).double() / reference
+            rows.append(
+                {
+                    "channel": model,
+                    "F": name,
+                    "mean over manifold": float(fraction.mean()),
+                    "worst": float(fraction.min()),
+                    "ms per action": per_action_ms,
+                }
+            )
+            print(rows[-1], flush=True)
+    return pd.DataFrame(rows)
+
+
 def part_fig3() -> pd.DataFrame:
     rows = []
     cases = [(f"rayleigh {pt} W", ["system=fig3", f"pt={pt}"]) for pt in (5, 20, 30)]
@@ -265,15 +311,40 @@ def markdown(table: pd.DataFrame) -> str:
     return "\n".join(lines) + "\n"
 
 
+PARTS = ("ablation", "ceiling", "fig3", "fig2", "quality", "equal")
+
+
+def assemble(out: Path, documents: list[Path]) -> None:
+    """Replace each generated block of `documents`, between `<!-- begin bench_learners PART -->` and
+    `<!-- end bench_learners PART -->`, by `out/PART.md`; a part without its file is left as it stands."""
+    for document in documents:
+        text = document.read_text()
+        for part in PARTS:
+            begin, end = f"<!-- begin bench_learners {part} -->", f"<!-- end bench_learners {part} -->"
+            table = out / f"{part}.md"
+            if begin in text and table.is_file():
+                head, rest = text.split(begin, 1)
+                _, tail = rest.split(end, 1)
+                text = f"{head}{begin}\n{table.read_text()}{end}{tail}"
+        atomic_write_text(document, text)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--part", choices=["ablation", "fig3", "fig2", "quality", "equal"], required=True)
+    parser.add_argument("--part", choices=PARTS)
     parser.add_argument("--out", type=Path, default=Path("results/learners"))
     parser.add_argument("--draws", type=int, default=8, help="fig2: draws per point")
+    parser.add_argument("--assemble", type=Path, nargs="+", help="fill these documents' generated blocks from --out")
     args = parser.parse_args()
+    if args.assemble:
+        assemble(args.out, args.assemble)
+        return
+    if args.part is None:
+        parser.error("one of --part or --assemble is required")
     torch.set_num_threads(1)
     table = {
         "ablation": part_ablation,
+        "ceiling": part_ceiling,
         "fig3": part_fig3,
         "fig2": lambda: part_fig2(args.draws),
         "quality": part_quality,

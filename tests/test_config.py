@@ -61,7 +61,10 @@ def test_group_schemas_are_typed():
 @pytest.mark.parametrize(
     "overrides, message",
     [
-        (["method=nope"], r"method=nope: unknown method; expected one of: ao, ddpg, ddpg_hybrid, es, manifold, random, zf"),
+        (
+            ["method=nope"],
+            r"method=nope: unknown method; expected one of: ao, ddpg, ddpg_hybrid, es, manifold, random, zf",
+        ),
         (["system=fig9"], r"system=fig9: unknown system"),
         (["nope=1"], r"nope: unknown config key"),
         (["system.nope=1"], r"system.nope: unknown config key"),

@@ -241,7 +241,23 @@ def test_a_train_sweep_takes_either_agent_and_refuses_a_classical_method(tmp_pat
     rewards = pd.read_csv(tmp_path / "both" / "rewards.csv")
     assert sorted(set(rewards["method"])) == ["ddpg", "ddpg_hybrid"] and len(rewards) == 2 * 8
     with pytest.raises(
-        RistoolError, match="method=zf: train trains a DDPG agent; expected method=ddpg or method=ddpg_hybrid"
+        RistoolError, match="method=zf: train trains a learner; expected method=ddpg or method=ddpg_hybrid or method=es"
     ):
         sweep(["job=train", *TINY, "method=zf", "launcher=basic", f"output_dir={tmp_path / 'zf'}"])
     assert not (tmp_path / "zf").exists()
+
+
+def test_sweeps_take_the_population_learner_and_their_rows_count_its_evaluations(tmp_path):
+    budget = ["profile.episodes=1", "profile.steps_per_episode=5", "profile.checkpoint_every=5"]
+    trained = sweep(
+        ["job=train", *TINY, *budget, "method=es", "seed=0,1", "launcher=basic", f"output_dir={tmp_path / 't'}"]
+    )
+    assert (trained.done, trained.failures) == (2, [])
+    rewards = pd.read_csv(tmp_path / "t" / "rewards.csv")
+    population = load_config(["method=es"]).method.population
+    assert set(rewards["method"]) == {"es"} and rewards["evaluations"].max() == 2 + 5 * (population + 1)
+    evaluated = sweep([*TINY, "method=es", "method.evaluations=300", "launcher=basic", f"output_dir={tmp_path / 'e'}"])
+    assert (evaluated.done, evaluated.failures) == (1, [])
+    results = pd.read_csv(tmp_path / "e" / "results.csv")
+    assert set(results["method"]) == {"es"} and (results["evaluations"] <= 300).all()
+    assert (results["sum_rate_bps_hz"] >= results["initial_bps_hz"]).all()
