@@ -253,6 +253,37 @@ def bench_ddpg_memory(size: str, overrides: list[str]) -> Row:
     }
 
 
+def time_to_quality_rows(quick: bool) -> list[Row]:
+    """Reward evaluations and wall seconds (one thread, CPU) until method=es and ddpg_hybrid first reach 0.90 and
+    0.95 of manifold on one channel of Fig. 3 and one of Fig. 2 at two hops (`bench_learners.trace_learner`; NaN:
+    not within the budget: es 200,000 evaluations, ddpg_hybrid 20,000 steps, a tenth of each with --quick)."""
+    from ristool.bench_learners import SETTINGS, trace_learner
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    rows: list[Row] = []
+    try:
+        trace_learner([*SETTINGS["fig3 20 W seed 5"], "method=es"], 500, ())  # warm-up
+        for size, setting in (("fig3", "fig3 20 W seed 5"), ("fig2_hop2_10m", "fig2 2 hops 10 m")):
+            for method, budget in (("es", 200_000), ("ddpg_hybrid", 20_000)):
+                budget = budget // 10 if quick else budget
+                traced = trace_learner([*SETTINGS[setting], f"method={method}"], budget, (), (0.90, 0.95))
+                for target in ("0.90", "0.95"):
+                    for what, unit in (("evaluations", "evaluations"), ("seconds", "s")):
+                        rows.append(
+                            {
+                                "benchmark": f"{method}_to_quality",
+                                "size": size,
+                                "metric": f"{what}_to_{target}_of_manifold",
+                                "value": traced[f"{what} to {target}"],
+                                "unit": unit,
+                            }
+                        )
+    finally:
+        torch.set_num_threads(threads)
+    return rows
+
+
 def sum_rate_grid(quick: bool) -> list[tuple[int, int, int]]:
     """(hop, N_i, K) of the sum-rate rows, M = 8: the hop count at N = 64, N = 16..512 at two hops (fig2's size
     hop2_n128_k8 among them; BENCHMARKS.md's "linear in the cascade" rests on N = 128..512), and K = 4..32 at
@@ -310,6 +341,7 @@ def run_benchmarks(device: torch.device, quick: bool) -> list[Row]:
         rows += [step, {"benchmark": "ddpg_step", "size": size, "metric": "matmul_share", "value": share, "unit": "1"}]
     rows.append(bench_ddpg_step("fig3", fig3, device, steps=100 if quick else 300, method="ddpg_hybrid"))
     rows.append(bench_ddpg_memory("fig2", ["system=fig2", "users=32", "profile=paper", "device=cpu"]))
+    rows += time_to_quality_rows(quick)
     ao_batch = ["profile.realizations=2" if quick else "profile.realizations=3", "device=cpu", "hop=1"]
     rows += bench_method("ao", "fig3_hop1", ["system=fig3", *ao_batch], torch.device("cpu"), 1)
     rows += bench_method("ao", "hop1_n128_k8", ["system=fig2", *ao_batch], torch.device("cpu"), 1)

@@ -59,6 +59,7 @@ SETTINGS: dict[str, list[str]] = {
     "fig2 2 hops 20 m": ["hop=2", "distance=20"],
     "fig3 multiray seed 0": ["system=fig3", "pt=20", "seed=0", "channel=multiray"],
     "fig3 los seed 0": ["system=fig3", "pt=20", "seed=0", "channel=los"],
+    "fig3 multiray seed 1": ["system=fig3", "pt=20", "seed=1", "channel=multiray"],
 }
 VARIANTS: dict[str, list[str]] = {
     "es": [],
@@ -122,7 +123,7 @@ def trace_learner(
         row[f"seconds to {target:.2f}"] = math.nan
     row["wall_s"] = time.perf_counter() - start
     if cosine:
-        row["cosine"] = ascent_cosine(learner, channels)
+        row["cosine"], row["direction norm"] = ascent_cosine(learner, channels)
     return row
 
 
@@ -130,11 +131,12 @@ def _cosine(a: torch.Tensor, b: torch.Tensor) -> float:
     return float(torch.nn.functional.cosine_similarity(a.double().reshape(-1), b.double().reshape(-1), dim=0))
 
 
-def ascent_cosine(learner: Learner, channels: Channels, repeats: int = 8) -> float:
+def ascent_cosine(learner: Learner, channels: Channels, repeats: int = 8) -> tuple[float, float]:
     """Mean cosine, in the space of the RIS angles phi, between the direction the learner ascends and the true
     gradient dr/dphi of the sum rate with F held at the current phases' F (ES) or given by its closed form (DDPG):
     for ES its gradient estimate (one step's P perturbations; `repeats` draws), for DDPG the critic's dQ/dphi at
-    the noise-free action mu(s) (a phases-only agent, method=ddpg_hybrid)."""
+    the noise-free action mu(s) (a phases-only agent, method=ddpg_hybrid). Also the norm of that direction (0: the
+    critic's action gradient has vanished)."""
     elements = [h.shape[1] for h in channels.H]
     if isinstance(learner, PopulationLearner):
         search = learner.search
@@ -146,7 +148,8 @@ def ascent_cosine(learner: Learner, channels: Channels, repeats: int = 8) -> flo
         true = angles.grad
         assert true is not None
         estimates = [search.evaluate_population(probe)[0] for _ in range(repeats)]
-        return float(np.mean([_cosine(g, true) for g in estimates]))
+        norms = [float(g.norm()) for g in estimates]
+        return float(np.mean([_cosine(g, true) for g in estimates])), float(np.mean(norms))
     assert isinstance(learner, DdpgLearner) and learner.episodes is not None
     agent, episodes = learner.agent, learner.episodes
     previous, features = episodes.previous[:1], episodes.features[:1]
@@ -164,7 +167,7 @@ def ascent_cosine(learner: Learner, channels: Channels, repeats: int = 8) -> flo
     q = agent.critic(previous, features, slots, as_action(angles)).sum()
     learnt = torch.autograd.grad(q, angles)[0]
     agent.critic.train()
-    return _cosine(learnt, true)
+    return _cosine(learnt, true), float(learnt.norm())
 
 
 def part_ablation() -> pd.DataFrame:
@@ -278,12 +281,6 @@ def part_equal() -> pd.DataFrame:
         learners = (
             ("es", ["method=es"], 1, 200_000),
             ("ddpg_hybrid x 32 copies", ["method=ddpg_hybrid"], 32, 200_000),
-            (
-                "ddpg_hybrid x 32 copies, 4 updates a step",
-                ["method=ddpg_hybrid", "method.updates_per_step=4"],
-                32,
-                200_000,
-            ),
             ("ddpg_hybrid", ["method=ddpg_hybrid"], 1, 20_000),
         )
         for name, extra, parallel, budget in learners:
@@ -312,6 +309,20 @@ def markdown(table: pd.DataFrame) -> str:
 
 
 PARTS = ("ablation", "ceiling", "fig3", "fig2", "quality", "equal")
+BLOCKS = (*PARTS, "ablation_summary")  # the generated blocks: each part's table, and the ablation's summary
+
+
+def ablation_summary(table: pd.DataFrame) -> pd.DataFrame:
+    """Per variant: the mean and the worst over the settings of off, @5000 and @20000."""
+    columns = ["off", "@5000", "@20000"]
+    grouped = table.groupby("variant", sort=False)[columns]
+    mean, worst = grouped.mean(), grouped.min()
+    out = pd.DataFrame(index=mean.index)
+    for column in columns:
+        out[f"{column} mean"] = mean[column]
+        out[f"{column} worst"] = worst[column]
+    out.insert(0, "settings", grouped.size())
+    return out.reset_index()
 
 
 def assemble(out: Path, documents: list[Path]) -> None:
@@ -319,7 +330,7 @@ def assemble(out: Path, documents: list[Path]) -> None:
     `<!-- end bench_learners PART -->`, by `out/PART.md`; a part without its file is left as it stands."""
     for document in documents:
         text = document.read_text()
-        for part in PARTS:
+        for part in BLOCKS:
             begin, end = f"<!-- begin bench_learners {part} -->", f"<!-- end bench_learners {part} -->"
             table = out / f"{part}.md"
             if begin in text and table.is_file():
@@ -342,6 +353,7 @@ def main() -> None:
     if args.part is None:
         parser.error("one of --part or --assemble is required")
     torch.set_num_threads(1)
+    trace_learner([*SETTINGS["fig3 20 W seed 5"], "method=es"], 500, ())  # warm-up: the first calls' set-up untimed
     table = {
         "ablation": part_ablation,
         "ceiling": part_ceiling,
@@ -353,6 +365,10 @@ def main() -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     atomic_write_text(args.out / f"{args.part}.csv", table.to_csv(index=False))
     atomic_write_text(args.out / f"{args.part}.md", markdown(table))
+    if args.part == "ablation":
+        summary = ablation_summary(table)
+        atomic_write_text(args.out / "ablation_summary.csv", summary.to_csv(index=False))
+        atomic_write_text(args.out / "ablation_summary.md", markdown(summary))
     print(markdown(table))
 
 
