@@ -206,3 +206,30 @@ def test_fig3_draws_each_agent_against_its_reference(tmp_path, reference):
     assert list(numbers["reference"]) == [reference or "manifold"] * 2
     figure, _ = render_rewards(table)
     assert f"dashed: {reference or 'manifold'} on the same channels" in figure.get_suptitle()
+
+
+def test_fig3_puts_reward_evaluations_on_its_axis_when_asked(tmp_path):
+    """A learner of 33 evaluations a step beside one of one a step: each row's evaluations to 90 % of its final
+    average, and the axis; a DDPG table without the column counts one a step after its initial action's."""
+    results = tmp_path / "fig3"
+    results.mkdir()
+    steps = np.arange(10)
+    ramp = np.minimum(1.0, (steps + 1) / 5.0)  # running average reaches 0.9 of its end (1.0) at step 4
+    es = pd.DataFrame(
+        {"method": "es", "pt_w": 5.0, "seed": 0, "step": steps, "reward": ramp, "average_reward": ramp}
+    ).assign(evaluations=2 + 33 * (steps + 1), reference_bps_hz=1.0)
+    ddpg = es.drop(columns="evaluations").assign(method="ddpg")
+    pd.concat([es, ddpg]).to_csv(results / "rewards.csv", index=False)
+    out = tmp_path / "figures"
+    result = runner.invoke(app, ["plot", "fig3", "--x", "evaluations", "--results", str(results), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    numbers = pd.read_csv(out / "fig3_rewards.csv").set_index("method")
+    assert numbers.loc["es", "evaluations_to_90pct"] == 2 + 33 * 5
+    assert numbers.loc["ddpg", "evaluations_to_90pct"] == 4 + 2
+    assert numbers.loc["es", "evaluations"] == 2 + 33 * 10 and numbers.loc["ddpg", "evaluations"] == 11
+    figure, _ = render_rewards(pd.concat([es, ddpg]), "evaluations")
+    axes = figure.axes
+    assert axes[0].get_xlabel() == "reward evaluations in the episode"
+    assert max(axes[2].lines[0].get_xdata()) == 2 + 33 * 10  # es's row of panels, after Table I's
+    bad = runner.invoke(app, ["plot", "fig2", "--x", "evaluations", "--results", str(results)])
+    assert bad.exit_code == 2 and "--x evaluations" in bad.output

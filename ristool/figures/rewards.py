@@ -31,9 +31,10 @@ def with_evaluations(table: pd.DataFrame) -> pd.DataFrame:
     """`table` with its `evaluations` column (reward evaluations in the episode up to each step); a table of a
     DDPG run made before rows carried it has one per step after its initial action's."""
     table = with_episodes(table)
-    if "evaluations" in table.columns:
-        return table
-    return table.assign(evaluations=table["episode_step"] + 2)
+    one_a_step = table["episode_step"] + 2
+    if "evaluations" in table.columns:  # rows of older runs beside newer ones have it empty
+        return table.assign(evaluations=table["evaluations"].fillna(one_a_step))
+    return table.assign(evaluations=one_a_step)
 
 
 def steps_to_settle(table: pd.DataFrame, fraction: float = 0.9, column: str = "episode_step") -> float:
@@ -92,7 +93,7 @@ X_AXES = {"step": ("step", "training step"), "evaluations": ("evaluations", "rew
 def render(table: pd.DataFrame, x: str = "step") -> tuple[Figure, pd.DataFrame]:
     """The figure with `x` on its axis: the training step, or the reward evaluations spent (learners that
     evaluate many actions a step, method=es, side by side with DDPG at equal evaluations)."""
-    column, label = X_AXES[x]
+    x_column, x_label = X_AXES[x]
     table = with_evaluations(agents(table))
     reference = reference_table(table).set_index(["method", "pt_w"])
     methods = list(dict.fromkeys(sorted(table["method"].unique(), key=lambda m: (m != TRAIN_METHOD, m))))
@@ -101,7 +102,7 @@ def render(table: pd.DataFrame, x: str = "step") -> tuple[Figure, pd.DataFrame]:
     for axes, method in zip(grid, methods, strict=True):
         rows = table[table["method"] == method]
         for (pt_w, group), color in zip(rows.groupby("pt_w"), ("C0", "C1", "C2", "C3", "C4", "C5") * 4, strict=False):
-            per_step = group.groupby(column)
+            per_step = group.groupby(x_column)
             stats_row = reference.loc[(method, pt_w)]
             for ax, column in zip(axes, ("reward", "average_reward"), strict=True):
                 stats = per_step[column].agg(["mean", "min", "max"])
@@ -111,7 +112,7 @@ def render(table: pd.DataFrame, x: str = "step") -> tuple[Figure, pd.DataFrame]:
                     ax.axhline(stats_row["reference_bps_hz"], color=color, linestyle="--", linewidth=1)
         seeds = int(reference.loc[method, "seeds"].min())
         for ax, what in zip(axes, ("instant reward", "average reward of the episode"), strict=True):
-            ax.set_xlabel(label)
+            ax.set_xlabel(x_label)
             ax.set_title(f"{method}: {what} ({seeds} seeds)", fontsize=9)
             ax.grid(True, alpha=0.3)
         axes[0].set_ylabel("reward = sum rate (bit/s/Hz)")

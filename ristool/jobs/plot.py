@@ -46,6 +46,8 @@ def plot(figure: str, results_dir: str | None, figures_dir: str, x: str = "step"
     """Draw `figure` from its table; `x` (fig3 only): `step` or `evaluations` on the horizontal axis."""
     if figure not in FIGURES:
         raise RistoolError(f"figure {figure!r}: expected one of {', '.join(FIGURES)}")
+    if x not in rewards.X_AXES or (x != "step" and figure != "fig3"):
+        raise RistoolError(f"--x {x}: expected step or evaluations (fig3 only)")
     stem, columns, render, numbers_name, job = FIGURES[figure]
     folder = Path(results_dir) if results_dir else Path("results") / figure
     latest = latest_train_run() if figure == "fig3" and not results_dir else None
@@ -55,8 +57,6 @@ def plot(figure: str, results_dir: str | None, figures_dir: str, x: str = "step"
     if missing or table.empty:
         what = f"lacks the columns {', '.join(missing)}" if missing else "has no rows"
         raise RistoolError(f"{folder / stem}: {what}; is it a {figure} sweep ({job})?")
-    if x not in rewards.X_AXES or (x != "step" and figure != "fig3"):
-        raise RistoolError(f"--x {x}: expected step or evaluations (fig3 only)")
     drawn, numbers = rewards.render(table, x) if figure == "fig3" else render(table)
     out = Path(figures_dir)
     written = []
