@@ -236,7 +236,9 @@ def part_fig3() -> pd.DataFrame:
 
 
 def part_fig2(draws: int) -> pd.DataFrame:
-    """method=es online on `draws` Fig. 2 draws per point, batched over the draws as evaluate runs it."""
+    """method=es online on `draws` Fig. 2 draws per point, batched over the draws as evaluate runs it: every point
+    to 20,000 evaluations, and on to 200,000 where the mean is still below 0.95 of manifold or a draw is below ZF
+    (elsewhere the target is met at 20,000 already: the best action only improves with more evaluations)."""
     rows = []
     for hop in (1, 2):
         for distance in range(2, 21, 2):
@@ -251,6 +253,11 @@ def part_fig2(draws: int) -> pd.DataFrame:
             row: dict[str, object] = {"hop": hop, "distance_m": distance, "draws": draws}
             row["off"] = float((search.initial_rate.double() / reference).mean())
             for mark in (20_000, 200_000):
+                fraction = search.best_rate.double() / reference
+                below_zf = int((search.best_rate.double() < zf_rate).sum())
+                if mark == 200_000 and float(fraction.mean()) >= 0.95 and below_zf == 0:
+                    row[f"mean @{mark}"] = row[f"worst @{mark}"] = row[f"below zf @{mark}"] = "met at 20,000"
+                    continue
                 while search.evaluations + cfg.method.population + 1 <= mark:
                     search.step(generator)
                 fraction = search.best_rate.double() / reference
@@ -274,19 +281,20 @@ def part_quality() -> pd.DataFrame:
 
 
 def part_equal() -> pd.DataFrame:
-    """DDPG given P = 32 exploratory actions a step against method=es and the one-copy hybrid, equal budgets."""
+    """DDPG given P = 32 exploratory actions a step against method=es and the one-copy hybrid at equal budgets:
+    to 200,000 evaluations on the Fig. 3 channel, 20,000 on the Fig. 2 two-hop one."""
     rows = []
     marks = (5_000, 20_000, 200_000)
-    for setting in ("fig3 20 W seed 5", "fig2 2 hops 10 m"):
+    for setting, budget in (("fig3 20 W seed 5", 200_000), ("fig2 2 hops 10 m", 20_000)):
         learners = (
-            ("es", ["method=es"], 1, 200_000),
-            ("ddpg_hybrid x 32 copies", ["method=ddpg_hybrid"], 32, 200_000),
+            ("es", ["method=es"], 1, budget),
+            ("ddpg_hybrid x 32 copies", ["method=ddpg_hybrid"], 32, budget),
             ("ddpg_hybrid", ["method=ddpg_hybrid"], 1, 20_000),
         )
-        for name, extra, parallel, budget in learners:
-            row = trace_learner([*SETTINGS[setting], *extra], budget, marks, parallel=parallel, cosine=True)
+        for name, extra, parallel, steps_budget in learners:
+            row = trace_learner([*SETTINGS[setting], *extra], steps_budget, marks, parallel=parallel, cosine=True)
             for mark in marks:
-                if mark > budget:
+                if mark > steps_budget:
                     row[f"@{mark}"] = math.nan
             rows.append({"learner": name, "setting": setting, **row})
             print(name, setting, row, flush=True)

@@ -11,9 +11,8 @@ R episodes (channels) are searched at once. The angles phi [R, D] (D = sum_i N_i
 sees only the reward r(a) of each action; F comes from the action's effective channel h(theta) (`precoder`):
 ZF with water-filling, a few WMMSE steps from it, or `tracking`: WMMSE steps from the current phases' F (with a
 small share of RZF mixed in), kept from step to step, so that F follows the search as manifold's F follows its
-ascent. A step evaluates the current
-phases and the P perturbations in one batched call, P + 1 reward evaluations. The best action evaluated (phases
-and its F) is the answer, so no episode ends below its start.
+ascent. A step evaluates the current phases and the P perturbations in one batched call, P + 1 reward
+evaluations. The best action evaluated (phases and its F) is the answer, so no episode ends below its start.
 """
 
 from __future__ import annotations
