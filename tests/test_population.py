@@ -158,3 +158,22 @@ def test_train_refuses_a_ddpg_checkpoint(tmp_path):
     result = runner.invoke(app, ["train", *es])
     assert result.exit_code == 2 and "made for ddpg" in result.output
     assert not math.isnan(pd.read_csv(out / "rewards.csv")["reward"].iloc[0])
+
+
+def test_ddpg_given_several_copies_of_a_channel_spends_one_evaluation_per_copy_and_step():
+    from ristool.channels.draw import draw_channels
+    from ristool.rl.checkpoint import TrainingState
+    from ristool.rl.learners import DdpgLearner
+
+    cfg = load_config([*SMALL[:-1], "method=ddpg_hybrid", "method.warmup=8", "method.batch_size=8"])
+    channels = Channels.from_set(draw_channels(cfg, 1), torch.device("cpu"), torch.complex64)
+    learner = DdpgLearner(cfg.method, channels, 10, torch.Generator().manual_seed(0), parallel=4)
+    run = TrainingState()
+    learner.begin_episode(channels, run)
+    start = learner.best_rate()
+    assert learner.episodes is not None and learner.episodes.previous.shape[0] == 4
+    for _ in range(10):
+        reward, _ = learner.step(run)
+        assert reward.shape == (4,)
+    assert learner.evaluations_per_step == 4 and learner.agent.buffer.size == 40
+    assert learner.best_rate() >= start
