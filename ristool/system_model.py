@@ -57,6 +57,34 @@ def effective_channel(
     return h
 
 
+def effective_channels_of_actions(
+    W: torch.Tensor,
+    H: Sequence[torch.Tensor],
+    G: Sequence[torch.Tensor | None],
+    thetas: Sequence[torch.Tensor],
+) -> torch.Tensor:
+    """h [R, Q, K, M]: `effective_channel` for Q phase settings of each realization, thetas[i] [R, Q, N_i].
+
+    The same cascade, with each link's matrix applied once per realization to all Q settings side by side
+    ([R, N_i, N_(i-1)] @ [R, N_(i-1), Q M]) instead of Q times: the cost of a population of actions.
+    """
+    R, Q = thetas[0].shape[:2] if thetas else (W.shape[0], 1)
+    K, M = W.shape[-2:]
+    h = W.unsqueeze(1).expand(R, Q, K, M)
+    cascade: torch.Tensor | None = None  # [R, N_i, Q, M]
+    for H_i, G_i, theta in zip(H, G, thetas, strict=False):
+        if cascade is None:
+            cascade = H_i.unsqueeze(2) * theta.transpose(1, 2).unsqueeze(-1)  # [R, N_1, Q, M]
+        else:
+            N_prev = cascade.shape[1]
+            cascade = (H_i @ cascade.reshape(R, N_prev, Q * M)).reshape(R, -1, Q, M)
+            cascade = cascade * theta.transpose(1, 2).unsqueeze(-1)
+        if G_i is not None:
+            N_i = cascade.shape[1]
+            h = h + (G_i @ cascade.reshape(R, N_i, Q * M)).reshape(R, K, Q, M).transpose(1, 2)
+    return h
+
+
 def sinr(h: torch.Tensor, F: torch.Tensor, noise_w: float) -> torch.Tensor:
     """rho [R, K]: h [R, K, M] effective channel rows, F [R, M, K] precoder columns f_k, noise power (W)."""
     gains = (h @ F).abs().square()  # [R, K, K], entry (k, j) = |h_k f_j|^2

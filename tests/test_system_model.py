@@ -9,7 +9,7 @@ from conftest import cn, random_channels
 
 from ristool.beamforming.precoding import rzf_precoder, waterfilling, zf_directions, zf_precoder
 from ristool.methods.random_phase import random_phases
-from ristool.system_model import effective_channel, sinr, sum_rate, transmit_power
+from ristool.system_model import effective_channel, effective_channels_of_actions, sinr, sum_rate, transmit_power
 
 
 def dense_effective_channel(ch, thetas) -> np.ndarray:
@@ -150,3 +150,15 @@ def test_random_phases_are_unit_modulus_and_seeded():
         torch.testing.assert_close((x.abs() - 1).abs().max(), torch.tensor(0.0), atol=1e-6, rtol=0)
         torch.testing.assert_close(x, y)
         assert not torch.allclose(x, z)
+
+
+def test_the_channels_of_a_population_of_actions_equal_each_actions_own():
+    """effective_channels_of_actions [R, Q, K, M] against effective_channel per action, a RIS without G_i too."""
+    ch = random_channels(np.random.default_rng(8), 3, 2, 4, [6, 5, 7], g_present=[True, False, True])
+    generator = torch.Generator().manual_seed(0)
+    thetas = [torch.exp(1j * torch.rand((3, 4, n), generator=generator, dtype=torch.float64)) for n in (6, 5, 7)]
+    together = effective_channels_of_actions(ch.W, ch.H, ch.G, thetas)
+    assert together.shape == (3, 4, 2, 4)
+    for q in range(4):
+        alone = effective_channel(ch.W, ch.H, ch.G, [t[:, q] for t in thetas])
+        torch.testing.assert_close(together[:, q], alone, rtol=1e-12, atol=1e-12)

@@ -280,7 +280,7 @@ class EsConfig:
     evaluations: int = 20_000  # evaluate: reward evaluations per realization, the start's included
     precoder: PhasePrecoder = PhasePrecoder.tracking
     wmmse_steps: int = 1  # precoder = wmmse | tracking: WMMSE updates per action
-    refresh: float = 0.01  # tracking: share of RZF's power mixed into the kept F before an action's WMMSE steps
+    refresh: float = 1e-4  # tracking: share of RZF's power mixed into the kept F before an action's WMMSE steps
     start: PhaseStart = PhaseStart.best
     reference: str | None = "manifold"  # train: this method's sum rate on each episode's channel, per row; None: off
 

@@ -27,7 +27,7 @@ from ristool.beamforming.spectral import spectral_phases
 from ristool.beamforming.wmmse import wmmse
 from ristool.channels.channel_set import Channels
 from ristool.config.schema import EsConfig
-from ristool.system_model import effective_channel, sum_rate
+from ristool.system_model import effective_channels_of_actions, sum_rate
 
 
 def angles_to_thetas(angles: torch.Tensor, elements: list[int], dtype: torch.dtype) -> list[torch.Tensor]:
@@ -76,9 +76,8 @@ def action_rates(
     R, Q, _ = angles.shape
     _, K, M = channels.shape
     elements = [h.shape[1] for h in channels.H]
-    wide = channels.map(lambda link: link.unsqueeze(1))  # [R, 1, ...]: broadcast over the Q actions
     thetas = angles_to_thetas(angles, elements, channels.W.dtype)
-    h = effective_channel(wide.W, wide.H, wide.G, thetas).reshape(R * Q, K, M)
+    h = effective_channels_of_actions(channels.W, channels.H, channels.G, thetas).reshape(R * Q, K, M)
     start = None if F_start is None else F_start.unsqueeze(1).expand(R, Q, M, K).reshape(R * Q, M, K)
     F = action_precoder(h, start, channels.pt_w, channels.noise_w, precoder, wmmse_steps, refresh)
     return sum_rate(h, F, channels.noise_w).reshape(R, Q), F.reshape(R, Q, M, K)
