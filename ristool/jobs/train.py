@@ -1,11 +1,13 @@
-"""`ristool train`: Algorithm 1. Z episodes of T steps, one channel realization per episode, one minibatch update
-per step; writes rewards.csv (one row per step) and checkpoints atomically so that `resume=true` continues.
+"""`ristool train`: Algorithm 1, or another learner. Z episodes of T steps, one channel realization per episode;
+each step is one `rl.learners` step (DDPG: one action and one minibatch update; es: one ES step over P + 1
+actions). Writes rewards.csv (one row per step, with the reward evaluations spent so far in the episode) and
+checkpoints atomically so that `resume=true` continues.
 
-The checkpoint holds the networks, optimisers, replay buffer, random-generator state, step counters and the
-episode's current action. Each row of rewards.csv also holds `method.reference`'s sum rate on that episode's
-channel (manifold by default), the line a learning curve is judged against. rewards.csv is appended at every
-checkpoint, and the checkpoint records how many rows it covers: a resumed run truncates the file to that count,
-so the curve has neither gaps nor repeated steps.
+The checkpoint holds the learner (DDPG: networks, optimisers, replay buffer; es: the search), the
+random-generator state, step counters and the episode's current action. Each row of rewards.csv also holds
+`method.reference`'s sum rate on that episode's channel (manifold by default), the line a learning curve is
+judged against. rewards.csv is appended at every checkpoint, and the checkpoint records how many rows it covers:
+a resumed run truncates the file to that count, so the curve has neither gaps nor repeated steps.
 """
 
 from __future__ import annotations
