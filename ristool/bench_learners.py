@@ -78,6 +78,23 @@ VARIANTS: dict[str, list[str]] = {
 CPU = torch.device("cpu")
 
 
+class Rows(list):
+    """A part's rows, written to `<out>/<part>.csv` and `.md` after every row, so that a part stopped early
+    leaves the rows it finished."""
+
+    def __init__(self, out: Path | None = None, part: str = "") -> None:
+        super().__init__()
+        self.out, self.part = out, part
+
+    def append(self, row: object) -> None:
+        super().append(row)
+        if self.out is not None:
+            write_table(pd.DataFrame(list(self)), self.out, self.part)
+
+
+ROWS = Rows()  # set by main() for the part it runs
+
+
 def trace_learner(
     overrides: list[str],
     budget: int,
@@ -171,7 +188,7 @@ def ascent_cosine(learner: Learner, channels: Channels, repeats: int = 8) -> tup
 
 
 def part_ablation() -> pd.DataFrame:
-    rows = []
+    rows = ROWS
     for variant, extra in VARIANTS.items():
         for setting, overrides in SETTINGS.items():
             row = trace_learner([*overrides, "method=es", *extra], 20_000, (5_000, 20_000))
@@ -185,7 +202,7 @@ def part_ceiling(draws: int = 16) -> pd.DataFrame:
     phases, the sum rate of each F over manifold's, per channel model, and its cost per reward evaluation
     (milliseconds of one thread per action, batched over the draws). `tracking` is F after 200 steps of the
     tracking chain at those fixed phases (what the kept F becomes once the phases settle)."""
-    rows = []
+    rows = ROWS
     for model in ("rayleigh", "los", "multiray"):
         cfg = load_config(["system=fig3", "pt=20", "seed=6", f"channel={model}", f"profile.realizations={draws}"])
         channels = Channels.from_set(prepare_channels(cfg), CPU, DTYPES[cfg.precision.value])
@@ -224,7 +241,7 @@ def part_ceiling(draws: int = 16) -> pd.DataFrame:
 
 
 def part_fig3() -> pd.DataFrame:
-    rows = []
+    rows = ROWS
     cases = [(f"rayleigh {pt} W", ["system=fig3", f"pt={pt}"]) for pt in (5, 20, 30)]
     cases += [(f"{model} 20 W", ["system=fig3", "pt=20", f"channel={model}"]) for model in ("multiray", "los")]
     for name, overrides in cases:
@@ -239,7 +256,7 @@ def part_fig2(draws: int) -> pd.DataFrame:
     """method=es online on `draws` Fig. 2 draws per point, batched over the draws as evaluate runs it: every point
     to 20,000 evaluations, and on to 200,000 where the mean is still below 0.95 of manifold or a draw is below ZF
     (elsewhere the target is met at 20,000 already: the best action only improves with more evaluations)."""
-    rows = []
+    rows = ROWS
     for hop in (1, 2):
         for distance in range(2, 21, 2):
             cfg = load_config([f"hop={hop}", f"distance={distance}", f"profile.realizations={draws}", "method=es"])
@@ -271,9 +288,9 @@ def part_fig2(draws: int) -> pd.DataFrame:
 
 
 def part_quality() -> pd.DataFrame:
-    rows = []
+    rows = ROWS
     for setting in ("fig3 20 W seed 5", "fig2 2 hops 10 m"):
-        for method, budget in (("es", 200_000), ("ddpg_hybrid", 20_000)):
+        for method, budget in (("es", 200_000), ("ddpg_hybrid", 5_000)):
             row = trace_learner([*SETTINGS[setting], f"method={method}"], budget, (), (0.90, 0.95))
             rows.append({"learner": method, "setting": setting, "budget": budget, **row})
             print(method, setting, row, flush=True)
@@ -283,13 +300,13 @@ def part_quality() -> pd.DataFrame:
 def part_equal() -> pd.DataFrame:
     """DDPG given P = 32 exploratory actions a step against method=es and the one-copy hybrid at equal budgets:
     to 200,000 evaluations on the Fig. 3 channel, 20,000 on the Fig. 2 two-hop one."""
-    rows = []
+    rows = ROWS
     marks = (5_000, 20_000, 200_000)
     for setting, budget in (("fig3 20 W seed 5", 200_000), ("fig2 2 hops 10 m", 20_000)):
         learners = (
             ("es", ["method=es"], 1, budget),
             ("ddpg_hybrid x 32 copies", ["method=ddpg_hybrid"], 32, budget),
-            ("ddpg_hybrid", ["method=ddpg_hybrid"], 1, 20_000),
+            ("ddpg_hybrid", ["method=ddpg_hybrid"], 1, 5_000),
         )
         for name, extra, parallel, steps_budget in learners:
             row = trace_learner([*SETTINGS[setting], *extra], steps_budget, marks, parallel=parallel, cosine=True)
@@ -348,6 +365,12 @@ def assemble(out: Path, documents: list[Path]) -> None:
         atomic_write_text(document, text)
 
 
+def write_table(table: pd.DataFrame, out: Path, part: str) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(out / f"{part}.csv", table.to_csv(index=False))
+    atomic_write_text(out / f"{part}.md", markdown(table))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--part", choices=PARTS)
@@ -361,6 +384,8 @@ def main() -> None:
     if args.part is None:
         parser.error("one of --part or --assemble is required")
     torch.set_num_threads(1)
+    global ROWS
+    ROWS = Rows(args.out, args.part)
     trace_learner([*SETTINGS["fig3 20 W seed 5"], "method=es"], 500, ())  # warm-up: the first calls' set-up untimed
     table = {
         "ablation": part_ablation,
@@ -370,9 +395,7 @@ def main() -> None:
         "quality": part_quality,
         "equal": part_equal,
     }[args.part]()
-    args.out.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(args.out / f"{args.part}.csv", table.to_csv(index=False))
-    atomic_write_text(args.out / f"{args.part}.md", markdown(table))
+    write_table(table, args.out, args.part)
     if args.part == "ablation":
         summary = ablation_summary(table)
         atomic_write_text(args.out / "ablation_summary.csv", summary.to_csv(index=False))
