@@ -92,9 +92,6 @@ class Rows(list):
             write_table(pd.DataFrame(list(self)), self.out, self.part)
 
 
-ROWS = Rows()  # set by main() for the part it runs
-
-
 def trace_learner(
     overrides: list[str],
     budget: int,
@@ -187,8 +184,7 @@ def ascent_cosine(learner: Learner, channels: Channels, repeats: int = 8) -> tup
     return _cosine(learnt, true), float(learnt.norm())
 
 
-def part_ablation() -> pd.DataFrame:
-    rows = ROWS
+def part_ablation(rows: Rows) -> pd.DataFrame:
     for variant, extra in VARIANTS.items():
         for setting, overrides in SETTINGS.items():
             row = trace_learner([*overrides, "method=es", *extra], 20_000, (5_000, 20_000))
@@ -197,12 +193,11 @@ def part_ablation() -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def part_ceiling(draws: int = 16) -> pd.DataFrame:
+def part_ceiling(rows: Rows, draws: int = 16) -> pd.DataFrame:
     """The ceiling each choice of F puts on a phase learner: on Fig. 3 draws at 20 W (seed 6) and manifold's own
     phases, the sum rate of each F over manifold's, per channel model, and its cost per reward evaluation
     (milliseconds of one thread per action, batched over the draws). `tracking` is F after 200 steps of the
     tracking chain at those fixed phases (what the kept F becomes once the phases settle)."""
-    rows = ROWS
     for model in ("rayleigh", "los", "multiray"):
         cfg = load_config(["system=fig3", "pt=20", "seed=6", f"channel={model}", f"profile.realizations={draws}"])
         channels = Channels.from_set(prepare_channels(cfg), CPU, DTYPES[cfg.precision.value])
@@ -240,8 +235,7 @@ def part_ceiling(draws: int = 16) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def part_fig3() -> pd.DataFrame:
-    rows = ROWS
+def part_fig3(rows: Rows) -> pd.DataFrame:
     cases = [(f"rayleigh {pt} W", ["system=fig3", f"pt={pt}"]) for pt in (5, 20, 30)]
     cases += [(f"{model} 20 W", ["system=fig3", "pt=20", f"channel={model}"]) for model in ("multiray", "los")]
     for name, overrides in cases:
@@ -252,11 +246,10 @@ def part_fig3() -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def part_fig2(draws: int) -> pd.DataFrame:
+def part_fig2(rows: Rows, draws: int) -> pd.DataFrame:
     """method=es online on `draws` Fig. 2 draws per point, batched over the draws as evaluate runs it: every point
     to 20,000 evaluations, and on to 200,000 where the mean is still below 0.95 of manifold or a draw is below ZF
     (elsewhere the target is met at 20,000 already: the best action only improves with more evaluations)."""
-    rows = ROWS
     for hop in (1, 2):
         for distance in range(2, 21, 2):
             cfg = load_config([f"hop={hop}", f"distance={distance}", f"profile.realizations={draws}", "method=es"])
@@ -287,8 +280,7 @@ def part_fig2(draws: int) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def part_quality() -> pd.DataFrame:
-    rows = ROWS
+def part_quality(rows: Rows) -> pd.DataFrame:
     for setting in ("fig3 20 W seed 5", "fig2 2 hops 10 m"):
         for method, budget in (("es", 200_000), ("ddpg_hybrid", 5_000)):
             row = trace_learner([*SETTINGS[setting], f"method={method}"], budget, (), (0.90, 0.95))
@@ -297,10 +289,9 @@ def part_quality() -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def part_equal() -> pd.DataFrame:
+def part_equal(rows: Rows) -> pd.DataFrame:
     """DDPG given P = 32 exploratory actions a step against method=es and the one-copy hybrid at equal budgets:
     to 200,000 evaluations on the Fig. 3 channel, 20,000 on the Fig. 2 two-hop one."""
-    rows = ROWS
     marks = (5_000, 20_000, 200_000)
     for setting, budget in (("fig3 20 W seed 5", 200_000), ("fig2 2 hops 10 m", 20_000)):
         learners = (
@@ -384,17 +375,16 @@ def main() -> None:
     if args.part is None:
         parser.error("one of --part or --assemble is required")
     torch.set_num_threads(1)
-    global ROWS
-    ROWS = Rows(args.out, args.part)
+    rows = Rows(args.out, args.part)
     trace_learner([*SETTINGS["fig3 20 W seed 5"], "method=es"], 500, ())  # warm-up: the first calls' set-up untimed
     table = {
         "ablation": part_ablation,
         "ceiling": part_ceiling,
         "fig3": part_fig3,
-        "fig2": lambda: part_fig2(args.draws),
+        "fig2": lambda rows: part_fig2(rows, args.draws),
         "quality": part_quality,
         "equal": part_equal,
-    }[args.part]()
+    }[args.part](rows)
     write_table(table, args.out, args.part)
     if args.part == "ablation":
         summary = ablation_summary(table)

@@ -22,7 +22,7 @@ from ristool.errors import RistoolError
 from ristool.rl.agent import DdpgAgent
 from ristool.rl.checkpoint import TrainingState, check_compatible, checkpoint_payload
 from ristool.rl.env import make_env
-from ristool.rl.population import PopulationSearch, start_angles
+from ristool.rl.population import START_CANDIDATES, PopulationSearch
 from ristool.rl.rollout import Episodes, begin_episodes, rollout_step
 from ristool.rl.spaces import Layout
 
@@ -107,7 +107,7 @@ class PopulationLearner:
     def __init__(self, cfg: EsConfig, channels: Channels, generator: torch.Generator) -> None:
         self.cfg, self.generator = cfg, generator
         self.layout = Layout.of(channels, phases_only=True, channel_state=False)
-        self.start_evaluations = start_angles(channels, cfg.start.value).shape[1]
+        self.start_evaluations = len(START_CANDIDATES[cfg.start.value])
         self.evaluations_per_step = cfg.population + 1
         self.search: PopulationSearch | None = None
         self.saved: dict | None = None  # a resumed episode's search, until its channel is there

@@ -83,15 +83,19 @@ def action_rates(
     return sum_rate(h, F, channels.noise_w).reshape(R, Q), F.reshape(R, Q, M, K)
 
 
+START_CANDIDATES = {"ones": ("ones",), "spectral": ("spectral",), "best": ("ones", "spectral")}
+"""The starting points each `method.start` evaluates (one reward evaluation each), the better kept."""
+
+
 def start_angles(channels: Channels, start: str) -> torch.Tensor:
-    """Candidate starting angles [R, S, D]: theta = 1 (ones), the spectral closed form (spectral), or both (best)."""
+    """Candidate starting angles [R, S, D] (`START_CANDIDATES`): theta = 1, the spectral closed form, or both."""
     R = channels.shape[0]
     elements = [h.shape[1] for h in channels.H]
     ones = torch.zeros((R, sum(elements)), dtype=channels.W.real.dtype, device=channels.W.device)
     candidates = []
-    if start in ("ones", "best"):
+    if "ones" in START_CANDIDATES[start]:
         candidates.append(ones)
-    if start in ("spectral", "best"):
+    if "spectral" in START_CANDIDATES[start]:
         unit = [torch.ones((R, n), dtype=channels.W.dtype, device=channels.W.device) for n in elements]
         candidates.append(torch.cat(spectral_phases(channels, unit), -1).angle().to(ones.dtype))
     return torch.stack(candidates, 1)
