@@ -27,8 +27,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from ristool.channels.draw import episode_channels
 from ristool.config.compose import load_config
-from ristool.jobs.train import episode_channels, reference_rate
+from ristool.methods.base import reference_rate
 from ristool.rl.agent import DdpgAgent
 from ristool.rl.env import make_env
 from ristool.rl.rollout import begin_episodes, rollout_step

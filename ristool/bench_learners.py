@@ -39,11 +39,11 @@ import pandas as pd
 import torch
 
 from ristool.channels.channel_set import Channels
+from ristool.channels.draw import episode_channels
 from ristool.config.compose import load_config
 from ristool.io_atomic import atomic_write_text
 from ristool.jobs.evaluate import prepare_channels
-from ristool.jobs.train import episode_channels, reference_rate
-from ristool.methods.base import get_method, reference_sum_rates
+from ristool.methods.base import get_method, reference_rate, reference_sum_rates
 from ristool.rl.checkpoint import TrainingState
 from ristool.rl.learners import DdpgLearner, Learner, PopulationLearner, make_learner
 from ristool.rl.population import PopulationSearch, action_precoder, angles_to_thetas
@@ -176,11 +176,11 @@ def ascent_cosine(learner: Learner, channels: Channels, repeats: int = 8) -> tup
         return torch.cat([torch.cat([p.cos(), p.sin()], -1) for p in phi.split(elements, -1)], -1)
 
     true = torch.autograd.grad(episodes.env.rate(as_action(angles)).sum(), angles)[0]
-    agent.critic.eval()
+    agent.critics[0].eval()
     slots = torch.zeros(1, dtype=torch.long)
-    q = agent.critic(previous, features, slots, as_action(angles)).sum()
+    q = agent.critics[0](previous, features, slots, as_action(angles)).sum()
     learnt = torch.autograd.grad(q, angles)[0]
-    agent.critic.train()
+    agent.critics[0].train()
     return _cosine(learnt, true), float(learnt.norm())
 
 

@@ -21,9 +21,10 @@ import numpy as np
 import torch
 
 from ristool.bench_ddpg import Run, run_variant
+from ristool.channels.draw import episode_channels
 from ristool.config.compose import load_config
 from ristool.errors import RistoolError
-from ristool.jobs.train import episode_channels, reference_rate
+from ristool.methods.base import reference_rate
 from ristool.rl.env import RisBeamformingEnv
 
 COLUMNS = ["agent", "system", "pt_w", "seed", "steps", "last_tenth", "best", "steps_per_s"]

@@ -22,7 +22,8 @@ import copy
 import torch
 
 from ristool.config.compose import load_config
-from ristool.jobs.train import episode_channels, reference_rate
+from ristool.channels.draw import episode_channels
+from ristool.methods.base import reference_rate
 from ristool.rl.agent import DdpgAgent
 from ristool.rl.buffer import ReplayBuffer
 from ristool.rl.env import make_env
@@ -84,8 +85,8 @@ def critic_alignment(agent: DdpgAgent, env, episodes) -> float:
     env.rate(a).sum().backward()
     true = tangent(a.grad[0], a[0].detach(), agent)
     a2 = a.detach().clone().requires_grad_(True)
-    agent.critic.eval()
-    agent.critic(episodes.previous, episodes.features, torch.zeros(1, dtype=torch.long), a2).sum().backward()
+    agent.critics[0].eval()
+    agent.critics[0](episodes.previous, episodes.features, torch.zeros(1, dtype=torch.long), a2).sum().backward()
     learnt = tangent(a2.grad[0], a2[0].detach(), agent)
     return float(torch.nn.functional.cosine_similarity(true, learnt, dim=0))
 

@@ -19,8 +19,9 @@ import math
 from dataclasses import asdict, dataclass
 
 import numpy as np
+import torch
 
-from ristool.channels.channel_set import ChannelSet
+from ristool.channels.channel_set import Channels, ChannelSet
 from ristool.channels.geometry import (
     array_response,
     last_ris_x_m,
@@ -38,6 +39,7 @@ from ristool.physics.link_budget import (
     thermal_noise_w,
     wavelength_m,
 )
+from ristool.system_model import DTYPES
 
 
 @dataclass(frozen=True)
@@ -197,3 +199,9 @@ def draw_channels(cfg: RootConfig, realizations: int | None = None, stream: tupl
         bandwidth_hz=s.bandwidth_hz,
         extras=extras,
     )
+
+
+def episode_channels(cfg: RootConfig, episode: int, device: torch.device) -> Channels:
+    """The channel of training episode `episode` (one realization, its own stream of `cfg.seed`), on `device` in
+    `cfg.precision`: what `ristool train` plays as that episode, and the benchmarks and diagnosis with it."""
+    return Channels.from_set(draw_channels(cfg, 1, stream=(episode,)), device, DTYPES[cfg.precision.value])

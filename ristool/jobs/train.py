@@ -16,40 +16,46 @@ import csv
 import math
 import os
 import sys
-from dataclasses import dataclass
+from dataclasses import astuple, dataclass, fields
 from pathlib import Path
 from typing import Any
 
 import torch
 from tqdm import tqdm
 
-from ristool.channels.channel_set import Channels
-from ristool.channels.draw import draw_channels
+from ristool.channels.draw import episode_channels
 from ristool.config.compose import require_learner
 from ristool.config.schema import DdpgConfig, EsConfig, RootConfig
 from ristool.errors import RistoolError
 from ristool.io_atomic import atomic_write_text
 from ristool.jobs.run_folder import config_document, default_run_dir
-from ristool.methods.base import fraction_of, reference_sum_rates
+from ristool.methods.base import fraction_of, reference_rate
 from ristool.rl.checkpoint import TrainingState, load_checkpoint, save_checkpoint
 from ristool.rl.learners import make_learner
-from ristool.system_model import DTYPES, resolve_device
+from ristool.rl.loop import Step, run_episodes
+from ristool.system_model import resolve_device
 
 CHECKPOINT = "checkpoint.pt"
 REWARDS = "rewards.csv"
-COLUMNS = [
-    "episode",
-    "step",
-    "episode_step",
-    "reward",
-    "average_reward",
-    "pt_w",
-    "seed",
-    "reference_bps_hz",
-    "evaluations",  # reward evaluations spent in the episode up to this step, its start's included
-]
 SYNC_EVERY = 50  # steps between reads of the device-side rewards and losses
-REFERENCE_SEED_OFFSET = 104_729  # the reference method's generator: seed + this + episode
+
+
+@dataclass
+class RewardRow:
+    """One row of rewards.csv (its columns, in this order)."""
+
+    episode: int
+    step: int
+    episode_step: int
+    reward: float
+    average_reward: float  # the episode's mean reward up to this step
+    pt_w: float
+    seed: int
+    reference_bps_hz: float  # method.reference's sum rate on the episode's channel
+    evaluations: int  # reward evaluations spent in the episode up to this step, its start's included
+
+
+COLUMNS = [f.name for f in fields(RewardRow)]
 
 
 @dataclass
@@ -86,26 +92,13 @@ class Training:
         return out
 
 
-def episode_channels(cfg: RootConfig, episode: int, device: torch.device) -> Channels:
-    return Channels.from_set(draw_channels(cfg, 1, stream=(episode,)), device, DTYPES[cfg.precision.value])
-
-
-def reference_rate(cfg: RootConfig, channels: Channels, episode: int) -> float:
-    """`method.reference`'s sum rate (bit/s/Hz) on the episode's channel, with its default settings; NaN if none."""
-    name = cfg.method.reference
-    if name is None:
-        return float("nan")
-    generator = torch.Generator().manual_seed(cfg.seed + REFERENCE_SEED_OFFSET + episode)
-    return float(reference_sum_rates(name, channels, generator)[0])
-
-
-def _append_rows(path: Path, rows: list[list[object]]) -> None:
+def _append_rows(path: Path, rows: list[RewardRow]) -> None:
     new = not path.exists()
     with open(path, "a", newline="") as f:
         writer = csv.writer(f)
         if new:
             writer.writerow(COLUMNS)
-        writer.writerows(rows)
+        writer.writerows(astuple(row) for row in rows)
         f.flush()
         os.fsync(f.fileno())
 
@@ -147,9 +140,8 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
     for stale in run_dir.glob(".*.tmp") if run_dir.is_dir() else []:
         stale.unlink(missing_ok=True)  # a temporary file of a write that a kill interrupted
     Z, T = cfg.profile.episodes, cfg.profile.steps_per_episode
-    channels = episode_channels(cfg, 0, device)
     generator = torch.Generator().manual_seed(cfg.seed)
-    learner = make_learner(mcfg, channels, T, generator)
+    learner = make_learner(mcfg, episode_channels(cfg, 0, device), T, generator)
     run = TrainingState()
     if resume:
         state = load_checkpoint(checkpoint_path)
@@ -165,28 +157,28 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
     # checkpoint, so that a step never waits for a GPU. A non-finite value stops the run there, naming its step,
     # before its rows or a checkpoint are written: the last checkpoint stays good.
     writer = tensorboard_writer(cfg, run_dir)
-    rows: list[list[object]] = []
-    pending: list[tuple[list[object], torch.Tensor]] = []  # (row without reward and average, [reward, losses])
+    rows: list[RewardRow] = []
+    pending: list[tuple[Step, float]] = []  # (the step, its episode's reference rate)
 
     def drain() -> None:
         if not pending:
             return
-        values = torch.stack([v for _, v in pending]).double().cpu()
-        for (meta, _), (r, *losses) in zip(pending, values.tolist(), strict=True):
-            ep, step, ep_step = meta[0], meta[1], meta[2]
+        values = torch.stack([torch.cat([s.reward[:1].to(s.losses.dtype), s.losses]) for s, _ in pending])
+        for (s, reference), (r, *losses) in zip(pending, values.double().cpu().tolist(), strict=True):
             if not all(math.isfinite(x) for x in (r, *losses)):  # a non-finite weight shows in the next loss
                 raise RistoolError(
-                    f"training diverged at episode {ep}, step {ep_step}: non-finite reward or loss "
+                    f"training diverged at episode {s.episode}, step {s.episode_step}: non-finite reward or loss "
                     f"(last checkpoint kept in {run_dir})"
                 )
-            run.reward_sum = r if ep_step == 0 else run.reward_sum + r
+            run.reward_sum = r if s.episode_step == 0 else run.reward_sum + r
             run.best = max(run.best, r)
             run.last_reward = r
-            average = run.reward_sum / (int(ep_step) + 1)  # type: ignore[call-overload]
-            rows.append([*meta[:3], r, average, *meta[3:]])
+            average = run.reward_sum / (s.episode_step + 1)
+            pt_w, seed = s.channels.pt_w, cfg.seed
+            rows.append(RewardRow(s.episode, s.step, s.episode_step, r, average, pt_w, seed, reference, s.evaluations))
             if writer is not None:
-                writer.add_scalar("reward", r, step)
-                writer.add_scalar("average_reward", average, step)
+                writer.add_scalar("reward", r, s.step)
+                writer.add_scalar("average_reward", average, s.step)
         pending.clear()
 
     def checkpoint() -> None:
@@ -196,40 +188,28 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
         rows.clear()
         save_checkpoint(checkpoint_path, learner.payload(run))
 
-    total = Z * T
-    progress = tqdm(total=total, initial=run.episode * T + run.episode_step, desc="train", unit="step", disable=None)
-    while run.episode < Z:
-        episode = run.episode
-        channels = episode_channels(cfg, episode, device)
-        reference = reference_rate(cfg, channels, episode)
-        learner.begin_episode(channels, run)
-        assert run.initial_rate is not None
-        run.last_reference_bps_hz, run.last_initial_bps_hz = reference, float(run.initial_rate[0])  # one read
-        while run.episode_step < T:
-            reward, losses = learner.step(run)
-            step = episode * T + run.episode_step
-            values = torch.cat([reward[:1].to(losses.dtype), losses])
-            evaluations = learner.start_evaluations + (run.episode_step + 1) * learner.evaluations_per_step
-            meta: list[object] = [episode, step, run.episode_step, channels.pt_w, cfg.seed, reference, evaluations]
-            pending.append((meta, values))
-            run.episode_step += 1
-            progress.update(1)
-            if (step + 1) % cfg.profile.checkpoint_every == 0:
-                checkpoint()
-            elif len(pending) >= SYNC_EVERY:
-                drain()
-        learner.end_episode()
-        run.episode, run.episode_step, run.previous, run.slot, run.initial_rate = episode + 1, 0, None, None, None
+    progress = tqdm(total=Z * T, initial=run.episode * T + run.episode_step, desc="train", unit="step", disable=None)
+    references: dict[int, float] = {}
+    for step in run_episodes(learner, lambda e: episode_channels(cfg, e, device), T, Z, run):
+        if step.episode not in references:  # the episode's yardsticks, read once
+            references[step.episode] = reference_rate(cfg, step.channels, step.episode)
+            assert run.initial_rate is not None
+            run.last_reference_bps_hz, run.last_initial_bps_hz = references[step.episode], float(run.initial_rate[0])
+        pending.append((step, references[step.episode]))
+        progress.update(1)
+        if (step.step + 1) % cfg.profile.checkpoint_every == 0:
+            checkpoint()
+        elif len(pending) >= SYNC_EVERY:
+            drain()
     progress.close()
     checkpoint()
     if writer is not None:
         writer.close()
-    average = run.reward_sum / T
     return Training(
         method=mcfg.name,
         run_dir=run_dir,
-        steps=total,
-        final_average_reward=average,
+        steps=Z * T,
+        final_average_reward=run.reward_sum / T,
         best_reward=run.best,
         reference=mcfg.reference,
         final_reference_bps_hz=run.last_reference_bps_hz,

@@ -12,7 +12,7 @@ import numpy as np
 import torch
 
 from ristool.channels.channel_set import Channels
-from ristool.config.schema import METHODS
+from ristool.config.schema import METHODS, RootConfig
 from ristool.errors import RistoolError
 from ristool.system_model import effective_channel, sum_rate
 
@@ -52,6 +52,19 @@ def fraction_of(value: float, yardstick: float) -> float:
     """value / yardstick, the way a learner's rate is judged against a yardstick's; NaN where the yardstick is not
     a positive number (a rate that underflowed to 0, or none measured)."""
     return value / yardstick if yardstick > 0 else math.nan
+
+
+REFERENCE_SEED_OFFSET = 104_729  # a training episode's reference method's generator: seed + this + episode
+
+
+def reference_rate(cfg: RootConfig, channels: Channels, episode: int) -> float:
+    """`method.reference`'s sum rate (bit/s/Hz) on training episode `episode`'s channel (one realization) with
+    its default settings, from a generator of its own (seed + REFERENCE_SEED_OFFSET + episode); NaN if none."""
+    name = cfg.method.reference
+    if name is None:
+        return float("nan")
+    generator = torch.Generator().manual_seed(cfg.seed + REFERENCE_SEED_OFFSET + episode)
+    return float(reference_sum_rates(name, channels, generator)[0])
 
 
 def reference_sum_rates(name: str, channels: Channels, generator: torch.Generator) -> torch.Tensor:

@@ -8,8 +8,11 @@ Episodes end by truncation after T steps, not by a terminal state, so y always b
 Gaussian noise (std `noise_std`) to the actor's whitened action and projects it back onto the constraints.
 All randomness comes from one CPU torch.Generator, so a run is reproducible on the CPU and resumable.
 
+The critics are one list of N (Table I: N = 1), as Stable-Baselines3's `ContinuousCritic`: each regresses on
+y = r + gamma min_n Q'_n(s', mu'(s')), the actor ascends Q_1.
+
 Options beyond Table I (all off by default; docs/model.md "Beyond Table I"), from TD3 (Fujimoto et al. 2018):
-    twin_critics      y = r + gamma min(Q'_1, Q'_2)(s', mu'(s') + eps), both critics regress on y
+    twin_critics      N = 2: y = r + gamma min(Q'_1, Q'_2)(s', mu'(s') + eps)
     target_noise_std  eps = clip(N(0, sigma^2), -c, c) on the target action, then projected
     policy_delay      the actor and the targets update every d-th critic update
 and `fresh()`, which replaces networks, optimisers and buffer by new ones (method.fresh_per_episode).
@@ -38,6 +41,42 @@ def soft_update(target: nn.Module, source: nn.Module, tau: float) -> None:
             t.copy_(s)
 
 
+def critic_total(cfg: DdpgConfig) -> int:
+    """N, the critics of the agent: two with TD3's twin critics, else one."""
+    return 2 if cfg.twin_critics else 1
+
+
+def critic_count(state: dict) -> int:
+    """The critics a saved agent state holds (either layout of `upgraded_state`)."""
+    if "critics" in state:
+        return len({key.split(".")[0] for key in state["critics"]})
+    return 2 if "critic2" in state else 1
+
+
+def upgraded_state(state: dict) -> dict:
+    """An agent state saved before the critics were one list ("critic", "critic2", each with its target and
+    optimiser) in today's layout ("critics", "critics_target", one "critic_optim" over all critics' parameters,
+    in list order); today's states pass unchanged."""
+    if "critics" in state:
+        return state
+    names = ["critic", "critic2"][: critic_count(state)]
+    out = {key: value for key, value in state.items() if not key.startswith("critic")}
+    for suffix in ("", "_target"):
+        out[f"critics{suffix}"] = {
+            f"{n}.{key}": value for n, name in enumerate(names) for key, value in state[name + suffix].items()
+        }
+    optimisers = [state[f"{name}_optim"] for name in names]
+    merged: dict = {"state": {}, "param_groups": [dict(optimisers[0]["param_groups"][0], params=[])]}
+    offset = 0
+    for optimiser in optimisers:
+        (group,) = optimiser["param_groups"]
+        merged["param_groups"][0]["params"] += [offset + p for p in group["params"]]
+        merged["state"].update({offset + p: value for p, value in optimiser["state"].items()})
+        offset += len(group["params"])
+    out["critic_optim"] = merged
+    return out
+
+
 class DdpgAgent:
     def __init__(
         self,
@@ -58,9 +97,10 @@ class DdpgAgent:
         cfg, layout, device = self.cfg, self.layout, self.device
         init = torch.Generator().manual_seed(int(torch.randint(0, 2**62, (1,), generator=self.generator)))
         self.actor = Actor(layout, cfg.hidden, init, cfg.residual_scale, cfg.actor_zero_init).to(device)
-        self.critic = Critic(layout, cfg.hidden, init, cfg.critic_activation.value).to(device)
+        critics = (Critic(layout, cfg.hidden, init, cfg.critic_activation.value) for _ in range(critic_total(cfg)))
+        self.critics = nn.ModuleList(critics).to(device)
         self.actor_target = copy.deepcopy(self.actor).eval()
-        self.critic_target = copy.deepcopy(self.critic).eval()
+        self.critics_target = copy.deepcopy(self.critics).eval()
         decay = cfg.decay if cfg.decay_mode.value == "weight_decay" else 0.0
         # fused: one kernel per step over all parameters, on the CPU and CUDA
         actor_params: list[dict] = [{"params": list(self.actor.parameters())}]
@@ -71,14 +111,9 @@ class DdpgAgent:
                 {"params": [bias], "weight_decay": 0.0},
             ]
         self.actor_optim = torch.optim.Adam(actor_params, lr=cfg.actor_lr, weight_decay=decay, fused=True)
-        self.critic_optim = torch.optim.Adam(self.critic.parameters(), lr=cfg.critic_lr, weight_decay=decay, fused=True)
-        self.critic2: Critic | None = None
-        if cfg.twin_critics:
-            self.critic2 = Critic(layout, cfg.hidden, init, cfg.critic_activation.value).to(device)
-            self.critic2_target = copy.deepcopy(self.critic2).eval()
-            self.critic2_optim = torch.optim.Adam(
-                self.critic2.parameters(), lr=cfg.critic_lr, weight_decay=decay, fused=True
-            )
+        self.critic_optim = torch.optim.Adam(
+            self.critics.parameters(), lr=cfg.critic_lr, weight_decay=decay, fused=True
+        )
         self.buffer = ReplayBuffer(
             cfg.buffer_size, layout.action_dim, layout.channel_dim, self.steps_per_episode, self.parallel, device
         )
@@ -117,39 +152,30 @@ class DdpgAgent:
                 noise = torch.randn(next_action.shape, generator=self.generator).to(next_action.device)
                 noise = (cfg.target_noise_std * noise).clamp(-cfg.target_noise_clip, cfg.target_noise_clip)
                 next_action = project(next_action + noise, self.layout)
-            next_value = self.critic_target(action, features, index, next_action)
-            if self.critic2 is not None:
-                next_value = torch.minimum(next_value, self.critic2_target(action, features, index, next_action))
-            target = reward + cfg.gamma * next_value
-        critics = [(self.critic, self.critic_optim)]
-        if self.critic2 is not None:
-            critics.append((self.critic2, self.critic2_optim))
-        for critic, optim in critics:
-            critic.train()
-            loss = (critic(previous, features, index, action) - target).square().mean()
-            optim.zero_grad(set_to_none=True)
-            loss.backward()
-            optim.step()
-            if critic is self.critic:
-                critic_loss = loss
+            values = [critic(action, features, index, next_action) for critic in self.critics_target]
+            target = reward + cfg.gamma * torch.stack(values).amin(0)
+        self.critics.train()
+        losses = [(critic(previous, features, index, action) - target).square().mean() for critic in self.critics]
+        self.critic_optim.zero_grad(set_to_none=True)
+        sum(losses).backward()  # type: ignore[union-attr]  # each critic's gradient is its own loss's
+        self.critic_optim.step()
 
         self.updates += 1
-        actor_loss = torch.zeros((), device=critic_loss.device)
+        actor_loss = torch.zeros((), device=losses[0].device)
         if self.updates % cfg.policy_delay == 0:
+            critic = self.critics[0]
             self.actor.train()
-            self.critic.eval()
-            self.critic.requires_grad_(False)  # the actor's gradient flows through Q; Q's own gradient is not needed
-            actor_loss = -self.critic(previous, features, index, self.actor(previous, features, index)).mean()
+            critic.eval()
+            critic.requires_grad_(False)  # the actor's gradient flows through Q_1; Q_1's own gradient is not needed
+            actor_loss = -critic(previous, features, index, self.actor(previous, features, index)).mean()
             self.actor_optim.zero_grad(set_to_none=True)
             actor_loss.backward()
             self.actor_optim.step()
-            self.critic.requires_grad_(True)
+            critic.requires_grad_(True)
             if (self.updates // cfg.policy_delay) % cfg.target_every == 0:
                 soft_update(self.actor_target, self.actor, cfg.tau)
-                soft_update(self.critic_target, self.critic, cfg.tau)
-                if self.critic2 is not None:
-                    soft_update(self.critic2_target, self.critic2, cfg.tau)
-        return critic_loss.detach(), actor_loss.detach()
+                soft_update(self.critics_target, self.critics, cfg.tau)
+        return losses[0].detach(), actor_loss.detach()
 
     def end_episode(self) -> None:
         """Per-episode schedules: exploration noise decay and, with decay_mode=per_episode, learning-rate decay."""
@@ -159,20 +185,16 @@ class DdpgAgent:
                 for group in optim.param_groups:
                     group["lr"] *= 1 - self.cfg.decay
 
-    def _network_names(self) -> tuple[str, ...]:
-        twin = ("critic2", "critic2_target") if self.critic2 is not None else ()
-        return ("actor", "critic", "actor_target", "critic_target", *twin)
-
-    def _optimiser_names(self) -> tuple[str, ...]:
-        return ("actor_optim", "critic_optim", *(("critic2_optim",) if self.critic2 is not None else ()))
+    NETWORKS = ("actor", "critics", "actor_target", "critics_target")
+    OPTIMISERS = ("actor_optim", "critic_optim")
 
     def networks_state(self) -> dict[str, object]:
-        return {name: getattr(self, name).state_dict() for name in self._network_names()}
+        return {name: getattr(self, name).state_dict() for name in self.NETWORKS}
 
     def state_dict(self) -> dict[str, object]:
         return {
             **self.networks_state(),
-            **{name: getattr(self, name).state_dict() for name in self._optimiser_names()},
+            **{name: getattr(self, name).state_dict() for name in self.OPTIMISERS},
             "buffer": self.buffer.state_dict(),
             "generator": self.generator.get_state(),
             "noise_std": self.noise_std,
@@ -180,12 +202,14 @@ class DdpgAgent:
         }
 
     def load_networks(self, state: dict) -> None:
-        for name in self._network_names():
+        state = upgraded_state(state)
+        for name in self.NETWORKS:
             getattr(self, name).load_state_dict(state[name])
 
     def load_state_dict(self, state: dict) -> None:
+        state = upgraded_state(state)
         self.load_networks(state)
-        for name in self._optimiser_names():
+        for name in self.OPTIMISERS:
             getattr(self, name).load_state_dict(state[name])
         self.buffer.load_state_dict(state["buffer"])
         self.generator.set_state(state["generator"])

@@ -1,14 +1,15 @@
 """Checkpoints of Algorithm 1: the agent, what it was made for, and the training loop's state.
 
 A checkpoint is one torch file written atomically (`io_atomic.atomic_write`) and read with weights_only=True:
-{"agent": DdpgAgent.state_dict(), "layout": Layout.describe(), "hidden": [h_1, h_2], **TrainingState fields}.
+{"agent": the learner's state (`DdpgAgent.state_dict()`, or es's search), "learner": its method, "layout":
+`Layout.describe()`, "hidden": [h_1, h_2] (DDPG), "training": `TrainingState`'s record}.
 `ristool train` writes and resumes them; `method.checkpoint=PATH` starts an agent's networks from one.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 
 import torch
@@ -16,6 +17,7 @@ import torch
 from ristool.config.schema import DdpgConfig
 from ristool.errors import RistoolError
 from ristool.io_atomic import atomic_write
+from ristool.rl.agent import critic_count
 from ristool.rl.spaces import Layout
 
 
@@ -24,7 +26,9 @@ class TrainingState:
     """Where a training run stands: the episode and its step, the rows of rewards.csv a checkpoint covers, the
     running reward sum and best of the episode, and the episode's current action [1, D_a], buffer slot [1] and
     initial action's rate [1] (None between episodes); the latest episode's yardsticks (bit/s/Hz: its initial
-    action's rate and the reference method's, NaN if none), which a summary of a finished run still reports."""
+    action's rate and the reference method's, NaN if none), which a summary of a finished run still reports.
+
+    A checkpoint holds it as one record (`payload`, read back by `from_payload`), field by field."""
 
     episode: int = 0
     episode_step: int = 0
@@ -38,52 +42,53 @@ class TrainingState:
     last_reference_bps_hz: float = math.nan
     last_reward: float = math.nan  # the latest row's reward
 
-    def payload(self) -> dict[str, object]:
-        def tensor(x: torch.Tensor | None, dtype: torch.dtype = torch.float32) -> torch.Tensor:
-            return x.cpu() if x is not None else torch.zeros(0, dtype=dtype)
+    def next_episode(self) -> None:
+        """Step on to the next episode's start (nothing of the finished episode's action is kept)."""
+        self.episode, self.episode_step = self.episode + 1, 0
+        self.previous = self.slot = self.initial_rate = None
 
-        return {
-            "episode": self.episode,
-            "episode_step": self.episode_step,
-            "rows": self.rows,
-            "reward_sum": self.reward_sum,
-            "best": self.best,
-            "previous": tensor(self.previous),
-            "slot": tensor(self.slot, torch.long),
-            "initial_rate": tensor(self.initial_rate),
-            "last_initial_bps_hz": self.last_initial_bps_hz,
-            "last_reference_bps_hz": self.last_reference_bps_hz,
-            "last_reward": self.last_reward,
-        }
+    def payload(self) -> dict[str, object]:
+        """{"training": every field}; a tensor field that is None is stored as an empty tensor."""
+        record = {}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name in _TENSORS:
+                value = value.cpu() if value is not None else torch.zeros(0, dtype=_TENSORS[f.name])
+            record[f.name] = value
+        return {"training": record}
 
     @classmethod
     def from_payload(cls, state: dict, device: torch.device) -> TrainingState:
-        def tensor(name: str) -> torch.Tensor | None:
-            x = state.get(name)
-            return x if x is not None and x.numel() else None
+        """The record of `payload` (or of a checkpoint that kept the fields at its top level, before the record);
+        a field it lacks keeps its default."""
+        record = state.get("training", state)
+        values: dict[str, object] = {}
+        for f in fields(cls):
+            if f.name not in record:
+                continue
+            value = record[f.name]
+            if f.name in _TENSORS:
+                if value is None or not value.numel():
+                    value = None
+                elif f.name != "slot":  # buffer slots stay on the host, where the buffer's table is indexed
+                    value = value.to(device)
+            else:
+                value = int(value) if isinstance(f.default, int) else float(value)
+            values[f.name] = value
+        return cls(**values)  # type: ignore[arg-type]
 
-        previous, initial_rate = tensor("previous"), tensor("initial_rate")
-        return cls(
-            episode=int(state["episode"]),
-            episode_step=int(state["episode_step"]),
-            rows=int(state["rows"]),
-            reward_sum=float(state["reward_sum"]),
-            best=float(state["best"]),
-            previous=previous.to(device) if previous is not None else None,
-            slot=tensor("slot"),
-            initial_rate=initial_rate.to(device) if initial_rate is not None else None,
-            last_initial_bps_hz=float(state.get("last_initial_bps_hz", math.nan)),  # absent before they were kept
-            last_reference_bps_hz=float(state.get("last_reference_bps_hz", math.nan)),
-            last_reward=float(state.get("last_reward", math.nan)),
-        )
+
+_TENSORS = {"previous": torch.float32, "slot": torch.long, "initial_rate": torch.float32}  # TrainingState's tensors
 
 
 def save_checkpoint(path: Path, payload: dict) -> None:
     atomic_write(path, lambda f: torch.save(payload, f))
 
 
-def checkpoint_payload(agent_state: dict, layout: Layout, cfg: DdpgConfig, training: TrainingState) -> dict:
-    return {"agent": agent_state, "layout": layout.describe(), "hidden": list(cfg.hidden), **training.payload()}
+def checkpoint_payload(agent_state: dict, learner: str, layout: Layout, run: TrainingState, **made_for: object) -> dict:
+    """One checkpoint: the learner's state, what it was made for (method name, layout, and e.g. DDPG's hidden
+    widths) and the training run's record."""
+    return {"agent": agent_state, "learner": learner, "layout": layout.describe(), **made_for, **run.payload()}
 
 
 def load_checkpoint(path: Path) -> dict:
@@ -102,7 +107,7 @@ def check_compatible(state: dict, layout: Layout, cfg: DdpgConfig, path: Path) -
             f"checkpoint {path}: made for {saved} with hidden widths {state.get('hidden')}, "
             f"but this config has {layout.describe()} with hidden widths {list(cfg.hidden)}"
         )
-    twin = "critic2" in state.get("agent", {})
+    twin = critic_count(state.get("agent", {})) == 2
     if twin != cfg.twin_critics:
         raise RistoolError(
             f"checkpoint {path}: made with method.twin_critics={str(twin).lower()}, "

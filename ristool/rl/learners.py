@@ -1,12 +1,17 @@
-"""The learners `ristool train` steps through its one episode loop: each begins an episode on a channel, takes
-a step (its reward [1] and losses [2] on the device), ends the episode, and writes and reads its checkpoint.
+"""The learners the episode loop (`rl.loop`) steps: each begins an episode on a channel, takes a step (its
+reward [P] and losses [2] on the device), ends the episode, holds the best action it has evaluated, and writes and
+reads its checkpoint.
 
     DdpgLearner        Algorithm 1 (method=ddpg, ddpg_hybrid): one `rl.rollout.rollout_step` a step,
-                       one reward evaluation a step (and one for the episode's initial action)
+                       one reward evaluation a step per episode (and one for the episode's initial action)
     PopulationLearner  method=es (`rl.population`): one ES step a step, P + 1 reward evaluations
                        (and one per starting candidate)
 
 A step's reward is the rate of the action the learner stands on: DDPG's exploring action, ES's current phases.
+P episodes are played side by side: R channel realizations (a learner method in `ristool evaluate`), or one
+realization (`ristool train`), for DDPG optionally `copies` times over.
+
+A new learner implements `Learner` and is made by `make_learner` from its config.
 """
 
 from __future__ import annotations
@@ -20,7 +25,7 @@ from ristool.channels.channel_set import Channels
 from ristool.config.schema import DdpgConfig, EsConfig
 from ristool.errors import RistoolError
 from ristool.rl.agent import DdpgAgent
-from ristool.rl.checkpoint import TrainingState, check_compatible, checkpoint_payload
+from ristool.rl.checkpoint import TrainingState, check_compatible, checkpoint_payload, load_checkpoint
 from ristool.rl.env import make_env
 from ristool.rl.population import START_CANDIDATES, PopulationSearch
 from ristool.rl.rollout import Episodes, begin_episodes, rollout_step
@@ -29,7 +34,7 @@ from ristool.rl.spaces import Layout
 
 class Learner(Protocol):
     start_evaluations: int  # reward evaluations before the first step of an episode
-    evaluations_per_step: int
+    evaluations_per_step: int  # per episode
 
     def load(self, state: dict, path: Path) -> None: ...
     def begin_episode(self, channels: Channels, run: TrainingState) -> None: ...
@@ -37,29 +42,39 @@ class Learner(Protocol):
     def end_episode(self) -> None: ...
     def payload(self, run: TrainingState) -> dict: ...
     def best_rate(self) -> float: ...  # the best sum rate among the episode's evaluated actions so far
+    def initial_rate(self) -> torch.Tensor: ...  # [P] the rate of each episode's start (learning off)
+    def solution(self) -> tuple[torch.Tensor, list[torch.Tensor]]: ...  # the best action: (F [P, M, K], thetas)
 
 
 def make_learner(
     cfg: DdpgConfig | EsConfig, channels: Channels, steps_per_episode: int, generator: torch.Generator
 ) -> Learner:
-    """The learner of `cfg`'s method, made for the system of `channels` (one realization)."""
+    """The learner of `cfg`'s method, made for the system of `channels`."""
     if isinstance(cfg, EsConfig):
         return PopulationLearner(cfg, channels, generator)
     return DdpgLearner(cfg, channels, steps_per_episode, generator)
 
 
 class DdpgLearner:
-    """Algorithm 1 on one channel; with `parallel` = P > 1 the episode is played by P copies of the channel at once
-    (P exploratory actions a step in the buffer: DDPG given a population learner's evaluations per step)."""
+    """Algorithm 1 on P = R episodes side by side (R = channels' realizations), or, with `copies` > 1 and one
+    realization, on that many copies of it (P exploratory actions a step in the buffer: DDPG given a population
+    learner's evaluations per step). `online=False` plays the policy frozen: no exploration noise, no updates."""
 
     start_evaluations = 1
 
     def __init__(
-        self, cfg: DdpgConfig, channels: Channels, steps: int, generator: torch.Generator, parallel: int = 1
+        self,
+        cfg: DdpgConfig,
+        channels: Channels,
+        steps: int,
+        generator: torch.Generator,
+        copies: int = 1,
+        online: bool = True,
     ) -> None:
-        self.cfg, self.generator, self.parallel = cfg, generator, parallel
-        self.evaluations_per_step = parallel
+        self.cfg, self.generator, self.copies, self.online = cfg, generator, copies, online
+        self.evaluations_per_step = copies
         self.layout = make_env(cfg, channels).layout
+        parallel = channels.shape[0] * copies
         self.agent = DdpgAgent(cfg, self.layout, steps, parallel, channels.W.device, generator)
         self.episodes: Episodes | None = None
 
@@ -67,11 +82,17 @@ class DdpgLearner:
         check_compatible(state, self.layout, self.cfg, path)
         self.agent.load_state_dict(state["agent"])
 
+    def start_from(self, path: Path) -> None:
+        """The networks of a trained run's checkpoint (`method.checkpoint`), refused if made for another setup."""
+        state = load_checkpoint(path)
+        check_compatible(state, self.layout, self.cfg, path)
+        self.agent.load_networks(state["agent"])
+
     def begin_episode(self, channels: Channels, run: TrainingState) -> None:
         """A new episode on `channels`, or the resumed one (`run` holds its previous action, slot, initial rate)."""
         resumed = run.episode_step > 0 and run.previous is not None
-        if self.parallel > 1:
-            channels = channels.map(lambda link: link.expand(self.parallel, *link.shape[1:]))
+        if self.copies > 1:
+            channels = channels.map(lambda link: link.expand(self.copies, *link.shape[1:]))
         self.episodes = begin_episodes(
             self.agent,
             make_env(self.cfg, channels),
@@ -82,12 +103,16 @@ class DdpgLearner:
         )
         run.slot, run.initial_rate = self.episodes.slots, self.episodes.initial_rate
         self.best = self.episodes.initial_rate.clone()
+        self.best_action = self.episodes.previous.clone()
 
     def step(self, run: TrainingState) -> tuple[torch.Tensor, torch.Tensor]:
         assert self.episodes is not None
-        action, reward, update_losses = rollout_step(self.agent, self.episodes)
+        action, reward, update_losses = rollout_step(self.agent, self.episodes, self.online, self.online)
         run.previous = self.episodes.previous
-        self.best = torch.maximum(self.best, reward if not self.cfg.penalty else self.episodes.env.rate(action))
+        rate = reward if not self.cfg.penalty else self.episodes.env.rate(action)
+        better = rate > self.best
+        self.best = torch.where(better, rate, self.best)
+        self.best_action = torch.where(better[:, None], action, self.best_action)
         losses = torch.stack(update_losses) if update_losses is not None else reward.new_zeros(2)
         return reward, losses
 
@@ -97,11 +122,22 @@ class DdpgLearner:
     def best_rate(self) -> float:
         return float(self.best.max())
 
+    def initial_rate(self) -> torch.Tensor:
+        assert self.episodes is not None
+        return self.episodes.initial_rate
+
+    def solution(self) -> tuple[torch.Tensor, list[torch.Tensor]]:
+        assert self.episodes is not None
+        F, thetas, _ = self.episodes.env.solution(self.best_action)
+        return F, thetas
+
     def payload(self, run: TrainingState) -> dict:
-        return checkpoint_payload(self.agent.state_dict(), self.layout, self.cfg, run)
+        return checkpoint_payload(self.agent.state_dict(), self.cfg.name, self.layout, run, hidden=list(self.cfg.hidden))
 
 
 class PopulationLearner:
+    """method=es on P = R episodes side by side (`rl.population.PopulationSearch`)."""
+
     evaluations_per_step: int
 
     def __init__(self, cfg: EsConfig, channels: Channels, generator: torch.Generator) -> None:
@@ -130,18 +166,26 @@ class PopulationLearner:
         run.initial_rate = self.search.initial_rate
 
     def step(self, run: TrainingState) -> tuple[torch.Tensor, torch.Tensor]:
-        assert self.search is not None
-        reward = self.search.step(self.generator)
+        reward = self._search().step(self.generator)
         return reward, reward.new_zeros(2)
 
     def end_episode(self) -> None:
-        self.search = None
+        """Nothing decays between episodes; the search stays for `solution` until the next one begins."""
+
+    def _search(self) -> PopulationSearch:
+        assert self.search is not None, "no episode begun"
+        return self.search
 
     def best_rate(self) -> float:
-        assert self.search is not None
-        return float(self.search.best_rate[0])
+        return float(self._search().best_rate.max())
+
+    def initial_rate(self) -> torch.Tensor:
+        return self._search().initial_rate
+
+    def solution(self) -> tuple[torch.Tensor, list[torch.Tensor]]:
+        F, thetas = self._search().solution()
+        return F.detach(), [t.detach() for t in thetas]
 
     def payload(self, run: TrainingState) -> dict:
-        search = self.search.state_dict() if self.search is not None else None
-        agent = {"generator": self.generator.get_state(), "search": search}
-        return {"agent": agent, "learner": self.cfg.name, "layout": self.layout.describe(), **run.payload()}
+        search = self.search.state_dict() if self.search is not None and run.episode_step > 0 else None
+        return checkpoint_payload({"generator": self.generator.get_state(), "search": search}, self.cfg.name, self.layout, run)
