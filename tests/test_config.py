@@ -11,8 +11,9 @@ from typing import Any
 import pytest
 from omegaconf import MISSING, OmegaConf
 
+from ristool.config import keys
 from ristool.config.compose import group_options, load_config, to_yaml
-from ristool.config.ranges import RANGES, all_schemas, markdown_table, numeric_fields
+from ristool.config.ranges import all_schemas, markdown_table, undeclared
 from ristool.config.schema import GROUP_OPTION_SCHEMAS, LAUNCHER_SCHEMAS, LosConfig, RandomConfig, RootConfig
 from ristool.errors import RistoolError
 
@@ -142,21 +143,30 @@ def test_values_at_the_edge_of_their_range_are_accepted(overrides):
     load_config(overrides)
 
 
-def test_every_numeric_key_of_every_schema_has_one_range():
-    missing = [
-        f"{schema.__name__}.{name}"
-        for schema in all_schemas()
-        for name, _ in numeric_fields(schema)
-        if name not in RANGES.get(schema, {})
+def test_every_key_of_every_schema_declares_its_meaning_and_every_numeric_one_its_range():
+    schemas = all_schemas()
+    assert set(LAUNCHER_SCHEMAS.values()) <= set(schemas)
+    assert {schema for options in GROUP_OPTION_SCHEMAS.values() for schema in options.values()} <= set(schemas)
+    assert [problem for schema in schemas for problem in undeclared(schema)] == []
+
+
+def test_a_key_without_its_range_or_its_meaning_is_caught():
+    """The check above on a schema written to fail it."""
+
+    @dataclasses.dataclass
+    class Bad:
+        count: int = 3  # no range, no meaning
+        ratio: float | None = keys.key(None, "a ratio")  # no range
+        flag: bool = keys.key(False, "", keys.Interval(0, 1))  # a range on a bool, no meaning
+        fine: int = keys.key(1, "a count", keys.COUNT)
+
+    assert undeclared(Bad) == [
+        "Bad.count: no meaning",
+        "Bad.count: an int or float key without a range",
+        "Bad.ratio: an int or float key without a range",
+        "Bad.flag: no meaning",
+        "Bad.flag: a range on a key that is neither int nor float",
     ]
-    assert missing == []
-    stale = [
-        f"{schema.__name__}.{name}"
-        for schema, table in RANGES.items()
-        for name in table
-        if name not in dict(numeric_fields(schema))
-    ]
-    assert stale == []
 
 
 def test_the_key_table_in_the_docs_is_current():

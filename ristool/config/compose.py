@@ -15,9 +15,10 @@ from typing import Any
 
 from hydra import compose, initialize_config_dir
 from hydra.core.config_store import ConfigStore
-from hydra.errors import HydraException, MissingConfigException, OverrideParseException
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.errors import ConfigCompositionException, HydraException, MissingConfigException, OverrideParseException
 from omegaconf import DictConfig, OmegaConf
-from omegaconf.errors import MissingMandatoryValue, OmegaConfBaseException
+from omegaconf.errors import ConfigAttributeError, ConfigKeyError, MissingMandatoryValue, OmegaConfBaseException
 
 from ristool.config.ranges import check_ranges
 from ristool.config.schema import (
@@ -105,7 +106,8 @@ def _one_line(message: str) -> str:
     return " ".join(message.split())
 
 
-def _hydra_message(error: Exception) -> str:
+def _hydra_message(error: Exception, overrides: list[str]) -> str:
+    """One line for a failed composition of `overrides`, from the facts Hydra's exception carries."""
     text = str(error)
     if isinstance(error, OverrideParseException):
         reason = _one_line(text.split("\n")[0])
@@ -113,16 +115,38 @@ def _hydra_message(error: Exception) -> str:
             f"override {error.override!r}: not valid override syntax ({reason}); quote a value that holds "
             "'=', spaces or brackets, e.g. output_dir='runs/hop=2'"
         )
-    missing = re.search(r"Could not find '([^/']+)/([^']+)'", text)
-    if isinstance(error, MissingConfigException) and missing:
-        group, option = missing.groups()
+    if isinstance(error, MissingConfigException) and error.options is not None and error.missing_cfg_file:
+        # a group's option that is not there: Hydra names the missing config `group/option`
+        group, _, option = error.missing_cfg_file.partition("/")
         options = ", ".join(group_options().get(group, []))
         return f"{group}={option}: unknown {group}; expected one of: {options}"
-    unknown = re.search(r"Could not override '([^']+)'", text)
-    if unknown:
-        return f"{unknown.group(1)}: unknown config key (run 'ristool <job> --help' for the keys and groups)"
+    unknown = _unknown_key(error, overrides)
+    if unknown is None:  # a group the defaults list does not hold (launcher=): Hydra says so in its text alone
+        found = re.search(r"Could not override '([^']+)'", text)
+        unknown = found.group(1) if found else None
+    if unknown is not None:
+        return f"{unknown}: unknown config key (run 'ristool <job> --help' for the keys and groups)"
     first = text.strip().splitlines()[0] if text.strip() else type(error).__name__
     return _one_line(first)
+
+
+def _unknown_key(error: Exception, overrides: list[str]) -> str | None:
+    """The key of the override `key=value` that Hydra could not apply because the config has no such key, or
+    None. Hydra raises that as a `ConfigCompositionException` caused by OmegaConf's `ConfigAttributeError` or
+    `ConfigKeyError`, whose `full_key` is the first part of the key that is not there (`system.nope` of
+    `system.nope.x=1`); the key is that of the first plain override (neither `+`, `++` nor `~`) at or below it."""
+    cause = error.__cause__
+    if not isinstance(error, ConfigCompositionException) or not isinstance(
+        cause, (ConfigAttributeError, ConfigKeyError)
+    ):
+        return None
+    missing = str(getattr(cause, "full_key", "") or "")
+    for override in OverridesParser.create().parse_overrides(overrides):
+        key = override.key_or_group
+        if override.package is None and (key == missing or key.startswith(f"{missing}.")):
+            plain = not (override.is_add() or override.is_force_add() or override.is_delete())
+            return key if plain else None
+    return None
 
 
 def _typed_node(node: Any, schema: type, where: str) -> Any:
@@ -143,27 +167,32 @@ def _schema_message(error: OmegaConfBaseException, where: str = "") -> str:
     return f"{full_key}: {message}" if full_key else message
 
 
-ALIASES = {"channels": "channel_file"}  # keys of earlier versions -> their names now
+ALIASES = {"channels": "channel_file"}  # keys of earlier versions -> their names now; read by `current_name` alone
+
+
+def current_name(key: str) -> str:
+    """The name a key has now: `channel_file` for `channels` (an earlier version's name), else `key` itself."""
+    return ALIASES.get(key, key)
 
 
 def _unaliased(overrides: list[str]) -> list[str]:
     """`channels=x` -> `channel_file=x`, unless conf/config.yaml is of an earlier version and still declares
     `channels` (`validate` renames it there). A key given under both names is refused."""
     keys = [item.partition("=")[0].lstrip("+~") for item in overrides]
-    for old, new in ALIASES.items():
-        if old in keys and new in keys:
-            raise RistoolError(f"{old}: the former name of {new}; give one of the two")
+    for old in dict.fromkeys(keys):
+        if current_name(old) != old and current_name(old) in keys:
+            raise RistoolError(f"{old}: the former name of {current_name(old)}; give one of the two")
     declared = OmegaConf.load(config_dir() / "config.yaml")
-    renamed = {old: new for old, new in ALIASES.items() if old not in declared}
     out = []
     for item in overrides:
         key, _, value = item.partition("=")
-        out.append(f"{renamed[key]}={value}" if key in renamed else item)
+        renamed = current_name(key) != key and key not in declared
+        out.append(f"{current_name(key)}={value}" if renamed else item)
     return out
 
 
 def compose_raw(overrides: list[str] | tuple[str, ...] = ()) -> DictConfig:
-    """The composed (not yet validated) config, overrides applied (`ALIASES` renamed)."""
+    """The composed (not yet validated) config, overrides applied (former names renamed, `current_name`)."""
     for item in overrides:
         if not isinstance(item, str) or "=" not in item or item.startswith("="):
             raise RistoolError(f"override {item!r}: expected key=value (for example pt=10)")
@@ -181,7 +210,7 @@ def compose_raw(overrides: list[str] | tuple[str, ...] = ()) -> DictConfig:
         with initialize_config_dir(config_dir=str(config_dir()), version_base="1.3", job_name="ristool"):
             return compose(config_name="config", overrides=list(overrides))
     except (HydraException, OmegaConfBaseException, ValueError) as error:
-        raise RistoolError(_hydra_message(error)) from None
+        raise RistoolError(_hydra_message(error, overrides)) from None
     except (TypeError, AttributeError, KeyError, IndexError) as error:  # Hydra's own, on odd override values
         raise RistoolError(
             f"overrides {' '.join(overrides)}: not understood ({type(error).__name__}: {error})"
@@ -192,11 +221,11 @@ def validate(raw: DictConfig) -> RootConfig:
     """Merge `raw` into the schemas, resolve interpolations and check values; returns plain dataclasses."""
     node = OmegaConf.create(OmegaConf.to_container(raw, resolve=False))
     assert isinstance(node, DictConfig)
-    for old, new in ALIASES.items():  # a conf/ folder of an earlier version (RISTOOL_CONF_DIR) names the old key
-        if old in node:
-            value = node.pop(old)
-            if node.get(new) is None:
-                node[new] = value
+    for old in [str(name) for name in node if current_name(str(name)) != name]:
+        # a conf/ folder of an earlier version (RISTOOL_CONF_DIR) names the old key
+        value = node.pop(old)
+        if node.get(current_name(old)) is None:
+            node[current_name(old)] = value
     groups: dict[str, Any] = {}
     for group, schemas in GROUP_OPTION_SCHEMAS.items():
         sub = node.pop(group, None)
@@ -258,8 +287,8 @@ def _require(condition: bool, key: str, expected: str, value: Any) -> None:
 
 
 def check_values(cfg: RootConfig) -> None:
-    """Every key's range (`ranges.RANGES`), then the checks that join several keys. Raises `RistoolError`
-    naming the key."""
+    """Every key's range (declared beside its field in `schema.py`, checked by `ranges.check_ranges`), then the
+    checks that join several keys. Raises `RistoolError` naming the key."""
     check_ranges(cfg)
     _require(
         cfg.output_dir is None or not Path(cfg.output_dir).exists() or Path(cfg.output_dir).is_dir(),

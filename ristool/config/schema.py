@@ -1,6 +1,7 @@
-"""Dataclass schemas: the keys, their types and their default values, each declared here once. A composed config
-is merged into these, so that a misspelt key or a value of the wrong type is refused with its name before any work
-starts.
+"""Dataclass schemas: the keys, their types, their default values, their ranges and what they mean, each declared
+here once, in the key's one line: `key(default, meaning, range)` (`keys.py`). A composed config is merged into
+these, so that a misspelt key or a value of the wrong type is refused with its name before any work starts, and
+`ranges.check_ranges` refuses a value outside its range; docs/keys.md's table is written from these lines.
 
 The defaults are the paper's Fig. 2 setting; `conf/` holds only presets (`system=fig3`, `profile=paper`, ...) and
 the links from the top-level keys to the groups (`system.antennas: ${antennas}`). A field whose value always comes
@@ -13,11 +14,30 @@ option's `name`; see `GROUP_OPTION_SCHEMAS`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from enum import Enum
 from typing import Any
 
 from omegaconf import MISSING
+
+from ristool.config.keys import (
+    ANY,
+    COUNT,
+    DB_GAIN,
+    DB_LOSS,
+    LEARNING_RATE,
+    MINUTES,
+    RADIANS,
+    SCS_EPS,
+    SEED_MAX,
+    STD,
+    TOLERANCE,
+    WMMSE_UPDATES,
+    Interval,
+    at_least,
+    key,
+    positive,
+)
 
 
 class Device(str, Enum):
@@ -48,34 +68,38 @@ class Precoder(str, Enum):
 
 @dataclass
 class AtmosphereConfig:
-    """ITU-R P.676 atmosphere: temperature (K), total pressure (hPa), water-vapour density (g/m^3)."""
+    """ITU-R P.676 atmosphere of the molecular absorption k(f)."""
 
-    temperature_k: float = 288.15
-    pressure_hpa: float = 1013.25
-    water_vapour_g_m3: float = 7.5
+    temperature_k: float = key(288.15, "temperature (K)", positive("K"))
+    pressure_hpa: float = key(1013.25, "total pressure (hPa)", positive("hPa"))
+    water_vapour_g_m3: float = key(7.5, "water-vapour density (g/m^3)", at_least(0, "g/m^3"))
 
 
 @dataclass
 class SystemConfig:
     """Radio system: array sizes, carrier, band, power and the gains the paper leaves open (docs/model.md)."""
 
-    name: str = MISSING  # the option's name, set by conf/system/<option>.yaml
-    antennas: int = MISSING  # M, BS antennas (ULA): the top-level `antennas`
-    users: int = MISSING  # K, single-antenna users: `users`
-    elements: int = MISSING  # N_i, elements of every RIS (UPA): `elements`
-    hop: int = MISSING  # I, RISs in the chain: `hop`
-    pt_w: float = MISSING  # P_t, total transmit power (W): `pt`
-    frequency_hz: float = 0.12e12
-    bandwidth_hz: float = 12e9
-    bs_spacing_wavelengths: float = 0.5
-    ris_spacing_wavelengths: float = 2.0
-    bs_antenna_gain_dbi: float = 0.0
-    user_antenna_gain_dbi: float = 0.0
-    ris_element_gain_dbi: float | None = None  # None: 10 log10(4 pi dx dy / lambda^2)
-    noise_figure_db: float = 10.0
-    noise_temperature_k: float = 290.0
-    scheduling: Scheduling = Scheduling.round_robin  # K > M: serve the users in slots of at most M (evaluate)
-    atmosphere: AtmosphereConfig = field(default_factory=AtmosphereConfig)
+    name: str = key(MISSING, "the option's name, set by conf/system/<option>.yaml")
+    antennas: int = key(MISSING, "M, BS antennas (ULA): the top-level `antennas`", COUNT)
+    users: int = key(MISSING, "K, single-antenna users: `users`", COUNT)
+    elements: int = key(MISSING, "N_i, elements of every RIS (UPA): `elements`", COUNT)
+    hop: int = key(MISSING, "I, RISs in the chain: `hop`", at_least(0, "RISs in the chain"))
+    pt_w: float = key(MISSING, "P_t, total transmit power (W): `pt`", positive("W"))
+    frequency_hz: float = key(0.12e12, "f, carrier frequency (Hz)", positive("Hz"))
+    bandwidth_hz: float = key(12e9, "B, bandwidth of the noise k T B F (Hz)", positive("Hz"))
+    bs_spacing_wavelengths: float = key(0.5, "BS antenna spacing (wavelengths)", positive("wavelengths"))
+    ris_spacing_wavelengths: float = key(2.0, "RIS element spacing dx = dy (wavelengths)", positive("wavelengths"))
+    bs_antenna_gain_dbi: float = key(0.0, "G_t, gain of every BS antenna (dBi)", DB_GAIN)
+    user_antenna_gain_dbi: float = key(0.0, "G_r, gain of every user's antenna (dBi)", DB_GAIN)
+    ris_element_gain_dbi: float | None = key(
+        None, "G_e of every RIS cell; None: 10 log10(4 pi dx dy / lambda^2)", DB_GAIN
+    )
+    noise_figure_db: float = key(
+        10.0, "F, receiver noise figure (dB)", Interval(0, 100, what="dB; a noise figure is never negative")
+    )
+    noise_temperature_k: float = key(290.0, "T_0, noise temperature of k T_0 B F (K)", positive("K"))
+    scheduling: Scheduling = key(Scheduling.round_robin, "K > M: serve the users in slots of at most M (evaluate)")
+    atmosphere: AtmosphereConfig = key(factory=AtmosphereConfig, meaning="the atmosphere of the absorption k(f)")
 
 
 class LastRis(str, Enum):
@@ -88,73 +112,93 @@ class LastRis(str, Enum):
 class ScenarioConfig:
     """Geometry of BS, RIS chain and users (docs/model.md, "Geometry")."""
 
-    name: str = MISSING  # set by conf/scenario/<option>.yaml
-    distance_m: float = MISSING  # BS to every user: the top-level `distance`
-    user_half_width_m: float = 1.0  # users spread across the corridor, |y| <= min(this, distance / 2)
-    ris_offset_m: float = 1.5  # RISs 2..I hang on the walls of a corridor along the BS-user axis, this far to each side
-    first_ris_x_m: float = 0.5  # RIS 1 stands beside the BS, here
-    first_ris_y_m: float = -0.5
-    max_ris: int = 64  # RISs deployed (the paper's N = 64): a chain cannot be longer
-    last_ris: LastRis = LastRis.users  # I >= 2: the last RIS beside the users (x = d), half-way, or at last_ris_x_m
-    last_ris_x_m: float = 5.0  # last_ris=fixed: the last RIS's distance along the corridor from the BS
-    user_clutter_db_per_m: float = 2.0  # loss per metre of every link that ends at a user
-    direct_blockage_db: float = 0.0  # extra loss on the BS -> user links
-    user_hops: list[int] | None = None  # I_k per user (0 = direct only); None: every user at the chain's end
+    name: str = key(MISSING, "the option's name, set by conf/scenario/<option>.yaml")
+    distance_m: float = key(MISSING, "BS to every user (m): the top-level `distance`", positive("m"))
+    user_half_width_m: float = key(
+        1.0, "users spread across the corridor, |y| <= min(this, distance / 2) (m)", at_least(0, "m")
+    )
+    ris_offset_m: float = key(
+        1.5,
+        "RISs 2..I hang on the walls of a corridor along the BS-user axis, this far to each side (m)",
+        positive("m"),
+    )
+    first_ris_x_m: float = key(0.5, "x of RIS 1, which stands beside the BS (m)", ANY)
+    first_ris_y_m: float = key(-0.5, "y of RIS 1 (m)", ANY)
+    max_ris: int = key(64, "RISs deployed (the paper's N = 64): a chain cannot be longer", COUNT)
+    last_ris: LastRis = key(
+        LastRis.users, "I >= 2: the last RIS beside the users (x = d), half-way, or at last_ris_x_m"
+    )
+    last_ris_x_m: float = key(
+        5.0, "last_ris=fixed: the last RIS's distance along the corridor from the BS (m)", positive("m")
+    )
+    user_clutter_db_per_m: float = key(
+        2.0, "loss per metre of every link that ends at a user (dB/m)", Interval(0, 100, what="dB/m")
+    )
+    direct_blockage_db: float = key(0.0, "extra loss on the BS -> user links (dB)", DB_LOSS)
+    user_hops: list[int] | None = key(None, "I_k per user (0 = direct only); None: every user at the chain's end")
 
 
 @dataclass
 class RayleighConfig:
     """Every link CN(0, beta) per element pair (the paper's simulations)."""
 
-    name: str = "rayleigh"
+    name: str = key("rayleigh", "the option's name")
 
 
 @dataclass
 class LosConfig:
-    """Rician: a plane-wave LOS ray with array responses plus Rayleigh scatter; k_factor_db None = pure LOS."""
+    """Rician: a plane-wave LOS ray with array responses plus Rayleigh scatter."""
 
-    name: str = "los"
-    k_factor_db: float | None = 10.0
+    name: str = key("los", "the option's name")
+    k_factor_db: float | None = key(10.0, "Rician K factor, LOS to scatter power (dB); None: pure LOS", DB_GAIN)
 
 
 @dataclass
 class MultirayConfig:
     """The paper's eq. 1 at the carrier: a LOS ray plus `rays` single-bounce NLOS rays with reflection loss."""
 
-    name: str = "multiray"
-    rays: int = 4
-    reflection_loss_db: float = 10.0
-    scatter_margin_m: float = 2.0  # scattering points uniform in the link's bounding box grown by this margin
+    name: str = key("multiray", "the option's name")
+    rays: int = key(4, "single-bounce NLOS rays per link, beside the LOS ray", at_least(0, "NLOS rays"))
+    reflection_loss_db: float = key(10.0, "Gamma, the loss of every reflection (dB)", DB_LOSS)
+    scatter_margin_m: float = key(
+        2.0, "scattering points uniform in the link's bounding box grown by this margin (m)", at_least(0, "m")
+    )
 
 
 @dataclass
 class ZfConfig:
     """Zero forcing on the direct channel W only (no RIS): the paper's ideal benchmark."""
 
-    name: str = "zf"
-    power_allocation: PowerAllocation = PowerAllocation.waterfilling
+    name: str = key("zf", "the option's name")
+    power_allocation: PowerAllocation = key(
+        PowerAllocation.waterfilling, "the users' powers: water-filling, or P_t / K each"
+    )
 
 
 @dataclass
 class RandomConfig:
     """Random unit-modulus phases on every RIS of the chain, then ZF or regularised ZF on h_k."""
 
-    name: str = "random"
-    precoder: Precoder = Precoder.zf
-    power_allocation: PowerAllocation = PowerAllocation.waterfilling
+    name: str = key("random", "the option's name")
+    precoder: Precoder = key(Precoder.zf, "F on h_k: ZF, or regularised ZF (MMSE)")
+    power_allocation: PowerAllocation = key(
+        PowerAllocation.waterfilling, "the users' powers: water-filling, or P_t / K each"
+    )
 
 
 @dataclass
 class ManifoldConfig:
     """WMMSE precoding alternating with Riemannian ascent on each RIS's phases (any number of hops)."""
 
-    name: str = "manifold"
-    max_iterations: int = 200  # outer iterations (one WMMSE step, then every RIS in turn)
-    tolerance: float = 1e-5  # stop when an outer iteration raises the sum rate by less than this fraction
-    restarts: int = 2  # starts per realization (spectral, random, more random); the best is kept
-    phase_steps: int = 2  # Riemannian gradient steps per RIS per outer iteration
-    wmmse_steps: int = 1  # WMMSE updates of F per outer iteration
-    step_rad: float = 0.5  # initial largest per-element phase move of a gradient step (rad)
+    name: str = key("manifold", "the option's name")
+    max_iterations: int = key(200, "outer iterations (one WMMSE step, then every RIS in turn)", COUNT)
+    tolerance: float = key(
+        1e-5, "stop when an outer iteration raises the sum rate by less than this fraction", TOLERANCE
+    )
+    restarts: int = key(2, "starts per realization (spectral, random, more random); the best is kept", COUNT)
+    phase_steps: int = key(2, "Riemannian gradient steps per RIS per outer iteration", COUNT)
+    wmmse_steps: int = key(1, "WMMSE updates of F per outer iteration", COUNT)
+    step_rad: float = key(0.5, "initial largest per-element phase move of a gradient step (rad)", RADIANS)
 
 
 @dataclass
@@ -162,17 +206,21 @@ class AoConfig:
     """Wu & Zhang's alternating optimisation (single hop): SDR with Gaussian randomisation, then closed-form
     element-wise phase updates alternating with the precoder (MRT for K = 1, WMMSE for K > 1); docs/model.md."""
 
-    name: str = "ao"
-    randomizations: int = 100  # Gaussian randomisation draws per SDR solve
-    max_iterations: int = 1000  # K > 1: alternations (element-wise phase sweeps, then WMMSE steps)
-    tolerance: float = 1e-6  # stop when an alternation raises the sum rate by less than this fraction
-    phase_sweeps: int = 1  # K > 1: element-wise passes over the N phases per alternation
-    wmmse_steps: int = 1  # K > 1: WMMSE updates of F per alternation
-    wmmse_start_steps: int = 30  # K > 1: WMMSE updates of F (from RZF) at the SDR start
-    refinements: int = 50  # K = 1: closed-form phase / MRT alternations after the SDR
-    sdr_eps: float = 1e-4  # K = 1: SCS's eps_abs and eps_rel for the SDR whose value is the reported bound
-    gain_sdr_eps: float = 1e-3  # K > 1: the same for the total-gain SDR, which only proposes the start
-    gain_sdr_max_iters: int = 200  # K > 1: cap on SCS iterations for that SDR
+    name: str = key("ao", "the option's name")
+    randomizations: int = key(100, "Gaussian randomisation draws per SDR solve", COUNT)
+    max_iterations: int = key(1000, "K > 1: alternations (element-wise phase sweeps, then WMMSE steps)", COUNT)
+    tolerance: float = key(1e-6, "stop when an alternation raises the sum rate by less than this fraction", TOLERANCE)
+    phase_sweeps: int = key(1, "K > 1: element-wise passes over the N phases per alternation", COUNT)
+    wmmse_steps: int = key(1, "K > 1: WMMSE updates of F per alternation", COUNT)
+    wmmse_start_steps: int = key(
+        30, "K > 1: WMMSE updates of F (from RZF) at the SDR start", at_least(0, "WMMSE updates")
+    )
+    refinements: int = key(50, "K = 1: closed-form phase / MRT alternations after the SDR", at_least(0, "alternations"))
+    sdr_eps: float = key(
+        1e-4, "K = 1: SCS's eps_abs and eps_rel for the SDR whose value is the reported bound", SCS_EPS
+    )
+    gain_sdr_eps: float = key(1e-3, "K > 1: the same for the total-gain SDR, which only proposes the start", SCS_EPS)
+    gain_sdr_max_iters: int = key(200, "K > 1: cap on SCS iterations for that SDR", COUNT)
 
 
 class Logger(str, Enum):
@@ -214,42 +262,62 @@ class RewardNormalisation(str, Enum):
 class DdpgConfig:
     """The paper's DDPG agent (Algorithm 1, Table I); docs/model.md gives each reading of the paper."""
 
-    name: str = "ddpg"
-    gamma: float = 0.99  # beta, discount of future rewards
-    actor_lr: float = 1e-3  # mu_a
-    critic_lr: float = 1e-3  # mu_c
-    tau: float = 1e-3  # tau_a = tau_c, soft target update
-    decay: float = 0.005  # lambda_a = lambda_c, read by decay_mode
-    decay_mode: DecayMode = DecayMode.weight_decay
-    buffer_size: int = 100_000  # D
-    batch_size: int = 16  # W
-    target_every: int = 1  # U, steps between soft target updates
-    hidden: list[int] = field(default_factory=lambda: [256, 256])
-    critic_activation: Activation = Activation.relu
-    noise_std: float = 0.1  # Gaussian exploration noise on the (whitened) action
-    noise_decay: float = 1.0  # multiplies noise_std after every episode
-    init: InitMethod = InitMethod.maxmin  # the first previous action: the paper's max-min SINR or SVD
-    penalty: float = 0.0  # weight of the beam-change penalty ||a_t - a_(t-1)||^2 / D_a (off by default)
-    warmup: int = 16  # transitions before the first update (at least batch_size)
-    checkpoint: str | None = None  # evaluate: start the agent from this trained checkpoint
-    steps_per_episode: int = MISSING  # evaluate: T per realization (conf/method/ddpg.yaml: the profile's)
-    reference: str | None = "manifold"  # train: this method's sum rate on each episode's channel, per row; None: off
+    name: str = key("ddpg", "the option's name (ddpg or ddpg_hybrid)")
+    gamma: float = key(0.99, "beta, discount of future rewards", Interval(0, 1, open_high=True, what="discount"))
+    actor_lr: float = key(1e-3, "mu_a, the actor's learning rate", LEARNING_RATE)
+    critic_lr: float = key(1e-3, "mu_c, the critic's learning rate", LEARNING_RATE)
+    tau: float = key(1e-3, "tau_a = tau_c, soft target update", Interval(0, 1, open_low=True, what="soft-update rate"))
+    decay: float = key(
+        0.005, "lambda_a = lambda_c, read by decay_mode", Interval(0, 1, open_high=True, what="decay rate")
+    )
+    decay_mode: DecayMode = key(
+        DecayMode.weight_decay, "decay as Adam's weight decay, as learning-rate decay per episode, or off"
+    )
+    buffer_size: int = key(100_000, "D, replay buffer capacity (transitions)", COUNT)
+    batch_size: int = key(16, "W, minibatch size", COUNT)
+    target_every: int = key(1, "U, steps between soft target updates", COUNT)
+    hidden: list[int] = key(factory=lambda: [256, 256], meaning="widths of the two hidden layers of actor and critic")
+    critic_activation: Activation = key(Activation.relu, "the critic's activation between its hidden layers")
+    noise_std: float = key(0.1, "Gaussian exploration noise on the (whitened) action", STD)
+    noise_decay: float = key(1.0, "multiplies noise_std after every episode", at_least(0, "factor per episode"))
+    init: InitMethod = key(InitMethod.maxmin, "the first previous action: the paper's max-min SINR or SVD")
+    penalty: float = key(
+        0.0, "weight of the beam-change penalty ||a_t - a_(t-1)||^2 / D_a (off by default)", at_least(0, "weight")
+    )
+    warmup: int = key(16, "transitions before the first update (at least batch_size)", at_least(0, "transitions"))
+    checkpoint: str | None = key(None, "evaluate: start the agent from this trained checkpoint", path=True)
+    steps_per_episode: int = key(MISSING, "evaluate: T per realization (conf/method/ddpg.yaml: the profile's)", COUNT)
+    reference: str | None = key(
+        "manifold", "train: this method's sum rate on each episode's channel, per row; None: off"
+    )
     # Options beyond Table I (docs/model.md, "Beyond Table I"); the defaults are Table I as written.
-    precoder: ActionPrecoder = ActionPrecoder.actor  # actor: F in the action; else the action holds only phases
-    wmmse_steps: int = 3  # precoder=wmmse: WMMSE updates per action
-    residual_scale: float = 0.0  # > 0: a = project(s_a + residual_scale tanh(actor output)); 0: a = actor output
-    actor_zero_init: bool = False  # last actor layer 0 (+ bias = the episode's initial action if residual_scale = 0)
-    anchor_scale: float = 1.0  # actor_zero_init: bias = this x the initial action; a step turns ~actor_lr / this rad
-    anchor_decay: bool = True  # actor_zero_init: weight decay on the anchored bias too (false: only elsewhere)
-    fresh_per_episode: bool = False  # new networks, optimisers and replay buffer for every channel (episode)
-    reward_normalisation: RewardNormalisation = RewardNormalisation.none
-    twin_critics: bool = False  # TD3: two critics, the smaller target value
-    target_noise_std: float = 0.0  # TD3 target policy smoothing (whitened action units); 0: off
-    target_noise_clip: float = 0.5  # ... clipped to +- this
-    policy_delay: int = 1  # TD3: actor and target updates every this many critic updates
-    updates_per_step: int = 1  # minibatch updates per environment step
-    channel_state: bool = True  # the whitened channels in the state; false: the previous action alone
-    online: bool = True  # evaluate: explore and learn while solving; false: the (checkpoint's) policy, frozen
+    precoder: ActionPrecoder = key(ActionPrecoder.actor, "actor: F in the action; else the action holds only phases")
+    wmmse_steps: int = key(3, "precoder=wmmse: WMMSE updates per action", WMMSE_UPDATES)
+    residual_scale: float = key(
+        0.0,
+        "> 0: a = project(s_a + residual_scale tanh(actor output)); 0: a = actor output",
+        at_least(0, "move size (0: absolute actions)"),
+    )
+    actor_zero_init: bool = key(
+        False, "last actor layer 0 (+ bias = the episode's initial action if residual_scale = 0)"
+    )
+    anchor_scale: float = key(
+        1.0,
+        "actor_zero_init: bias = this x the initial action; a step turns ~actor_lr / this rad",
+        positive("bias scale"),
+    )
+    anchor_decay: bool = key(True, "actor_zero_init: weight decay on the anchored bias too (false: only elsewhere)")
+    fresh_per_episode: bool = key(False, "new networks, optimisers and replay buffer for every channel (episode)")
+    reward_normalisation: RewardNormalisation = key(
+        RewardNormalisation.none, "initial: learn from r / r_0 - 1, r_0 the rate of the episode's initial action"
+    )
+    twin_critics: bool = key(False, "TD3: two critics, the smaller target value")
+    target_noise_std: float = key(0.0, "TD3 target policy smoothing (whitened action units); 0: off", STD)
+    target_noise_clip: float = key(0.5, "TD3: that smoothing noise clipped to +- this", at_least(0, "clip"))
+    policy_delay: int = key(1, "TD3: actor and target updates every this many critic updates", COUNT)
+    updates_per_step: int = key(1, "minibatch updates per environment step", COUNT)
+    channel_state: bool = key(True, "the whitened channels in the state; false: the previous action alone")
+    online: bool = key(True, "evaluate: explore and learn while solving; false: the (checkpoint's) policy, frozen")
 
 
 class PhasePrecoder(str, Enum):
@@ -273,62 +341,92 @@ class EsConfig:
     """The reward-only population learner (antithetic evolution strategies on the RIS angles, Adam); F from each
     action's effective channel (docs/model.md, "Learning from rewards alone")."""
 
-    name: str = "es"
-    population: int = 32  # P perturbed actions per step (antithetic pairs; P + 1 reward evaluations a step)
-    sigma_rad: float = 0.1  # standard deviation of each angle's perturbation
-    lr_rad: float = 0.05  # Adam's step size on the angles
-    evaluations: int = 20_000  # evaluate: reward evaluations per realization, the start's included
-    precoder: PhasePrecoder = PhasePrecoder.tracking
-    wmmse_steps: int = 1  # precoder = wmmse | tracking: WMMSE updates per action
-    refresh: float = 1e-4  # tracking: share of RZF's power mixed into the kept F before an action's WMMSE steps
-    start: PhaseStart = PhaseStart.best
-    reference: str | None = "manifold"  # train: this method's sum rate on each episode's channel, per row; None: off
+    name: str = key("es", "the option's name")
+    population: int = key(
+        32,
+        "P perturbed actions per step (antithetic pairs; P + 1 reward evaluations a step)",
+        Interval(2, 65536, what="perturbed actions per step, even"),
+    )
+    sigma_rad: float = key(0.1, "standard deviation of each angle's perturbation (rad)", RADIANS)
+    lr_rad: float = key(0.05, "Adam's step size on the angles (rad)", RADIANS)
+    evaluations: int = key(20_000, "evaluate: reward evaluations per realization, the start's included", COUNT)
+    precoder: PhasePrecoder = key(
+        PhasePrecoder.tracking, "F from each action's phases: ZF, WMMSE afresh, or WMMSE from the kept F"
+    )
+    wmmse_steps: int = key(1, "precoder = wmmse | tracking: WMMSE updates per action", WMMSE_UPDATES)
+    refresh: float = key(
+        1e-4,
+        "tracking: share of RZF's power mixed into the kept F before an action's WMMSE steps",
+        Interval(0, 1, open_high=True, what="share of the power"),
+    )
+    start: PhaseStart = key(
+        PhaseStart.best, "the phases it starts from: all ones, the spectral closed form, or the better"
+    )
+    reference: str | None = key(
+        "manifold", "train: this method's sum rate on each episode's channel, per row; None: off"
+    )
 
 
 @dataclass
 class ProfileConfig:
     """Budgets: channel realizations an evaluation averages over; DDPG's episodes Z and steps T."""
 
-    name: str = MISSING  # set by conf/profile/<option>.yaml
-    realizations: int = 32
-    episodes: int = 4  # Z
-    steps_per_episode: int = 500  # T
-    checkpoint_every: int = 500  # training steps between checkpoints
+    name: str = key(MISSING, "the option's name, set by conf/profile/<option>.yaml")
+    realizations: int = key(32, "channel realizations an evaluation averages over", COUNT)
+    episodes: int = key(4, "Z, training episodes (one channel each)", COUNT)
+    steps_per_episode: int = key(500, "T, steps per episode", COUNT)
+    checkpoint_every: int = key(500, "training steps between checkpoints", COUNT)
 
 
 @dataclass
 class RisConfig:
     """Practical RIS phase control, applied to any method's solution."""
 
-    phase_bits: int | None = None  # None: continuous phases; b: 2^b levels
-    local_search: bool = False  # after quantising, an element-wise search over the 2^b levels
-    local_search_sweeps: int = 2  # passes over every element of every RIS
+    phase_bits: int | None = key(
+        None,
+        "b, phase resolution: 2^b levels; None: continuous phases",
+        Interval(1, 16, what="bits; null = continuous"),
+    )
+    local_search: bool = key(False, "after quantising, an element-wise search over the 2^b levels")
+    local_search_sweeps: int = key(2, "passes over every element of every RIS", COUNT)
 
 
 @dataclass
 class RootConfig:
     """The whole config. Top-level keys are the ones users override; the groups interpolate them."""
 
-    hop: int = 2  # I, RISs in the chain (system.hop)
-    pt: float = 10.0  # P_t (W) (system.pt_w)
-    distance: float = 10.0  # BS to users (m) (scenario.distance_m)
-    seed: int = 0  # seeds every random draw (channels, random phases, the agent)
-    device: Device = Device.auto
-    precision: Precision = Precision.complex64
-    output_dir: str | None = None  # the run folder; None: results/<job>/<timestamp>
-    antennas: int = 8  # M (system.antennas)
-    users: int = 8  # K (system.users)
-    elements: int = 128  # N_i (system.elements)
-    channel_file: str | None = None  # a channel file (.npz or .mat) to read instead of generating (also `channels=`)
-    resume: bool = False  # train: continue the run in output_dir from its last checkpoint
-    logger: Logger = Logger.none  # train: tb also writes TensorBoard scalars to output_dir/tb
-    csi_error: float = 0.0  # methods design on H + E, E ~ CN(0, csi_error x the link's mean power); rates use H
-    ris: RisConfig = field(default_factory=RisConfig)
-    system: SystemConfig = field(default_factory=SystemConfig)
-    scenario: ScenarioConfig = field(default_factory=ScenarioConfig)
-    channel: Any = None  # one of GROUP_OPTION_SCHEMAS["channel"]
-    method: Any = None  # one of GROUP_OPTION_SCHEMAS["method"]
-    profile: ProfileConfig = field(default_factory=ProfileConfig)
+    hop: int = key(2, "I, RISs in the chain (system.hop)", at_least(0, "RISs in the chain; 0 = none"))
+    pt: float = key(10.0, "P_t (W) (system.pt_w)", positive("transmit power in W"))
+    distance: float = key(10.0, "BS to users (m) (scenario.distance_m)", positive("BS to users in m"))
+    seed: int = key(
+        0,
+        "seeds every random draw (channels, random phases, the agent)",
+        Interval(0, SEED_MAX, what="numpy and torch seeds, stored in int64 columns"),
+    )
+    device: Device = key(Device.auto, "the torch device; auto: cuda where there is one, else cpu")
+    precision: Precision = key(Precision.complex64, "the complex dtype of the channels and the beamformers")
+    output_dir: str | None = key(None, "the run folder; None: results/<job>/<timestamp>", path=True)
+    antennas: int = key(8, "M (system.antennas)", COUNT)
+    users: int = key(8, "K (system.users)", COUNT)
+    elements: int = key(128, "N_i (system.elements)", COUNT)
+    channel_file: str | None = key(
+        None, "a channel file (.npz or .mat) to read instead of generating (also `channels=`)", path=True
+    )
+    resume: bool = key(False, "train: continue the run in output_dir from its last checkpoint")
+    logger: Logger = key(Logger.none, "train: tb also writes TensorBoard scalars to output_dir/tb")
+    csi_error: float = key(
+        0.0,
+        "methods design on H + E, E ~ CN(0, csi_error x the link's mean power); rates use H",
+        at_least(0, "error variance relative to each link's mean power"),
+    )
+    ris: RisConfig = key(factory=RisConfig, meaning="practical RIS phase control (quantised phases, local search)")
+    system: SystemConfig = key(factory=SystemConfig, meaning="the radio system: `system=<option>` of conf/system/")
+    scenario: ScenarioConfig = key(
+        factory=ScenarioConfig, meaning="the geometry: `scenario=<option>` of conf/scenario/"
+    )
+    channel: Any = key(None, "the channel model: `channel=<option>` of conf/channel/, its schema by option")
+    method: Any = key(None, "the beamformer: `method=<option>` of conf/method/, its schema by option")
+    profile: ProfileConfig = key(factory=ProfileConfig, meaning="the budgets: `profile=<option>` of conf/profile/")
 
 
 @dataclass(frozen=True)
@@ -385,41 +483,41 @@ GROUP_OPTION_SCHEMAS: dict[str, dict[str, type]] = {
 class BasicLauncherConfig:
     """Hydra's basic launcher: the jobs one after another in this process's child."""
 
-    name: str = "basic"
+    name: str = key("basic", "the option's name")
 
 
 @dataclass
 class JoblibLauncherConfig:
     """hydra-joblib-launcher: local worker processes."""
 
-    name: str = "joblib"
-    n_jobs: int | None = None  # jobs at once; None: this machine's cores
+    name: str = key("joblib", "the option's name")
+    n_jobs: int | None = key(None, "jobs at once; None: this machine's cores", COUNT)
 
 
 @dataclass
 class SubmititLocalLauncherConfig:
     """hydra-submitit-launcher's local executor: the SLURM code path, run as local processes."""
 
-    name: str = "submitit_local"
-    n_jobs: int | None = None  # tasks at once (the jobs are shared among them); None: this machine's cores
-    timeout_min: int = 60  # per task
+    name: str = key("submitit_local", "the option's name")
+    n_jobs: int | None = key(None, "tasks at once (the jobs are shared among them); None: this machine's cores", COUNT)
+    timeout_min: int = key(60, "time limit per task (minutes)", MINUTES)
 
 
 @dataclass
 class SlurmLauncherConfig:
     """hydra-submitit-launcher on a SLURM cluster: one array task per `jobs_per_task` jobs."""
 
-    name: str = "slurm"
-    partition: str | None = None
-    account: str | None = None
-    qos: str | None = None
-    timeout_min: int = 60  # per task
-    gpus_per_node: int = 0
-    cpus_per_task: int = 2
-    mem_gb: int = 8
-    array_parallelism: int = 256  # tasks running at once
-    jobs_per_task: int = 1  # small jobs packed into one task, run one after another
-    setup: list[str] = field(default_factory=list)  # shell lines run before each task (module load ..., source ...)
+    name: str = key("slurm", "the option's name")
+    partition: str | None = key(None, "SLURM partition; None: the cluster's default")
+    account: str | None = key(None, "SLURM account; None: the user's default")
+    qos: str | None = key(None, "SLURM quality of service; None: the default")
+    timeout_min: int = key(60, "time limit per task (minutes)", MINUTES)
+    gpus_per_node: int = key(0, "GPUs per task's node", at_least(0, "GPUs"))
+    cpus_per_task: int = key(2, "CPU cores per task", COUNT)
+    mem_gb: int = key(8, "memory per task's node (GB)", at_least(1, "GB"))
+    array_parallelism: int = key(256, "tasks running at once", COUNT)
+    jobs_per_task: int = key(1, "small jobs packed into one task, run one after another", COUNT)
+    setup: list[str] = key(factory=list, meaning="shell lines run before each task (module load ..., source ...)")
 
 
 LAUNCHER_SCHEMAS: dict[str, type] = {

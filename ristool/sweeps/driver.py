@@ -35,7 +35,7 @@ import yaml
 from tqdm import tqdm
 
 from ristool import __version__
-from ristool.config.compose import ALIASES, CONF_ENV, config_dir, load_config
+from ristool.config.compose import CONF_ENV, config_dir, current_name, load_config
 from ristool.errors import RistoolError
 from ristool.io_atomic import atomic_write_text
 from ristool.sweeps import launchers
@@ -110,7 +110,7 @@ def parse_request(overrides: list[str]) -> SweepRequest:
             output_dir = value.strip() or None
         elif key == "resume":
             raise RistoolError("resume: a sweep resumes by itself; run the same command with the same output_dir")
-        elif ALIASES.get(key, key) in {ALIASES.get(k, k) for k in grid}:
+        elif current_name(key) in {current_name(k) for k in grid}:
             # the user's spelling of a renamed key is kept: a sweep folder started with it resumes as it was
             raise RistoolError(f"{key}: given twice; list its values once, e.g. {key}=a,b,c")
         else:

@@ -6,8 +6,8 @@
     expand_values("seed", "0:2,10")       -> ["0", "1", "2", "10"]
 
 Commas inside brackets or quotes do not split (`method.hidden=[128,128]` is one value). An item holding ':' is
-a range unless the key holds a path (`config.ranges.PATH_KEYS`: `channel_file` or its alias `channels`,
-`output_dir`, `method.checkpoint`); an empty or malformed range is a
+a range unless the key holds a path (declared so in the schemas, `config.ranges.path_keys`: `output_dir`,
+`channel_file` or its former name `channels`, `method.checkpoint`); an empty or malformed range is a
 `RistoolError` naming the key.
 """
 
@@ -17,13 +17,13 @@ import math
 import re
 from decimal import Decimal, InvalidOperation
 
-from ristool.config import ranges
-from ristool.config.compose import ALIASES
-from ristool.config.schema import RootConfig
+from ristool.config.compose import current_name
+from ristool.config.ranges import path_keys
 from ristool.errors import RistoolError
 
-_PATHS = ranges.PATH_KEYS[RootConfig]
-PATH_KEYS = (*_PATHS, *(old for old, new in ALIASES.items() if new in _PATHS))  # top-level keys holding a path
+_PATHS = path_keys()
+PATH_KEYS = tuple(key for key in _PATHS if "." not in key)  # top-level keys holding a path, by their names now
+_NESTED_PATHS = tuple(dict.fromkeys(key.rpartition(".")[2] for key in _PATHS if "." in key))  # checkpoint
 MAX_VALUES = 100_000  # a range longer than this is surely a typo (0:1e9)
 _NUMBER = r"[-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?"
 _RANGE = re.compile(rf"^\s*({_NUMBER})\s*:\s*({_NUMBER})\s*(?::\s*({_NUMBER})\s*)?$")
@@ -53,7 +53,9 @@ def split_items(text: str) -> list[str]:
 
 
 def _is_path_key(key: str) -> bool:
-    return key in PATH_KEYS or key.endswith("checkpoint")
+    """Whether `key` holds a path: a top-level path key under its name now or a former one, or any key that ends
+    in a group's path key (`method.checkpoint`)."""
+    return current_name(key) in PATH_KEYS or key.endswith(_NESTED_PATHS)
 
 
 def _format(value: Decimal) -> str:
