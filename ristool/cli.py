@@ -77,17 +77,14 @@ def _load(overrides: list[str] | None, job: str = "evaluate") -> RootConfig:
 )
 def evaluate(overrides: list[str] = OVERRIDES) -> None:
     from ristool.jobs.evaluate import evaluate as run_evaluate
-    from ristool.jobs.evaluate import learner_yardsticks
     from ristool.report import print_summary
 
     try:
         cfg = _load(overrides)
         result = run_evaluate(cfg, overrides or [])
-        yardsticks = learner_yardsticks(cfg, result)
     except RistoolError as error:
         raise _fail(str(error)) from None
-    summary = {key: value for key, value in result.summary.items() if key != "run_dir"}
-    print_summary({**summary, **yardsticks, "run_dir": result.summary["run_dir"]}, title=f"evaluate: {cfg.method.name}")
+    print_summary(result.summary, title=f"evaluate: {cfg.method.name}")
 
 
 @app.command(epilog=EPILOG)

@@ -162,18 +162,39 @@ def test_train_refuses_a_ddpg_checkpoint(tmp_path):
 
 def test_ddpg_given_several_copies_of_a_channel_spends_one_evaluation_per_copy_and_step():
     from ristool.channels.draw import draw_channels
-    from ristool.rl.checkpoint import TrainingState
     from ristool.rl.learners import DdpgLearner
+    from ristool.rl.loop import run_episode
 
     cfg = load_config([*SMALL[:-1], "method=ddpg_hybrid", "method.warmup=8", "method.batch_size=8"])
     channels = Channels.from_set(draw_channels(cfg, 1), torch.device("cpu"), torch.complex64)
-    learner = DdpgLearner(cfg.method, channels, 10, torch.Generator().manual_seed(0), parallel=4)
-    run = TrainingState()
-    learner.begin_episode(channels, run)
-    start = learner.best_rate()
+    learner = DdpgLearner(cfg.method, channels, 10, torch.Generator().manual_seed(0), copies=4)
+    steps = list(run_episode(learner, channels, 10))
     assert learner.episodes is not None and learner.episodes.previous.shape[0] == 4
-    for _ in range(10):
-        reward, _ = learner.step(run)
-        assert reward.shape == (4,)
+    assert [s.reward.shape for s in steps] == [(4,)] * 10
+    assert [s.evaluations for s in steps] == [1 + 4 * (t + 1) for t in range(10)]
     assert learner.evaluations_per_step == 4 and learner.agent.buffer.size == 40
-    assert learner.best_rate() >= start
+    assert learner.best_rate() >= float(learner.initial_rate().max())
+
+
+def test_a_sweep_of_a_learner_reports_its_fraction_of_the_reference_on_the_same_draws(tmp_path):
+    common = ["system=fig3", "elements=16", "profile.realizations=2", "device=cpu"]
+    sweep = ["sweep", "method=es", *common, "method.evaluations=300", "seed=0,1", "launcher=basic"]
+    assert runner.invoke(app, [*sweep, f"output_dir={tmp_path / 'sweep'}"]).exit_code == 0
+    table = pd.read_csv(tmp_path / "sweep" / "results.csv")
+    for seed in (0, 1):
+        manifold = tmp_path / f"manifold{seed}"
+        ran = runner.invoke(app, ["evaluate", "method=manifold", *common, f"seed={seed}", f"output_dir={manifold}"])
+        assert ran.exit_code == 0
+        reference = pd.read_csv(manifold / "metrics.csv")["sum_rate_bps_hz"].to_numpy()
+        rows = table[table["seed"] == seed].sort_values("realization")
+        assert (rows["evaluations"] == 2 + 9 * 33).all()
+        np.testing.assert_allclose(rows["reference_bps_hz"].to_numpy(), reference, rtol=1e-6)  # float32 sum rate
+    from ristool.jobs.evaluate import evaluate
+
+    one = evaluate(load_config(["method=es", *common, "method.evaluations=300", f"output_dir={tmp_path / 'one'}"]), [])
+    fraction = (
+        one.metrics["sum_rate_bps_hz"].mean()
+        / pd.read_csv(tmp_path / "manifold0" / "metrics.csv")["sum_rate_bps_hz"].mean()
+    )
+    assert one.summary["reference"] == "manifold"
+    assert one.summary["sum_rate_over_reference"] == pytest.approx(fraction, rel=1e-6)

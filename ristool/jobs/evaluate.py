@@ -21,10 +21,11 @@ from ristool.channels.channel_set import Channels, ChannelSet
 from ristool.channels.csi import estimated_channels
 from ristool.channels.draw import draw_channels
 from ristool.channels.files import load_channels
-from ristool.config.schema import RootConfig
+from ristool.config.schema import LEARNERS, RootConfig
 from ristool.io_atomic import npz_writer, text_writer
 from ristool.jobs.run_folder import config_document, default_run_dir, write_run_folder
 from ristool.methods import Solution, get_method
+from ristool.methods.base import fraction_of, reference_sum_rates
 from ristool.methods.phase_quantization import apply_phase_bits
 from ristool.scheduling import user_slots, users_of
 from ristool.system_model import DTYPES, effective_channel, resolve_device, sinr, transmit_power
@@ -160,6 +161,7 @@ def evaluate(cfg: RootConfig, overrides: list[str]) -> Evaluation:
     share = torch.full((K,), 1.0 / len(slots))
     power_w = torch.stack([transmit_power(r.solution.F) for r in results]).amax(0)
     metrics = metrics_table(cfg, channel_set, rho, share, power_w, solution, continuous)
+    yardsticks = learner_yardsticks(cfg, metrics, channels, len(slots))
     arrays = solution_arrays(solution, cfg.method.name, metrics["sum_rate_bps_hz"].to_numpy())
     if len(slots) > 1:
         arrays["slot"] = np.zeros(K, dtype=np.int64)
@@ -184,21 +186,21 @@ def evaluate(cfg: RootConfig, overrides: list[str]) -> Evaluation:
         "throughput_gbps": float(metrics["throughput_bps"].mean() / 1e9),
         "max_power_over_pt": float(metrics["power_w"].max() / channel_set.pt_w),
         "max_modulus_error": modulus_error,
+        **yardsticks,
         "run_dir": str(run_dir),
     }
     return Evaluation(run_dir=run_dir, metrics=metrics, summary=summary, channels=channels)
 
 
-def learner_yardsticks(cfg: RootConfig, evaluation: Evaluation) -> dict[str, object]:
-    """For a learner (`LEARNERS`): its mean sum rate as a fraction of its own start's (learning off, the
-    `initial_bps_hz` column) and of `method.reference`'s on the same draws (the names as in a train summary), and
-    the reward evaluations it spent per realization. Empty for other methods or with user slots."""
-    from ristool.config.schema import LEARNERS
-    from ristool.methods.base import fraction_of, reference_sum_rates
-
+def learner_yardsticks(cfg: RootConfig, metrics: pd.DataFrame, channels: Channels, slots: int) -> dict[str, object]:
+    """For a learner (`LEARNERS`), the yardsticks it is judged by, part of every evaluation (the CLI's, a
+    sweep's results table, a Python caller's): `metrics` gains `reference_bps_hz`, `method.reference`'s sum rate
+    on each draw (with its default settings, from a generator of its own seeded by `seed`), and the summary its
+    mean sum rate as a fraction of its own start's (learning off, the `initial_bps_hz` column) and of the
+    reference's on the same draws (the names as in a train summary), and the reward evaluations it spent per
+    realization. Nothing for other methods or with user slots."""
     mcfg = cfg.method
-    metrics = evaluation.metrics
-    if mcfg.name not in LEARNERS or int(evaluation.summary["slots"]) != 1:  # type: ignore[call-overload]
+    if mcfg.name not in LEARNERS or slots != 1:
         return {}
     rate = float(metrics["sum_rate_bps_hz"].mean())
     out: dict[str, object] = {}
@@ -206,8 +208,8 @@ def learner_yardsticks(cfg: RootConfig, evaluation: Evaluation) -> dict[str, obj
         out["evaluations"] = int(metrics["evaluations"].max())
         out["sum_rate_over_initial"] = fraction_of(rate, float(metrics["initial_bps_hz"].mean()))
     if mcfg.reference:
-        channels = evaluation.channels
         reference = reference_sum_rates(mcfg.reference, channels, torch.Generator().manual_seed(cfg.seed))
+        metrics["reference_bps_hz"] = reference.double().cpu().numpy()
         out["reference"] = mcfg.reference
-        out["sum_rate_over_reference"] = fraction_of(rate, float(reference.double().mean()))
+        out["sum_rate_over_reference"] = fraction_of(rate, float(metrics["reference_bps_hz"].mean()))
     return out
