@@ -38,7 +38,7 @@ lint: $(STAMP) ## ruff and mypy
 	$(BIN)/mypy ristool
 
 bench: $(STAMP) ## speed of the batched paths on this machine: prints a table, writes results/bench/bench.csv
-	$(BIN)/python -m ristool.bench
+	$(BIN)/python -m ristool.bench speed
 
 # Budgets of `make reproduce` beyond the profile's. The quick profile runs AO to convergence on 8 draws at 5
 # distances, both DDPG agents online on 4 draws of 100 steps at 10 distances, the population learner (method=es)

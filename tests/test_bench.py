@@ -6,11 +6,13 @@ from __future__ import annotations
 
 import math
 
+import pandas as pd
 import pytest
 import torch
 
-from ristool import bench
-from ristool.bench import bench_method, best_time, sum_rate_grid
+from ristool.bench import timing
+from ristool.bench.speed import bench_method, sum_rate_grid
+from ristool.bench.timing import best_time
 from ristool.errors import RistoolError
 from ristool.system_model import resolve_device
 
@@ -37,7 +39,7 @@ def test_best_time_is_the_fastest_repeat_after_a_warm_up(monkeypatch):
         calls.append(1)
         clock[0] += next(durations)
 
-    monkeypatch.setattr(bench.time, "perf_counter", lambda: clock[0])
+    monkeypatch.setattr(timing.time, "perf_counter", lambda: clock[0])
     assert best_time(run, repeats=3) == pytest.approx(0.2)
     assert len(calls) == 4
 
@@ -63,7 +65,7 @@ def test_cuda_without_a_gpu_is_a_clear_error():
 def test_sum_rate_grid_rows_and_the_scaling_figure(tmp_path):
     import pandas as pd
 
-    from ristool.bench import bench_sum_rate_grid, cascade_size, reproduce_rows, scaling_figure
+    from ristool.bench.speed import bench_sum_rate_grid, cascade_size, reproduce_rows, scaling_figure
 
     assert cascade_size([64, 64], 8) == 64 * 8 + 64 * 64
     rows = bench_sum_rate_grid(1, 16, 4, 8, torch.device("cpu")) + bench_sum_rate_grid(2, 32, 4, 8, torch.device("cpu"))
@@ -76,3 +78,56 @@ def test_sum_rate_grid_rows_and_the_scaling_figure(tmp_path):
     stages = {r["metric"]: r["value"] for r in reproduce_rows(tmp_path / "times.csv")}
     assert stages == {"fig2_zf_wall_s": 12.0, "plots_wall_s": 5.0, "total_wall_s": 17.0}
     assert reproduce_rows(tmp_path / "absent.csv") == []
+
+
+def test_the_counted_flops_of_a_ddpg_step_grow_affinely_with_the_minibatch():
+    from ristool.bench.speed import ddpg_step_flops
+
+    flops = [ddpg_step_flops([*SMALL, f"method.batch_size={b}", f"method.warmup={b}"]) for b in (8, 16, 24)]
+    assert 0 < flops[0] < flops[1] < flops[2]
+    assert flops[2] - flops[1] == pytest.approx(flops[1] - flops[0], rel=1e-9)  # every minibatch row costs the same
+
+
+def test_a_learners_best_fraction_never_falls_between_marks():
+    from ristool.bench.learners import trace_learner
+
+    row = trace_learner([*SMALL, "method=es"], 2000, (500, 1000, 2000), (0.5,))
+    fractions = [row["off"], row["@500"], row["@1000"], row["@2000"]]
+    assert all(math.isfinite(f) and f > 0 for f in fractions)  # type: ignore[arg-type]
+    assert fractions == sorted(fractions)
+    assert row["evaluations to 0.50"] <= 2000 or math.isnan(row["evaluations to 0.50"])  # type: ignore[operator]
+
+
+def test_the_ddpg_family_writes_its_table_and_fills_the_documents_block(tmp_path):
+    from typer.testing import CliRunner
+
+    from ristool.bench.__main__ import app
+
+    grid = ["ddpg", "--variants", "table1", "--powers", "5", "--seeds", "0", "--episodes", "2", "--steps", "20"]
+    result = CliRunner().invoke(app, [*grid, "--out", str(tmp_path / "main_table1")])
+    assert result.exit_code == 0, result.output
+    table = pd.read_csv(tmp_path / "main_table1" / "ablation.csv")
+    assert list(table["episode"][:2]) == [0, 1] and (table["steps"] == 20).all()
+    assert ((table["best"] > 0) & (table["best"] >= table["reward@end"] - 1e-12)).all()
+    doc = tmp_path / "doc.md"
+    doc.write_text("head\n<!-- begin generated: ddpg/ablation -->\nold\n<!-- end generated: ddpg/ablation -->\ntail\n")
+    result = CliRunner().invoke(app, ["ddpg", "--out", str(tmp_path), "--assemble", str(doc)])
+    assert result.exit_code == 0, result.output
+    text = doc.read_text()
+    assert text.startswith("head\n") and text.endswith("tail\n") and "old" not in text
+    assert "### Table I as written" in text and "| table1 | 5" in text
+
+
+def test_fill_blocks_replaces_only_the_blocks_it_has_a_table_for(tmp_path):
+    from ristool.bench.tables import fill_blocks, marker, write_table
+
+    write_table(pd.DataFrame({"a": [1.23456], "b": ["x"]}), tmp_path, "one")
+    begin, end = marker("fam/one")
+    other_begin, other_end = marker("fam/two")
+    doc = tmp_path / "doc.md"
+    doc.write_text(f"{begin}\nstale\n{end}\n{other_begin}\nkept\n{other_end}\n")
+    assert fill_blocks([doc], "fam", tmp_path, ("one", "two")) == [f"{doc}: one"]
+    assert (
+        doc.read_text()
+        == f"{begin}\n| a | b |\n| --- | --- |\n| 1.235 | x |\n{end}\n{other_begin}\nkept\n{other_end}\n"
+    )

@@ -21,7 +21,7 @@ LAYERS: list[set[str]] = [
     {"figures", "report"},
     {"jobs"},
     {"sweeps"},
-    {"bench", "bench_ddpg", "bench_learners", "bench_sb3", "cli"},
+    {"bench", "cli"},
     {"__main__"},
 ]
 SOURCE = Path(ristool.__file__).resolve().parent

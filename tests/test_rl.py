@@ -233,32 +233,26 @@ def test_tensorboard_logger(tmp_path):
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="needs a GPU: the same code runs in the CPU tests")
 def test_a_training_step_never_waits_for_the_gpu():
     """On a GPU, a DDPG step (act, reward, store, sample, update) makes no host-device synchronisation."""
-    from ristool.bench import channels_for
+    from ristool.bench.timing import channels_for
     from ristool.config.compose import load_config
-    from ristool.rl.agent import DdpgAgent
-    from ristool.rl.env import BatchedEnv
-    from ristool.rl.rollout import begin_episodes, rollout_step
-    from ristool.rl.spaces import Layout
+    from ristool.rl.learners import DdpgLearner
+    from ristool.rl.loop import run_episode
 
     device = torch.device("cuda")
     overrides = ["system=fig3", "device=cuda", "profile.realizations=1"]
     cfg = load_config([*overrides, "method=ddpg"])
     channels = channels_for(overrides, device)
-    env, layout, generator = BatchedEnv(channels), Layout.of(channels), torch.Generator().manual_seed(0)
-    agent = DdpgAgent(cfg.method, layout, 100, 1, device, generator)
-    episodes = begin_episodes(agent, env, generator)
+    learner = DdpgLearner(cfg.method, channels, 100, torch.Generator().manual_seed(0))
     losses = []
     try:
-        for step in range(40):
-            if step == 20:
-                torch.cuda.set_sync_debug_mode("error")  # from here, any synchronisation raises
-            _, _, update_losses = rollout_step(agent, episodes)
-            if update_losses is not None:
-                losses.append(torch.stack(update_losses))
+        for step in run_episode(learner, channels, 40):
+            if step.episode_step == 19:
+                torch.cuda.set_sync_debug_mode("error")  # from the 21st step on, any synchronisation raises
+            losses.append(step.losses)
     finally:
         torch.cuda.set_sync_debug_mode("default")
-    assert (agent.buffer.size, agent.updates, len(losses)) == (40, 25, 25)
-    assert episodes.previous.device.type == "cuda" and torch.isfinite(torch.stack(losses)).all()
+    assert (learner.agent.buffer.size, learner.agent.updates, len(losses)) == (40, 25, 40)
+    assert learner.best_action.device.type == "cuda" and torch.isfinite(torch.stack(losses)).all()
 
 
 def test_the_agent_draws_its_networks_from_its_generator_and_leaves_torchs_alone():

@@ -157,7 +157,7 @@ class DdpgAgent:
         self.critics.train()
         losses = [(critic(previous, features, index, action) - target).square().mean() for critic in self.critics]
         self.critic_optim.zero_grad(set_to_none=True)
-        sum(losses).backward()  # type: ignore[union-attr]  # each critic's gradient is its own loss's
+        torch.stack(losses).sum().backward()  # each critic's gradient is its own loss's
         self.critic_optim.step()
 
         self.updates += 1

@@ -132,7 +132,9 @@ class DdpgLearner:
         return F, thetas
 
     def payload(self, run: TrainingState) -> dict:
-        return checkpoint_payload(self.agent.state_dict(), self.cfg.name, self.layout, run, hidden=list(self.cfg.hidden))
+        return checkpoint_payload(
+            self.agent.state_dict(), self.cfg.name, self.layout, run, hidden=list(self.cfg.hidden)
+        )
 
 
 class PopulationLearner:
@@ -188,4 +190,6 @@ class PopulationLearner:
 
     def payload(self, run: TrainingState) -> dict:
         search = self.search.state_dict() if self.search is not None and run.episode_step > 0 else None
-        return checkpoint_payload({"generator": self.generator.get_state(), "search": search}, self.cfg.name, self.layout, run)
+        return checkpoint_payload(
+            {"generator": self.generator.get_state(), "search": search}, self.cfg.name, self.layout, run
+        )

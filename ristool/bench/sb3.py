@@ -1,33 +1,31 @@
 r"""An outside check of the agents: Stable-Baselines3's TD3 on the public gymnasium environment
 (`rl.env.RisBeamformingEnv`), on the same channel and step budget as ristool's two agents.
 
-The channel is episode 0 of `ristool train system=SYSTEM pt=PT seed=SEED` (`jobs.train.episode_channels`);
+The channel is episode 0 of `ristool train system=SYSTEM pt=PT seed=SEED` (`channels.draw.episode_channels`);
 TD3 runs with the library's defaults except a buffer of the step budget and Gaussian action noise of std 0.1
 (as Table I's exploration), on one thread. Each row: the mean reward over the last tenth of the steps and the
 best reward, as fractions of manifold's sum rate on that channel, and steps/s.
 
     pip install 'ristool[bench]'
-    python -m ristool.bench_sb3 --steps 1000 --out results/bench    (sb3.csv, sb3.md)
+    python -m ristool.bench sb3 --steps 1000 --out results/bench    (sb3.csv, sb3.md)
 """
 
 from __future__ import annotations
 
-import argparse
-import csv
 import time
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import torch
 
-from ristool.bench_ddpg import Run, run_variant
+from ristool.bench.ddpg import Run, run_variant
+from ristool.bench.tables import write_table
 from ristool.channels.draw import episode_channels
 from ristool.config.compose import load_config
 from ristool.errors import RistoolError
 from ristool.methods.base import reference_rate
 from ristool.rl.env import RisBeamformingEnv
-
-COLUMNS = ["agent", "system", "pt_w", "seed", "steps", "last_tenth", "best", "steps_per_s"]
 
 
 def td3_row(system: str, pt_w: float, seed: int, steps: int) -> dict[str, object]:
@@ -88,40 +86,18 @@ def ristool_rows(system: str, pt_w: float, seed: int, steps: int) -> list[dict[s
     return rows
 
 
-def markdown(rows: list[dict[str, object]]) -> str:
-    lines = [
-        "| agent | setting | steps | reward over the last tenth / manifold | best / manifold | steps/s |",
-        "| --- | --- | --- | --- | --- | --- |",
-    ]
-    for r in rows:
-        lines.append(
-            f"| {r['agent']} | {r['system']}, {r['pt_w']:g} W, seed {r['seed']} | {r['steps']} | "
-            f"{float(r['last_tenth']):.3f} | {float(r['best']):.3f} | {float(r['steps_per_s']):.1f} |"  # type: ignore[arg-type]
-        )
-    return "\n".join(lines)
-
-
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--system", default="fig3")
-    parser.add_argument("--pt", type=float, default=30.0)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--steps", type=int, default=1000)
-    parser.add_argument("--out", type=Path, default=Path("results/bench"))
-    args = parser.parse_args()
+def run(system: str, pt_w: float, seed: int, steps: int, out: Path) -> pd.DataFrame:
+    """TD3's row and ristool's two, written to `out/sb3.csv` and `.md` (one thread)."""
     torch.set_num_threads(1)
-    rows = [
-        td3_row(args.system, args.pt, args.seed, args.steps),
-        *ristool_rows(args.system, args.pt, args.seed, args.steps),
-    ]
-    args.out.mkdir(parents=True, exist_ok=True)
-    with open(args.out / "sb3.csv", "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=COLUMNS)
-        writer.writeheader()
-        writer.writerows(rows)
-    (args.out / "sb3.md").write_text(markdown(rows) + "\n")
-    print(markdown(rows))
-
-
-if __name__ == "__main__":
-    main()
+    rows = [td3_row(system, pt_w, seed, steps), *ristool_rows(system, pt_w, seed, steps)]
+    table = pd.DataFrame(rows)
+    table.insert(1, "setting", [f"{r['system']}, {r['pt_w']:g} W, seed {r['seed']}" for r in rows])
+    table = table.drop(columns=["system", "pt_w", "seed"]).rename(
+        columns={
+            "last_tenth": "reward over the last tenth / manifold",
+            "best": "best / manifold",
+            "steps_per_s": "steps/s",
+        }  # fmt: skip
+    )
+    write_table(table, out, "sb3")
+    return table

@@ -20,16 +20,15 @@ Parts (`--part`), each writing `<part>.csv` and `<part>.md` under `--out`:
               evaluations, with the cosine between each learner's ascent direction (ES: its gradient estimate;
               DDPG: the critic's dQ/dphi at the policy's action) and the true dr/dphi at the end
 
-A channel's learner runs through `rl.learners` (as `ristool train` steps it) or, for fig2, `rl.population`
-batched over the draws (as `ristool evaluate` runs it). One process on one thread (torch.set_num_threads(1)).
+A channel's learner runs through the shared loop (`rl.loop`, as `ristool train` steps it) or, for fig2,
+`rl.population` batched over the draws (as `ristool evaluate` runs it). One process on one thread (torch.set_num_threads(1)).
 
-    python -m ristool.bench_learners --part ablation --out results/learners
-    python -m ristool.bench_learners --out results/learners --assemble docs/ablation.md BENCHMARKS.md
+    python -m ristool.bench learners --part ablation --out results/learners
+    python -m ristool.bench learners --out results/learners --assemble docs/ablation.md --assemble BENCHMARKS.md
 """
 
 from __future__ import annotations
 
-import argparse
 import math
 import time
 from pathlib import Path
@@ -38,14 +37,14 @@ import numpy as np
 import pandas as pd
 import torch
 
+from ristool.bench.tables import Rows, fill_blocks, write_table
 from ristool.channels.channel_set import Channels
 from ristool.channels.draw import episode_channels
 from ristool.config.compose import load_config
-from ristool.io_atomic import atomic_write_text
 from ristool.jobs.evaluate import prepare_channels
 from ristool.methods.base import get_method, reference_rate, reference_sum_rates
-from ristool.rl.checkpoint import TrainingState
 from ristool.rl.learners import DdpgLearner, Learner, PopulationLearner, make_learner
+from ristool.rl.loop import run_episode
 from ristool.rl.population import PopulationSearch, action_precoder, angles_to_thetas
 from ristool.system_model import DTYPES, effective_channel, sum_rate
 
@@ -78,20 +77,6 @@ VARIANTS: dict[str, list[str]] = {
 CPU = torch.device("cpu")
 
 
-class Rows(list):
-    """A part's rows, written to `<out>/<part>.csv` and `.md` after every row, so that a part stopped early
-    leaves the rows it finished."""
-
-    def __init__(self, out: Path | None = None, part: str = "") -> None:
-        super().__init__()
-        self.out, self.part = out, part
-
-    def append(self, row: object) -> None:
-        super().append(row)
-        if self.out is not None:
-            write_table(pd.DataFrame(list(self)), self.out, self.part)
-
-
 def trace_learner(
     overrides: list[str],
     budget: int,
@@ -111,25 +96,24 @@ def trace_learner(
     start = time.perf_counter()
     learner: Learner
     if parallel > 1:
-        learner = DdpgLearner(cfg.method, channels, budget // parallel, generator, parallel)
+        learner = DdpgLearner(cfg.method, channels, budget // parallel, generator, copies=parallel)
     else:
         learner = make_learner(cfg.method, channels, budget, generator)
-    run = TrainingState()
-    learner.begin_episode(channels, run)
-    evaluations = learner.start_evaluations
-    row: dict[str, object] = {"off": learner.best_rate() / reference}
+    row: dict[str, object] = {}
     pending_marks, pending_targets = list(marks), list(targets)
-    while evaluations + learner.evaluations_per_step <= budget and (pending_marks or pending_targets):
-        learner.step(run)
-        run.episode_step += 1
-        evaluations += learner.evaluations_per_step
+    steps = (budget - learner.start_evaluations) // learner.evaluations_per_step
+    for step in run_episode(learner, channels, steps):
+        row.setdefault("off", float(learner.initial_rate().max()) / reference)
         fraction = learner.best_rate() / reference
-        while pending_marks and evaluations + learner.evaluations_per_step > pending_marks[0]:
+        following = step.evaluations + learner.evaluations_per_step  # the budget spent after one more step
+        while pending_marks and following > pending_marks[0]:
             row[f"@{pending_marks.pop(0)}"] = fraction
         while pending_targets and fraction >= pending_targets[0]:
             target = pending_targets.pop(0)
-            row[f"evaluations to {target:.2f}"] = evaluations
+            row[f"evaluations to {target:.2f}"] = step.evaluations
             row[f"seconds to {target:.2f}"] = time.perf_counter() - start
+        if not (pending_marks or pending_targets):
+            break
     for mark in pending_marks:
         row[f"@{mark}"] = learner.best_rate() / reference
     for target in pending_targets:
@@ -138,7 +122,7 @@ def trace_learner(
     row["wall_s"] = time.perf_counter() - start
     if cosine:
         row["cosine"], row["direction norm"] = ascent_cosine(learner, channels)
-    return row
+    return {"off": row.pop("off", math.nan), **row}
 
 
 def _cosine(a: torch.Tensor, b: torch.Tensor) -> float:
@@ -309,21 +293,6 @@ def part_equal(rows: Rows) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def markdown(table: pd.DataFrame) -> str:
-    """The table as markdown, fractions to 3 decimals."""
-    columns = list(table.columns)
-    lines = ["| " + " | ".join(columns) + " |", "|" + " --- |" * len(columns)]
-    for _, row in table.iterrows():
-        cells = []
-        for value in row:
-            if isinstance(value, float):
-                cells.append("n/a" if math.isnan(value) else f"{value:.3f}" if abs(value) < 10 else f"{value:.0f}")
-            else:
-                cells.append(str(value))
-        lines.append("| " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
-
-
 PARTS = ("ablation", "ceiling", "fig3", "fig2", "quality", "equal")
 BLOCKS = (*PARTS, "ablation_summary")  # the generated blocks: each part's table, and the ablation's summary
 
@@ -341,57 +310,25 @@ def ablation_summary(table: pd.DataFrame) -> pd.DataFrame:
     return out.reset_index()
 
 
-def assemble(out: Path, documents: list[Path]) -> None:
-    """Replace each generated block of `documents`, between `<!-- begin bench_learners PART -->` and
-    `<!-- end bench_learners PART -->`, by `out/PART.md`; a part without its file is left as it stands."""
-    for document in documents:
-        text = document.read_text()
-        for part in BLOCKS:
-            begin, end = f"<!-- begin bench_learners {part} -->", f"<!-- end bench_learners {part} -->"
-            table = out / f"{part}.md"
-            if begin in text and table.is_file():
-                head, rest = text.split(begin, 1)
-                _, tail = rest.split(end, 1)
-                text = f"{head}{begin}\n{table.read_text()}{end}{tail}"
-        atomic_write_text(document, text)
+def assemble(out: Path, documents: list[Path]) -> list[str]:
+    """Fill the `learners/PART` blocks of `documents` from `out/PART.md` (`tables.fill_blocks`)."""
+    return fill_blocks(documents, "learners", out, BLOCKS)
 
 
-def write_table(table: pd.DataFrame, out: Path, part: str) -> None:
-    out.mkdir(parents=True, exist_ok=True)
-    atomic_write_text(out / f"{part}.csv", table.to_csv(index=False))
-    atomic_write_text(out / f"{part}.md", markdown(table))
-
-
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--part", choices=PARTS)
-    parser.add_argument("--out", type=Path, default=Path("results/learners"))
-    parser.add_argument("--draws", type=int, default=8, help="fig2: draws per point")
-    parser.add_argument("--assemble", type=Path, nargs="+", help="fill these documents' generated blocks from --out")
-    args = parser.parse_args()
-    if args.assemble:
-        assemble(args.out, args.assemble)
-        return
-    if args.part is None:
-        parser.error("one of --part or --assemble is required")
+def run(part: str, out: Path, draws: int = 8) -> pd.DataFrame:
+    """One part's table, written to `out/<part>.csv` and `.md` as its rows come (one thread)."""
     torch.set_num_threads(1)
-    rows = Rows(args.out, args.part)
+    rows = Rows(out, part)
     trace_learner([*SETTINGS["fig3 20 W seed 5"], "method=es"], 500, ())  # warm-up: the first calls' set-up untimed
     table = {
         "ablation": part_ablation,
         "ceiling": part_ceiling,
         "fig3": part_fig3,
-        "fig2": lambda rows: part_fig2(rows, args.draws),
+        "fig2": lambda rows: part_fig2(rows, draws),
         "quality": part_quality,
         "equal": part_equal,
-    }[args.part](rows)
-    write_table(table, args.out, args.part)
-    if args.part == "ablation":
-        summary = ablation_summary(table)
-        atomic_write_text(args.out / "ablation_summary.csv", summary.to_csv(index=False))
-        atomic_write_text(args.out / "ablation_summary.md", markdown(summary))
-    print(markdown(table))
-
-
-if __name__ == "__main__":
-    main()
+    }[part](rows)
+    write_table(table, out, part)
+    if part == "ablation":
+        write_table(ablation_summary(table), out, "ablation_summary")
+    return table

@@ -1,52 +1,34 @@
-"""`make bench`: speed of ristool's batched paths on this machine, written to results/bench/bench.csv.
+"""`make bench` (`python -m ristool.bench speed`): speed of ristool's batched paths on this machine, written to
+results/bench/bench.csv.
 
 Rows: benchmark, size, metric, value, unit (interface.md). Each timing is the best of a few repeats after a
 warm-up, so start-up and one-time compilation are excluded; the machine's measured complex matrix-multiply
 throughput is recorded too, so that the other figures can be read as a share of what the machine can do.
 
-    python -m ristool.bench [--quick] [--device cpu|cuda] [--out results/bench/bench.csv]
+    python -m ristool.bench speed [--quick] [--device cpu|cuda] [--out results/bench/bench.csv]
 """
 
 from __future__ import annotations
 
-import argparse
 import platform
-import time
-from collections.abc import Callable
+from collections.abc import Iterator
+from concurrent.futures import ProcessPoolExecutor
+from itertools import islice
+from multiprocessing import get_context
 from pathlib import Path
 
 import pandas as pd
 import torch
 
-from ristool.channels.channel_set import Channels
-from ristool.channels.draw import draw_channels
+from ristool.bench.timing import best_time, channels_for
 from ristool.config.compose import load_config
 from ristool.io_atomic import atomic_write_text
 from ristool.methods import get_method
+from ristool.rl.learners import DdpgLearner, make_learner
+from ristool.rl.loop import Step, run_episode
 from ristool.system_model import DTYPES, effective_channel, resolve_device, sum_rate
 
 Row = dict[str, object]
-
-
-def best_time(run: Callable[[], object], repeats: int = 3, device: torch.device | None = None) -> float:
-    """Best wall time of `repeats` calls after one warm-up call (seconds)."""
-
-    def timed() -> float:
-        if device is not None and device.type == "cuda":
-            torch.cuda.synchronize(device)
-        start = time.perf_counter()
-        run()
-        if device is not None and device.type == "cuda":
-            torch.cuda.synchronize(device)
-        return time.perf_counter() - start
-
-    timed()
-    return min(timed() for _ in range(repeats))
-
-
-def channels_for(overrides: list[str], device: torch.device) -> Channels:
-    cfg = load_config(overrides)
-    return Channels.from_set(draw_channels(cfg), device, DTYPES[cfg.precision.value])
 
 
 def matmul_gflops(device: torch.device) -> float:
@@ -170,22 +152,24 @@ def bench_method(name: str, size: str, overrides: list[str], device: torch.devic
     ]
 
 
-def bench_ddpg_step(size: str, overrides: list[str], device: torch.device, steps: int, method: str = "ddpg") -> Row:
-    """Environment steps per second of Algorithm 1 (`rl.rollout.rollout_step`) with `method`'s settings."""
-    from ristool.rl.agent import DdpgAgent
-    from ristool.rl.env import make_env
-    from ristool.rl.rollout import begin_episodes, rollout_step
+def ddpg_episode(
+    overrides: list[str], device: torch.device, steps: int, method: str = "ddpg"
+) -> tuple[DdpgLearner, Iterator[Step]]:
+    """`method`'s agent on one realization of `overrides`, seeded 0, and its episode of `steps` steps (not begun)."""
+    cfg = load_config([f"method={method}", *overrides, "profile.realizations=1"])
+    channels = channels_for([f"method={method}", *overrides, "profile.realizations=1"], device)
+    learner = make_learner(cfg.method, channels, steps, torch.Generator().manual_seed(0))
+    assert isinstance(learner, DdpgLearner)
+    return learner, run_episode(learner, channels, steps)
 
-    cfg = load_config([*overrides, f"method={method}", "profile.realizations=1"])
-    channels = channels_for([*overrides, "profile.realizations=1"], device)
-    env = make_env(cfg.method, channels)
-    generator = torch.Generator().manual_seed(0)
-    agent = DdpgAgent(cfg.method, env.layout, steps, 1, device, generator)
-    episodes = begin_episodes(agent, env, generator)
+
+def bench_ddpg_step(size: str, overrides: list[str], device: torch.device, steps: int, method: str = "ddpg") -> Row:
+    """Environment steps per second of Algorithm 1 (the shared loop, `rl.loop`) with `method`'s settings."""
+    _, played = ddpg_episode(overrides, device, 20 + 2 * steps, method)
 
     def run(n: int) -> None:
-        for _ in range(n):
-            rollout_step(agent, episodes)
+        for _ in islice(played, n):
+            pass
 
     run(20)
     seconds = best_time(lambda: run(steps), 1, device)
@@ -193,71 +177,50 @@ def bench_ddpg_step(size: str, overrides: list[str], device: torch.device, steps
     return {"benchmark": name, "size": size, "metric": "steps_per_s", "value": steps / seconds, "unit": "1/s"}
 
 
-def ddpg_step_flops(size: str, overrides: list[str]) -> float:
-    """Real flops of one step's matrix multiplies (2 per multiply-add), from the layer shapes.
+def ddpg_step_flops(overrides: list[str]) -> float:
+    """Flops of the agent's part of one step (the action, one minibatch update: forward and backward passes),
+    as torch's flop counter measures them (2 per multiply-add), on the CPU."""
+    from torch.utils.flop_counter import FlopCounterMode
 
-    Per step: one actor forward to act (1 row); the update on a minibatch of B rows with E = 1 distinct channel
-    (one environment): target actor and target critic forwards, critic forward and backward (x3), actor
-    forward and backward through the critic (x3 for both). The channel layers see E rows, the others B."""
-    from ristool.rl.spaces import Layout
-
-    cfg = load_config([*overrides, "method=ddpg", "profile.realizations=1"])
-    layout = Layout.of(channels_for([*overrides, "profile.realizations=1"], torch.device("cpu")))
-    B, E = cfg.method.batch_size, 1
-    h1, h2 = cfg.method.hidden
-    actor_rows = layout.action_dim * h1 + h1 * h2 + h2 * layout.action_dim
-    critic_rows = 2 * layout.action_dim * h1 + h1 * h2 + h2
-    channel = layout.channel_dim * h1
-    act = actor_rows + channel
-    target = B * (actor_rows + critic_rows) + E * 2 * channel
-    critic = 3 * (B * critic_rows + E * channel)
-    actor = 3 * (B * (actor_rows + critic_rows) + E * 2 * channel)
-    return 2.0 * (act + target + critic + actor)
+    learner, played = ddpg_episode(overrides, torch.device("cpu"), 100)
+    agent = learner.agent
+    while not agent.ready():
+        next(played)
+    episodes = learner.episodes
+    assert episodes is not None
+    with FlopCounterMode(display=False) as counter:
+        agent.act(episodes.previous, episodes.features, explore=True)
+        agent.update()
+    return float(counter.get_total_flops())
 
 
-MEMORY_PROBE = """
-import resource, sys, torch
-from ristool.bench import channels_for
-from ristool.config.compose import load_config
-from ristool.rl.agent import DdpgAgent
-from ristool.rl.env import BatchedEnv
-from ristool.rl.rollout import begin_episodes, rollout_step
-from ristool.rl.spaces import Layout
-overrides = sys.argv[1:]
-cfg = load_config([*overrides, "method=ddpg", "profile.realizations=1"])
-channels = channels_for([*overrides, "profile.realizations=1"], torch.device("cpu"))
-env, layout, generator = BatchedEnv(channels), Layout.of(channels), torch.Generator().manual_seed(0)
-agent = DdpgAgent(cfg.method, layout, cfg.profile.steps_per_episode, 1, torch.device("cpu"), generator)
-episodes = begin_episodes(agent, env, generator)
-for name in ("previous", "action", "reward", "slot", "features"):
-    getattr(agent.buffer, name).fill_(1)  # a full buffer: every page touched
-agent.buffer.size = agent.buffer.capacity
-for _ in range(30):
-    rollout_step(agent, episodes)
-print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
-"""
+def ddpg_memory_probe(overrides: list[str]) -> float:
+    """Peak resident memory (MiB) of this process after 30 steps of a DDPG agent whose replay buffer is full
+    (every page touched). Run in a fresh process (`bench_ddpg_memory`)."""
+    import resource
+
+    learner, played = ddpg_episode(overrides, torch.device("cpu"), load_config(overrides).profile.steps_per_episode)
+    buffer = learner.agent.buffer
+    for name in ("previous", "action", "reward", "slot", "features"):
+        getattr(buffer, name).fill_(1)
+    buffer.size = buffer.capacity
+    for _ in islice(played, 30):
+        pass
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
 
 
 def bench_ddpg_memory(size: str, overrides: list[str]) -> Row:
     """Peak resident memory (MiB) of a DDPG process at `size` with a full replay buffer of the paper's 100,000."""
-    import subprocess
-    import sys
-
-    probe = subprocess.run([sys.executable, "-c", MEMORY_PROBE, *overrides], capture_output=True, text=True, check=True)
-    return {
-        "benchmark": "ddpg_memory",
-        "size": size,
-        "metric": "peak_rss_mib",
-        "value": float(probe.stdout.split()[-1]),
-        "unit": "MiB",
-    }
+    with ProcessPoolExecutor(max_workers=1, mp_context=get_context("spawn")) as pool:
+        peak = pool.submit(ddpg_memory_probe, overrides).result()
+    return {"benchmark": "ddpg_memory", "size": size, "metric": "peak_rss_mib", "value": peak, "unit": "MiB"}
 
 
 def time_to_quality_rows(quick: bool) -> list[Row]:
     """Reward evaluations and wall seconds (one thread, CPU) until method=es and ddpg_hybrid first reach 0.90 and
-    0.95 of manifold on one channel of Fig. 3 and one of Fig. 2 at two hops (`bench_learners.trace_learner`; NaN:
+    0.95 of manifold on one channel of Fig. 3 and one of Fig. 2 at two hops (`bench.learners.trace_learner`; NaN:
     not within the budget: es 200,000 evaluations, ddpg_hybrid 20,000 steps, a tenth of each with --quick)."""
-    from ristool.bench_learners import SETTINGS, trace_learner
+    from ristool.bench.learners import SETTINGS, trace_learner
 
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
@@ -337,7 +300,7 @@ def run_benchmarks(device: torch.device, quick: bool) -> list[Row]:
     fig2_ddpg = [*fig2, "users=32"]  # the issue's Fig. 2 DDPG size: M 8, K 32, two hops of 128
     for size, overrides in (("fig3", fig3), ("fig2", fig2_ddpg)):
         step = bench_ddpg_step(size, overrides, device, steps=100 if quick else 300)
-        share = ddpg_step_flops(size, overrides) * float(step["value"]) / (gflops * 1e9)  # type: ignore[arg-type]
+        share = ddpg_step_flops(overrides) * float(step["value"]) / (gflops * 1e9)  # type: ignore[arg-type]
         rows += [step, {"benchmark": "ddpg_step", "size": size, "metric": "matmul_share", "value": share, "unit": "1"}]
     rows.append(bench_ddpg_step("fig3", fig3, device, steps=100 if quick else 300, method="ddpg_hybrid"))
     rows.append(bench_ddpg_memory("fig2", ["system=fig2", "users=32", "profile=paper", "device=cpu"]))
@@ -348,21 +311,13 @@ def run_benchmarks(device: torch.device, quick: bool) -> list[Row]:
     return rows + reproduce_rows()
 
 
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="smaller batches, one repeat (a smoke run)")
-    parser.add_argument("--device", default="cpu", choices=["cpu", "cuda", "auto"])
-    parser.add_argument("--out", default="results/bench/bench.csv")
-    args = parser.parse_args(argv)
-    device = resolve_device(args.device)
-    table = pd.DataFrame(run_benchmarks(device, args.quick), columns=["benchmark", "size", "metric", "value", "unit"])
-    atomic_write_text(Path(args.out), table.to_csv(index=False))
-    scaling_figure(table, Path(args.out).with_name("sum_rate_scaling.png"))
+def run(device_name: str, quick: bool, out: Path) -> None:
+    """Every row on `device_name`, written to `out` (and the scaling figure beside it), then printed."""
+    device = resolve_device(device_name)
+    table = pd.DataFrame(run_benchmarks(device, quick), columns=["benchmark", "size", "metric", "value", "unit"])
+    atomic_write_text(out, table.to_csv(index=False))
+    scaling_figure(table, out.with_name("sum_rate_scaling.png"))
     cpu = platform.processor() or platform.machine()
     print(f"device {device} ({cpu}, {torch.get_num_threads()} threads), torch {torch.__version__}")
     print(table.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
-    print(f"written to {args.out}")
-
-
-if __name__ == "__main__":
-    main()
+    print(f"written to {out}")

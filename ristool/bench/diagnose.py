@@ -11,33 +11,35 @@ and why it plateaus on the first one. Fig. 3 setting; one agent trained `--steps
               through the sum rate), at the noise-free action, in the constraint's tangent space
   previous:   ||mu(s_a', c) - mu(s_a, c)|| / ||s_a' - s_a|| for random s_a' (0: the policy ignores s_a)
 
-    PYTHONPATH=. python scripts/ddpg_diagnose.py --pt 30 --seed 0 --steps 2000 --later 1000
+    python -m ristool.bench diagnose --pt 30 --seed 0 --steps 2000 --later 1000
 """
 
 from __future__ import annotations
 
-import argparse
 import copy
 
 import torch
 
-from ristool.config.compose import load_config
+from ristool.channels.channel_set import Channels
 from ristool.channels.draw import episode_channels
+from ristool.config.compose import load_config
 from ristool.methods.base import reference_rate
 from ristool.rl.agent import DdpgAgent
 from ristool.rl.buffer import ReplayBuffer
-from ristool.rl.env import make_env
-from ristool.rl.rollout import begin_episodes, rollout_step
+from ristool.rl.env import BatchedEnv, make_env
+from ristool.rl.learners import DdpgLearner
+from ristool.rl.loop import run_episode
+from ristool.rl.rollout import Episodes, begin_episodes
 from ristool.rl.spaces import project
 
 
-def play(agent: DdpgAgent, env, generator: torch.Generator, steps: int) -> tuple[torch.Tensor, object]:
-    episodes = begin_episodes(agent, env, generator)
+def play(learner: DdpgLearner, channels: Channels, steps: int) -> tuple[torch.Tensor, Episodes]:
+    """One episode through the shared loop: its rewards [T] and the episode as it ends."""
     rewards = torch.empty(steps)
-    for t in range(steps):
-        _, reward, _ = rollout_step(agent, episodes)
-        rewards[t] = reward[0]
-    return rewards, episodes
+    for step in run_episode(learner, channels, steps):
+        rewards[step.episode_step] = step.reward[0]
+    assert learner.episodes is not None
+    return rewards, learner.episodes
 
 
 def raw_output(agent: DdpgAgent, previous: torch.Tensor, features: torch.Tensor) -> torch.Tensor:
@@ -80,14 +82,15 @@ def tangent(g: torch.Tensor, a: torch.Tensor, agent: DdpgAgent) -> torch.Tensor:
     return g
 
 
-def critic_alignment(agent: DdpgAgent, env, episodes) -> float:
+def critic_alignment(agent: DdpgAgent, env: BatchedEnv, episodes: Episodes) -> float:
     a = agent.act(episodes.previous, episodes.features, explore=False).detach().requires_grad_(True)
-    env.rate(a).sum().backward()
-    true = tangent(a.grad[0], a[0].detach(), agent)
+    (true_gradient,) = torch.autograd.grad(env.rate(a).sum(), a)
+    true = tangent(true_gradient[0], a[0].detach(), agent)
     a2 = a.detach().clone().requires_grad_(True)
     agent.critics[0].eval()
-    agent.critics[0](episodes.previous, episodes.features, torch.zeros(1, dtype=torch.long), a2).sum().backward()
-    learnt = tangent(a2.grad[0], a2[0].detach(), agent)
+    q = agent.critics[0](episodes.previous, episodes.features, torch.zeros(1, dtype=torch.long), a2).sum()
+    (learnt_gradient,) = torch.autograd.grad(q, a2)
+    learnt = tangent(learnt_gradient[0], a2[0].detach(), agent)
     return float(torch.nn.functional.cosine_similarity(true, learnt, dim=0))
 
 
@@ -99,28 +102,21 @@ def previous_sensitivity(agent: DdpgAgent, episodes, generator: torch.Generator)
     return float((b - a).norm() / (other - prev).norm())
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser()
-    parser.add_argument("--pt", type=float, default=30.0)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--steps", type=int, default=2000)
-    parser.add_argument("--later", type=int, default=1000)
-    parser.add_argument("overrides", nargs="*")
-    args = parser.parse_args()
+def run(pt_w: float, seed: int, steps: int, later_steps: int, overrides: list[str]) -> None:
+    """Print every measurement (Fig. 3, `pt_w`, `seed`, Table I's agent with `overrides`), on one thread."""
     torch.set_num_threads(1)
-    cfg = load_config(
-        ["system=fig3", f"pt={args.pt}", f"seed={args.seed}", "method=ddpg", "device=cpu", *args.overrides]
-    )
+    cfg = load_config(["system=fig3", f"pt={pt_w}", f"seed={seed}", "method=ddpg", "device=cpu", *overrides])
     device = torch.device("cpu")
-    generator = torch.Generator().manual_seed(args.seed)
+    generator = torch.Generator().manual_seed(seed)
     ch0, ch1 = episode_channels(cfg, 0, device), episode_channels(cfg, 1, device)
     ref0, ref1 = reference_rate(cfg, ch0, 0), reference_rate(cfg, ch1, 1)
-    env0, env1 = make_env(cfg.method, ch0), make_env(cfg.method, ch1)
-    agent = DdpgAgent(cfg.method, env0.layout, args.steps, 1, device, generator)
-    start = begin_episodes(copy.deepcopy(agent), env0, torch.Generator().manual_seed(0))
+    learner = DdpgLearner(cfg.method, ch0, steps, generator)
+    agent = learner.agent
+    start = begin_episodes(copy.deepcopy(agent), make_env(cfg.method, ch0), torch.Generator().manual_seed(0))
     sat0 = saturation(agent, start.previous, start.features)
-    rewards0, ep0 = play(agent, env0, generator, args.steps)
-    tenth = max(1, args.steps // 10)
+    rewards0, ep0 = play(learner, ch0, steps)
+    env0, env1 = ep0.env, make_env(cfg.method, ch1)
+    tenth = max(1, steps // 10)
     print(f"episode 0: reward over the last tenth / manifold {float(rewards0[-tenth:].mean()) / ref0:.3f}")
     sat1 = saturation(agent, ep0.previous, ep0.features)
     print(f"saturation: raw |F| {sat0[0]:.2f} -> {sat1[0]:.2f}, raw RIS pair modulus {sat0[1]:.2f} -> {sat1[1]:.2f}")
@@ -137,11 +133,10 @@ def main() -> None:
     )
 
     def later(name: str, change) -> None:
-        other = copy.deepcopy(agent)
-        gen = copy.deepcopy(generator)
-        change(other)
-        rewards, _ = play(other, env1, gen, args.later)
-        tail = max(1, args.later // 10)
+        other = copy.deepcopy(learner)  # its agent and generator together
+        change(other.agent)
+        rewards, _ = play(other, ch1, later_steps)
+        tail = max(1, later_steps // 10)
         print(
             f"episode 1, {name}: reward over the last tenth / manifold {float(rewards[-tail:].mean()) / ref1:.3f}"
             f" (first tenth {float(rewards[:tail].mean()) / ref1:.3f})",
@@ -149,7 +144,7 @@ def main() -> None:
         )
 
     def fresh_buffer(a: DdpgAgent) -> None:
-        a.buffer = ReplayBuffer(a.cfg.buffer_size, a.layout.action_dim, a.layout.channel_dim, args.later, 1, device)
+        a.buffer = ReplayBuffer(a.cfg.buffer_size, a.layout.action_dim, a.layout.channel_dim, later_steps, 1, device)
 
     def fresh_networks(a: DdpgAgent) -> None:
         buffer = a.buffer
@@ -160,7 +155,3 @@ def main() -> None:
     later("fresh buffer only", fresh_buffer)
     later("fresh networks and optimisers, old buffer", fresh_networks)
     later("everything fresh", lambda a: a.fresh())
-
-
-if __name__ == "__main__":
-    main()

@@ -1,0 +1,16 @@
+"""ristool's measurements: how fast the batched paths are, and how good the learners and classical methods are,
+one module per family, each run one way:
+
+    python -m ristool.bench FAMILY [options]        (`python -m ristool.bench --help` lists them)
+
+    speed       `make bench`: sum-rate evaluation, the methods, the DDPG step, memory (BENCHMARKS.md)
+    ddpg        the DDPG ablation, its stages declared once (docs/ablation.md)
+    learners    the learners at equal reward evaluations (docs/ablation.md, BENCHMARKS.md)
+    sb3         Stable-Baselines3's TD3 on the gymnasium environment, beside ristool's agents
+    diagnose    why Table I's agent stalls (docs/ablation.md "Diagnosis")
+    ao-quality  AO against an independent yardstick, and its cost (BENCHMARKS.md)
+
+Each family writes its tables through `tables` (CSV and markdown side by side) and fills the documents'
+generated blocks from them (`--assemble`); `timing` holds what they time with. Every learner runs through the
+shared episode loop (`rl.loop`), as `ristool train` and `ristool evaluate` run it.
+"""

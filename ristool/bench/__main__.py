@@ -1,0 +1,132 @@
+"""`python -m ristool.bench FAMILY`: parses the family's options and dispatches to its module (see __init__)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+app = typer.Typer(
+    help="ristool's measurements, one family per command; each writes CSV and markdown tables.",
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    rich_markup_mode=None,
+)
+
+
+@app.command()
+def speed(
+    quick: Annotated[bool, typer.Option(help="smaller batches, one repeat (a smoke run)")] = False,
+    device: Annotated[str, typer.Option(help="cpu, cuda or auto")] = "cpu",
+    out: Annotated[Path, typer.Option(help="the table (the scaling figure goes beside it)")] = Path(
+        "results/bench/bench.csv"
+    ),
+) -> None:
+    """Speed of the batched paths on this machine (`make bench`): results/bench/bench.csv."""
+    from ristool.bench import speed as family
+
+    family.run(device, quick, out)
+
+
+@app.command()
+def ddpg(
+    stage: Annotated[list[str] | None, typer.Option(help="a stage number of ddpg.STAGES, or all (repeatable)")] = None,
+    start: Annotated[int, typer.Option("--from", help="with --stage all: start at this stage number")] = 0,
+    variants: Annotated[list[str] | None, typer.Option(help="a grid of your own instead: these variants")] = None,
+    powers: Annotated[list[float] | None, typer.Option(help="the grid's P_t (W); default 5 and 30")] = None,
+    seeds: Annotated[list[int] | None, typer.Option(help="the grid's seeds; default 0 and 1")] = None,
+    episodes: Annotated[int, typer.Option()] = 2,
+    steps: Annotated[int, typer.Option()] = 2000,
+    system: Annotated[str, typer.Option()] = "fig3",
+    out: Annotated[Path, typer.Option()] = Path("results/ablation"),
+    assemble: Annotated[Path | None, typer.Option(help="write the tables of --out into this document instead")] = None,
+) -> None:
+    """The DDPG ablation: each variant as a fraction of manifold on the same channel (docs/ablation.md)."""
+    import torch
+
+    from ristool.bench import ddpg as family
+    from ristool.bench.tables import Rows, write_table
+
+    if assemble is not None:
+        print("\n".join(family.assemble(out, assemble)) or "no table of --out has a block there")
+        return
+    torch.set_num_threads(1)
+    if variants:
+        unknown = [v for v in variants if v not in family.VARIANTS]
+        if unknown:
+            raise typer.BadParameter(f"unknown variant {unknown[0]}; expected one of {', '.join(family.VARIANTS)}")
+        rows = Rows(out, "rows")
+        family.run_grid(rows, variants, powers or [5.0, 30.0], seeds or [0, 1], episodes, steps, system)
+        write_table(family.ablation_table(list(rows)), out, family.TABLE)
+        return
+    numbers = sorted({s.number for s in family.STAGES})
+    chosen = [n for n in numbers if n >= start] if stage in (None, ["all"]) else [int(n) for n in stage or []]
+    for number in chosen:
+        for one in (s for s in family.STAGES if s.number == number):
+            family.run_stage(one, out)
+
+
+@app.command()
+def learners(
+    part: Annotated[str, typer.Option(help="ablation, ceiling, fig3, fig2, quality or equal")] = "",
+    out: Annotated[Path, typer.Option()] = Path("results/learners"),
+    draws: Annotated[int, typer.Option(help="fig2: draws per point")] = 8,
+    assemble: Annotated[list[Path] | None, typer.Option(help="fill these documents' blocks from --out instead")] = None,
+) -> None:
+    """The learners at equal reward evaluations, as fractions of manifold (docs/ablation.md, BENCHMARKS.md)."""
+    from ristool.bench import learners as family
+    from ristool.bench.tables import markdown
+
+    if assemble:
+        print("\n".join(family.assemble(out, assemble)) or "no table of --out has a block there")
+        return
+    if part not in family.PARTS:
+        raise typer.BadParameter(f"--part {part!r}: expected one of {', '.join(family.PARTS)}")
+    print(markdown(family.run(part, out, draws)))
+
+
+@app.command()
+def sb3(
+    system: Annotated[str, typer.Option()] = "fig3",
+    pt: Annotated[float, typer.Option(help="P_t (W)")] = 30.0,
+    seed: Annotated[int, typer.Option()] = 0,
+    steps: Annotated[int, typer.Option()] = 1000,
+    out: Annotated[Path, typer.Option()] = Path("results/bench"),
+) -> None:
+    """Stable-Baselines3's TD3 beside ristool's two agents, same channel and budget (needs the bench extra)."""
+    from ristool.bench import sb3 as family
+    from ristool.bench.tables import markdown
+
+    print(markdown(family.run(system, pt, seed, steps, out)))
+
+
+@app.command()
+def diagnose(
+    pt: Annotated[float, typer.Option(help="P_t (W)")] = 30.0,
+    seed: Annotated[int, typer.Option()] = 0,
+    steps: Annotated[int, typer.Option(help="steps of episode 0")] = 2000,
+    later: Annotated[int, typer.Option(help="steps of episode 1, per carry-over case")] = 1000,
+    overrides: Annotated[
+        list[str] | None, typer.Argument(help="config overrides of the agent", show_default=False)
+    ] = None,
+) -> None:
+    """Why Table I's agent stalls: carry-over, saturation, dead units, the critic's gradient (docs/ablation.md)."""
+    from ristool.bench import diagnose as family
+
+    family.run(pt, seed, steps, later, overrides or [])
+
+
+def main() -> None:
+    from ristool.errors import RistoolError
+
+    try:
+        app()
+    except RistoolError as error:
+        typer.echo(f"error: {error}", err=True)
+        raise SystemExit(2) from None
+
+
+if __name__ == "__main__":
+    main()
