@@ -80,6 +80,39 @@ def test_a_buffer_saved_before_the_features_rename_loads():
         assert torch.equal(loaded.features, buffer.features) and loaded.size == 1
 
 
+def test_an_agent_saved_with_separate_critics_loads_into_the_critic_list():
+    """Checkpoints written before the critics were one list (critic, critic2, each with its own target and Adam)
+    load into today's agent with the same weights and optimiser moments."""
+    import copy
+
+    from ristool.rl.agent import DdpgAgent
+    from ristool.rl.networks import Critic
+
+    cfg = load_config([*SMALL, "method=ddpg", "method.twin_critics=true"]).method
+    channels = Channels.from_set(draw_channels(load_config(SMALL), 1), torch.device("cpu"), torch.complex64)
+    layout = Layout.of(channels)
+    generator = torch.Generator().manual_seed(3)
+    critics = [Critic(layout, cfg.hidden, generator, cfg.critic_activation.value) for _ in range(2)]
+    optimisers = [torch.optim.Adam(c.parameters(), lr=1e-3) for c in critics]
+    for critic, optimiser in zip(critics, optimisers, strict=True):  # one step each: moments to carry over
+        for p in critic.parameters():
+            p.grad = torch.randn(p.shape, generator=generator)
+        optimiser.step()
+    agent = DdpgAgent(cfg, layout, 10, 1, torch.device("cpu"), torch.Generator().manual_seed(0))
+    old = {key: value for key, value in agent.state_dict().items() if not key.startswith("critic")}
+    for name, critic, optimiser in zip(("critic", "critic2"), critics, optimisers, strict=True):
+        old[name], old[f"{name}_target"] = critic.state_dict(), copy.deepcopy(critic.state_dict())
+        old[f"{name}_optim"] = optimiser.state_dict()
+    loaded = DdpgAgent(cfg, layout, 10, 1, torch.device("cpu"), torch.Generator().manual_seed(1))
+    loaded.load_state_dict(old)
+    for critic, new in zip(critics, loaded.critics, strict=True):
+        for p, q in zip(critic.parameters(), new.parameters(), strict=True):
+            assert torch.equal(p, q)
+    moments = [optimisers[i].state[p]["exp_avg"] for i in range(2) for p in critics[i].parameters()]
+    loaded_moments = [loaded.critic_optim.state[p]["exp_avg"] for p in loaded.critics.parameters()]
+    assert len(moments) == len(loaded_moments) and all(torch.equal(a, b) for a, b in zip(moments, loaded_moments))
+
+
 def run_train(tmp_path, name, *extra):
     out = tmp_path / name
     result = runner.invoke(app, ["train", *TRAIN, f"output_dir={out}", *extra])
