@@ -31,7 +31,7 @@ from ristool.io_atomic import atomic_write_text
 from ristool.jobs.run_folder import config_document, default_run_dir
 from ristool.methods.base import fraction_of, reference_rate
 from ristool.rl.checkpoint import TrainingState, load_checkpoint, save_checkpoint
-from ristool.rl.learners import make_learner
+from ristool.rl.learners import Learner, make_learner
 from ristool.rl.loop import Step, run_episodes
 from ristool.system_model import resolve_device
 
@@ -92,6 +92,71 @@ class Training:
         return out
 
 
+class RewardLog:
+    """What train writes from the steps the loop yields: rows of rewards.csv, checkpoints, TensorBoard scalars.
+
+    Per step, the reward and losses stay on the device; they are read every SYNC_EVERY steps and at each
+    checkpoint, so that a step never waits for a GPU. A non-finite value stops the run there, naming its step,
+    before its rows or a checkpoint are written: the last checkpoint stays good. rewards.csv is appended at every
+    checkpoint, and the checkpoint records how many rows it covers."""
+
+    def __init__(self, cfg: RootConfig, run_dir: Path, learner: Learner, run: TrainingState) -> None:
+        self.cfg, self.run_dir, self.learner, self.run = cfg, run_dir, learner, run
+        self.writer = tensorboard_writer(cfg, run_dir)
+        self.rows: list[RewardRow] = []
+        self.pending: list[tuple[Step, float]] = []  # (the step, its episode's reference rate)
+        self.references: dict[int, float] = {}  # per episode, computed once
+
+    def add(self, step: Step) -> None:
+        if step.episode not in self.references:  # the episode's yardsticks, read once
+            self.references[step.episode] = reference_rate(self.cfg, step.channels, step.episode)
+            assert self.run.initial_rate is not None
+            self.run.last_reference_bps_hz = self.references[step.episode]
+            self.run.last_initial_bps_hz = float(self.run.initial_rate[0])
+        self.pending.append((step, self.references[step.episode]))
+        if (step.step + 1) % self.cfg.profile.checkpoint_every == 0:
+            self.checkpoint()
+        elif len(self.pending) >= SYNC_EVERY:
+            self.drain()
+
+    def drain(self) -> None:
+        """Read the pending steps' rewards and losses (one transfer) and turn them into rows."""
+        if not self.pending:
+            return
+        run = self.run
+        values = torch.stack([torch.cat([s.reward[:1].to(s.losses.dtype), s.losses]) for s, _ in self.pending])
+        for (s, reference), (r, *losses) in zip(self.pending, values.double().cpu().tolist(), strict=True):
+            if not all(math.isfinite(x) for x in (r, *losses)):  # a non-finite weight shows in the next loss
+                raise RistoolError(
+                    f"training diverged at episode {s.episode}, step {s.episode_step}: non-finite reward or loss "
+                    f"(last checkpoint kept in {self.run_dir})"
+                )
+            run.reward_sum = r if s.episode_step == 0 else run.reward_sum + r
+            run.best = max(run.best, r)
+            run.last_reward = r
+            average = run.reward_sum / (s.episode_step + 1)
+            row = RewardRow(
+                s.episode, s.step, s.episode_step, r, average, s.channels.pt_w, self.cfg.seed, reference, s.evaluations
+            )
+            self.rows.append(row)
+            if self.writer is not None:
+                self.writer.add_scalar("reward", r, s.step)
+                self.writer.add_scalar("average_reward", average, s.step)
+        self.pending.clear()
+
+    def checkpoint(self) -> None:
+        self.drain()
+        _append_rows(self.run_dir / REWARDS, self.rows)
+        self.run.rows += len(self.rows)
+        self.rows.clear()
+        save_checkpoint(self.run_dir / CHECKPOINT, self.learner.payload(self.run))
+
+    def close(self) -> None:
+        self.checkpoint()
+        if self.writer is not None:
+            self.writer.close()
+
+
 def _append_rows(path: Path, rows: list[RewardRow]) -> None:
     new = not path.exists()
     with open(path, "a", newline="") as f:
@@ -122,10 +187,9 @@ def tensorboard_writer(cfg: RootConfig, run_dir: Path) -> Any:
     return SummaryWriter(log_dir=str(run_dir / "tb"))
 
 
-def train(cfg: RootConfig, overrides: list[str]) -> Training:
-    require_learner(cfg)
-    mcfg: DdpgConfig | EsConfig = cfg.method
-    device = resolve_device(cfg.device.value)
+def open_run(cfg: RootConfig, overrides: list[str], device: torch.device) -> tuple[Path, Learner, TrainingState]:
+    """The run folder, the learner and where the run stands: a new run (config.yaml written), or the one in
+    output_dir resumed from its checkpoint (rewards.csv cut to the rows it covers)."""
     run_dir = Path(cfg.output_dir) if cfg.output_dir else default_run_dir("train")
     checkpoint_path, rewards_path = run_dir / CHECKPOINT, run_dir / REWARDS
     resume = cfg.resume and checkpoint_path.is_file()
@@ -136,75 +200,36 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
         )
     if not cfg.resume and checkpoint_path.exists():
         raise RistoolError(f"output_dir {run_dir} already holds a training run; use resume=true or another output_dir")
-
     for stale in run_dir.glob(".*.tmp") if run_dir.is_dir() else []:
         stale.unlink(missing_ok=True)  # a temporary file of a write that a kill interrupted
-    Z, T = cfg.profile.episodes, cfg.profile.steps_per_episode
     generator = torch.Generator().manual_seed(cfg.seed)
-    learner = make_learner(mcfg, episode_channels(cfg, 0, device), T, generator)
-    run = TrainingState()
-    if resume:
-        state = load_checkpoint(checkpoint_path)
-        learner.load(state, checkpoint_path)
-        run = TrainingState.from_payload(state, device)
-        _truncate_rows(rewards_path, run.rows)
-    else:
+    learner = make_learner(cfg.method, episode_channels(cfg, 0, device), cfg.profile.steps_per_episode, generator)
+    if not resume:
         run_dir.mkdir(parents=True, exist_ok=True)
         rewards_path.unlink(missing_ok=True)  # rows of a run killed before its first checkpoint: none is covered
         atomic_write_text(run_dir / "config.yaml", config_document(cfg, overrides, str(device)))
+        return run_dir, learner, TrainingState()
+    state = load_checkpoint(checkpoint_path)
+    learner.load(state, checkpoint_path)
+    run = TrainingState.from_payload(state, device)
+    _truncate_rows(rewards_path, run.rows)
+    return run_dir, learner, run
 
-    # Per step, the reward and losses stay on the device; they are read every SYNC_EVERY steps and at each
-    # checkpoint, so that a step never waits for a GPU. A non-finite value stops the run there, naming its step,
-    # before its rows or a checkpoint are written: the last checkpoint stays good.
-    writer = tensorboard_writer(cfg, run_dir)
-    rows: list[RewardRow] = []
-    pending: list[tuple[Step, float]] = []  # (the step, its episode's reference rate)
 
-    def drain() -> None:
-        if not pending:
-            return
-        values = torch.stack([torch.cat([s.reward[:1].to(s.losses.dtype), s.losses]) for s, _ in pending])
-        for (s, reference), (r, *losses) in zip(pending, values.double().cpu().tolist(), strict=True):
-            if not all(math.isfinite(x) for x in (r, *losses)):  # a non-finite weight shows in the next loss
-                raise RistoolError(
-                    f"training diverged at episode {s.episode}, step {s.episode_step}: non-finite reward or loss "
-                    f"(last checkpoint kept in {run_dir})"
-                )
-            run.reward_sum = r if s.episode_step == 0 else run.reward_sum + r
-            run.best = max(run.best, r)
-            run.last_reward = r
-            average = run.reward_sum / (s.episode_step + 1)
-            pt_w, seed = s.channels.pt_w, cfg.seed
-            rows.append(RewardRow(s.episode, s.step, s.episode_step, r, average, pt_w, seed, reference, s.evaluations))
-            if writer is not None:
-                writer.add_scalar("reward", r, s.step)
-                writer.add_scalar("average_reward", average, s.step)
-        pending.clear()
-
-    def checkpoint() -> None:
-        drain()
-        _append_rows(rewards_path, rows)
-        run.rows += len(rows)
-        rows.clear()
-        save_checkpoint(checkpoint_path, learner.payload(run))
-
+def train(cfg: RootConfig, overrides: list[str]) -> Training:
+    """Compose the run, play its episodes through the shared loop, write what they yield."""
+    require_learner(cfg)
+    device = resolve_device(cfg.device.value)
+    run_dir, learner, run = open_run(cfg, overrides, device)
+    Z, T = cfg.profile.episodes, cfg.profile.steps_per_episode
+    log = RewardLog(cfg, run_dir, learner, run)
     progress = tqdm(total=Z * T, initial=run.episode * T + run.episode_step, desc="train", unit="step", disable=None)
-    references: dict[int, float] = {}
     for step in run_episodes(learner, lambda e: episode_channels(cfg, e, device), T, Z, run):
-        if step.episode not in references:  # the episode's yardsticks, read once
-            references[step.episode] = reference_rate(cfg, step.channels, step.episode)
-            assert run.initial_rate is not None
-            run.last_reference_bps_hz, run.last_initial_bps_hz = references[step.episode], float(run.initial_rate[0])
-        pending.append((step, references[step.episode]))
+        log.add(step)
         progress.update(1)
-        if (step.step + 1) % cfg.profile.checkpoint_every == 0:
-            checkpoint()
-        elif len(pending) >= SYNC_EVERY:
-            drain()
     progress.close()
-    checkpoint()
-    if writer is not None:
-        writer.close()
+    log.close()
+    mcfg: DdpgConfig | EsConfig = cfg.method
     return Training(
         method=mcfg.name,
         run_dir=run_dir,
