@@ -119,7 +119,7 @@ def test_the_ddpg_family_writes_its_table_and_fills_the_documents_block(tmp_path
 
 
 def test_fill_blocks_replaces_only_the_blocks_it_has_a_table_for(tmp_path):
-    from ristool.bench.tables import fill_blocks, marker, write_table
+    from ristool.tables import fill_blocks, marker, write_table
 
     write_table(pd.DataFrame({"a": [1.23456], "b": ["x"]}), tmp_path, "one")
     begin, end = marker("fam/one")

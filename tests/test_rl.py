@@ -110,7 +110,9 @@ def test_an_agent_saved_with_separate_critics_loads_into_the_critic_list():
             assert torch.equal(p, q)
     moments = [optimisers[i].state[p]["exp_avg"] for i in range(2) for p in critics[i].parameters()]
     loaded_moments = [loaded.critic_optim.state[p]["exp_avg"] for p in loaded.critics.parameters()]
-    assert len(moments) == len(loaded_moments) and all(torch.equal(a, b) for a, b in zip(moments, loaded_moments))
+    assert len(moments) == len(loaded_moments) and all(
+        torch.equal(a, b) for a, b in zip(moments, loaded_moments, strict=True)
+    )
 
 
 def run_train(tmp_path, name, *extra):

@@ -10,7 +10,7 @@ one module per family, each run one way:
     diagnose    why Table I's agent stalls (docs/ablation.md "Diagnosis")
     ao-quality  AO against an independent yardstick, and its cost (BENCHMARKS.md)
 
-Each family writes its tables through `tables` (CSV and markdown side by side) and fills the documents'
+Each family writes its tables through `ristool.tables` (CSV and markdown side by side) and fills the documents'
 generated blocks from them (`--assemble`); `timing` holds what they time with. Every learner runs through the
 shared episode loop (`rl.loop`), as `ristool train` and `ristool evaluate` run it.
 """

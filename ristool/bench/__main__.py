@@ -47,7 +47,7 @@ def ddpg(
     import torch
 
     from ristool.bench import ddpg as family
-    from ristool.bench.tables import Rows, write_table
+    from ristool.tables import Rows, write_table
 
     if assemble is not None:
         print("\n".join(family.assemble(out, assemble)) or "no table of --out has a block there")
@@ -77,7 +77,7 @@ def learners(
 ) -> None:
     """The learners at equal reward evaluations, as fractions of manifold (docs/ablation.md, BENCHMARKS.md)."""
     from ristool.bench import learners as family
-    from ristool.bench.tables import markdown
+    from ristool.tables import markdown
 
     if assemble:
         print("\n".join(family.assemble(out, assemble)) or "no table of --out has a block there")
@@ -97,7 +97,7 @@ def sb3(
 ) -> None:
     """Stable-Baselines3's TD3 beside ristool's two agents, same channel and budget (needs the bench extra)."""
     from ristool.bench import sb3 as family
-    from ristool.bench.tables import markdown
+    from ristool.tables import markdown
 
     print(markdown(family.run(system, pt, seed, steps, out)))
 

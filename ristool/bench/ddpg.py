@@ -29,13 +29,13 @@ import numpy as np
 import pandas as pd
 import torch
 
-from ristool.bench.tables import Rows, fill_blocks, write_table
 from ristool.channels.draw import episode_channels
 from ristool.config.compose import load_config
 from ristool.io_atomic import atomic_write_text
 from ristool.methods.base import reference_rate
 from ristool.rl.learners import DdpgLearner
 from ristool.rl.loop import run_episodes
+from ristool.tables import Rows, fill_blocks, write_table
 
 # name -> (method option, overrides): Table I, Table I with one change, the improved agent (conf/method/
 # ddpg_hybrid.yaml) and the improved agent with one of its changes undone or replaced

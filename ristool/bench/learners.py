@@ -37,7 +37,6 @@ import numpy as np
 import pandas as pd
 import torch
 
-from ristool.bench.tables import Rows, fill_blocks, write_table
 from ristool.channels.channel_set import Channels
 from ristool.channels.draw import episode_channels
 from ristool.config.compose import load_config
@@ -47,6 +46,7 @@ from ristool.rl.learners import DdpgLearner, Learner, PopulationLearner, make_le
 from ristool.rl.loop import run_episode
 from ristool.rl.population import PopulationSearch, action_precoder, angles_to_thetas
 from ristool.system_model import DTYPES, effective_channel, sum_rate
+from ristool.tables import Rows, fill_blocks, write_table
 
 SETTINGS: dict[str, list[str]] = {
     "fig3 20 W seed 5": ["system=fig3", "pt=20", "seed=5"],

@@ -1,5 +1,6 @@
-"""The benchmarks' one table writer: each table as CSV and markdown side by side (atomically, after every row
-where a family writes as it goes), and the generated blocks of the documents filled from those markdown files.
+"""The one table writer (the benchmarks, the claims report): each table as CSV and markdown side by side
+(atomically, after every row where a caller writes as it goes), and the generated blocks of the documents filled
+from those markdown files.
 
 A generated block is the text between `<!-- begin generated: NAME -->` and `<!-- end generated: NAME -->` in
 BENCHMARKS.md or docs/ablation.md, NAME = FAMILY/TABLE (`learners/ceiling`, `ddpg/ablation`); its content is the
