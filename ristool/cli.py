@@ -65,37 +65,29 @@ def _fail(message: str) -> typer.Exit:
     return typer.Exit(EXIT_BAD_INPUT)
 
 
-def _load(overrides: list[str] | None, job: str = "evaluate") -> RootConfig:
-    from ristool.config.compose import load_config
-
-    return load_config(overrides or [], job=job)
-
-
 @app.command(
     epilog=EPILOG,
     help=f"Run a beamformer (method={'|'.join(METHODS)}) on channel realizations: metrics.csv, solution.npz.",
 )
 def evaluate(overrides: list[str] = OVERRIDES) -> None:
-    from ristool.jobs.evaluate import evaluate as run_evaluate
+    from ristool import api
     from ristool.report import print_summary
 
     try:
-        cfg = _load(overrides)
-        result = run_evaluate(cfg, overrides or [])
+        result = api.evaluate(*(overrides or []))
     except RistoolError as error:
         raise _fail(str(error)) from None
-    print_summary(result.summary, title=f"evaluate: {cfg.method.name}")
+    print_summary(result.summary, title=f"evaluate: {result.summary['method']}")
 
 
 @app.command(epilog=EPILOG)
 def generate(overrides: list[str] = OVERRIDES) -> None:
     """Draw the channel realizations the config describes and write them to channels.npz."""
-    from ristool.jobs.generate import generate as run_generate
+    from ristool import api
     from ristool.report import print_summary
 
     try:
-        cfg = _load(overrides)
-        result = run_generate(cfg, overrides or [])
+        result = api.generate(*(overrides or []))
     except RistoolError as error:
         raise _fail(str(error)) from None
     print_summary(result.summary, title="generate")
@@ -104,15 +96,14 @@ def generate(overrides: list[str] = OVERRIDES) -> None:
 @app.command(epilog=EPILOG)
 def train(overrides: list[str] = OVERRIDES) -> None:
     """Train the DDPG agent (Algorithm 1); writes rewards.csv and checkpoint.pt, resume=true continues a run."""
-    from ristool.jobs.train import train as run_train
+    from ristool import api
     from ristool.report import print_summary
 
     try:
-        cfg = _load(overrides, job="train")
-        result = run_train(cfg, overrides or [])
+        result = api.train(*(overrides or []))
     except RistoolError as error:
         raise _fail(str(error)) from None
-    print_summary(result.summary, title=f"train: {cfg.method.name} (rewards in bit/s/Hz)")
+    print_summary(result.summary, title=f"train: {result.method} (rewards in bit/s/Hz)")
 
 
 @app.command(epilog=EPILOG)
@@ -126,12 +117,12 @@ def sweep(overrides: list[str] = OVERRIDES) -> None:
       ristool sweep method=zf,manifold hop=1,2 distance=1:20 output_dir=results/fig2
       ristool sweep job=train system=fig3 pt=5,20,30 seed=0:2 launcher=slurm launcher.partition=gpu
     """
+    from ristool import api
     from ristool.report import print_sweep
     from ristool.sweeps.driver import LaunchError
-    from ristool.sweeps.driver import sweep as run_sweep
 
     try:
-        result = run_sweep(overrides or [])
+        result = api.sweep(*(overrides or []))
     except RistoolError as error:
         raise _fail(str(error)) from None
     except LaunchError as error:
@@ -146,10 +137,11 @@ def sweep(overrides: list[str] = OVERRIDES) -> None:
 def show_config(overrides: list[str] = OVERRIDES) -> None:
     """Print the resolved config that these overrides give (every key and its value, as a run's config.yaml
     holds it), without running anything."""
+    from ristool import api
     from ristool.config.compose import to_yaml
 
     try:
-        cfg = _load(overrides)
+        cfg = api.config(*(overrides or []))
     except RistoolError as error:
         raise _fail(str(error)) from None
     typer.echo(to_yaml(cfg), nl=False)

@@ -21,7 +21,7 @@ LAYERS: list[set[str]] = [
     {"figures", "report"},
     {"jobs"},
     {"sweeps"},
-    {"bench", "cli"},
+    {"api", "bench", "cli"},
     {"__main__"},
 ]
 SOURCE = Path(ristool.__file__).resolve().parent

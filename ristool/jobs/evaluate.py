@@ -33,12 +33,16 @@ from ristool.system_model import DTYPES, effective_channel, resolve_device, sinr
 CSI_SEED_OFFSET = 7_919  # the estimation error's generator: seed + this, apart from the method's
 
 
+FEASIBILITY_TOLERANCE = 1e-4  # relative power above P_t, and | |theta| - 1 |, that a feasible solution stays within
+
+
 @dataclass
 class Evaluation:
     run_dir: Path
     metrics: pd.DataFrame
     summary: dict[str, object]
     channels: Channels  # the true channels the rates were measured on
+    solution: Solution  # F [R, M, K], thetas[i] [R, N_i] ([R, S, N_i] with S user slots)
 
 
 def prepare_channels(cfg: RootConfig) -> ChannelSet:
@@ -52,6 +56,41 @@ def achieved_sinr(channels: Channels, solution: Solution) -> torch.Tensor:
     return sinr(h, solution.F, channels.noise_w)
 
 
+def rates_bps_hz(rho: torch.Tensor, share: torch.Tensor) -> np.ndarray:
+    """Sum rates [R] in bit/s/Hz: sum_k share_k log2(1 + rho_k), rho [R, K] the SINRs, share [K] each user's time
+    share (1 without user slots)."""
+    return (torch.log2(1.0 + rho.double()) * share.double().to(rho.device)).sum(-1).cpu().numpy()
+
+
+def modulus_errors(thetas: list[torch.Tensor]) -> np.ndarray:
+    """max over elements and RISs of | |theta| - 1 |, per realization [R] (zeros without RISs)."""
+    errors = [(t.abs() - 1).abs().reshape(t.shape[0], -1).amax(-1).double().cpu().numpy() for t in thetas]
+    return np.max(errors, axis=0) if errors else np.zeros(0)
+
+
+def solution_metrics(channels: Channels, solution: Solution) -> pd.DataFrame:
+    """A solution scored as evaluate scores a method's, one row per realization: sum_rate_bps_hz,
+    throughput_bps, power_w (tr F F^H), power_over_pt, modulus_error, mean_sinr_db, feasible (power at most
+    P_t and every |theta| = 1, to FEASIBILITY_TOLERANCE)."""
+    R, K, _ = channels.shape
+    rho = achieved_sinr(channels, solution)
+    rate = rates_bps_hz(rho, torch.ones(K))
+    power = transmit_power(solution.F).double().cpu().numpy()
+    modulus = modulus_errors(solution.thetas) if solution.thetas else np.zeros(R)
+    return pd.DataFrame(
+        {
+            "realization": np.arange(R),
+            "sum_rate_bps_hz": rate,
+            "throughput_bps": rate * channels.bandwidth_hz,
+            "power_w": power,
+            "power_over_pt": power / channels.pt_w,
+            "modulus_error": modulus,
+            "mean_sinr_db": 10.0 * np.log10(np.maximum(rho.double().mean(-1).cpu().numpy(), 1e-300)),
+            "feasible": (power <= channels.pt_w * (1 + FEASIBILITY_TOLERANCE)) & (modulus <= FEASIBILITY_TOLERANCE),
+        }
+    )
+
+
 def metrics_table(
     cfg: RootConfig,
     channel_set: ChannelSet,
@@ -63,7 +102,7 @@ def metrics_table(
 ) -> pd.DataFrame:
     """One row per realization: rates from the per-user SINRs rho [R, K] served a time share [K] each, the
     transmit power [R] (the largest of any slot), the method's own columns."""
-    rate = (torch.log2(1.0 + rho.double()) * share.double().to(rho.device)).sum(-1).cpu().numpy()
+    rate = rates_bps_hz(rho, share)
     mean_sinr = rho.double().mean(-1).cpu().numpy()
     distance = channel_set.extras.get("distance_m")
     table = pd.DataFrame(
@@ -167,7 +206,7 @@ def evaluate(cfg: RootConfig, overrides: list[str]) -> Evaluation:
         arrays["slot"] = np.zeros(K, dtype=np.int64)
         for i, users in enumerate(slots):
             arrays["slot"][users.numpy()] = i
-    modulus_error = max((float((t.abs() - 1).abs().max()) for t in solution.thetas), default=0.0)
+    modulus_error = float(modulus_errors(solution.thetas).max(initial=0.0))
 
     run_dir = Path(cfg.output_dir) if cfg.output_dir else default_run_dir("evaluate")
     files = {
@@ -189,7 +228,7 @@ def evaluate(cfg: RootConfig, overrides: list[str]) -> Evaluation:
         **yardsticks,
         "run_dir": str(run_dir),
     }
-    return Evaluation(run_dir=run_dir, metrics=metrics, summary=summary, channels=channels)
+    return Evaluation(run_dir=run_dir, metrics=metrics, summary=summary, channels=channels, solution=solution)
 
 
 def learner_yardsticks(cfg: RootConfig, metrics: pd.DataFrame, channels: Channels, slots: int) -> dict[str, object]:

@@ -20,6 +20,7 @@ from dataclasses import astuple, dataclass, fields
 from pathlib import Path
 from typing import Any
 
+import pandas as pd
 import torch
 from tqdm import tqdm
 
@@ -28,6 +29,7 @@ from ristool.config.compose import require_learner
 from ristool.config.schema import DdpgConfig, EsConfig, RootConfig
 from ristool.errors import RistoolError
 from ristool.io_atomic import atomic_write_text
+from ristool.io_tables import read_table
 from ristool.jobs.run_folder import config_document, default_run_dir
 from ristool.methods.base import fraction_of, reference_rate
 from ristool.rl.checkpoint import TrainingState, load_checkpoint, save_checkpoint
@@ -70,6 +72,11 @@ class Training:
     final_initial_bps_hz: float = math.nan  # the rate of the final episode's initial action (learning off)
     final_reward: float = math.nan  # the reward of the final step: the action the learner ends on
     evaluations: int = 0  # reward evaluations per episode, its start's included
+
+    @property
+    def rewards(self) -> pd.DataFrame:
+        """rewards.csv: one row per step (`RewardRow`'s columns), rewards in bit/s/Hz."""
+        return read_table(self.run_dir / REWARDS)
 
     @property
     def summary(self) -> dict[str, object]:
