@@ -103,6 +103,15 @@ def transmit_power(F: torch.Tensor) -> torch.Tensor:
     return F.abs().square().sum((-2, -1))
 
 
+def affine_channel(c: torch.Tensor, D: torch.Tensor, U: torch.Tensor, theta: torch.Tensor) -> torch.Tensor:
+    """h [..., K, M] = c + (D ⊙ theta) U,  i.e.  h_k = c_k + sum_n D_kn theta_n U_n: the effective channel as the
+    affine function of one RIS's phases that `ris_linear_form` returns.
+
+    c [..., K, M], D [..., K, N], U [..., N, M], theta [..., N]; the leading dimensions broadcast (theta [S, N]
+    with unbatched c, D, U gives the channels [S, K, M] of S phase settings)."""
+    return c + (D * theta.unsqueeze(-2)) @ U
+
+
 def ris_linear_form(
     W: torch.Tensor,
     H: Sequence[torch.Tensor],

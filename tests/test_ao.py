@@ -10,12 +10,13 @@ import torch
 from conftest import random_channels
 
 from ristool.beamforming.precoding import rzf_precoder, waterfilling
+from ristool.beamforming.spectral import homogenised_quadratic, total_gain_quadratic
 from ristool.channels.channel_set import Channels
 from ristool.config.compose import load_config
 from ristool.jobs.evaluate import evaluate
 from ristool.methods import get_method
-from ristool.methods.alternating import elementwise_phases, gain_quadratic, weighted_mse_quadratic
-from ristool.system_model import effective_channel, sum_rate, transmit_power
+from ristool.methods.alternating import elementwise_phases, weighted_mse_quadratic
+from ristool.system_model import affine_channel, effective_channel, sum_rate, transmit_power
 
 
 def solve_ao(channels: Channels, seed: int = 0, overrides: tuple[str, ...] = ()):
@@ -59,7 +60,9 @@ def yardstick(ch: Channels, starts: int = 12, sweeps: int = 20, grid: int = 32) 
     """[R] best over `starts` random starts of element-wise grid ascent on theta -> ZF water-filling sum rate."""
     R = ch.W.shape[0]
     g = torch.Generator().manual_seed(2024)
-    c, D, U = (x.repeat_interleave(starts, 0) for x in (ch.W, ch.G[0], ch.H[0]))
+    G = ch.G[0]
+    assert G is not None
+    c, D, U = (x.repeat_interleave(starts, 0) for x in (ch.W, G, ch.H[0]))
     theta = torch.exp(2j * torch.pi * torch.rand(c.shape[0], U.shape[1], generator=g, dtype=torch.float64))
     phases = torch.exp(2j * torch.pi * torch.arange(grid, dtype=torch.float64) / grid)
     h = c + (D * theta[:, None, :]) @ U
@@ -119,7 +122,8 @@ def test_weighted_mse_quadratic_matches_the_weighted_mse():
         return float((w * e).sum())
 
     def quadratic(z: np.ndarray) -> float:
-        return float((z.conj() @ Psi @ z).real + 2 * (beta.conj() @ z).real)
+        x = torch.as_tensor(z)
+        return float((x.conj() @ Psi @ x).real + 2 * (beta.conj() @ x).real)
 
     points = [np.exp(2j * np.pi * rng.random(6)) for _ in range(4)]
     offsets = [weighted_mse(z) - quadratic(z) for z in points]
@@ -135,12 +139,15 @@ def test_elementwise_update_is_each_phase_exact_minimiser():
     def f(x: np.ndarray) -> float:
         return float((x.conj() @ Psi @ x).real + 2 * (beta.conj() @ x).real)
 
+    def update(x: np.ndarray, sweeps: int) -> np.ndarray:
+        return elementwise_phases(torch.as_tensor(Psi), torch.as_tensor(beta), torch.as_tensor(x), sweeps).numpy()
+
     values = [f(z)]
     for _ in range(5):
-        z = elementwise_phases(Psi, beta, z, sweeps=1)
+        z = update(z, sweeps=1)
         values.append(f(z))
     assert np.all(np.diff(values) <= 1e-12)
-    z = elementwise_phases(Psi, beta, z, sweeps=500)  # a fixed point: every phase is its own exact minimiser
+    z = update(z, sweeps=500)  # a fixed point: every phase is its own exact minimiser
     grid = np.exp(2j * np.pi * np.arange(720) / 720)
     for n in range(5):
         trials = np.repeat(z[None], grid.size, 0)
@@ -148,14 +155,32 @@ def test_elementwise_update_is_each_phase_exact_minimiser():
         assert min(f(t) for t in trials) >= f(z) - 1e-9
 
 
-def test_gain_quadratic_matches_the_total_gain():
+def test_total_gain_quadratic_and_its_homogenised_form_match_the_total_gain():
+    """z^H Psi z + 2 Re(b^H z) + ||c||^2 = sum_k ||c_k + z^T Q_k||^2 (Q_k = diag(D_k) U), and v^H P v with
+    v = [z; 1] is the same quadratic."""
     rng = np.random.default_rng(2)
     c = rng.standard_normal((3, 4)) + 1j * rng.standard_normal((3, 4))
-    Q = rng.standard_normal((3, 6, 4)) + 1j * rng.standard_normal((3, 6, 4))
-    Psi, b = gain_quadratic(c, Q)
+    D = rng.standard_normal((3, 6)) + 1j * rng.standard_normal((3, 6))
+    U = rng.standard_normal((6, 4)) + 1j * rng.standard_normal((6, 4))
+    Psi, b = (x.numpy() for x in total_gain_quadratic(*map(torch.as_tensor, (c, D, U))))
     z = np.exp(2j * np.pi * rng.random(6))
-    direct = sum(np.linalg.norm(c[k] + z @ Q[k]) ** 2 for k in range(3))
-    assert (z.conj() @ Psi @ z).real + 2 * (b.conj() @ z).real + np.linalg.norm(c) ** 2 == pytest.approx(direct)
+    direct = sum(np.linalg.norm(c[k] + z @ (D[k][:, None] * U)) ** 2 for k in range(3))
+    quadratic = (z.conj() @ Psi @ z).real + 2 * (b.conj() @ z).real
+    assert quadratic + np.linalg.norm(c) ** 2 == pytest.approx(direct)
+    v = np.append(z, 1.0)
+    P = homogenised_quadratic(torch.as_tensor(Psi), torch.as_tensor(b)).numpy()
+    assert (v.conj() @ P @ v).real == pytest.approx(quadratic)
+
+
+def test_affine_channel_is_the_single_hop_effective_channel(case):
+    """h = c + (D ⊙ theta) U with c = W, D = G_1, U = H_1, one setting or a batch of S settings."""
+    theta = torch.exp(
+        2j * torch.pi * torch.rand(3, 12, generator=torch.Generator().manual_seed(3), dtype=torch.float64)
+    )
+    h = effective_channel(case.W, case.H, case.G, [theta])
+    torch.testing.assert_close(affine_channel(case.W, case.G[0], case.H[0], theta), h, rtol=1e-12, atol=1e-12)
+    one = affine_channel(case.W[0], case.G[0][0], case.H[0][0], theta)  # realization 0 at the 3 settings
+    torch.testing.assert_close(one[0], h[0], rtol=1e-12, atol=1e-12)
 
 
 def test_trace_reaches_the_run_folder(tmp_path, case):

@@ -1,19 +1,21 @@
 r"""`method=ao`: alternating optimisation after Wu & Zhang, "Intelligent Reflecting Surface Enhanced Wireless
 Network via Joint Active and Passive Beamforming", IEEE TWC 2019. Single hop only.
 
-With h = c + (d ⊙ theta) U = c + theta^T Q_k for user k (Q_k = diag(D_k) H_1 [N, M], c = W):
+With h = c + (D ⊙ theta) U (`system_model.affine_channel`; c = W [K, M], D = G_1 [K, N], U = H_1 [N, M]), i.e.
+h_k = c_k + theta^T Q_k for user k with Q_k = diag(D_k) U [N, M]:
 
 K = 1 (their single-user problem, exactly). With MRT f = sqrt(P_t) h^H / ||h||, maximise ||c + theta^T Q||^2:
     ||c + z^T Q||^2 = z^H Psi z + 2 Re(b^H z) + ||c||^2,  Psi = conj(Q) Q^T,  b = conj(Q c^H)
-    homogenised with v = [z; t] and relaxed (`sdr.solve_sdr`); the relaxation gives the upper bound
-    log2(1 + P_t (value + ||c||^2) / sigma^2), reported as `sdr_bound_bps_hz`; Gaussian randomisation picks
-    theta, then closed-form phases theta_n = exp(j(arg(c f) - arg((Q f)_n))) alternate with MRT until the rate
-    stops rising.
+    (`beamforming.spectral.total_gain_quadratic`, which writes them as Psi = (D^H D) ⊙ conj(U U^H),
+    b_n = sum_k conj(D_kn) (c U^H)_kn), homogenised with v = [z; t] (`homogenised_quadratic`) and relaxed
+    (`sdr.solve_sdr`); the relaxation gives the upper bound log2(1 + P_t (value + ||c||^2) / sigma^2), reported
+    as `sdr_bound_bps_hz`; Gaussian randomisation picks theta, then closed-form phases
+    theta_n = exp(j(arg(c f) - arg((Q f)_n))) (`aligned_phases`) alternate with MRT until the rate stops rising.
 
 K > 1 (a sum-rate adaptation: their multi-user problem is power minimisation), in two stages.
 
 1. Start: the SDR of the total channel gain sum_k ||h_k||^2 = z^H Psi z + 2 Re(b^H z) + sum_k ||c_k||^2 (the
-   single-user problem summed over users, `gain_quadratic`), with Gaussian randomisation; every candidate (and
+   single-user problem summed over users, `total_gain_quadratic`), with Gaussian randomisation; every candidate (and
    the phases `method=random` draws) is scored by its true sum rate with a closed-form precoder (the better of
    RZF and ZF water-filling), and the best is the start.
 2. Alternations (block coordinate descent on the weighted MSE of Shi et al.). With the WMMSE receivers u_k and
@@ -30,6 +32,11 @@ within 0.1% of the weighted-MSE relaxation's value, while randomised candidates 
 share about 0.6-0.7) relaxation are 1-2% worse; none of 100 raised the sum rate, so the phase step never moved.
 The climb needs many cheap alternations, which the element-wise update gives. `sdr_bound_bps_hz` is NaN for
 K > 1 (no relaxation bounds the sum rate).
+
+Everything runs on torch complex128 tensors, on the CPU. numpy only where the work needs it: the SDR and its
+Gaussian randomisation (`sdr.py`: cvxpy and SCS, and the np.random.Generator AO derives from the torch generator),
+and the loop of the element-wise update (`_elementwise_sweeps_numpy`): a sequential pass over N scalars, where
+one numpy operation costs about a tenth of a torch operation's dispatch (1.7 us against 9-25 us an element).
 """
 
 from __future__ import annotations
@@ -41,69 +48,78 @@ import torch
 from tqdm import tqdm
 
 from ristool.beamforming.precoding import best_closed_form_precoder, keep_better_precoder, rzf_precoder
+from ristool.beamforming.spectral import homogenised_quadratic, total_gain_quadratic
 from ristool.beamforming.wmmse import mmse_receivers, wmmse
 from ristool.channels.channel_set import Channels
 from ristool.config.schema import AoConfig
 from ristool.errors import RistoolError
 from ristool.methods.base import Solution
 from ristool.methods.random_phase import random_phases
-from ristool.methods.sdr import gaussian_randomization, solve_sdr
-from ristool.system_model import sum_rate
+from ristool.methods.sdr import MAX_ITERS, gaussian_randomization, solve_sdr
+from ristool.system_model import affine_channel, sum_rate
 
 
-def _homogenise(Psi: np.ndarray, b: np.ndarray) -> np.ndarray:
-    n = Psi.shape[0]
-    P = np.zeros((n + 1, n + 1), dtype=complex)
-    P[:n, :n], P[:n, n], P[n, :n] = Psi, b, b.conj()
-    return P
+def total_gain_sdr(
+    c: torch.Tensor,
+    D: torch.Tensor,
+    U: torch.Tensor,
+    eps: float,
+    max_iters: int,
+    draws: int,
+    rng: np.random.Generator,
+) -> tuple[torch.Tensor, float]:
+    """(candidates [draws + 1, N], value): Gaussian randomisation of the SDR of max sum_k ||h_k||^2 over |z_n| = 1,
+    h = c + (D ⊙ z) U (c [K, M], D [K, N], U [N, M]), and the relaxation's value, an upper bound on the largest
+    z^H Psi z + 2 Re(b^H z) (`total_gain_quadratic`; add ||c||^2 for the gain itself)."""
+    V, value = solve_sdr(homogenised_quadratic(*total_gain_quadratic(c, D, U)), eps, max_iters)
+    return gaussian_randomization(V, draws, rng), value
+
+
+def _mrt(h: torch.Tensor, pt_w: float) -> torch.Tensor:
+    """MRT f [M, 1] = sqrt(P_t) h^H / ||h|| for the one user h [1, M]."""
+    return math.sqrt(pt_w) * h.mH / torch.linalg.vector_norm(h)
+
+
+def _mrt_rate(h: torch.Tensor, pt_w: float, noise_w: float) -> float:
+    """log2(1 + P_t ||h||^2 / sigma^2): the rate of the one user h [1, M] with MRT."""
+    return math.log2(1 + pt_w * float(h.abs().square().sum()) / noise_w)
+
+
+def aligned_phases(c: torch.Tensor, D: torch.Tensor, U: torch.Tensor, f: torch.Tensor) -> torch.Tensor:
+    """theta [N], theta_n = exp(j(arg(c f) - arg((Q f)_n))) with (Q f)_n = D_n (U f)_n: every cascaded term of
+    h f = c f + sum_n theta_n (Q f)_n in phase with the direct one (c [1, M], D [1, N], U [N, M], f [M, 1])."""
+    return torch.exp(1j * ((c @ f).angle() - (D * (U @ f).mT).angle()))[0]
 
 
 def _single_user(
-    c: np.ndarray, Q: np.ndarray, pt_w: float, noise_w: float, cfg: AoConfig, rng: np.random.Generator
-) -> tuple[np.ndarray, np.ndarray, float, list[float]]:
-    """K = 1: returns (theta [N], f [M], bound, history list)."""
-    Psi, b = gain_quadratic(c[None], Q[None])
-    V, value = solve_sdr(_homogenise(Psi, b), cfg.sdr_eps)
-    bound = math.log2(1 + pt_w * (value + float(np.vdot(c, c).real)) / noise_w)
-    candidates = gaussian_randomization(V, cfg.randomizations, rng)
-    gains = np.linalg.norm(c[None, :] + candidates @ Q, axis=-1)
-    theta = candidates[int(np.argmax(gains))]
-
-    def rate(h: np.ndarray) -> float:
-        return math.log2(1 + pt_w * float(np.vdot(h, h).real) / noise_w)
-
-    h = c + theta @ Q
-    history = [rate(h)]
+    c: torch.Tensor,
+    D: torch.Tensor,
+    U: torch.Tensor,
+    pt_w: float,
+    noise_w: float,
+    cfg: AoConfig,
+    rng: np.random.Generator,
+) -> tuple[torch.Tensor, torch.Tensor, float, list[float]]:
+    """K = 1, on torch complex128 tensors of one realization (c [1, M], D [1, N], U [N, M]): returns
+    (theta [N], f [M, 1], bound, history list)."""
+    candidates, value = total_gain_sdr(c, D, U, cfg.sdr_eps, MAX_ITERS, cfg.randomizations, rng)
+    bound = math.log2(1 + pt_w * (value + float(c.abs().square().sum())) / noise_w)
+    gains = affine_channel(c, D, U, candidates).abs().square().sum((-2, -1))
+    theta = candidates[int(torch.argmax(gains))]
+    h = affine_channel(c, D, U, theta)
+    history = [_mrt_rate(h, pt_w, noise_w)]
     for _ in range(cfg.refinements):
-        f = math.sqrt(pt_w) * h.conj() / np.linalg.norm(h)
-        theta_new = np.exp(1j * (np.angle(c @ f) - np.angle(Q @ f)))
-        h_new = c + theta_new @ Q
-        if rate(h_new) <= history[-1] * (1 + cfg.tolerance):
-            if rate(h_new) > history[-1]:
+        theta_new = aligned_phases(c, D, U, _mrt(h, pt_w))
+        h_new = affine_channel(c, D, U, theta_new)
+        rate = _mrt_rate(h_new, pt_w, noise_w)
+        if rate <= history[-1] * (1 + cfg.tolerance):
+            if rate > history[-1]:
                 theta, h = theta_new, h_new
-                history.append(rate(h))
+                history.append(rate)
             break
         theta, h = theta_new, h_new
-        history.append(rate(h))
-    f = math.sqrt(pt_w) * h.conj() / np.linalg.norm(h)
-    return theta, f[:, None], bound, history
-
-
-def gain_quadratic(c: np.ndarray, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(Psi [N, N], b [N]) with sum_k ||c_k + z^T Q_k||^2 = z^H Psi z + 2 Re(b^H z) + sum_k ||c_k||^2,
-
-    c [K, M], Q [K, N, M]:  Psi = sum_k conj(Q_k) Q_k^T,  b = sum_k conj(Q_k c_k^H)."""
-    Psi = np.einsum("knm,klm->nl", Q.conj(), Q)
-    b = np.einsum("knm,km->n", Q, c.conj()).conj()
-    return Psi, b
-
-
-def _rates(
-    c: torch.Tensor, D: torch.Tensor, U: torch.Tensor, thetas: torch.Tensor, F: torch.Tensor, noise_w: float
-) -> torch.Tensor:
-    """Sum rates [S] of phase candidates thetas [S, N] for one realization (c [K, M], D [K, N], U [N, M])."""
-    h = c[None] + (D[None] * thetas[:, None, :]) @ U[None]
-    return sum_rate(h, F[None].expand(thetas.shape[0], -1, -1), noise_w)
+        history.append(rate)
+    return theta, _mrt(h, pt_w), bound, history
 
 
 def sdr_start(
@@ -118,18 +134,16 @@ def sdr_start(
 ) -> torch.Tensor:
     """Stage 1, the starting phases theta [N]: Gaussian randomisation of the total-gain SDR, with `start` (the
     phases `method=random` draws) as one more candidate, each scored by its sum rate with `best_closed_form_precoder`."""
-    Q = (D[:, :, None] * U[None]).numpy()  # Q_k = diag(D_k) U: [K, N, M]
-    Psi, b = gain_quadratic(c.numpy(), Q)
-    V, _ = solve_sdr(_homogenise(Psi, b), cfg.gain_sdr_eps, cfg.gain_sdr_max_iters)
-    candidates = torch.cat([start[None], torch.as_tensor(gaussian_randomization(V, cfg.randomizations, rng))])
-    h = c[None] + (D[None] * candidates[:, None, :]) @ U[None]
+    drawn, _ = total_gain_sdr(c, D, U, cfg.gain_sdr_eps, cfg.gain_sdr_max_iters, cfg.randomizations, rng)
+    candidates = torch.cat([start[None], drawn])
+    h = affine_channel(c, D, U, candidates)
     rates = sum_rate(h, best_closed_form_precoder(h, pt_w, noise_w), noise_w)
     return candidates[int(torch.argmax(rates))]
 
 
 def weighted_mse_quadratic(
     c: torch.Tensor, D: torch.Tensor, U: torch.Tensor, h: torch.Tensor, F: torch.Tensor, noise_w: float
-) -> tuple[np.ndarray, np.ndarray]:
+) -> tuple[torch.Tensor, torch.Tensor]:
     r"""(Psi [N, N], beta [N]): the weighted MSE at F [M, K] as z^H Psi z + 2 Re(beta^H z) + const in the phases.
 
     With T_k = sum_j |h_k f_j|^2 + sigma^2, u_k = (h_k f_k)^* / T_k, w_k = 1 / (1 - |h_k f_k|^2 / T_k) taken at the
@@ -142,12 +156,22 @@ def weighted_mse_quadratic(
     X = (alpha.sqrt()[:, None, None] * q).reshape(-1, q.shape[-1])  # rows sqrt(alpha_k) q_kj^T: [K K, N]
     Psi = X.conj().T @ X
     beta = torch.einsum("k,kj,kjn->n", alpha, a, q.conj()) - torch.einsum("k,k,kkn->n", w, u.conj(), q.conj())
-    return Psi.numpy(), beta.numpy()
+    return Psi, beta
 
 
-def elementwise_phases(Psi: np.ndarray, beta: np.ndarray, theta: np.ndarray, sweeps: int) -> np.ndarray:
+def elementwise_phases(Psi: torch.Tensor, beta: torch.Tensor, theta: torch.Tensor, sweeps: int) -> torch.Tensor:
     """`sweeps` passes of theta_n <- -(s_n + beta_n) / |s_n + beta_n|, s_n = sum_(m != n) Psi_nm theta_m, n = 1..N:
-    each exactly minimises z^H Psi z + 2 Re(beta^H z) over theta_n with the others fixed (never raises it)."""
+    each exactly minimises z^H Psi z + 2 Re(beta^H z) over theta_n with the others fixed (never raises it).
+
+    Psi [N, N], beta [N], theta [N] (complex128, CPU); the loop runs on numpy (`_elementwise_sweeps_numpy`)."""
+    phases = _elementwise_sweeps_numpy(Psi.numpy(force=True), beta.numpy(force=True), theta.numpy(force=True), sweeps)
+    return torch.from_numpy(phases)
+
+
+def _elementwise_sweeps_numpy(Psi: np.ndarray, beta: np.ndarray, theta: np.ndarray, sweeps: int) -> np.ndarray:
+    """`elementwise_phases` on numpy arrays, a deliberate boundary: the Gauss-Seidel pass is sequential, one complex
+    scalar at a time, and numpy's scalar and length-N operations cost 1.5-1.7 us an element, torch's 9-25 us
+    (measured at N = 16..128, one thread). s is kept up to date by rank-one column updates, O(N) an element."""
     theta = theta.copy()
     s = Psi @ theta - np.diag(Psi) * theta  # s_n for the current theta
     for _ in range(sweeps):
@@ -176,13 +200,13 @@ def _multi_user(
     """K > 1, on torch complex128 tensors of one realization: returns (theta [N], F [M, K], history), history[t]
     the sum rate after t alternations (t = 0: the SDR start with `wmmse_start_steps` WMMSE updates from RZF)."""
     theta = sdr_start(c, D, U, start, pt_w, noise_w, cfg, rng)
-    h = c + (D * theta) @ U
+    h = affine_channel(c, D, U, theta)
     F = wmmse(h[None], rzf_precoder(h[None], pt_w, noise_w), pt_w, noise_w, cfg.wmmse_start_steps)[0]
     history = [float(sum_rate(h[None], F[None], noise_w))]
     for _ in range(cfg.max_iterations):
         Psi, beta = weighted_mse_quadratic(c, D, U, h, F, noise_w)
-        theta_new = torch.as_tensor(elementwise_phases(Psi, beta, theta.numpy(), cfg.phase_sweeps))
-        h_new = c + (D * theta_new) @ U
+        theta_new = elementwise_phases(Psi, beta, theta, cfg.phase_sweeps)
+        h_new = affine_channel(c, D, U, theta_new)
         F_new = wmmse(h_new[None], F[None], pt_w, noise_w, cfg.wmmse_steps)[0]
         rate = float(sum_rate(h_new[None], F_new[None], noise_w))
         if rate < history[-1]:  # only by rounding: both half-steps are monotone
@@ -215,18 +239,15 @@ def solve_ao(cfg: AoConfig, channels: Channels, generator: torch.Generator) -> S
     histories: list[list[float]] = []
     for r in tqdm(range(R), desc="ao", unit="realization", leave=False, disable=None if R >= 4 else True):
         if K == 1:
-            Q = (G[r, 0][:, None] * H[r]).numpy()
-            phases, f, bound, history = _single_user(W[r, 0].numpy(), Q, channels.pt_w, channels.noise_w, cfg, rng)
-            thetas.append(torch.as_tensor(phases))
-            precoders.append(torch.as_tensor(f))
-            bounds.append(bound)
+            theta, F, bound, history = _single_user(W[r], G[r], H[r], channels.pt_w, channels.noise_w, cfg, rng)
         else:
             theta, F, history = _multi_user(
                 W[r], G[r], H[r], start[r].to(torch.complex128).cpu(), channels.pt_w, channels.noise_w, cfg, rng
             )
-            thetas.append(theta)
-            precoders.append(F)
-            bounds.append(float("nan"))
+            bound = float("nan")
+        thetas.append(theta)
+        precoders.append(F)
+        bounds.append(bound)
         histories.append(history)
     length = max(len(h) for h in histories)
     trace = torch.tensor([h + [h[-1]] * (length - len(h)) for h in histories], dtype=torch.float64)

@@ -3,7 +3,7 @@ r"""`method=manifold`: WMMSE precoding alternating with Riemannian ascent on eac
 After Guo et al., "Weighted Sum-Rate Maximization for Reconfigurable Intelligent Surface Aided Wireless
 Networks", IEEE TWC 2020 (single hop), extended here to a chain of RISs and to per-user hop masks: RIS i's phases
 are updated with every other RIS and F fixed, through the affine form h = c + (D ⊙ theta_i) U
-(`ristool.system_model.ris_linear_form`).
+(`ristool.system_model.ris_linear_form`, `affine_channel`).
 
 One outer iteration:
     F <- WMMSE step(s) on h(theta)                            (Shi et al. 2011; never lowers the sum rate)
@@ -18,10 +18,10 @@ the principal eigenvector of the homogenised total channel gain sum_k ||h_k||^2 
 
     Psi = (D^H D) ⊙ conj(U U^H),   b_n = sum_k conj(D_kn) (c U^H)_kn,   P = [[Psi, b], [b^H, 0]]
 
-(the rank-one counterpart of Wu & Zhang's SDR, exact for one user up to the relaxation gap). Restart 1 starts
-from the phases `method=random` draws with the same seed, later restarts from further random draws. The best
-of every restart's final point (with its WMMSE or a ZF water-filling precoder) and of the random start with
-ZF water-filling is returned, so the result is never below `method=random`.
+(`ristool.beamforming.spectral`: the rank-one counterpart of Wu & Zhang's SDR, exact for one user up to the
+relaxation gap). Restart 1 starts from the phases `method=random` draws with the same seed, later restarts from
+further random draws. The best of every restart's final point (with its WMMSE or a ZF water-filling precoder) and
+of the random start with ZF water-filling is returned, so the result is never below `method=random`.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ from ristool.channels.channel_set import Channels
 from ristool.config.schema import ManifoldConfig
 from ristool.methods.base import Solution
 from ristool.methods.random_phase import random_phases
-from ristool.system_model import effective_channel, ris_linear_form, sum_rate
+from ristool.system_model import affine_channel, effective_channel, ris_linear_form, sum_rate
 
 ARMIJO = 1e-4
 BACKTRACKS = 8
@@ -44,7 +44,8 @@ BACKTRACKS = 8
 def _rate_of_phase(
     c: torch.Tensor, D: torch.Tensor, U: torch.Tensor, theta: torch.Tensor, F: torch.Tensor, noise_w: float
 ) -> torch.Tensor:
-    return sum_rate(c + (D * theta.unsqueeze(-2)) @ U, F, noise_w)
+    """C [R] at h = c + (D ⊙ theta) U (c [R, K, M], D [R, K, N], U [R, N, M], theta [R, N]) with F [R, M, K]."""
+    return sum_rate(affine_channel(c, D, U, theta), F, noise_w)
 
 
 def riemannian_ascent(

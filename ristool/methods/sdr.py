@@ -4,7 +4,10 @@ r"""Semidefinite relaxation of unit-modulus quadratic programs, with cvxpy and t
 
 The relaxation's value bounds the original problem from above. Gaussian randomisation (draw r ~ CN(0, V), keep
 its phases) turns V into feasible unit-modulus vectors. One compiled cvxpy problem per size n is reused across
-realizations and iterations (P is a parameter), with SCS warm-started from the previous solution.
+realizations and iterations (P is a parameter), with SCS started afresh on each solve.
+
+Both functions take and return torch tensors (complex128, on the CPU); cvxpy, SCS and the randomisation's
+np.random.Generator need numpy, so the conversion happens here, at that boundary.
 """
 
 from __future__ import annotations
@@ -14,8 +17,11 @@ from functools import lru_cache
 from typing import Any
 
 import numpy as np
+import torch
 
 from ristool.errors import RistoolError
+
+MAX_ITERS = 100_000  # SCS's iteration cap unless a caller sets one
 
 
 @lru_cache(maxsize=8)
@@ -28,11 +34,17 @@ def _problem(n: int) -> tuple[Any, Any, Any]:
     return problem, P, V
 
 
-def solve_sdr(P: np.ndarray, eps: float, max_iters: int = 100_000) -> tuple[np.ndarray, float]:
-    """(V, value) of the relaxation of max v^H P v over |v_n| = 1; P is [n, n] Hermitian.
+def solve_sdr(P: torch.Tensor, eps: float, max_iters: int = MAX_ITERS) -> tuple[torch.Tensor, float]:
+    """(V [n, n], value) of the relaxation of max v^H P v over |v_n| = 1; P is [n, n] Hermitian.
 
     eps: SCS's eps_abs and eps_rel (on P scaled to spectral norm 1); max_iters caps SCS's iterations (the result
     is then SCS's inaccurate solution, still a useful start for randomisation)."""
+    V, value = _solve_sdr_numpy(P.numpy(force=True), eps, max_iters)
+    return torch.from_numpy(V), value
+
+
+def _solve_sdr_numpy(P: np.ndarray, eps: float, max_iters: int) -> tuple[np.ndarray, float]:
+    """`solve_sdr` on numpy arrays, as cvxpy takes them."""
     import cvxpy as cp
 
     n = P.shape[0]
@@ -53,9 +65,17 @@ def solve_sdr(P: np.ndarray, eps: float, max_iters: int = 100_000) -> tuple[np.n
     return np.asarray(variable.value), float(problem.value) * scale
 
 
-def gaussian_randomization(V: np.ndarray, draws: int, rng: np.random.Generator) -> np.ndarray:
+def gaussian_randomization(V: torch.Tensor, draws: int, rng: np.random.Generator) -> torch.Tensor:
     """Unit-modulus candidates [draws + 1, n - 1] from V ([n, n], the last entry the homogenising one):
-    v = U Sigma^(1/2) r with r ~ CN(0, I), z_n = exp(j arg(v_n / v_n_last)); row 0 is V's principal eigenvector."""
+    v = U Sigma^(1/2) r with r ~ CN(0, I), z_n = exp(j arg(v_n / v_n_last)); row 0 is V's principal eigenvector.
+
+    The draws come from the numpy generator `rng` (numpy's eigh and phases with them, so that a seed keeps its
+    candidates)."""
+    return torch.from_numpy(_gaussian_randomization_numpy(V.numpy(force=True), draws, rng))
+
+
+def _gaussian_randomization_numpy(V: np.ndarray, draws: int, rng: np.random.Generator) -> np.ndarray:
+    """`gaussian_randomization` on numpy arrays."""
     eigenvalues, U = np.linalg.eigh((V + V.conj().T) / 2)
     root = U * np.sqrt(np.clip(eigenvalues, 0.0, None))
     n = V.shape[0]
