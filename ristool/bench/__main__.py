@@ -118,6 +118,27 @@ def diagnose(
     family.run(pt, seed, steps, later, overrides or [])
 
 
+@app.command(name="ao-quality")
+def ao_quality(
+    cases: Annotated[str, typer.Option(help="NAME:DRAWS, comma-separated")] = "",
+    ao: Annotated[str, typer.Option(help="overrides of method=ao, space-separated")] = "",
+    restarts: Annotated[int, typer.Option(help="the yardstick's manifold restarts")] = 16,
+    starts: Annotated[int, typer.Option(help="the yardstick's coordinate-ascent starts")] = 16,
+    fig2: Annotated[str, typer.Option(help="distances (m), comma-separated: time the Fig. 2 AO stage instead")] = "",
+    fig2_draws: Annotated[int, typer.Option(help="draws per distance of --fig2")] = 2,
+    out: Annotated[Path, typer.Option()] = Path("results/ao_quality"),
+) -> None:
+    """AO against an independent yardstick (manifold with restarts, coordinate ascent), and its cost (BENCHMARKS.md)."""
+    from ristool.bench import ao_quality as family
+    from ristool.tables import markdown
+
+    if fig2:
+        print(markdown(family.run_fig2_cost([float(d) for d in fig2.split(",")], fig2_draws, out)))
+        return
+    chosen = cases.split(",") if cases else family.CASES
+    print(markdown(family.run(chosen, ao.split(), restarts, starts, out)))
+
+
 def main() -> None:
     from ristool.errors import RistoolError
 

@@ -1,4 +1,5 @@
-r"""AO's quality against an independent yardstick, and its time per realization: `scripts/ao_quality.py`.
+r"""AO's quality against an independent yardstick, and its time per realization (`python -m ristool.bench
+ao-quality`).
 
 Cases (single hop, one realization each):
   random_nN_kK   unit-variance CN channels H_1 [N, M], G_1 [K, N], direct link W [K, M] = 0.3 CN(0, 1)
@@ -13,12 +14,12 @@ Yardstick (independent of `method=ao`): the better, per realization, of
 
 Writes results/ao_quality/ao_quality.csv (one row per case and realization) and ao_quality.md (the means).
 
-    python scripts/ao_quality.py [--cases random_n32_k4,...] [--draws 6] [--out results/ao_quality]
+    python -m ristool.bench ao-quality [--cases random_n32_k4:6,...] [--out results/ao_quality]
+    python -m ristool.bench ao-quality --fig2 1,4,8,12,16,20      (the Fig. 2 AO stage's cost instead)
 """
 
 from __future__ import annotations
 
-import argparse
 import time
 from pathlib import Path
 
@@ -28,11 +29,12 @@ import torch
 
 from ristool.beamforming.precoding import waterfilling, zf_precoder
 from ristool.beamforming.wmmse import wmmse
-from ristool.bench import channels_for
+from ristool.bench.timing import channels_for
 from ristool.channels.channel_set import Channels
 from ristool.config.compose import load_config
 from ristool.methods import get_method
-from ristool.system_model import effective_channel, sum_rate
+from ristool.system_model import affine_channel, effective_channel, sum_rate
+from ristool.tables import write_table
 
 DIRECT_SCALE = 0.3
 CASES = [
@@ -111,13 +113,15 @@ def coordinate_ascent(channels: Channels, starts: int, sweeps: int, grid: int, s
     The objective is a function of theta alone, C(theta) = sum rate of ZF water-filling on h(theta): each sweep
     sets every theta_n in turn to the best of `grid` phases; then F = the better of WMMSE (from ZF) and ZF."""
     R, K, M = channels.shape
-    c, D, U = (x.to(torch.complex128).repeat_interleave(starts, 0) for x in (channels.W, channels.G[0], channels.H[0]))
+    G = channels.G[0]
+    assert G is not None, "RIS 1 reaches the users"
+    c, D, U = (x.to(torch.complex128).repeat_interleave(starts, 0) for x in (channels.W, G, channels.H[0]))
     N = U.shape[1]
     g = torch.Generator().manual_seed(seed)
     theta = torch.exp(2j * torch.pi * torch.rand(R * starts, N, generator=g, dtype=torch.float64))
     phases = torch.exp(2j * torch.pi * torch.arange(grid, dtype=torch.float64) / grid)  # [L]
     pt_w, noise_w = channels.pt_w, channels.noise_w
-    h = c + (D * theta[:, None, :]) @ U
+    h = affine_channel(c, D, U, theta)
     previous = zf_rate(h, pt_w, noise_w)
     for _ in range(sweeps):
         for n in range(N):
@@ -157,14 +161,7 @@ def run_case(name: str, draws: int, ao_overrides: list[str], restarts: int, star
     best = np.maximum(manifold, ascent)
     rows = []
     for r in range(channels.shape[0]):
-        one = Channels(
-            channels.W[r : r + 1],
-            [channels.H[0][r : r + 1]],
-            [channels.G[0][r : r + 1]],
-            channels.pt_w,
-            channels.noise_w,
-            channels.bandwidth_hz,
-        )
+        one = channels.realization(r)
         start = time.perf_counter()
         solution = solve("ao", one, ao_overrides, seed=r)
         seconds = time.perf_counter() - start
@@ -215,44 +212,18 @@ def fig2_cost(distances_m: list[float], draws: int) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def markdown(summary: pd.DataFrame) -> str:
-    """The summary as a markdown table (fractions to 3 places, seconds to 2)."""
-    header = "| case | draws | AO / yardstick (mean) | worst | manifold / yardstick | AO s per realization |"
-    lines = [header, "| --- | --- | --- | --- | --- | --- |"]
-    for case, row in summary.iterrows():
-        lines.append(
-            f"| {case} | {row.draws} | {row.ao_fraction:.3f} | {row.worst:.3f} | "
-            f"{row.manifold_fraction:.3f} | {row.ao_s:.2f} |"
-        )
-    return "\n".join(lines) + "\n"
-
-
-def main(argv: list[str] | None = None) -> None:
-    parser = argparse.ArgumentParser()
-    parser.add_argument("--cases", default=",".join(CASES), help="NAME:DRAWS, comma-separated")
-    parser.add_argument("--ao", default="", help="overrides of method=ao, space-separated")
-    parser.add_argument("--restarts", type=int, default=16)
-    parser.add_argument("--starts", type=int, default=16)
-    parser.add_argument("--out", default="results/ao_quality")
-    parser.add_argument("--fig2", default="", help="distances (m), comma-separated: time the Fig. 2 AO stage instead")
-    parser.add_argument("--fig2-draws", type=int, default=2)
-    args = parser.parse_args(argv)
+def run(cases: list[str], ao_overrides: list[str], restarts: int, starts: int, out: Path) -> pd.DataFrame:
+    """Every case (NAME:DRAWS) against the yardstick: `out/ao_quality.csv` (one row per case and draw) and
+    `out/ao_summary.csv` / `.md` (the means), on one thread."""
     torch.set_num_threads(1)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    if args.fig2:
-        cost = fig2_cost([float(d) for d in args.fig2.split(",")], args.fig2_draws)
-        cost.to_csv(out / "ao_fig2_cost.csv", index=False)
-        print(cost.to_string(index=False))
-        return
     tables = []
-    for item in args.cases.split(","):
+    for item in cases:
         name, draws = item.split(":")
-        table = run_case(name, int(draws), args.ao.split(), args.restarts, args.starts)
+        table = run_case(name, int(draws), ao_overrides, restarts, starts)
         print(table.to_string(index=False), flush=True)
         tables.append(table)
     table = pd.concat(tables)
-    table.to_csv(out / "ao_quality.csv", index=False)
+    write_table(table, out, "ao_quality")
     summary = table.groupby("case", sort=False).agg(
         draws=("realization", "size"),
         ao_fraction=("ao_fraction", "mean"),
@@ -260,9 +231,20 @@ def main(argv: list[str] | None = None) -> None:
         manifold_fraction=("manifold_fraction", "mean"),
         ao_s=("ao_s", "mean"),
     )
-    print(summary.to_string())
-    (out / "ao_quality.md").write_text(markdown(summary))
+    summary = summary.reset_index().rename(
+        columns={
+            "ao_fraction": "AO / yardstick (mean)",
+            "manifold_fraction": "manifold / yardstick",
+            "ao_s": "AO s per realization",
+        }  # fmt: skip
+    )
+    write_table(summary, out, "ao_summary")
+    return summary
 
 
-if __name__ == "__main__":
-    main()
+def run_fig2_cost(distances_m: list[float], draws: int, out: Path) -> pd.DataFrame:
+    """`fig2_cost` written to `out/ao_fig2_cost.csv` and `.md`, on one thread."""
+    torch.set_num_threads(1)
+    cost = fig2_cost(distances_m, draws)
+    write_table(cost, out, "ao_fig2_cost")
+    return cost
