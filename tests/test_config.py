@@ -13,7 +13,8 @@ from omegaconf import MISSING, OmegaConf
 
 from ristool.config import keys
 from ristool.config.compose import group_options, load_config, to_yaml
-from ristool.config.ranges import all_schemas, markdown_table, undeclared
+from ristool.config.keys import undeclared
+from ristool.config.ranges import all_schemas, markdown_table
 from ristool.config.schema import GROUP_OPTION_SCHEMAS, LAUNCHER_SCHEMAS, LosConfig, RandomConfig, RootConfig
 from ristool.errors import RistoolError
 

@@ -25,6 +25,7 @@ from ristool.config.schema import (
     GROUP_OPTION_SCHEMAS,
     LEARNERS,
     METHODS,
+    PLUGINS,
     TRAIN_METHOD,
     DdpgConfig,
     EsConfig,
@@ -53,11 +54,14 @@ def group_options(sweep: bool = False) -> dict[str, list[str]]:
     """Each config group of a job's config in `conf/` and its options, e.g. {"method": ["random", "zf"], ...};
     with `sweep`, the groups of `ristool sweep` itself (launcher) instead."""
     root = config_dir()
-    return {
+    options = {
         group.name: sorted(p.stem for p in group.glob("*.yaml"))
         for group in sorted(root.iterdir())
         if group.is_dir() and any(group.glob("*.yaml")) and (group.name in SWEEP_GROUPS) == sweep
     }
+    if "method" in options:  # the methods of installed plugins, whose option is their ConfigStore entry
+        options["method"] = sorted({*options["method"], *PLUGINS.methods})
+    return options
 
 
 ROOT_BASE = "ristool_defaults"  # the first entry of conf/config.yaml's defaults list
@@ -89,6 +93,8 @@ def _store_entries() -> tuple[tuple[str | None, str, dict[str, Any]], ...]:
     entries: list[tuple[str | None, str, dict[str, Any]]] = [(None, ROOT_BASE, schema_defaults(RootConfig))]
     for group, bases in group_bases().items():
         entries += [(group, name, schema_defaults(schema)) for name, schema in bases.items()]
+    # a plugin's method is an option of the method group without a file in conf/: its schema's defaults
+    entries += [("method", name, schema_defaults(method.schema)) for name, method in PLUGINS.methods.items()]
     return tuple(entries)
 
 

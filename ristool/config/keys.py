@@ -1,4 +1,5 @@
-"""How a schema declares a key: `key(default, meaning, range)`, a dataclass field whose metadata holds the key's
+"""How the config declares its parts: a method (`Method`, a row of the method table) and a key:
+`key(default, meaning, range)`, a dataclass field whose metadata holds the key's
 meaning and, for an int or float key, its range (an `Interval`); and the ranges the schemas share.
 
 Each field of `schema.py` is one such line, so that a key's default, range and meaning stand together and are
@@ -14,6 +15,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import types
+import typing
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -85,6 +88,23 @@ MINUTES = at_least(1, "minutes")
 _MEANING, _RANGE, _PATH = "ristool.meaning", "ristool.range", "ristool.path"
 
 
+@dataclass(frozen=True)
+class Method:
+    """One `method=NAME`: its schema, its solver and what the help and the figures say of it.
+
+    schema: a dataclass whose fields are declared with `key` (a `name` field with the method's name as its
+    default first), so that its options are typed, ranged and explained like ristool's own.
+    solver: the import path of `solve(cfg, channels, generator) -> Solution` ("package.module.function"), imported
+    only when the method runs (`methods.base.get_method`), so that naming the solvers imports nothing.
+    A package adds a method by declaring one of these as an entry point of the group `ristool.methods`
+    (`config.plugins`)."""
+
+    schema: type
+    solver: str
+    help: str
+    label: str  # in the figures' legends
+
+
 def key(
     default: Any = dataclasses.MISSING,
     meaning: str = "",
@@ -116,3 +136,35 @@ def range_of(f: dataclasses.Field[Any]) -> Interval | None:
 def holds_path(f: dataclasses.Field[Any]) -> bool:
     """Whether field `f` holds a path (a file or folder, or null)."""
     return bool(f.metadata.get(_PATH, False))
+
+
+def hint_types(hint: Any) -> set[Any]:
+    """The types a field's hint allows: {int, NoneType} for `int | None`, {float} for `float`."""
+    return set(typing.get_args(hint)) if typing.get_origin(hint) in (typing.Union, types.UnionType) else {hint}
+
+
+def numeric_fields(schema: type) -> dict[str, bool]:
+    """{name: is_integer} of `schema`'s int and float fields (optional ones included), in field order."""
+    hints = typing.get_type_hints(schema)
+    found = {}
+    for f in dataclasses.fields(schema):
+        args = hint_types(hints[f.name])
+        if bool not in args and (int in args or float in args):
+            found[f.name] = float not in args
+    return found
+
+
+def undeclared(schema: type) -> list[str]:
+    """What the fields of `schema` fail to declare: every key a meaning, every int and float key a range (and no
+    other key one). Empty for every schema of `all_schemas()` (a test checks it)."""
+    numeric = numeric_fields(schema)
+    problems = []
+    for f in dataclasses.fields(schema):
+        where = f"{schema.__name__}.{f.name}"
+        if not meaning_of(f).strip():
+            problems.append(f"{where}: no meaning")
+        if f.name in numeric and range_of(f) is None:
+            problems.append(f"{where}: an int or float key without a range")
+        if f.name not in numeric and range_of(f) is not None:
+            problems.append(f"{where}: a range on a key that is neither int nor float")
+    return problems

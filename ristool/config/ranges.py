@@ -14,36 +14,19 @@ keys (`method.buffer_size >= method.batch_size`, `hop <= scenario.max_ris`, `sce
 
 from __future__ import annotations
 
-import types
 import typing
 from dataclasses import MISSING, Field, fields, is_dataclass
 from enum import Enum
 from typing import Any
 
 from ristool.config import schema as s
-from ristool.config.keys import holds_path, meaning_of, range_of
+from ristool.config.keys import hint_types, holds_path, meaning_of, numeric_fields, range_of
 from ristool.errors import RistoolError
-
-
-def _hint_types(hint: Any) -> set[Any]:
-    """The types a field's hint allows: {int, NoneType} for `int | None`, {float} for `float`."""
-    return set(typing.get_args(hint)) if typing.get_origin(hint) in (typing.Union, types.UnionType) else {hint}
-
-
-def numeric_fields(schema: type) -> dict[str, bool]:
-    """{name: is_integer} of `schema`'s int and float fields (optional ones included), in field order."""
-    hints = typing.get_type_hints(schema)
-    found = {}
-    for f in fields(schema):
-        args = _hint_types(hints[f.name])
-        if bool not in args and (int in args or float in args):
-            found[f.name] = float not in args
-    return found
 
 
 def _enum(schema: type, name: str) -> type[Enum] | None:
     """The Enum a field of `schema` takes, if it takes one."""
-    for arg in _hint_types(typing.get_type_hints(schema)[name]):
+    for arg in hint_types(typing.get_type_hints(schema)[name]):
         if isinstance(arg, type) and issubclass(arg, Enum):
             return arg
     return None
@@ -56,22 +39,6 @@ def _nested(schema: type, prefix: str = "") -> dict[type, str]:
         if is_dataclass(hint):
             found.update(_nested(hint, f"{prefix}{name}."))  # type: ignore[arg-type]
     return found
-
-
-def undeclared(schema: type) -> list[str]:
-    """What the fields of `schema` fail to declare: every key a meaning, every int and float key a range (and no
-    other key one). Empty for every schema of `all_schemas()` (a test checks it)."""
-    numeric = numeric_fields(schema)
-    problems = []
-    for f in fields(schema):
-        where = f"{schema.__name__}.{f.name}"
-        if not meaning_of(f).strip():
-            problems.append(f"{where}: no meaning")
-        if f.name in numeric and range_of(f) is None:
-            problems.append(f"{where}: an int or float key without a range")
-        if f.name not in numeric and range_of(f) is not None:
-            problems.append(f"{where}: a range on a key that is neither int nor float")
-    return problems
 
 
 def all_schemas() -> list[type]:

@@ -34,10 +34,12 @@ from ristool.config.keys import (
     TOLERANCE,
     WMMSE_UPDATES,
     Interval,
+    Method,
     at_least,
     key,
     positive,
 )
+from ristool.config.plugins import plugin_methods
 
 
 class Device(str, Enum):
@@ -429,23 +431,7 @@ class RootConfig:
     profile: ProfileConfig = key(factory=ProfileConfig, meaning="the budgets: `profile=<option>` of conf/profile/")
 
 
-@dataclass(frozen=True)
-class Method:
-    """One `method=NAME`: its schema, its solver and what the help says of it.
-
-    solver: the import path of `solve(cfg, channels, generator) -> Solution` in `ristool/methods/`, imported when
-    the method runs (by `methods.base.get_method`, through Hydra's `get_method`, as for a `_target_`), so that the
-    config layer names the solvers without importing anything above it.
-    The methods whose schema is `DdpgConfig` run the agent (`DDPG_METHODS`), which `ristool train` trains.
-    """
-
-    schema: type
-    solver: str
-    help: str
-    label: str  # in the figures' legends
-
-
-METHODS: dict[str, Method] = {
+BUILTIN_METHODS: dict[str, Method] = {
     "zf": Method(ZfConfig, "ristool.methods.zero_forcing.solve_zf", "ZF on the direct channel, no RIS", "ZF, no RIS"),
     "random": Method(RandomConfig, "ristool.methods.random_phase.solve_random", "random phases, then ZF", "random RIS"),
     "ao": Method(
@@ -462,8 +448,15 @@ METHODS: dict[str, Method] = {
         EsConfig, "ristool.methods.population.solve_es", "evolution strategies on the phases, from rewards", "ES"
     ),
 }
+"""ristool's own methods; `conf/method/NAME.yaml` is each one's preset (a test checks that the two agree)."""
+
+PLUGINS = plugin_methods(BUILTIN_METHODS)
+"""The methods installed packages add (`config.plugins`: entry points of `ristool.methods`), and the reasons for
+any left out."""
+
+METHODS: dict[str, Method] = {**BUILTIN_METHODS, **PLUGINS.methods}
 """The one table of methods: the config's schemas, the ConfigStore bases, the CLI help, the figures' labels and
-order and the solvers read it; `conf/method/NAME.yaml` is each one's preset (a test checks that the two agree)."""
+order and the solvers read it. The methods whose schema is `DdpgConfig` run the agent (`DDPG_METHODS`)."""
 
 DDPG_METHODS = tuple(name for name, method in METHODS.items() if method.schema is DdpgConfig)
 """The methods that run the agent (one code path, `DdpgConfig`), Table I's first."""

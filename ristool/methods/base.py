@@ -45,7 +45,14 @@ def get_method(name: str) -> Solver:
     solve(method_cfg, channels, generator) -> Solution."""
     if name not in METHODS:
         raise RistoolError(f"method={name}: unknown method; expected one of: {', '.join(sorted(METHODS))}")
-    return hydra.utils.get_method(METHODS[name].solver)
+    try:
+        return hydra.utils.get_method(METHODS[name].solver)
+    except Exception as error:  # a plugin's solver path that does not import
+        cause = error.__cause__ or error
+        raise RistoolError(
+            f"method={name}: its solver {METHODS[name].solver} does not import ({type(cause).__name__}: "
+            f"{' '.join(str(cause).split())[:200]})"
+        ) from None
 
 
 def fraction_of(value: float, yardstick: float) -> float:
