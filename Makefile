@@ -78,7 +78,7 @@ reproduce: $(STAMP) ## both figures from nothing (PROFILE=quick|paper): sweeps i
 		output_dir=results/fig3; stage fig3_es; \
 	$(BIN)/ristool plot fig2; $(BIN)/ristool plot fig3; \
 	$(BIN)/ristool plot fig3 --x evaluations --out results/figures/evaluations; stage plots
-	@cat $(TIMES)
+	@cat $(TIMES); $(BIN)/ristool report --update REPRODUCTION.md
 
 # The sensitivity study (REPRODUCTION.md): the 1 Gbit/s reach of ZF, one hop and two hops as each knob the paper
 # leaves open varies, the others at the Fig. 2 defaults (KEY=a,b@KEY2=c: two keys of one sweep). complex128: at

@@ -19,7 +19,7 @@ from dataclasses import MISSING, fields
 import typer
 
 from ristool import __version__
-from ristool.config.schema import GROUP_OPTION_SCHEMAS, METHODS, RootConfig
+from ristool.config.schema import GROUP_OPTION_SCHEMAS, METHODS, PLUGINS, RootConfig
 from ristool.errors import RistoolError
 
 EXIT_BAD_INPUT = 2
@@ -168,6 +168,31 @@ def plot(
         typer.echo(str(path))
 
 
+@app.command()
+def report(
+    fig2_dir: str = typer.Option("results/fig2", "--fig2", help="The Fig. 2 sweep folder (results.parquet/csv)."),
+    fig3_dir: str = typer.Option("results/fig3", "--fig3", help="The Fig. 3 training sweep folder (rewards)."),
+    sensitivity_dir: str = typer.Option("results/sensitivity", "--sensitivity", help="make sensitivity's folder."),
+    out_dir: str = typer.Option("results/figures", "--out", help="Where claims.md/csv (and bench.md/csv) go."),
+    bench_csv: str = typer.Option("results/bench/bench.csv", "--bench", help="make bench's table, if there."),
+    update: list[str] = typer.Option(None, "--update", help="A document whose report/ blocks to fill (repeatable)."),  # noqa: B008
+) -> None:
+    """The paper's claims against the saved sweeps (a folder without its table: not measured), and BENCHMARKS.md's
+    targets against make bench's bench.csv: claims.md/csv and bench.md/csv in results/figures/."""
+    from pathlib import Path
+
+    from ristool.jobs.report import report as run_report
+
+    try:
+        documents = [Path(document) for document in update or []]
+        folders = (Path(fig2_dir), Path(fig3_dir), Path(sensitivity_dir))
+        lines = run_report(*folders, Path(out_dir), documents, Path(bench_csv))
+    except RistoolError as error:
+        raise _fail(str(error)) from None
+    for line in lines:
+        typer.echo(line)
+
+
 def _version(value: bool) -> None:
     if value:
         typer.echo(f"ristool {__version__}")
@@ -179,6 +204,8 @@ def _root(
     version: bool = typer.Option(False, "--version", callback=_version, is_eager=True, help="Print the version."),
 ) -> None:
     """Hybrid beamforming experiments for RIS-empowered multi-hop THz links."""
+    for reason in PLUGINS.errors:  # a broken plugin is named, once per command; the built-in methods work on
+        typer.echo(f"warning: {reason}", err=True)
 
 
 def main(argv: list[str] | None = None) -> None:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import os
 from pathlib import Path
 
@@ -233,3 +234,29 @@ def test_fig3_puts_reward_evaluations_on_its_axis_when_asked(tmp_path):
     assert max(axes[2].lines[0].get_xdata()) == 2 + 33 * 10  # es's row of panels, after Table I's
     bad = runner.invoke(app, ["plot", "fig2", "--x", "evaluations", "--results", str(results)])
     assert bad.exit_code == 2 and "--x evaluations" in bad.output
+
+
+@pytest.mark.parametrize("figure", ["fig2", "sensitivity"])
+def test_a_figure_without_its_folder_names_the_latest_fitting_sweep(tmp_path, monkeypatch, figure):
+    monkeypatch.chdir(tmp_path)
+    fitting = "method,hop,distance_m,throughput_bps\nzf,0,1.0,1e9\n"
+    sweeps = {  # name -> (table file, content, age in s): the newest two do not fit a Fig. 2 table
+        "2026-01-01_00-00-00": ("results.parquet", None, 300),
+        "2026-01-02_00-00-00": ("results.csv", fitting, 200),
+        "2026-01-03_00-00-00": ("results.csv", "method,hop\nzf,0\n", 100),
+        "2026-01-04_00-00-00": ("rewards.csv", "pt_w,seed,step,reward,average_reward\n5,0,0,1,1\n", 50),
+    }
+    for name, (file, content, age) in sweeps.items():
+        run = tmp_path / "results" / "sweep" / name
+        run.mkdir(parents=True)
+        if content is None:
+            pd.read_csv(io.StringIO(fitting)).to_parquet(run / file)
+        else:
+            (run / file).write_text(content)
+        os.utime(run / file, (1e9 - age, 1e9 - age))
+    result = runner.invoke(app, ["plot", figure, "--out", str(tmp_path / "figures")])
+    assert result.exit_code == 2 and len(result.output.strip().splitlines()) == 1
+    message = " ".join(result.output.split())
+    assert "run the figure's sweep first, or draw the latest sweep with --results" in message
+    assert message.endswith(str(Path("results") / "sweep" / "2026-01-02_00-00-00"))
+    assert not (tmp_path / "figures").exists()

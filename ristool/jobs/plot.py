@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import IO
 
 import pandas as pd
+import pyarrow.parquet as pq
 
 from ristool.errors import RistoolError
 from ristool.figures import rewards, sensitivity, throughput
@@ -28,18 +29,62 @@ FIGURES = {
 }
 
 
+def table_path(folder: Path, stem: str) -> Path | None:
+    """`stem.parquet` in `folder`, else `stem.csv`; None where neither is there."""
+    paths = [path for path in (folder / f"{stem}.parquet", folder / f"{stem}.csv") if path.is_file()]
+    return paths[0] if paths else None
+
+
+def _has_columns(path: Path, columns: tuple[str, ...]) -> bool:
+    """Whether the table at `path` names every one of `columns` (its header only is read); False if unreadable."""
+    try:
+        names = pq.read_schema(path).names if path.suffix == ".parquet" else list(pd.read_csv(path, nrows=0).columns)
+    except Exception:  # a damaged or foreign file does not fit; pyarrow and pandas raise many types
+        return False
+    return set(columns) <= set(names)
+
+
+def latest_run(root: Path, stem: str, columns: tuple[str, ...] = ()) -> Path | None:
+    """The newest run folder directly under `root` (by its table's modification time) holding a `stem` table
+    (`table_path`) whose columns include `columns`; None where there is none."""
+    tables = [table_path(folder, stem) for folder in root.iterdir() if folder.is_dir()] if root.is_dir() else []
+    fitting = [path for path in tables if path is not None and _has_columns(path, columns)]
+    return max(fitting, key=lambda path: path.stat().st_mtime).parent if fitting else None
+
+
 def latest_train_run(root: Path = Path("results") / "train") -> Path | None:
     """The newest `ristool train` run folder under `root` that holds rewards.csv, if any."""
-    runs = [p.parent for p in root.glob("*/rewards.csv")] if root.is_dir() else []
-    return max(runs, key=lambda p: p.stat().st_mtime, default=None)
+    return latest_run(root, "rewards")
 
 
 def load_table(folder: Path, stem: str, hint: str = "") -> pd.DataFrame:
     """`stem.parquet` in `folder`, else `stem.csv`."""
-    for path in (folder / f"{stem}.parquet", folder / f"{stem}.csv"):
-        if path.is_file():
-            return read_table(path)
-    raise RistoolError(f"{folder}: no {stem}.parquet or {stem}.csv yet; run the figure's sweep first{hint}")
+    path = table_path(folder, stem)
+    if path is None:
+        raise RistoolError(f"{folder}: no {stem}.parquet or {stem}.csv yet; run the figure's sweep first{hint}")
+    return read_table(path)
+
+
+def figure_table(figure: str, folder: Path, hint: str = "") -> pd.DataFrame:
+    """`figure`'s table in `folder` (`load_table`), checked for the figure's columns and for rows: a one-line
+    `RistoolError` naming the file otherwise."""
+    stem, columns, _, _, job = FIGURES[figure]
+    table = load_table(folder, stem, hint)
+    missing = [column for column in columns if column not in table.columns]
+    if missing or table.empty:
+        what = f"lacks the columns {', '.join(missing)}" if missing else "has no rows"
+        raise RistoolError(f"{folder / stem}: {what}; is it a {figure} sweep ({job})?")
+    return table
+
+
+def _hint(figure: str) -> str:
+    """Where the figure's default folder has no table: the latest run that could be drawn instead."""
+    if figure == "fig3":
+        latest = latest_train_run()
+        return f", or draw one training run with --results {latest}" if latest else ""
+    stem, columns = FIGURES[figure][:2]
+    latest = latest_run(Path("results") / "sweep", stem, columns)
+    return f", or draw the latest sweep with --results {latest}" if latest else ""
 
 
 def plot(figure: str, results_dir: str | None, figures_dir: str, x: str = "step") -> list[Path]:
@@ -48,15 +93,10 @@ def plot(figure: str, results_dir: str | None, figures_dir: str, x: str = "step"
         raise RistoolError(f"figure {figure!r}: expected one of {', '.join(FIGURES)}")
     if x not in rewards.X_AXES or (x != "step" and figure != "fig3"):
         raise RistoolError(f"--x {x}: expected step or evaluations (fig3 only)")
-    stem, columns, render, numbers_name, job = FIGURES[figure]
+    _, _, render, numbers_name, _ = FIGURES[figure]
     folder = Path(results_dir) if results_dir else Path("results") / figure
-    latest = latest_train_run() if figure == "fig3" and not results_dir else None
-    hint = f", or draw one training run with --results {latest}" if latest else ""
-    table = load_table(folder, stem, hint)
-    missing = [column for column in columns if column not in table.columns]
-    if missing or table.empty:
-        what = f"lacks the columns {', '.join(missing)}" if missing else "has no rows"
-        raise RistoolError(f"{folder / stem}: {what}; is it a {figure} sweep ({job})?")
+    hint = "" if results_dir or table_path(folder, FIGURES[figure][0]) else _hint(figure)
+    table = figure_table(figure, folder, hint)
     drawn, numbers = rewards.render(table, x) if figure == "fig3" else render(table)
     out = Path(figures_dir)
     written = []

@@ -1,0 +1,426 @@
+"""The paper's claims against what ristool measured, one row a claim and scheme, from the tables the sweeps write
+(REPRODUCTION.md, "The paper's claims against what ristool measured"; `ristool report` writes it as claims.md and
+claims.csv). Pure: tables in, a table out; the job (`jobs/report.py`) reads and writes the files.
+
+Inputs, each None where its folder holds no table (its claims then read "not measured"):
+- `fig2`: the rows of the Fig. 2 sweeps (`throughput.COLUMNS`: method, hop, distance_m (m), throughput_bps
+  (bit/s), one row per channel draw; `realization` and `seed`, where present, pair the draws of two methods);
+- `fig3`: the rows of the Fig. 3 training sweeps (`rewards.COLUMNS`, with method, reference_bps_hz (bit/s/Hz) and
+  evaluations where present), one row per step;
+- `sensitivity`: the rows of `make sensitivity` (`sensitivity.COLUMNS` and the swept knobs' columns).
+
+Output (`claims`): the columns of `CLAIM_COLUMNS`: `#` (the claim's number in REPRODUCTION.md), `claim`, `paper`
+(the paper's number or statement), `measured`, `how` (how `measured` was computed) and `holds` (yes, no,
+undecided where a censored reach leaves it open, n/a where the paper gives nothing to hold against, or not
+measured).
+
+The numbers:
+1. The 1 Gbit/s reach of each scheme's mean curve (`throughput.reach_table`, as in Fig. 2), and per method with
+   two hops: reach(two hops) / reach(ZF) and reach(two hops) / reach(one hop), held against the paper's 1.5 and
+   1.14 within `sensitivity.TOLERANCE`; from the sensitivity sweeps, the settings where both ratios are so near.
+2. AO against each learner: per distance, the mean sum rate of AO (one hop) over the learner's (one hop, and two
+   hops) on the draws both ran (`paired_ratio`).
+3. Two hops against one hop: the share of the distances in 1-20 m where two hops' mean throughput is at least one
+   hop's, and the ratio two / one at the nearest and farthest distance.
+4. The final reward (mean over the last 10 % of steps, `rewards.reference_table`) at each transmit power.
+5. Steps (and reward evaluations) until the running average reward reaches 90 % of its final value
+   (`rewards.steps_to_settle`), at the lowest against the highest power.
+6. Each learner as a fraction of manifold: Fig. 2, the mean over distances of `paired_ratio(learner, manifold)`
+   per hop; Fig. 3, the final reward over the `reference_bps_hz` column's mean.
+"""
+
+from __future__ import annotations
+
+import math
+import operator
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from ristool.config.schema import LEARNERS, METHODS
+from ristool.figures import rewards, sensitivity, throughput
+
+CLAIM_COLUMNS = ("#", "claim", "paper", "measured", "how", "holds")
+NOT_MEASURED = "not measured"
+A_LITTLE = 1.10  # "AO a little better than the single-hop learner": AO / learner within [1, A_LITTLE]
+NEARLY_ALL = 0.9  # "two hops best over nearly all of 1-20 m": a share of the distances of at least this
+PAPER_DISTANCES_M = (1.0, 20.0)  # the paper's distance axis (m)
+
+Row = dict[str, str]
+
+
+def _row(number: int, claim: str, paper: str, measured: str, how: str, holds: str) -> Row:
+    return dict(zip(CLAIM_COLUMNS, (str(number), claim, paper, measured, how, holds), strict=True))
+
+
+def _absent(number: int, claim: str, paper: str, what: str) -> Row:
+    return _row(number, claim, paper, NOT_MEASURED, f"no {what}", NOT_MEASURED)
+
+
+def number(value: float) -> str:
+    """A measured number for the table: n/a for NaN, no decimals from 100 up, one from 10, two from 1, else three."""
+    if not math.isfinite(value):
+        return "n/a"
+    digits = next((digits for bound, digits in ((100, 0), (10, 1), (1, 2)) if abs(value) >= bound), 3)
+    return f"{value:.{digits}f}"
+
+
+def _in_order(methods: pd.Series) -> list[str]:
+    """The distinct methods of `methods` in the method table's order (the figures' order), others after."""
+    order = {name: i for i, name in enumerate(METHODS)}
+    return sorted(dict.fromkeys(methods), key=lambda name: (order.get(name, len(order)), name))
+
+
+def _yes(condition: bool) -> str:
+    return "yes" if condition else "no"
+
+
+def _span(values: pd.Series, unit: str = "m") -> str:
+    """'lo-hi over d0-d1 m (n distances)' of a series indexed by distance (m)."""
+    lo, hi = number(float(values.min())), number(float(values.max()))
+    where = f"{values.index.min():g}-{values.index.max():g} {unit}"
+    return f"{lo if lo == hi else f'{lo}-{hi}'} over {where} ({len(values)} distances)"
+
+
+def _per_power(values: Iterable[float], powers: Iterable[float]) -> str:
+    """'a / b / c at 5 / 20 / 30 W'."""
+    return f"{' / '.join(number(v) for v in values)} at {' / '.join(f'{p:g}' for p in powers)} W"
+
+
+# --- claim 1: the 1 Gbit/s ranges and their ratios ---------------------------------------------------------------
+
+
+def reach_text(reach: float, censored: bool) -> str:
+    """A reach (m) as the table gives it: '> d m' where the curve never falls below 1 Gbit/s on the grid."""
+    if not math.isfinite(reach):
+        return "below 1 Gbit/s at the nearest distance"
+    return f"> {reach:.1f} m" if censored else f"{reach:.1f} m"
+
+
+def reach_ratio(numerator: tuple[float, bool], denominator: tuple[float, bool], paper: float) -> tuple[str, str]:
+    """(measured, holds) of reach(numerator) / reach(denominator), each (reach in m, censored), against `paper`
+    within `sensitivity.TOLERANCE`. A censored numerator makes the ratio a lower bound ('> r'), a censored
+    denominator an upper bound ('< r'); a bound decides only when it lies outside the tolerance."""
+    (top, top_censored), (bottom, bottom_censored) = numerator, denominator
+    ratio = top / bottom if bottom > 0 else math.nan
+    low, high = paper * (1 - sensitivity.TOLERANCE), paper * (1 + sensitivity.TOLERANCE)
+    if not math.isfinite(ratio) or (top_censored and bottom_censored):
+        return "n/a", "undecided"
+    if top_censored:
+        return f"> {ratio:.2f}", "no" if ratio > high else "undecided"
+    if bottom_censored:
+        return f"< {ratio:.2f}", "no" if ratio < low else "undecided"
+    return f"{ratio:.2f}", _yes(low <= ratio <= high)
+
+
+def range_claims(fig2: pd.DataFrame | None) -> list[Row]:
+    """Claim 1 from Fig. 2: each scheme's 1 Gbit/s reach, and per method with two hops its two ratios."""
+    paper_zf, paper_one = sensitivity.PAPER["two_hop_over_zf"], sensitivity.PAPER["two_hop_over_one_hop"]
+    paper = f"two hops: about {paper_zf:g}x ZF's reach and {paper_one:g}x one hop's"
+    if fig2 is None:
+        return [_absent(1, "1 Gbit/s reach and its ratios", paper, "Fig. 2 table")]
+    how = "the mean curve's first fall below 1 Gbit/s, log-linear; >: beyond the grid"
+    reach = throughput.reach_table(fig2)
+    rows = [
+        _row(1, f"1 Gbit/s reach, {r.scheme}", "not stated", reach_text(r.reach_1gbps_m, r.censored), how, "n/a")
+        for r in reach.itertuples()
+    ]
+    found = {(r.method, r.hop): (float(r.reach_1gbps_m), bool(r.censored)) for r in reach.itertuples()}
+    zf = next((value for (method, _), value in found.items() if method == "zf"), None)
+    for method in dict.fromkeys(reach["method"]):
+        if (method, 2) not in found:
+            continue
+        two = found[(method, 2)]
+        for name, base, target in (("ZF", zf, paper_zf), (f"{method}, one hop", found.get((method, 1)), paper_one)):
+            claim = f"reach of {method}, two hops / {name}"
+            if base is None:
+                rows.append(_absent(1, claim, f"about {target:g}", f"{name} rows in the Fig. 2 table"))
+                continue
+            measured, holds = reach_ratio(two, base, target)
+            how_ratio = "ratio of the reaches; holds: within ±10 % (>, <: a bound)"
+            rows.append(_row(1, claim, f"about {target:g}", measured, how_ratio, holds))
+    return rows
+
+
+def regime_claims(table: pd.DataFrame | None) -> list[Row]:
+    """Claims 1 and 3 in the sensitivity sweeps: the settings where both range ratios are near the paper's, and
+    there the share of 1-20 m where two hops beat one."""
+    paper = f"{sensitivity.PAPER['two_hop_over_zf']:g} and {sensitivity.PAPER['two_hop_over_one_hop']:g}"
+    claim = "a setting of the open knobs with both range ratios near the paper's"
+    claim_3 = "two hops best over nearly all of 1-20 m, where the ratios are the paper's"
+    if table is None:
+        return [_absent(1, claim, paper, "sensitivity table"), _absent(3, claim_3, "nearly all", "sensitivity table")]
+    numbers = sensitivity.reach_by_knob(table)
+    if numbers.empty:
+        what = "swept knob in the sensitivity table"
+        return [_absent(1, claim, paper, what), _absent(3, claim_3, "nearly all", what)]
+
+    def setting(r: pd.Series) -> str:
+        return f"{r['knob']}={r['value']}: {number(r['two_hop_over_zf'])}, {number(r['two_hop_over_one_hop'])}"
+
+    regime = numbers[numbers["paper_regime"].astype(bool)]
+    how = "manifold's reaches per knob value; both within ±10 %, none beyond the grid"
+    if regime.empty:
+        deviations = [(numbers[key] / target - 1).abs() for key, target in sensitivity.PAPER.items()]
+        off = pd.concat(deviations, axis=1).max(axis=1)
+        closest = numbers.loc[off.idxmin()] if off.notna().any() else None
+        measured = f"none of {len(numbers)}" + (f"; nearest {setting(closest)}" if closest is not None else "")
+        return [
+            _row(1, claim, paper, measured, how, "no"),
+            _row(3, claim_3, "nearly all", "n/a", "no such setting", "n/a"),
+        ]
+    rows = [_row(1, claim, paper, "; ".join(setting(r) for _, r in regime.iterrows()), how, "yes")]
+    if "two_hop_best_share_1_20m" in regime:
+        for _, r in regime.iterrows():
+            share = float(r["two_hop_best_share_1_20m"])
+            measured = f"{number(share)} at {r['knob']}={r['value']}"
+            how_3 = "share of the distances in 1-20 m with two hops' mean ≥ one hop's (manifold)"
+            rows.append(_row(3, claim_3, "nearly all", measured, how_3, _yes(share >= NEARLY_ALL)))
+    return rows
+
+
+# --- claims 2, 3 and 6: sum rates on the same draws ---------------------------------------------------------------
+
+
+def _scheme(table: pd.DataFrame, method: str, hop: int) -> pd.DataFrame:
+    rows = table[table["method"] == method]
+    return rows if method == "zf" else rows[rows["hop"] == hop]
+
+
+def paired_ratio(table: pd.DataFrame, numerator: tuple[str, int], denominator: tuple[str, int]) -> pd.Series:
+    """Per distance_m (m, the index, ascending): the mean throughput of scheme `numerator` = (method, hop) over
+    that of `denominator`, on the draws both ran (rows paired by seed and realization where the table has them,
+    else all draws at the distance); distances that either lacks are left out, NaN where the denominator is 0."""
+    keys = ["distance_m", *[column for column in ("seed", "realization") if column in table.columns]]
+    top, bottom = (
+        _scheme(table, *scheme).groupby(keys)["throughput_bps"].mean() for scheme in (numerator, denominator)
+    )
+    both = pd.concat([top, bottom], axis=1, keys=["top", "bottom"], join="inner")
+    means = both.groupby(level="distance_m").mean().sort_index()
+    return means["top"] / means["bottom"].where(means["bottom"] > 0)
+
+
+def _has(table: pd.DataFrame, method: str, hop: int) -> bool:
+    return not _scheme(table, method, hop).empty
+
+
+def ao_claims(fig2: pd.DataFrame | None) -> list[Row]:
+    """Claim 2: AO (one hop) against each learner at one hop ("a little better") and at two hops ("much less")."""
+    paper_one, paper_two = "AO a little better: just above 1", "AO much less: below 1"
+    how = "per distance, AO / the learner, mean sum rates on the draws both ran"
+    rows = []
+    for learner in LEARNERS:
+        claims_of = ((1, f"AO / {learner}, one hop", paper_one), (2, f"AO / {learner}, two hops", paper_two))
+        for hop, claim, paper in claims_of:
+            if fig2 is None or not _has(fig2, "ao", 1) or not _has(fig2, learner, hop):
+                rows.append(_absent(2, claim, paper, f"ao and {learner} (hop {hop}) rows in the Fig. 2 table"))
+                continue
+            ratio = paired_ratio(fig2, ("ao", 1), (learner, hop)).dropna()
+            if ratio.empty:
+                rows.append(_absent(2, claim, paper, "distance that both ran"))
+            elif hop == 1:
+                holds = _yes(bool(((ratio >= 1) & (ratio <= A_LITTLE)).all()))
+                rows.append(_row(2, claim, paper, _span(ratio), f"{how}; holds: all in [1, {A_LITTLE:g}]", holds))
+            else:
+                below = int((ratio < 1).sum())
+                measured = f"{_span(ratio)}; below 1 at {below} of {len(ratio)}"
+                rows.append(_row(2, claim, paper, measured, f"{how}; holds: all below 1", _yes(below == len(ratio))))
+    return rows
+
+
+def hop_claims(fig2: pd.DataFrame | None) -> list[Row]:
+    """Claim 3 from Fig. 2, per method with both hops: the share of 1-20 m where two hops' mean throughput is at
+    least one hop's, and whether the ratio two / one is larger at the farthest distance than at the nearest."""
+    best, grows = "two hops best over nearly all of 1-20 m", "the gap grows with distance"
+    if fig2 is None:
+        return [_absent(3, best, "nearly all", "Fig. 2 table"), _absent(3, grows, "grows", "Fig. 2 table")]
+    data = throughput.curves(fig2)
+    rows = []
+    for method in _in_order(data["method"]):
+        per_hop = data[data["method"] == method].pivot_table(index="distance_m", columns="hop", values="mean")
+        if not {1, 2} <= set(per_hop.columns):
+            continue
+        low, high = PAPER_DISTANCES_M
+        both = per_hop[[1, 2]].dropna()
+        both = both[(both.index >= low) & (both.index <= high)]
+        if both.empty:
+            continue
+        ahead = both[2] >= both[1]
+        share = float(ahead.mean())
+        behind = both.index[~ahead.to_numpy()]
+        since = (
+            f"; ahead from {both.index[both.index > behind.max()].min():g} m on"
+            if len(behind) and ahead.iloc[-1]
+            else ""
+        )
+        measured = f"{number(share)} ({int(ahead.sum())} of {len(both)} distances){since}"
+        how = "share of the distances in 1-20 m with two hops' mean ≥ one hop's"
+        rows.append(_row(3, f"{best}, {method}", "nearly all", measured, how, _yes(share >= NEARLY_ALL)))
+        ratio = both[2] / both[1]
+        first, last = float(ratio.iloc[0]), float(ratio.iloc[-1])
+        measured = f"{number(first)} at {both.index[0]:g} m, {number(last)} at {both.index[-1]:g} m"
+        rows.append(_row(3, f"{grows}, {method}", "grows", measured, "mean two hops / one hop", _yes(last > first)))
+    return rows or [_absent(3, best, "nearly all", "method with both hops in the Fig. 2 table")]
+
+
+def fraction_claims(fig2: pd.DataFrame | None, fig3: pd.DataFrame | None) -> list[Row]:
+    """Claim 6: each learner as a fraction of manifold, on Fig. 2 per hop and on Fig. 3 per transmit power."""
+    rows = []
+    for learner in LEARNERS:
+        for hop in (1, 2):
+            claim = f"{learner} / manifold, Fig. 2, {'one hop' if hop == 1 else 'two hops'}"
+            if fig2 is None or not _has(fig2, learner, hop) or not _has(fig2, "manifold", hop):
+                rows.append(_absent(6, claim, "not stated", f"{learner} and manifold (hop {hop}) rows in Fig. 2"))
+                continue
+            ratio = paired_ratio(fig2, (learner, hop), ("manifold", hop)).dropna()
+            measured = f"{number(float(ratio.mean()))} (per distance {_span(ratio)})" if len(ratio) else "n/a"
+            how = "mean over distances of learner / manifold, mean sum rates on the draws both ran"
+            rows.append(_row(6, claim, "not stated", measured, how, "n/a"))
+    table = _per_learner(fig3)
+    for learner in LEARNERS:
+        claim = f"{learner} / its reference, Fig. 3"
+        part = table.get(learner)
+        if part is None or part["reference_bps_hz"].isna().all():
+            rows.append(_absent(6, claim, "not stated", f"{learner} rows with reference_bps_hz in the Fig. 3 table"))
+            continue
+        claim = f"{learner} / {' / '.join(dict.fromkeys(part['reference']))}, Fig. 3"
+        measured = _per_power(part["final_fraction_of_reference"], part["pt_w"])
+        how = "final reward / mean reference_bps_hz (the same channels)"
+        rows.append(_row(6, claim, "not stated", measured, how, "n/a"))
+    return rows
+
+
+def _per_learner(fig3: pd.DataFrame | None) -> dict[str, pd.DataFrame]:
+    """Per method of the Fig. 3 table: its rows of `rewards.reference_table` (one per transmit power, ascending)."""
+    if fig3 is None:
+        return {}
+    table = rewards.reference_table(fig3).sort_values("pt_w")
+    return {str(method): part for method, part in table.groupby("method", sort=False)}
+
+
+# --- claims 4 and 5: Fig. 3 ---------------------------------------------------------------------------------------
+
+
+def reward_claims(fig3: pd.DataFrame | None) -> list[Row]:
+    """Claims 4 (the final reward rises with P_t) and 5 (it settles sooner at the lowest power than at the
+    highest), per learner in the Fig. 3 table."""
+    rises, faster = "the reward rises with Pt", "learning settles faster at 5 W than at 30 W"
+    table = _per_learner(fig3)
+    rows = []
+    for learner in LEARNERS:
+        part = table.get(learner)
+        if part is None:
+            what = f"{learner} rows in the Fig. 3 table"
+            rows += [
+                _absent(4, f"{rises}, {learner}", "rises", what),
+                _absent(5, f"{faster}, {learner}", "faster at 5 W", what),
+            ]
+            continue
+        final = part["final_reward"].to_numpy(float)
+        how = "final reward: mean (bit/s/Hz) over the last 10 % of steps and the seeds"
+        holds = _yes(bool(np.all(np.diff(final) > 0))) if len(final) > 1 else "undecided"
+        rows.append(_row(4, f"{rises}, {learner}", "rises", _per_power(final, part["pt_w"]), how, holds))
+        steps, evaluations = part["steps_to_90pct"], part["evaluations_to_90pct"]
+        measured = (
+            f"{_per_power(steps, part['pt_w'])}: steps ({' / '.join(number(e) for e in evaluations)} evaluations)"
+        )
+        how = "mean over seeds, first step at 90 % of the final running average; holds: fewer at the lowest Pt"
+        holds = _yes(float(steps.iloc[0]) < float(steps.iloc[-1])) if len(part) > 1 else "undecided"
+        rows.append(_row(5, f"{faster}, {learner}", "faster at 5 W", measured, how, holds))
+    return rows
+
+
+def claims(
+    fig2: pd.DataFrame | None, fig3: pd.DataFrame | None, sensitivity_table: pd.DataFrame | None
+) -> pd.DataFrame:
+    """Every claim's row (`CLAIM_COLUMNS`), ordered by claim number; a table that is None reads "not measured"."""
+    rows = [
+        *range_claims(fig2),
+        *regime_claims(sensitivity_table),
+        *ao_claims(fig2),
+        *hop_claims(fig2),
+        *reward_claims(fig3),
+        *fraction_claims(fig2, fig3),
+    ]
+    table = pd.DataFrame(rows, columns=list(CLAIM_COLUMNS))
+    return table.sort_values("#", key=lambda s: s.astype(int), kind="stable").reset_index(drop=True)
+
+
+# --- BENCHMARKS.md's targets, from make bench's bench.csv ----------------------------------------------------------
+
+BENCH_COLUMNS = ("benchmark", "size", "metric", "value", "unit")
+TARGET_COLUMNS = ("benchmark", "size", "measured", "target", "met?")
+COMPARE = {"<": operator.lt, "≤": operator.le, "≥": operator.ge}
+LINEAR_SIZES = ("hop2_n128_k8", "hop2_n512_k8")  # the sum-rate cost's range of "linear in the cascade"
+LINEAR_SLACK = 1.25  # "linear": the cost per realization and unit of the cascade grows at most this much over it
+
+
+@dataclass(frozen=True)
+class Target:
+    """One row of BENCHMARKS.md's targets: bench.csv's value of (benchmark, size, metric), in `unit`, meets it when
+    `value <compare> bound`; `also`: (metric, unit) of a second value of the row, shown after the first."""
+
+    label: str
+    benchmark: str
+    size: str
+    metric: str
+    unit: str
+    compare: str
+    bound: float
+    target: str
+    size_label: str | None = None  # the size as the table shows it; None: `size`
+    also: tuple[str, str] | None = None
+
+
+TARGETS = (
+    Target(
+        "ddpg_step (1 env step + 1 minibatch update, widths 256/256)",
+        "ddpg_step", "fig3", "steps_per_s", "steps/s", "≥", 100.0, "≥ 100 steps/s",
+    ),
+    Target("ddpg_step", "ddpg_step", "fig2", "steps_per_s", "steps/s", "≥", 20.0, "≥ 20 steps/s", "fig2 (K = 32)"),
+    Target(
+        "ddpg_memory (full replay buffer of 100,000)",
+        "ddpg_memory", "fig2", "peak_rss_mib", "MiB peak RSS", "<", 2e9 / 2**20, "< 2 GB", "fig2 (K = 32)",
+    ),
+    Target("`make reproduce`, quick profile", "reproduce", "quick", "total_wall_s", "s", "<", 900.0, "< 15 min", ""),
+    Target(
+        "es: 0.95 of manifold on one Fig. 3 channel",
+        "es_to_quality", "fig3", "seconds_to_0.95_of_manifold", "s", "≤", 5.0, "≤ 5 s on one core",
+        also=("evaluations_to_0.95_of_manifold", "reward evaluations"),
+    ),
+    Target("manifold", "manifold", "fig3", "s_per_realization", "s per realization", "<", 0.5, "< 0.5 s"),
+    Target("ao (to convergence)", "ao", "hop1_n128_k8", "s_per_realization", "s per realization", "<", 20.0, "< 20 s"),
+)  # fmt: skip
+
+
+def _metric(bench: pd.DataFrame, benchmark: str, size: str, metric: str) -> float:
+    """The value of bench.csv's (last) row (benchmark, size, metric); NaN where there is none."""
+    rows = bench[(bench["benchmark"] == benchmark) & (bench["size"] == size) & (bench["metric"] == metric)]
+    return float(rows["value"].iloc[-1]) if len(rows) else math.nan
+
+
+def _target_row(t: Target, bench: pd.DataFrame) -> tuple[str, ...]:
+    value, size = _metric(bench, t.benchmark, t.size, t.metric), t.size if t.size_label is None else t.size_label
+    if not math.isfinite(value):
+        return t.label, size, NOT_MEASURED, t.target, NOT_MEASURED
+    measured = f"{number(value)} {t.unit}"
+    if t.also is not None and math.isfinite(extra := _metric(bench, t.benchmark, t.size, t.also[0])):
+        measured += f", {number(extra)} {t.also[1]}"
+    return t.label, size, measured, t.target, _yes(COMPARE[t.compare](value, t.bound))
+
+
+def bench_targets(bench: pd.DataFrame) -> pd.DataFrame:
+    """BENCHMARKS.md's targets (`TARGET_COLUMNS`) from `make bench`'s rows (`BENCH_COLUMNS`): each target's
+    measured value and whether it is met, "not measured" where bench.csv lacks it. The sum-rate cost is linear
+    when its cost per realization and cascade unit (ns) grows at most `LINEAR_SLACK` times over `LINEAR_SIZES`."""
+    rows = [_target_row(t, bench) for t in TARGETS]
+    first, last = (_metric(bench, "sum_rate", size, "ns_per_cascade_element") for size in LINEAR_SIZES)
+    target = f"linear in Σ_i N_i N_(i−1) (cost per unit within {LINEAR_SLACK:g}x)"
+    cost = ["sum_rate cost", f"{LINEAR_SIZES[0]} → {LINEAR_SIZES[1]}", NOT_MEASURED, target, NOT_MEASURED]
+    if math.isfinite(first) and math.isfinite(last):
+        cost[2] = f"{number(first)} → {number(last)} ns per realization and unit of Σ N_i N_(i−1)"
+        cost[4] = _yes(last <= LINEAR_SLACK * first)
+    rows.insert(3, tuple(cost))
+    return pd.DataFrame(rows, columns=list(TARGET_COLUMNS))

@@ -1,0 +1,82 @@
+"""`ristool report`: the paper's claims against what the saved sweeps measured, and BENCHMARKS.md's targets
+against `make bench`'s numbers, as tables beside the figures, and optionally into the documents' generated blocks.
+
+Reads the aggregated tables of the Fig. 2, Fig. 3 and sensitivity folders (results.parquet/csv, rewards.parquet/csv,
+as `ristool plot` reads them) and `make bench`'s bench.csv; writes `<out>/claims.md` and `claims.csv`
+(`figures.claims.claims`) and, where bench.csv is there, `<out>/bench.md` and `bench.csv`
+(`figures.claims.bench_targets`), each atomically (`tables.write_table`). A folder without its table is "not
+measured"; a table that is there but unreadable, without its columns or rows, or with a non-numeric column is a
+one-line `RistoolError` naming the file, before anything is written. `documents`: their blocks `report/claims`
+and `report/bench` are filled from those files (`tables.fill_blocks`), the rest of each document left as it is.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pandas as pd
+
+from ristool.errors import RistoolError
+from ristool.figures import claims
+from ristool.io_tables import read_table
+from ristool.jobs.plot import FIGURES, figure_table, table_path
+from ristool.tables import fill_blocks, write_table
+
+FAMILY = "report"
+DEFAULT_BENCH = Path("results") / "bench" / "bench.csv"
+
+
+def _numeric(table: pd.DataFrame, columns: tuple[str, ...], path: Path, skip: tuple[str, ...] = ()) -> pd.DataFrame:
+    """`table`, after checking that each of `columns` but `skip` holds numbers: a `RistoolError` naming `path`."""
+    bad = [c for c in columns if c not in skip and not pd.api.types.is_numeric_dtype(table[c])]
+    if bad:
+        raise RistoolError(f"{path}: the columns {', '.join(bad)} hold other values than numbers")
+    return table
+
+
+def measured_table(figure: str, folder: Path) -> pd.DataFrame | None:
+    """`figure`'s table in `folder` (`jobs.plot.figure_table`), None where the folder holds none."""
+    stem, columns = FIGURES[figure][:2]
+    path = table_path(folder, stem)
+    if path is None:
+        return None
+    return _numeric(figure_table(figure, folder), columns, path, skip=("method",))
+
+
+def bench_table(path: Path) -> pd.DataFrame | None:
+    """`make bench`'s rows (`claims.BENCH_COLUMNS`) from `path`, None where it is not there."""
+    if not path.is_file():
+        return None
+    table = read_table(path)
+    missing = [c for c in claims.BENCH_COLUMNS if c not in table.columns]
+    if missing:
+        raise RistoolError(f"{path}: lacks the columns {', '.join(missing)}; is it make bench's bench.csv?")
+    return _numeric(table, ("value",), path)
+
+
+def report(
+    fig2_dir: Path,
+    fig3_dir: Path,
+    sensitivity_dir: Path,
+    out: Path,
+    documents: list[Path] | None = None,
+    bench_csv: Path = DEFAULT_BENCH,
+) -> list[str]:
+    """Write the claims (and, with bench.csv, the targets) into `out`, then fill `documents`' blocks. Returns the
+    files written and the blocks filled ("document: NAME"), one line each."""
+    documents = documents or []
+    for document in documents:
+        if not document.is_file():
+            raise RistoolError(f"{document}: no such document to update (--update)")
+    fig2 = measured_table("fig2", fig2_dir)
+    fig3 = measured_table("fig3", fig3_dir)
+    sensitivity = measured_table("sensitivity", sensitivity_dir)
+    bench = bench_table(bench_csv)
+    names = ["claims"] + ([] if bench is None else ["bench"])
+    if bench is not None and (out / "bench.csv").resolve() == bench_csv.resolve():
+        raise RistoolError(f"{bench_csv}: --out {out} would write the targets over make bench's table")
+    write_table(claims.claims(fig2, fig3, sensitivity), out, "claims")
+    if bench is not None:
+        write_table(claims.bench_targets(bench), out, "bench")
+    written = [str(out / f"{name}.{suffix}") for name in names for suffix in ("md", "csv")]
+    return written + fill_blocks(documents, FAMILY, out, tuple(names))

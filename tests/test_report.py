@@ -1,0 +1,338 @@
+"""`ristool report`: the claims table and BENCHMARKS.md's targets from small fixture tables, checked against numbers
+computed here from the fixtures alone; absent and malformed tables; the documents' generated blocks."""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from ristool.cli import app
+from ristool.figures.claims import CLAIM_COLUMNS, NOT_MEASURED, claims
+from ristool.tables import marker
+
+runner = CliRunner()
+DISTANCES = np.array([2.0, 4.0, 6.0, 8.0, 10.0, 12.0])
+SPREAD = {0: 1.2, 1: 0.8, 2: 1.5}  # a draw's factor on every scheme's curve: draws 0 and 1 average to 1
+# (method, hop) -> (throughput at 2 m in bit/s, decay per metre, draws): each curve is a * exp(-b (d - 2))
+SCHEMES = {
+    ("zf", 0): (4e9, 0.4, 2),
+    ("manifold", 1): (5e9, 0.18, 3),
+    ("manifold", 2): (3e9, 0.01, 3),  # never below 1 Gbit/s on the grid: censored
+    ("ao", 1): (5.2e9, 0.18, 3),
+    ("ddpg_hybrid", 1): (3e9, 0.2, 2),
+    ("ddpg_hybrid", 2): (2e9, 0.12, 2),
+    ("es", 1): (5.1e9, 0.181, 2),
+    ("es", 2): (4e9, 0.02, 2),
+}
+
+
+def fig2_table() -> pd.DataFrame:
+    rows = []
+    for (method, hop), (a, b, draws) in SCHEMES.items():
+        for d in DISTANCES:
+            for draw in range(draws):
+                throughput = a * math.exp(-b * (d - 2)) * SPREAD[draw]
+                rows.append(
+                    {"method": method, "hop": hop, "distance_m": d, "seed": 0, "realization": draw,
+                     "throughput_bps": throughput, "sum_rate_bps_hz": throughput / 12e9}
+                )  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def fig3_table() -> pd.DataFrame:
+    """Two learners at 5 and 30 W, two seeds of 100 steps; reward a saturating curve, average its running mean."""
+    parts = []
+    steps = np.arange(100)
+    for method, scale in (("ddpg_hybrid", 0.8), ("es", 0.95)):
+        for pt, tau in ((5.0, 10.0), (30.0, 30.0)):
+            for seed in (0, 1):
+                reward = scale * pt / 10 * (1 - np.exp(-(steps + 1) / tau)) * (1 + 0.02 * seed)
+                parts.append(
+                    pd.DataFrame(
+                        {"method": method, "pt_w": pt, "seed": seed, "step": steps, "reward": reward,
+                         "average_reward": np.cumsum(reward) / (steps + 1), "reference_bps_hz": pt / 10,
+                         "evaluations": 33 * steps + 34}
+                    )
+                )  # fmt: skip
+    return pd.concat(parts, ignore_index=True)
+
+
+def bench_table() -> pd.DataFrame:
+    rows = [
+        ("ddpg_step", "fig3", "steps_per_s", 66.7, "1/s"),
+        ("ddpg_step", "fig2", "steps_per_s", 25.0, "1/s"),
+        ("ddpg_memory", "fig2", "peak_rss_mib", 1895.0, "MiB"),
+        ("sum_rate", "hop2_n128_k8", "ns_per_cascade_element", 0.65, "ns"),
+        ("sum_rate", "hop2_n512_k8", "ns_per_cascade_element", 0.71, "ns"),
+        ("manifold", "fig3", "s_per_realization", 0.086, "s"),
+        ("es_to_quality", "fig3", "seconds_to_0.95_of_manifold", 0.375, "s"),
+        ("es_to_quality", "fig3", "evaluations_to_0.95_of_manifold", 1223.0, "evaluations"),
+    ]
+    return pd.DataFrame(rows, columns=["benchmark", "size", "metric", "value", "unit"])
+
+
+# --- the expected numbers, computed here -----------------------------------------------------------------------
+
+
+def mean_curve(table: pd.DataFrame, method: str, hop: int) -> dict[float, float]:
+    rows = table[(table["method"] == method) & (table["hop"] == hop)]
+    return {d: float(rows[rows["distance_m"] == d]["throughput_bps"].mean()) for d in DISTANCES}
+
+
+def crossing(curve: dict[float, float]) -> tuple[float, bool]:
+    """Where the curve first falls below 1e9, linear in log-throughput between neighbours."""
+    points = sorted(curve.items())
+    for (d0, t0), (d1, t1) in zip(points, points[1:], strict=False):
+        if t1 < 1e9 <= t0:
+            return d0 + (math.log(t0) - math.log(1e9)) / (math.log(t0) - math.log(t1)) * (d1 - d0), False
+    return points[-1][0], True
+
+
+def paired(table: pd.DataFrame, top: tuple[str, int], bottom: tuple[str, int]) -> dict[float, float]:
+    """Per distance: mean over the draws both schemes ran of top's throughput / the same of bottom's."""
+    out = {}
+    for d in DISTANCES:
+        rows = {
+            s: table[(table["method"] == s[0]) & (table["hop"] == s[1]) & (table["distance_m"] == d)]
+            for s in (top, bottom)
+        }
+        common = set(rows[top]["realization"]) & set(rows[bottom]["realization"])
+        means = [rows[s][rows[s]["realization"].isin(common)]["throughput_bps"].mean() for s in (top, bottom)]
+        out[d] = means[0] / means[1]
+    return out  # fmt: skip
+
+
+def numbers_in(text: str) -> list[float]:
+    return [float(x) for x in re.findall(r"\d+(?:\.\d+)?", text)]
+
+
+def row(table: pd.DataFrame, claim: str) -> pd.Series:
+    (index,) = np.flatnonzero(table["claim"] == claim)
+    return table.iloc[index]
+
+
+def close(measured: float, expected: float) -> bool:
+    """Equal to the table's rounding: three decimals below 1, two below 10, one below 100."""
+    return measured == pytest.approx(expected, rel=0.006, abs=0.0006)
+
+
+# --- tests ---------------------------------------------------------------------------------------------------------
+
+
+def write_fixtures(tmp_path):
+    fig2, fig3 = tmp_path / "fig2", tmp_path / "fig3"
+    fig2.mkdir()
+    fig3.mkdir()
+    fig2_table().to_parquet(fig2 / "results.parquet")
+    fig3_table().to_csv(fig3 / "rewards.csv", index=False)
+    bench = tmp_path / "bench.csv"
+    bench_table().to_csv(bench, index=False)
+    return fig2, fig3, bench
+
+
+def invoke(tmp_path, *extra: str, fig2=None, fig3=None, bench=None):
+    args = ["report", "--fig2", str(fig2 or tmp_path / "none"), "--fig3", str(fig3 or tmp_path / "none")]
+    args += ["--sensitivity", str(tmp_path / "none"), "--out", str(tmp_path / "out")]
+    args += ["--bench", str(bench or tmp_path / "none.csv"), *extra]
+    return runner.invoke(app, args)
+
+
+def test_report_writes_the_claims_from_the_tables(tmp_path):
+    fig2, fig3, bench = write_fixtures(tmp_path)
+    result = invoke(tmp_path, fig2=fig2, fig3=fig3, bench=bench)
+    assert result.exit_code == 0, result.output
+    out = tmp_path / "out"
+    table = pd.read_csv(out / "claims.csv", dtype=str, keep_default_na=False)
+    assert tuple(table.columns) == CLAIM_COLUMNS
+    assert (out / "claims.md").read_text().startswith("| # | claim | paper | measured | how | holds |")
+    data = fig2_table()
+
+    # claim 1: each reach, and the ratios to ZF and to one hop
+    reach = {scheme: crossing(mean_curve(data, *scheme)) for scheme in SCHEMES}
+    zf, one, two = reach[("zf", 0)], reach[("ddpg_hybrid", 1)], reach[("ddpg_hybrid", 2)]
+    assert not zf[1] and not one[1] and not two[1]
+    assert numbers_in(row(table, "1 Gbit/s reach, ZF, no RIS")["measured"])[0] == pytest.approx(zf[0], abs=0.051)
+    assert numbers_in(row(table, "1 Gbit/s reach, DDPG hybrid, 2-hop")["measured"])[0] == pytest.approx(
+        two[0], abs=0.051
+    )
+    assert row(table, "1 Gbit/s reach, manifold, 2-hop")["measured"] == "> 12.0 m"
+    to_zf = row(table, "reach of ddpg_hybrid, two hops / ZF")
+    assert close(numbers_in(to_zf["measured"])[0], two[0] / zf[0])
+    assert to_zf["holds"] == ("yes" if abs(two[0] / zf[0] / 1.5 - 1) <= 0.1 else "no")
+    to_one = row(table, "reach of ddpg_hybrid, two hops / ddpg_hybrid, one hop")
+    assert close(numbers_in(to_one["measured"])[0], two[0] / one[0])
+    bound = row(table, "reach of manifold, two hops / ZF")  # a censored reach: a lower bound, past the paper's
+    assert bound["measured"].startswith("> ") and close(numbers_in(bound["measured"])[0], 12.0 / zf[0])
+    assert bound["holds"] == "no"
+
+    # claim 2: AO against each learner, per distance on the draws both ran (es ran draws 0 and 1 only)
+    ratio = paired(data, ("ao", 1), ("es", 1))
+    measured = numbers_in(row(table, "AO / es, one hop")["measured"])
+    assert close(measured[0], min(ratio.values())) and close(measured[1], max(ratio.values()))
+    assert row(table, "AO / es, one hop")["holds"] == ("yes" if all(1 <= r <= 1.1 for r in ratio.values()) else "no")
+    assert row(table, "AO / ddpg, one hop")["holds"] == NOT_MEASURED  # no ddpg rows in the fixture
+
+    # claim 3: the share of distances where two hops are at least one hop
+    curves = {hop: mean_curve(data, "ddpg_hybrid", hop) for hop in (1, 2)}
+    ahead = [curves[2][d] >= curves[1][d] for d in DISTANCES]
+    best = row(table, "two hops best over nearly all of 1-20 m, ddpg_hybrid")
+    assert close(numbers_in(best["measured"])[0], sum(ahead) / len(ahead))
+    assert best["holds"] == ("yes" if sum(ahead) / len(ahead) >= 0.9 else "no")
+
+    # claims 4 and 5: the final reward per power, the steps to 90 % of the final average
+    rewards = fig3_table()
+    for learner in ("ddpg_hybrid", "es"):
+        rows = rewards[rewards["method"] == learner]
+        final = [rows[(rows["pt_w"] == pt) & (rows["step"] >= 89.1)]["reward"].mean() for pt in (5.0, 30.0)]
+        rises = row(table, f"the reward rises with Pt, {learner}")
+        assert all(close(m, e) for m, e in zip(numbers_in(rises["measured"])[:2], final, strict=True))
+        assert rises["holds"] == "yes"
+        settle = []
+        for pt in (5.0, 30.0):
+            runs = [rows[(rows["pt_w"] == pt) & (rows["seed"] == seed)] for seed in (0, 1)]
+            firsts = [int(r["step"][r["average_reward"] >= 0.9 * r["average_reward"].iloc[-1]].iloc[0]) for r in runs]
+            settle.append(sum(firsts) / 2)
+        faster = row(table, f"learning settles faster at 5 W than at 30 W, {learner}")
+        assert all(close(m, e) for m, e in zip(numbers_in(faster["measured"])[:2], settle, strict=True))
+        assert faster["holds"] == ("yes" if settle[0] < settle[1] else "no")
+        evaluations = numbers_in(faster["measured"].split("(")[1])
+        assert all(close(m, 33 * e + 34) for m, e in zip(evaluations, settle, strict=True))
+
+        # claim 6 on Fig. 3: the final reward over the mean of reference_bps_hz
+        fraction = row(table, f"{learner} / manifold, Fig. 3")
+        expected = [f / (pt / 10) for f, pt in zip(final, (5.0, 30.0), strict=True)]
+        assert all(close(m, e) for m, e in zip(numbers_in(fraction["measured"])[:2], expected, strict=True))
+
+    # claim 6 on Fig. 2: the mean over distances of learner / manifold on the same draws
+    for hop in (1, 2):
+        expected = float(np.mean(list(paired(data, ("es", hop), ("manifold", hop)).values())))
+        name = f"es / manifold, Fig. 2, {'one hop' if hop == 1 else 'two hops'}"
+        assert close(numbers_in(row(table, name)["measured"])[0], expected)
+
+    # the sensitivity folder is absent: its claims are not measured, and nothing fails
+    regime = table[table["claim"].str.contains("open knobs")]
+    assert list(regime["measured"]) == [NOT_MEASURED] and list(regime["holds"]) == [NOT_MEASURED]
+
+
+def test_report_writes_the_benchmark_targets(tmp_path):
+    _, _, bench = write_fixtures(tmp_path)
+    result = invoke(tmp_path, bench=bench)
+    assert result.exit_code == 0, result.output
+    targets = pd.read_csv(tmp_path / "out" / "bench.csv", dtype=str, keep_default_na=False)
+    assert list(targets.columns) == ["benchmark", "size", "measured", "target", "met?"]
+    met = dict(zip(targets["benchmark"] + " " + targets["size"], targets["met?"], strict=True))
+    assert met["ddpg_step (1 env step + 1 minibatch update, widths 256/256) fig3"] == "no"  # 66.7 < 100
+    assert met["ddpg_step fig2 (K = 32)"] == "yes"  # 25 >= 20
+    assert met["ddpg_memory (full replay buffer of 100,000) fig2 (K = 32)"] == "yes"  # 1895 MiB < 2e9 B
+    assert met["sum_rate cost hop2_n128_k8 → hop2_n512_k8"] == "yes"  # 0.71 / 0.65 within 1.25
+    assert met["es: 0.95 of manifold on one Fig. 3 channel fig3"] == "yes"
+    assert (
+        met["ao (to convergence) hop1_n128_k8"] == NOT_MEASURED
+        and met["`make reproduce`, quick profile "] == NOT_MEASURED
+    )
+    measured = dict(zip(targets["benchmark"] + " " + targets["size"], targets["measured"], strict=True))
+    assert measured["manifold fig3"] == "0.086 s per realization"
+    assert numbers_in(measured["es: 0.95 of manifold on one Fig. 3 channel fig3"]) == [0.375, 1223]
+
+
+def test_report_without_tables_says_not_measured(tmp_path):
+    result = invoke(tmp_path)
+    assert result.exit_code == 0, result.output
+    table = pd.read_csv(tmp_path / "out" / "claims.csv", dtype=str, keep_default_na=False)
+    assert set(table["measured"]) == {NOT_MEASURED} and set(table["holds"]) == {NOT_MEASURED}
+    assert set(table["#"]) == {"1", "2", "3", "4", "5", "6"}
+    assert not (tmp_path / "out" / "bench.csv").exists()  # no bench.csv: no targets table
+
+
+@pytest.mark.parametrize(
+    ("name", "content"),
+    [
+        ("results.csv", b"method,hop\nzf,0\n"),
+        ("results.csv", b"\x00\x01garbage"),
+        ("results.csv", b"method,hop,distance_m,throughput_bps\nzf,0,far,1e9\n"),
+    ],
+)
+def test_a_malformed_table_is_one_line_and_writes_nothing(tmp_path, name, content):
+    fig2 = tmp_path / "fig2"
+    fig2.mkdir()
+    (fig2 / name).write_bytes(content)
+    result = invoke(tmp_path, fig2=fig2)
+    assert result.exit_code == 2
+    assert "Traceback" not in result.output and len(result.output.strip().splitlines()) == 1
+    assert str(fig2) in result.output
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_malformed_bench_csv_is_one_line(tmp_path):
+    bench = tmp_path / "bench.csv"
+    bench.write_text("benchmark,size\nddpg_step,fig3\n")
+    result = invoke(tmp_path, bench=bench)
+    assert result.exit_code == 2 and len(result.output.strip().splitlines()) == 1 and str(bench) in result.output
+
+
+def test_update_fills_the_blocks_and_leaves_the_rest_byte_identical(tmp_path):
+    fig2, fig3, bench = write_fixtures(tmp_path)
+    claims_begin, claims_end = marker("report/claims")
+    bench_begin, bench_end = marker("report/bench")
+    head = "# Doc\n\nSome prose, with unicode: Σ ≥ 1.\n   indented, trailing spaces   \n\n"
+    middle = "\n\nBetween the blocks.\n\n"
+    tail = "\n\nThe end, no newline at the end"
+    document = tmp_path / "doc.md"
+    document.write_bytes(
+        (f"{head}{claims_begin}\n| old | table |\n{claims_end}{middle}{bench_begin}\nold\n{bench_end}{tail}").encode()
+    )
+    other = tmp_path / "other.md"
+    other.write_text("no blocks here\n")
+    result = invoke(tmp_path, "--update", str(document), "--update", str(other), fig2=fig2, fig3=fig3, bench=bench)
+    assert result.exit_code == 0, result.output
+    out = tmp_path / "out"
+    expected = (
+        f"{head}{claims_begin}\n{(out / 'claims.md').read_text()}{claims_end}"
+        f"{middle}{bench_begin}\n{(out / 'bench.md').read_text()}{bench_end}{tail}"
+    )
+    assert document.read_bytes() == expected.encode()
+    assert other.read_text() == "no blocks here\n"
+    assert f"{document}: claims" in result.output and f"{document}: bench" in result.output
+
+
+def test_update_of_a_missing_document_is_one_line(tmp_path):
+    result = invoke(tmp_path, "--update", str(tmp_path / "missing.md"))
+    assert result.exit_code == 2 and "missing.md" in result.output and len(result.output.strip().splitlines()) == 1
+
+
+def test_claims_of_the_pure_function_without_tables():
+    table = claims(None, None, None)
+    assert tuple(table.columns) == CLAIM_COLUMNS
+    assert (table["measured"] == NOT_MEASURED).all()
+
+
+def test_report_finds_the_papers_regime_in_the_sensitivity_sweeps(tmp_path):
+    distances = np.arange(2.0, 42.0, 2.0)
+    reaches = {8.0: (10.0, 13.0, 12.0), 16.0: (10.0, 13.0, 15.0)}  # knob value -> ZF, one hop, two hops (m)
+    parts = []
+    for value, reach in reaches.items():
+        for (method, hop), crossing_m in zip((("zf", 0), ("manifold", 1), ("manifold", 2)), reach, strict=True):
+            throughput = 1e9 * np.exp(-(distances - crossing_m) / 3.0)  # log-linear: the reach is exact
+            parts.append(
+                pd.DataFrame({"method": method, "hop": hop, "distance_m": distances, "throughput_bps": throughput,
+                              "scenario.last_ris": "fixed", "scenario.last_ris_x_m": value})
+            )  # fmt: skip
+    folder = tmp_path / "sensitivity"
+    folder.mkdir()
+    pd.concat(parts, ignore_index=True).to_csv(folder / "results.csv", index=False)
+    result = runner.invoke(
+        app, ["report", "--fig2", str(tmp_path / "none"), "--fig3", str(tmp_path / "none"), "--sensitivity",
+              str(folder), "--out", str(tmp_path / "out"), "--bench", str(tmp_path / "none.csv")]
+    )  # fmt: skip
+    assert result.exit_code == 0, result.output
+    table = pd.read_csv(tmp_path / "out" / "claims.csv", dtype=str, keep_default_na=False)
+    regime = row(table, "a setting of the open knobs with both range ratios near the paper's")
+    assert regime["holds"] == "yes"  # 15 / 10 = 1.5 and 15 / 13 = 1.15; at 8 m 1.2 and 0.92 are not
+    assert regime["measured"] == f"scenario.last_ris_x_m=16.0: {15 / 10:.2f}, {15 / 13:.2f}"
+    share = row(table, "two hops best over nearly all of 1-20 m, where the ratios are the paper's")
+    assert share["holds"] == "yes" and share["measured"].startswith("1.00")  # two hops above one everywhere
