@@ -4,10 +4,11 @@
     ristool generate system=fig3 profile.realizations=100
     ristool sweep method=zf,manifold distance=1:20 output_dir=results/fig2
     ristool plot fig2
+    ristool report --update REPRODUCTION.md          (the paper's claims from the saved tables)
     ristool config system=fig3 method=ddpg_hybrid     (the resolved config, every key and its value)
 
 Everything after the job name is a Hydra override (key=value, group=option). Bad input ends in one line on
-stderr and exit code 2.
+stderr and exit code 2. The jobs run through `ristool.api`, which Python callers use directly.
 """
 
 from __future__ import annotations
