@@ -22,11 +22,12 @@ import pandas as pd
 import torch
 
 from ristool.channels.channel_set import Channels, ChannelSet
+from ristool.channels.draw import prepare_channels
 from ristool.channels.files import load_channels, save_channels
 from ristool.config.compose import load_config
 from ristool.config.schema import RootConfig
 from ristool.errors import RistoolError
-from ristool.jobs.evaluate import Evaluation, prepare_channels, solution_metrics
+from ristool.jobs.evaluate import Evaluation, solution_metrics
 from ristool.jobs.generate import Generation
 from ristool.jobs.train import Training
 from ristool.methods.base import Solution

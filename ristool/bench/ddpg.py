@@ -151,11 +151,10 @@ def ablation_table(rows: list[dict[str, object]]) -> pd.DataFrame:
 
 
 def evaluate_rates(overrides: list[str], out: Path) -> np.ndarray:
-    """Per-realization sum rates [R] of `ristool evaluate` with `overrides` (its own code path)."""
-    from ristool.jobs.evaluate import evaluate
+    """Per-realization sum rates [R] of `ristool evaluate` with `overrides` (its own code path, `api.evaluate`)."""
+    from ristool import api
 
-    cfg = load_config([*overrides, f"output_dir={out}", "device=cpu"])
-    return evaluate(cfg, overrides).metrics["sum_rate_bps_hz"].to_numpy()
+    return api.evaluate(*overrides, output_dir=out, device="cpu").metrics["sum_rate_bps_hz"].to_numpy()
 
 
 FIG2_METHODS = {  # label -> overrides of `ristool evaluate`
@@ -190,8 +189,7 @@ def fig2_rows(rows: Rows, hops: list[int], distances: list[float], realizations:
 def frozen_rows(rows: Rows, out: Path, steps: int) -> None:
     """Train each agent on episode 0's channel (Fig. 3, 30 W) for `steps` steps, then play its policy without
     learning on 8 unseen draws (seed 11): mean sum rate / manifold's there, beside the initial action's."""
-    from ristool.jobs.evaluate import evaluate
-    from ristool.jobs.train import train
+    from ristool import api
 
     unseen = ["system=fig3", "pt=30", "seed=11", "profile.realizations=8", "device=cpu"]
     reference = evaluate_rates([*unseen, "method=manifold"], out / "manifold").mean()
@@ -203,10 +201,10 @@ def frozen_rows(rows: Rows, out: Path, steps: int) -> None:
         overrides = [f"method={method}", "system=fig3", "pt=30", "profile.episodes=1", "device=cpu",
                      f"profile.steps_per_episode={steps}", f"profile.checkpoint_every={steps}", "method.reference=null",
                      f"output_dir={trained}", f"resume={str((trained / 'checkpoint.pt').is_file()).lower()}"]  # fmt: skip
-        train(load_config(overrides, job="train"), overrides)
+        api.train(*overrides)
         frozen = [f"method={method}", *unseen, "method.online=false", "method.steps_per_episode=1",
                   f"method.checkpoint={trained / 'checkpoint.pt'}", f"output_dir={out / method / 'eval'}"]  # fmt: skip
-        rate = evaluate(load_config(frozen), frozen).metrics["sum_rate_bps_hz"].mean()
+        rate = api.evaluate(*frozen).metrics["sum_rate_bps_hz"].mean()
         rows.append({"policy on 8 unseen draws (Fig. 3, 30 W)": label, "/ manifold": float(rate / reference)})
 
 

@@ -38,9 +38,8 @@ import pandas as pd
 import torch
 
 from ristool.channels.channel_set import Channels
-from ristool.channels.draw import episode_channels
+from ristool.channels.draw import episode_channels, prepare_channels
 from ristool.config.compose import load_config
-from ristool.jobs.evaluate import prepare_channels
 from ristool.methods.base import get_method, reference_rate, reference_sum_rates
 from ristool.rl.learners import DdpgLearner, Learner, PopulationLearner, make_learner
 from ristool.rl.loop import run_episode

@@ -22,6 +22,7 @@ import numpy as np
 import torch
 
 from ristool.channels.channel_set import Channels, ChannelSet
+from ristool.channels.files import load_channels
 from ristool.channels.geometry import (
     array_response,
     last_ris_x_m,
@@ -205,3 +206,9 @@ def episode_channels(cfg: RootConfig, episode: int, device: torch.device) -> Cha
     """The channel of training episode `episode` (one realization, its own stream of `cfg.seed`), on `device` in
     `cfg.precision`: what `ristool train` plays as that episode, and the benchmarks and diagnosis with it."""
     return Channels.from_set(draw_channels(cfg, 1, stream=(episode,)), device, DTYPES[cfg.precision.value])
+
+
+def prepare_channels(cfg: RootConfig) -> ChannelSet:
+    """The realizations a job runs on: the channel file named by `channel_file=PATH`, or fresh draws of the
+    configured system."""
+    return load_channels(cfg.channel_file) if cfg.channel_file else draw_channels(cfg)

@@ -19,8 +19,7 @@ import torch
 
 from ristool.channels.channel_set import Channels, ChannelSet
 from ristool.channels.csi import estimated_channels
-from ristool.channels.draw import draw_channels
-from ristool.channels.files import load_channels
+from ristool.channels.draw import prepare_channels
 from ristool.config.schema import LEARNERS, RootConfig
 from ristool.io_atomic import npz_writer, text_writer
 from ristool.jobs.run_folder import config_document, default_run_dir, write_run_folder
@@ -43,11 +42,6 @@ class Evaluation:
     summary: dict[str, object]
     channels: Channels  # the true channels the rates were measured on
     solution: Solution  # F [R, M, K], thetas[i] [R, N_i] ([R, S, N_i] with S user slots)
-
-
-def prepare_channels(cfg: RootConfig) -> ChannelSet:
-    """The channel file named by `channel_file=PATH`, or fresh draws of the configured system."""
-    return load_channels(cfg.channel_file) if cfg.channel_file else draw_channels(cfg)
 
 
 def achieved_sinr(channels: Channels, solution: Solution) -> torch.Tensor:
