@@ -104,8 +104,10 @@ def test_the_ddpg_family_writes_its_table_and_fills_the_documents_block(tmp_path
     from ristool.bench.__main__ import app
 
     grid = ["ddpg", "--variants", "table1", "--powers", "5", "--seeds", "0", "--episodes", "2", "--steps", "20"]
+    threads = torch.get_num_threads()
     result = CliRunner().invoke(app, [*grid, "--out", str(tmp_path / "main_table1")])
     assert result.exit_code == 0, result.output
+    assert torch.get_num_threads() == threads  # measured on one thread, the caller's count given back
     table = pd.read_csv(tmp_path / "main_table1" / "ablation.csv")
     assert list(table["episode"][:2]) == [0, 1] and (table["steps"] == 20).all()
     assert ((table["best"] > 0) & (table["best"] >= table["reward@end"] - 1e-12)).all()

@@ -93,7 +93,7 @@ def test_a_diverging_training_stops_naming_the_step_and_keeps_its_checkpoint(tmp
     assert "diverged at episode 0, step" in result.output and "Traceback" not in result.output
     state = torch.load(out / "checkpoint.pt", weights_only=True)
     rows = pd.read_csv(out / "rewards.csv")
-    assert state["rows"] == len(rows) >= 10 and np.isfinite(rows["reward"]).all()
+    assert state["training"]["rows"] == len(rows) >= 10 and np.isfinite(rows["reward"]).all()
 
 
 def test_a_corrupted_job_record_or_table_is_named(tmp_path):

@@ -44,15 +44,31 @@ def ddpg(
     assemble: Annotated[Path | None, typer.Option(help="write the tables of --out into this document instead")] = None,
 ) -> None:
     """The DDPG ablation: each variant as a fraction of manifold on the same channel (docs/ablation.md)."""
-    import torch
-
     from ristool.bench import ddpg as family
-    from ristool.tables import Rows, write_table
+    from ristool.bench.timing import one_thread
 
     if assemble is not None:
         print("\n".join(family.assemble(out, assemble)) or "no table of --out has a block there")
         return
-    torch.set_num_threads(1)
+    with one_thread():
+        run_ddpg(stage, start, variants, powers, seeds, episodes, steps, system, out)
+
+
+def run_ddpg(
+    stage: list[str] | None,
+    start: int,
+    variants: list[str] | None,
+    powers: list[float] | None,
+    seeds: list[int] | None,
+    episodes: int,
+    steps: int,
+    system: str,
+    out: Path,
+) -> None:
+    """The ablation's grid of your own, or its declared stages."""
+    from ristool.bench import ddpg as family
+    from ristool.tables import Rows, write_table
+
     if variants:
         unknown = [v for v in variants if v not in family.VARIANTS]
         if unknown:

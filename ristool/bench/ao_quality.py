@@ -29,7 +29,7 @@ import torch
 
 from ristool.beamforming.precoding import waterfilling, zf_precoder
 from ristool.beamforming.wmmse import wmmse
-from ristool.bench.timing import channels_for
+from ristool.bench.timing import channels_for, on_one_thread
 from ristool.channels.channel_set import Channels
 from ristool.config.compose import load_config
 from ristool.methods import get_method
@@ -212,10 +212,10 @@ def fig2_cost(distances_m: list[float], draws: int) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+@on_one_thread
 def run(cases: list[str], ao_overrides: list[str], restarts: int, starts: int, out: Path) -> pd.DataFrame:
     """Every case (NAME:DRAWS) against the yardstick: `out/ao_quality.csv` (one row per case and draw) and
     `out/ao_summary.csv` / `.md` (the means), on one thread."""
-    torch.set_num_threads(1)
     tables = []
     for item in cases:
         name, draws = item.split(":")
@@ -242,9 +242,9 @@ def run(cases: list[str], ao_overrides: list[str], restarts: int, starts: int, o
     return summary
 
 
+@on_one_thread
 def run_fig2_cost(distances_m: list[float], draws: int, out: Path) -> pd.DataFrame:
     """`fig2_cost` written to `out/ao_fig2_cost.csv` and `.md`, on one thread."""
-    torch.set_num_threads(1)
     cost = fig2_cost(distances_m, draws)
     write_table(cost, out, "ao_fig2_cost")
     return cost

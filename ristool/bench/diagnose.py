@@ -20,6 +20,7 @@ import copy
 
 import torch
 
+from ristool.bench.timing import on_one_thread
 from ristool.channels.channel_set import Channels
 from ristool.channels.draw import episode_channels
 from ristool.config.compose import load_config
@@ -102,9 +103,9 @@ def previous_sensitivity(agent: DdpgAgent, episodes, generator: torch.Generator)
     return float((b - a).norm() / (other - prev).norm())
 
 
+@on_one_thread
 def run(pt_w: float, seed: int, steps: int, later_steps: int, overrides: list[str]) -> None:
     """Print every measurement (Fig. 3, `pt_w`, `seed`, Table I's agent with `overrides`), on one thread."""
-    torch.set_num_threads(1)
     cfg = load_config(["system=fig3", f"pt={pt_w}", f"seed={seed}", "method=ddpg", "device=cpu", *overrides])
     device = torch.device("cpu")
     generator = torch.Generator().manual_seed(seed)

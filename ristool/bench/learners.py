@@ -21,7 +21,7 @@ Parts (`--part`), each writing `<part>.csv` and `<part>.md` under `--out`:
               DDPG: the critic's dQ/dphi at the policy's action) and the true dr/dphi at the end
 
 A channel's learner runs through the shared loop (`rl.loop`, as `ristool train` steps it) or, for fig2,
-`rl.population` batched over the draws (as `ristool evaluate` runs it). One process on one thread (torch.set_num_threads(1)).
+`rl.population` batched over the draws (as `ristool evaluate` runs it). One process on one thread (`timing.one_thread`).
 
     python -m ristool.bench learners --part ablation --out results/learners
     python -m ristool.bench learners --out results/learners --assemble docs/ablation.md --assemble BENCHMARKS.md
@@ -37,6 +37,7 @@ import numpy as np
 import pandas as pd
 import torch
 
+from ristool.bench.timing import on_one_thread
 from ristool.channels.channel_set import Channels
 from ristool.channels.draw import episode_channels, prepare_channels
 from ristool.config.compose import load_config
@@ -314,9 +315,9 @@ def assemble(out: Path, documents: list[Path]) -> list[str]:
     return fill_blocks(documents, "learners", out, BLOCKS)
 
 
+@on_one_thread
 def run(part: str, out: Path, draws: int = 8) -> pd.DataFrame:
     """One part's table, written to `out/<part>.csv` and `.md` as its rows come (one thread)."""
-    torch.set_num_threads(1)
     rows = Rows(out, part)
     trace_learner([*SETTINGS["fig3 20 W seed 5"], "method=es"], 500, ())  # warm-up: the first calls' set-up untimed
     table = {

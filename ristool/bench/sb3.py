@@ -20,6 +20,7 @@ import pandas as pd
 import torch
 
 from ristool.bench.ddpg import Run, run_variant
+from ristool.bench.timing import on_one_thread
 from ristool.channels.draw import episode_channels
 from ristool.config.compose import load_config
 from ristool.errors import RistoolError
@@ -86,9 +87,9 @@ def ristool_rows(system: str, pt_w: float, seed: int, steps: int) -> list[dict[s
     return rows
 
 
+@on_one_thread
 def run(system: str, pt_w: float, seed: int, steps: int, out: Path) -> pd.DataFrame:
     """TD3's row and ristool's two, written to `out/sb3.csv` and `.md` (one thread)."""
-    torch.set_num_threads(1)
     rows = [td3_row(system, pt_w, seed, steps), *ristool_rows(system, pt_w, seed, steps)]
     table = pd.DataFrame(rows)
     table.insert(1, "setting", [f"{r['system']}, {r['pt_w']:g} W, seed {r['seed']}" for r in rows])

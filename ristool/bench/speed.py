@@ -20,7 +20,7 @@ from pathlib import Path
 import pandas as pd
 import torch
 
-from ristool.bench.timing import best_time, channels_for
+from ristool.bench.timing import best_time, channels_for, one_thread
 from ristool.config.compose import load_config
 from ristool.io_atomic import atomic_write_text
 from ristool.methods import get_method
@@ -222,10 +222,8 @@ def time_to_quality_rows(quick: bool) -> list[Row]:
     not within the budget: es 200,000 evaluations, ddpg_hybrid 20,000 steps, a tenth of each with --quick)."""
     from ristool.bench.learners import SETTINGS, trace_learner
 
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
     rows: list[Row] = []
-    try:
+    with one_thread():
         trace_learner([*SETTINGS["fig3 20 W seed 5"], "method=es"], 500, ())  # warm-up
         for size, setting in (("fig3", "fig3 20 W seed 5"), ("fig2_hop2_10m", "fig2 2 hops 10 m")):
             for method, budget in (("es", 200_000), ("ddpg_hybrid", 20_000)):
@@ -242,8 +240,6 @@ def time_to_quality_rows(quick: bool) -> list[Row]:
                                 "unit": unit,
                             }
                         )
-    finally:
-        torch.set_num_threads(threads)
     return rows
 
 

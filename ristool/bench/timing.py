@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import functools
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from typing import ParamSpec, TypeVar
 
 import torch
 
@@ -33,3 +36,30 @@ def channels_for(overrides: list[str], device: torch.device) -> Channels:
     """The realizations `ristool generate` would draw for `overrides`, on `device`."""
     cfg = load_config(overrides)
     return Channels.from_set(draw_channels(cfg), device, DTYPES[cfg.precision.value])
+
+
+@contextmanager
+def one_thread() -> Iterator[None]:
+    """torch on one thread inside (the families measure one core), its thread count restored after, so that a
+    caller in the same process (a notebook, the tests) keeps its own."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(threads)
+
+
+P = ParamSpec("P")
+T = TypeVar("T")
+
+
+def on_one_thread(function: Callable[P, T]) -> Callable[P, T]:
+    """`function` run inside `one_thread()`."""
+
+    @functools.wraps(function)
+    def wrapped(*args: P.args, **kwargs: P.kwargs) -> T:
+        with one_thread():
+            return function(*args, **kwargs)
+
+    return wrapped
