@@ -176,25 +176,17 @@ def test_ddpg_given_several_copies_of_a_channel_spends_one_evaluation_per_copy_a
     assert learner.best_rate() >= float(learner.initial_rate().max())
 
 
-def test_a_sweep_of_a_learner_reports_its_fraction_of_the_reference_on_the_same_draws(tmp_path):
-    common = ["system=fig3", "elements=16", "profile.realizations=2", "device=cpu"]
-    sweep = ["sweep", "method=es", *common, "method.evaluations=300", "seed=0,1", "launcher=basic"]
-    assert runner.invoke(app, [*sweep, f"output_dir={tmp_path / 'sweep'}"]).exit_code == 0
-    table = pd.read_csv(tmp_path / "sweep" / "results.csv")
-    for seed in (0, 1):
-        manifold = tmp_path / f"manifold{seed}"
-        ran = runner.invoke(app, ["evaluate", "method=manifold", *common, f"seed={seed}", f"output_dir={manifold}"])
-        assert ran.exit_code == 0
-        reference = pd.read_csv(manifold / "metrics.csv")["sum_rate_bps_hz"].to_numpy()
-        rows = table[table["seed"] == seed].sort_values("realization")
-        assert (rows["evaluations"] == 2 + 9 * 33).all()
-        np.testing.assert_allclose(rows["reference_bps_hz"].to_numpy(), reference, rtol=1e-6)  # float32 sum rate
+def test_a_learners_evaluation_reports_its_fractions_of_its_start_and_of_the_reference(tmp_path):
+    """The yardsticks are part of the evaluation (a sweep's rows carry them too: tests/test_sweep.py)."""
     from ristool.jobs.evaluate import evaluate
 
-    one = evaluate(load_config(["method=es", *common, "method.evaluations=300", f"output_dir={tmp_path / 'one'}"]), [])
-    fraction = (
-        one.metrics["sum_rate_bps_hz"].mean()
-        / pd.read_csv(tmp_path / "manifold0" / "metrics.csv")["sum_rate_bps_hz"].mean()
-    )
-    assert one.summary["reference"] == "manifold"
-    assert one.summary["sum_rate_over_reference"] == pytest.approx(fraction, rel=1e-6)
+    common = ["system=fig3", "elements=16", "profile.realizations=2", "device=cpu"]
+    manifold = evaluate(load_config(["method=manifold", *common, f"output_dir={tmp_path / 'm'}"]), [])
+    one = evaluate(load_config(["method=es", *common, "method.evaluations=300", f"output_dir={tmp_path / 'e'}"]), [])
+    reference = manifold.metrics["sum_rate_bps_hz"]
+    np.testing.assert_allclose(one.metrics["reference_bps_hz"], reference, rtol=1e-6)  # float32 rates
+    rate = one.metrics["sum_rate_bps_hz"].mean()
+    assert one.summary["reference"] == "manifold" and one.summary["evaluations"] == 2 + 9 * 33
+    assert one.summary["sum_rate_over_reference"] == pytest.approx(rate / reference.mean(), rel=1e-6)
+    initial = one.metrics["initial_bps_hz"].mean()
+    assert one.summary["sum_rate_over_initial"] == pytest.approx(rate / initial, rel=1e-12) and rate >= initial

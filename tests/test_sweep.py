@@ -15,6 +15,7 @@ from typer.testing import CliRunner
 from ristool.cli import app
 from ristool.config.compose import load_config
 from ristool.errors import RistoolError
+from ristool.jobs.evaluate import evaluate
 from ristool.sweeps.driver import job_specs, parse_request, sweep
 from ristool.sweeps.launchers import chunks
 from ristool.sweeps.ranges import expand_range, expand_values, split_items
@@ -261,3 +262,6 @@ def test_sweeps_take_the_population_learner_and_their_rows_count_its_evaluations
     results = pd.read_csv(tmp_path / "e" / "results.csv")
     assert set(results["method"]) == {"es"} and (results["evaluations"] <= 300).all()
     assert (results["sum_rate_bps_hz"] >= results["initial_bps_hz"]).all()
+    # the yardstick on the same draws, as manifold's own evaluate measures it (float32 rates: 1e-6)
+    manifold = evaluate(load_config([*TINY, "method=manifold", f"output_dir={tmp_path / 'm'}"]), [])
+    np.testing.assert_allclose(results["reference_bps_hz"], manifold.metrics["sum_rate_bps_hz"], rtol=1e-6)
