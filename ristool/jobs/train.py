@@ -34,7 +34,7 @@ from ristool.jobs.run_folder import config_document, default_run_dir
 from ristool.methods.base import fraction_of, reference_rate
 from ristool.rl.checkpoint import TrainingState, load_checkpoint, save_checkpoint
 from ristool.rl.learners import Learner, make_learner
-from ristool.rl.loop import Step, run_episodes
+from ristool.rl.loop import Step, evaluations_after, run_episodes
 from ristool.system_model import resolve_device
 
 CHECKPOINT = "checkpoint.pt"
@@ -247,5 +247,5 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
         final_reference_bps_hz=run.last_reference_bps_hz,
         final_initial_bps_hz=run.last_initial_bps_hz,
         final_reward=run.last_reward,
-        evaluations=learner.start_evaluations + T * learner.evaluations_per_step,
+        evaluations=evaluations_after(learner, T),
     )

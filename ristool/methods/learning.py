@@ -9,7 +9,7 @@ import numpy as np
 from ristool.channels.channel_set import Channels
 from ristool.methods.base import Solution
 from ristool.rl.learners import Learner
-from ristool.rl.loop import play
+from ristool.rl.loop import evaluations_after, play
 
 
 def learned_solution(learner: Learner, channels: Channels, steps: int) -> Solution:
@@ -18,7 +18,7 @@ def learned_solution(learner: Learner, channels: Channels, steps: int) -> Soluti
     F, thetas = learner.solution()
     R = channels.shape[0]
     extras = {
-        "evaluations": np.full(R, float(learner.start_evaluations + steps * learner.evaluations_per_step)),
+        "evaluations": np.full(R, float(evaluations_after(learner, steps))),
         "initial_bps_hz": learner.initial_rate().double().cpu().numpy(),
     }
     return Solution(F=F, thetas=thetas, extras=extras)

@@ -26,6 +26,11 @@ from ristool.rl.checkpoint import TrainingState
 from ristool.rl.learners import Learner
 
 
+def evaluations_after(learner: Learner, steps: int) -> int:
+    """Reward evaluations an episode has spent after `steps` steps: its start's, then the learner's per step."""
+    return learner.start_evaluations + steps * learner.evaluations_per_step
+
+
 @dataclass(frozen=True)
 class Step:
     """One step the loop has played."""
@@ -60,7 +65,7 @@ def run_episodes(
                 episode_step=run.episode_step - 1,
                 reward=reward,
                 losses=losses,
-                evaluations=learner.start_evaluations + run.episode_step * learner.evaluations_per_step,
+                evaluations=evaluations_after(learner, run.episode_step),
                 channels=channels,
             )
         learner.end_episode()
