@@ -72,7 +72,7 @@ def _fail(message: str) -> typer.Exit:
 )
 def evaluate(overrides: list[str] = OVERRIDES) -> None:
     from ristool import api
-    from ristool.report import print_summary
+    from ristool.terminal import print_summary
 
     try:
         result = api.evaluate(*(overrides or []))
@@ -85,7 +85,7 @@ def evaluate(overrides: list[str] = OVERRIDES) -> None:
 def generate(overrides: list[str] = OVERRIDES) -> None:
     """Draw the channel realizations the config describes and write them to channels.npz."""
     from ristool import api
-    from ristool.report import print_summary
+    from ristool.terminal import print_summary
 
     try:
         result = api.generate(*(overrides or []))
@@ -98,7 +98,7 @@ def generate(overrides: list[str] = OVERRIDES) -> None:
 def train(overrides: list[str] = OVERRIDES) -> None:
     """Train the DDPG agent (Algorithm 1); writes rewards.csv and checkpoint.pt, resume=true continues a run."""
     from ristool import api
-    from ristool.report import print_summary
+    from ristool.terminal import print_summary
 
     try:
         result = api.train(*(overrides or []))
@@ -119,8 +119,8 @@ def sweep(overrides: list[str] = OVERRIDES) -> None:
       ristool sweep job=train system=fig3 pt=5,20,30 seed=0:2 launcher=slurm launcher.partition=gpu
     """
     from ristool import api
-    from ristool.report import print_sweep
     from ristool.sweeps.driver import LaunchError
+    from ristool.terminal import print_sweep
 
     try:
         result = api.sweep(*(overrides or []))

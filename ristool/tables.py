@@ -1,6 +1,7 @@
-"""The one table writer (the benchmarks, the claims report): each table as CSV and markdown side by side
-(atomically, after every row where a caller writes as it goes), and the generated blocks of the documents filled
-from those markdown files.
+"""The tables ristool reads and writes: reading a saved table (metrics, rewards, aggregated results, bench.csv)
+with one error for a damaged file (`read_table`); the one table writer (the benchmarks, the claims report), each
+table as CSV and markdown side by side (atomically, after every row where a caller writes as it goes); and the
+generated blocks of the documents filled from those markdown files.
 
 A generated block is the text between `<!-- begin generated: NAME -->` and `<!-- end generated: NAME -->` in
 BENCHMARKS.md or docs/ablation.md, NAME = FAMILY/TABLE (`learners/ceiling`, `ddpg/ablation`); its content is the
@@ -14,7 +15,16 @@ from pathlib import Path
 
 import pandas as pd
 
+from ristool.errors import RistoolError
 from ristool.io_atomic import atomic_write_text
+
+
+def read_table(path: Path) -> pd.DataFrame:
+    """A .parquet or .csv table; a damaged one is a `RistoolError` naming the file."""
+    try:
+        return pd.read_parquet(path) if path.suffix == ".parquet" else pd.read_csv(path)
+    except Exception as error:  # pyarrow and pandas raise many types for a damaged file
+        raise RistoolError(f"{path}: unreadable table ({' '.join(str(error).split())[:100]})") from None
 
 
 def cell(value: object) -> str:

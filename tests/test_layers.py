@@ -10,7 +10,7 @@ import ristool
 
 # From the bottom up; a module's layer is that of its package (or of the module itself, at the top level).
 LAYERS: list[set[str]] = [
-    {"errors", "io_atomic", "io_tables", "tables", "__init__"},
+    {"errors", "io_atomic", "tables", "__init__"},
     {"config"},
     {"physics"},
     {"system_model"},
@@ -18,7 +18,7 @@ LAYERS: list[set[str]] = [
     {"beamforming"},
     {"rl"},
     {"methods"},
-    {"figures", "report"},
+    {"figures", "claims", "terminal"},
     {"jobs"},
     {"sweeps"},
     {"api", "bench", "cli"},

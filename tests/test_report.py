@@ -11,8 +11,8 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
+from ristool.claims import CLAIM_COLUMNS, NOT_MEASURED, claims
 from ristool.cli import app
-from ristool.figures.claims import CLAIM_COLUMNS, NOT_MEASURED, claims
 from ristool.tables import marker
 
 runner = CliRunner()

@@ -14,7 +14,7 @@ import pyarrow.parquet as pq
 from ristool.errors import RistoolError
 from ristool.figures import rewards, sensitivity, throughput
 from ristool.io_atomic import atomic_write
-from ristool.io_tables import read_table
+from ristool.tables import read_table
 
 FIGURES = {
     "fig2": ("results", throughput.COLUMNS, throughput.render, "fig2_reach.csv", "job=evaluate (the default)"),

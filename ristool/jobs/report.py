@@ -3,8 +3,8 @@ against `make bench`'s numbers, as tables beside the figures, and optionally int
 
 Reads the aggregated tables of the Fig. 2, Fig. 3 and sensitivity folders (results.parquet/csv, rewards.parquet/csv,
 as `ristool plot` reads them) and `make bench`'s bench.csv; writes `<out>/claims.md` and `claims.csv`
-(`figures.claims.claims`) and, where bench.csv is there, `<out>/bench.md` and `bench.csv`
-(`figures.claims.bench_targets`), each atomically (`tables.write_table`). A folder without its table is "not
+(`claims.claims`) and, where bench.csv is there, `<out>/bench.md` and `bench.csv`
+(`claims.bench_targets`), each atomically (`tables.write_table`). A folder without its table is "not
 measured"; a table that is there but unreadable, without its columns or rows, or with a non-numeric column is a
 one-line `RistoolError` naming the file, before anything is written. `documents`: their blocks `report/claims`
 and `report/bench` are filled from those files (`tables.fill_blocks`), the rest of each document left as it is.
@@ -16,11 +16,10 @@ from pathlib import Path
 
 import pandas as pd
 
+from ristool import claims
 from ristool.errors import RistoolError
-from ristool.figures import claims
-from ristool.io_tables import read_table
 from ristool.jobs.plot import FIGURES, figure_table, table_path
-from ristool.tables import fill_blocks, write_table
+from ristool.tables import fill_blocks, read_table, write_table
 
 FAMILY = "report"
 DEFAULT_BENCH = Path("results") / "bench" / "bench.csv"

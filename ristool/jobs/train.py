@@ -29,13 +29,13 @@ from ristool.config.compose import require_learner
 from ristool.config.schema import DdpgConfig, EsConfig, RootConfig
 from ristool.errors import RistoolError
 from ristool.io_atomic import atomic_write_text
-from ristool.io_tables import read_table
 from ristool.jobs.run_folder import config_document, default_run_dir
 from ristool.methods.base import fraction_of, reference_rate
 from ristool.rl.checkpoint import TrainingState, load_checkpoint, save_checkpoint
 from ristool.rl.learners import Learner, make_learner
 from ristool.rl.loop import Step, evaluations_after, run_episodes
 from ristool.system_model import resolve_device
+from ristool.tables import read_table
 
 CHECKPOINT = "checkpoint.pt"
 REWARDS = "rewards.csv"

@@ -22,8 +22,8 @@ import pandas as pd
 from ristool.config.schema import TRAIN_METHOD
 from ristool.errors import RistoolError
 from ristool.io_atomic import atomic_write
-from ristool.io_tables import read_table
 from ristool.sweeps.runner import RESULT
+from ristool.tables import read_table
 
 RESULTS, REWARDS = "results", "rewards"
 REQUIRED = {  # the columns a finished job's table must hold

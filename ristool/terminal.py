@@ -1,4 +1,5 @@
-"""Terminal summaries of a job's results (the jobs return data; this module only formats it)."""
+"""What the command line prints on the terminal: a job's summary and a sweep's (the jobs return data; this module
+only formats it, with rich)."""
 
 from __future__ import annotations
 
@@ -9,12 +10,14 @@ from rich.table import Table
 
 
 def _fmt(value: Any) -> str:
+    """A value as a cell: a float to 4 significant digits, anything else as it prints."""
     if isinstance(value, float):
         return f"{value:.4g}"
     return str(value)
 
 
 def print_summary(summary: dict[str, Any], title: str) -> None:
+    """Print `summary` as a two-column table (quantity, value) under `title`."""
     table = Table(title=title, show_header=True, header_style="bold")
     table.add_column("quantity")
     table.add_column("value", justify="right")
@@ -27,6 +30,8 @@ MAX_ROWS = 40
 
 
 def print_sweep(result: Any) -> None:
+    """Print a sweep's summary table (its first `MAX_ROWS` rows), its tables' files, the job counts and each
+    failure with its overrides."""
     console = Console()
     summary = result.summary
     if summary is not None:
