@@ -286,9 +286,7 @@ def test_update_fills_the_blocks_and_leaves_the_rest_byte_identical(tmp_path):
     document.write_bytes(
         (f"{head}{claims_begin}\n| old | table |\n{claims_end}{middle}{bench_begin}\nold\n{bench_end}{tail}").encode()
     )
-    other = tmp_path / "other.md"
-    other.write_text("no blocks here\n")
-    result = invoke(tmp_path, "--update", str(document), "--update", str(other), fig2=fig2, fig3=fig3, bench=bench)
+    result = invoke(tmp_path, "--update", str(document), fig2=fig2, fig3=fig3, bench=bench)
     assert result.exit_code == 0, result.output
     out = tmp_path / "out"
     expected = (
@@ -296,8 +294,51 @@ def test_update_fills_the_blocks_and_leaves_the_rest_byte_identical(tmp_path):
         f"{middle}{bench_begin}\n{(out / 'bench.md').read_text()}{bench_end}{tail}"
     )
     assert document.read_bytes() == expected.encode()
-    assert other.read_text() == "no blocks here\n"
     assert f"{document}: claims" in result.output and f"{document}: bench" in result.output
+
+
+def test_update_of_a_document_with_the_claims_block_alone_fills_it_and_writes_the_targets_beside(tmp_path):
+    """bench.csv is there but the document holds no bench block (REPRODUCTION.md): its claims block is filled, the
+    targets go to --out only."""
+    fig2, fig3, bench = write_fixtures(tmp_path)
+    begin, end = marker("report/claims")
+    document = tmp_path / "doc.md"
+    document.write_text(f"head\n{begin}\nold\n{end}\ntail\n")
+    result = invoke(tmp_path, "--update", str(document), fig2=fig2, fig3=fig3, bench=bench)
+    assert result.exit_code == 0, result.output
+    assert document.read_text() == f"head\n{begin}\n{(tmp_path / 'out' / 'claims.md').read_text()}{end}\ntail\n"
+    assert (tmp_path / "out" / "bench.md").is_file()
+    assert f"{document}: claims" in result.output and f"{document}: bench" not in result.output
+
+
+CLAIMS_BEGIN, CLAIMS_END = marker("report/claims")
+BENCH_BEGIN, BENCH_END = marker("report/bench")
+
+
+@pytest.mark.parametrize(
+    ("content", "bench_there", "what"),
+    [
+        ("no blocks here\n", True, "no block report/claims or report/bench to fill"),
+        (f"{marker('learners/fig3')[0]}\nx\n{marker('learners/fig3')[1]}\n", True, "no block report/claims"),
+        (f"head\n{CLAIMS_BEGIN}\nold table, never closed\n", True, "the block report/claims is not closed"),
+        (f"{CLAIMS_BEGIN}\nold\n{BENCH_BEGIN}\nold\n{BENCH_END}\n", True, "the block report/claims is not closed"),
+        (f"{CLAIMS_END}\nold\n{CLAIMS_BEGIN}\n", True, f"'{CLAIMS_END}' without its begin marker"),
+        (f"{BENCH_BEGIN}\nold\n{BENCH_END}\n", False, "its block report/bench needs"),
+    ],
+)
+def test_update_of_a_document_with_no_block_to_fill_or_one_not_closed_is_one_line_and_writes_nothing(
+    tmp_path, content, bench_there, what
+):
+    fig2, fig3, bench = write_fixtures(tmp_path)
+    document = tmp_path / "doc.md"
+    document.write_text(content)
+    result = invoke(tmp_path, "--update", str(document), fig2=fig2, fig3=fig3, bench=bench if bench_there else None)
+    assert result.exit_code == 2
+    assert "Traceback" not in result.output and len(result.output.strip().splitlines()) == 1
+    message = " ".join(result.output.split())
+    assert str(document) in message and what in message, message
+    assert document.read_text() == content
+    assert not (tmp_path / "out").exists()  # checked before anything is written
 
 
 def test_update_of_a_missing_document_is_one_line(tmp_path):

@@ -8,6 +8,9 @@ as `ristool plot` reads them) and `make bench`'s bench.csv; writes `<out>/claims
 measured"; a table that is there but unreadable, without its columns or rows, or with a non-numeric column is a
 one-line `RistoolError` naming the file, before anything is written. `documents`: their blocks `report/claims`
 and `report/bench` are filled from those files (`tables.fill_blocks`), the rest of each document left as it is.
+Each document must hold a block that this run fills, closed: one with none (no `report/` block at all, or only
+`report/bench` while bench.csv is not there) or with a begin marker but no end marker is a one-line
+`RistoolError` naming it, found before anything is written.
 """
 
 from __future__ import annotations
@@ -19,9 +22,10 @@ import pandas as pd
 from ristool import claims
 from ristool.errors import RistoolError
 from ristool.jobs.plot import FIGURES, figure_table, table_path
-from ristool.tables import fill_blocks, read_table, write_table
+from ristool.tables import block_names, fill_blocks, marker, read_table, write_table
 
 FAMILY = "report"
+BLOCKS = ("claims", "bench")
 DEFAULT_BENCH = Path("results") / "bench" / "bench.csv"
 
 
@@ -53,6 +57,26 @@ def bench_table(path: Path) -> pd.DataFrame | None:
     return _numeric(table, ("value",), path)
 
 
+def check_documents(documents: list[Path], names: list[str], bench_csv: Path) -> None:
+    """Refuse, with a one-line `RistoolError` naming the document, one that is not there, one with a block not
+    closed, and one that holds none of the blocks `names` this run fills (`names`: claims, and bench where
+    `bench_csv` is there)."""
+    for document in documents:
+        if not document.is_file():
+            raise RistoolError(f"{document}: no such document to update (--update)")
+        present = [name for name in block_names(document.read_text(), FAMILY, str(document)) if name in BLOCKS]
+        if not present:
+            begin, end = marker(f"{FAMILY}/claims")
+            raise RistoolError(
+                f"{document}: no block {FAMILY}/claims or {FAMILY}/bench to fill (--update fills the lines between "
+                f"'{begin}' and '{end}')"
+            )
+        if not set(present) & set(names):
+            raise RistoolError(
+                f"{document}: its block {FAMILY}/bench needs {bench_csv} (make bench's table), which is not there"
+            )
+
+
 def report(
     fig2_dir: Path,
     fig3_dir: Path,
@@ -64,14 +88,12 @@ def report(
     """Write the claims (and, with bench.csv, the targets) into `out`, then fill `documents`' blocks. Returns the
     files written and the blocks filled ("document: NAME"), one line each."""
     documents = documents or []
-    for document in documents:
-        if not document.is_file():
-            raise RistoolError(f"{document}: no such document to update (--update)")
+    names = ["claims"] + (["bench"] if bench_csv.is_file() else [])
+    check_documents(documents, names, bench_csv)
     fig2 = measured_table("fig2", fig2_dir)
     fig3 = measured_table("fig3", fig3_dir)
     sensitivity = measured_table("sensitivity", sensitivity_dir)
     bench = bench_table(bench_csv)
-    names = ["claims"] + ([] if bench is None else ["bench"])
     if bench is not None and (out / "bench.csv").resolve() == bench_csv.resolve():
         raise RistoolError(f"{bench_csv}: --out {out} would write the targets over make bench's table")
     write_table(claims.claims(fig2, fig3, sensitivity), out, "claims")
