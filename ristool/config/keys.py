@@ -6,7 +6,7 @@ Each field of `schema.py` is one such line, so that a key's default, range and m
 declared once. OmegaConf and Hydra ignore field metadata: a composed config is the same as with plain defaults.
 `ranges.check_ranges` refuses a value outside its key's range (a float must also be finite: `nan`, `inf` and
 `1e400` are refused by every float key; a key whose default is null takes null as well) and
-`python -m ristool.config.ranges` writes the table of docs/keys.md from the same metadata.
+`python -m ristool.config.docs` writes the table of docs/keys.md from the same metadata (`ranges.markdown_table`).
 
 This module sits below `schema` in the import order: it imports nothing from ristool.
 """

@@ -7,9 +7,9 @@ by every float key. Optional keys take null as well as their range. A key that h
 takes a path or null, never a blank value.
 
 Every int and float field of every schema has a range, and every field a meaning (a test walks the schemas to
-keep it so); `python -m ristool.config.ranges` prints the table that docs/keys.md holds. Checks that join several
-keys (`method.buffer_size >= method.batch_size`, `hop <= scenario.max_ris`, `scenario.user_hops`) stay in
-`compose.check_values`.
+keep it so); `markdown_table` is the table that docs/keys.md holds (`python -m ristool.config.docs` writes it
+there). Checks that join several keys (`method.buffer_size >= method.batch_size`, `hop <= scenario.max_ris`,
+`scenario.user_hops`) stay in `compose.check_values`.
 """
 
 from __future__ import annotations
@@ -123,7 +123,3 @@ def markdown_table() -> str:
             cells = (key, _default(schema, f), _range(schema, f), meaning_of(f))
             lines.append("| " + " | ".join(cell.replace("|", "\\|") for cell in cells) + " |")
     return "\n".join(lines)
-
-
-if __name__ == "__main__":
-    print(markdown_table())

@@ -474,14 +474,14 @@ GROUP_OPTION_SCHEMAS: dict[str, dict[str, type]] = {
 
 @dataclass
 class BasicLauncherConfig:
-    """Hydra's basic launcher: the jobs one after another in this process's child."""
+    """One after another, in a child of this process (Hydra's basic launcher)."""
 
     name: str = key("basic", "the option's name")
 
 
 @dataclass
 class JoblibLauncherConfig:
-    """hydra-joblib-launcher: local worker processes."""
+    """In local worker processes (hydra-joblib-launcher)."""
 
     name: str = key("joblib", "the option's name")
     n_jobs: int | None = key(None, "jobs at once; None: this machine's cores", COUNT)
@@ -489,7 +489,8 @@ class JoblibLauncherConfig:
 
 @dataclass
 class SubmititLocalLauncherConfig:
-    """hydra-submitit-launcher's local executor: the SLURM code path, run as local processes."""
+    """Through submitit as local processes: the SLURM code path, tried on this machine (hydra-submitit-launcher's local
+    executor)."""
 
     name: str = key("submitit_local", "the option's name")
     n_jobs: int | None = key(None, "tasks at once (the jobs are shared among them); None: this machine's cores", COUNT)
@@ -498,7 +499,7 @@ class SubmititLocalLauncherConfig:
 
 @dataclass
 class SlurmLauncherConfig:
-    """hydra-submitit-launcher on a SLURM cluster: one array task per `jobs_per_task` jobs."""
+    """As a SLURM array, from the login node: one array task per `jobs_per_task` jobs (hydra-submitit-launcher)."""
 
     name: str = key("slurm", "the option's name")
     partition: str | None = key(None, "SLURM partition; None: the cluster's default")
@@ -519,3 +520,5 @@ LAUNCHER_SCHEMAS: dict[str, type] = {
     "submitit_local": SubmititLocalLauncherConfig,
     "slurm": SlurmLauncherConfig,
 }
+DEFAULT_LAUNCHER = "joblib"
+"""The launcher of `ristool sweep` without `launcher=`."""

@@ -36,6 +36,7 @@ from tqdm import tqdm
 
 from ristool import __version__
 from ristool.config.compose import CONF_ENV, config_dir, current_name, load_config
+from ristool.config.schema import DEFAULT_LAUNCHER
 from ristool.errors import RistoolError
 from ristool.io_atomic import atomic_write_text
 from ristool.sweeps import launchers
@@ -91,7 +92,7 @@ def _key(item: str) -> str:
 
 def parse_request(overrides: list[str]) -> SweepRequest:
     """Split the command line into sweep settings and the job grid; nothing is composed yet."""
-    job, launcher_name, launcher_overrides, output_dir = "evaluate", "joblib", [], None
+    job, launcher_name, launcher_overrides, output_dir = "evaluate", DEFAULT_LAUNCHER, [], None
     grid: dict[str, list[str]] = {}
     for item in overrides:
         key, sep, value = item.partition("=")
