@@ -156,7 +156,9 @@ def plot(
     ),
     results_dir: str = typer.Option(None, "--results", help="The sweep folder to read (default results/FIGURE)."),
     figures_dir: str = typer.Option("results/figures", "--out", help="Where FIGURE.png and FIGURE.pdf go."),
-    x: str = typer.Option("step", "--x", help="fig3's horizontal axis: step, or evaluations (reward evaluations)."),
+    x: str = typer.Option(
+        "step", "--x", help="fig3's axis: step, or evaluations (a panel per P_t, every learner on one log axis)."
+    ),
 ) -> None:
     """Render a figure from saved sweep results (never recomputes): PNG and PDF in results/figures/."""
     from ristool.jobs.plot import plot as run_plot

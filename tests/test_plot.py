@@ -210,30 +210,63 @@ def test_fig3_draws_each_agent_against_its_reference(tmp_path, reference):
 
 
 def test_fig3_puts_reward_evaluations_on_its_axis_when_asked(tmp_path):
-    """A learner of 33 evaluations a step beside one of one a step: each row's evaluations to 90 % of its final
-    average, and the axis; a DDPG table without the column counts one a step after its initial action's."""
+    """A learner of 33 evaluations a step beside one of one a step, at two powers: each row's evaluations to 90 %
+    of its final average; a DDPG table without the column counts one a step after its initial action's."""
     results = tmp_path / "fig3"
     results.mkdir()
     steps = np.arange(10)
     ramp = np.minimum(1.0, (steps + 1) / 5.0)  # running average reaches 0.9 of its end (1.0) at step 4
-    es = pd.DataFrame(
-        {"method": "es", "pt_w": 5.0, "seed": 0, "step": steps, "reward": ramp, "average_reward": ramp}
-    ).assign(evaluations=2 + 33 * (steps + 1), reference_bps_hz=1.0)
-    ddpg = es.drop(columns="evaluations").assign(method="ddpg")
+    es = pd.concat(
+        pd.DataFrame(
+            {"method": "es", "pt_w": pt, "seed": 0, "step": steps, "reward": pt * ramp, "average_reward": pt * ramp}
+        ).assign(evaluations=2 + 33 * (steps + 1), reference_bps_hz=1.2 * pt)
+        for pt in (5.0, 20.0)
+    )
+    ddpg = es.drop(columns="evaluations").assign(method="ddpg", reward=0.5 * es["reward"])
     pd.concat([es, ddpg]).to_csv(results / "rewards.csv", index=False)
     out = tmp_path / "figures"
     result = runner.invoke(app, ["plot", "fig3", "--x", "evaluations", "--results", str(results), "--out", str(out)])
     assert result.exit_code == 0, result.output
-    numbers = pd.read_csv(out / "fig3_rewards.csv").set_index("method")
-    assert numbers.loc["es", "evaluations_to_90pct"] == 2 + 33 * 5
-    assert numbers.loc["ddpg", "evaluations_to_90pct"] == 4 + 2
-    assert numbers.loc["es", "evaluations"] == 2 + 33 * 10 and numbers.loc["ddpg", "evaluations"] == 11
-    figure, _ = render_rewards(pd.concat([es, ddpg]), "evaluations")
-    axes = figure.axes
-    assert axes[0].get_xlabel() == "reward evaluations in the episode"
-    assert max(axes[2].lines[0].get_xdata()) == 2 + 33 * 10  # es's row of panels, after Table I's
+    assert (out / "fig3.png").stat().st_size > 10_000
+    numbers = pd.read_csv(out / "fig3_rewards.csv").set_index(["method", "pt_w"])
+    assert numbers.loc[("es", 5.0), "evaluations_to_90pct"] == 2 + 33 * 5
+    assert numbers.loc[("ddpg", 5.0), "evaluations_to_90pct"] == 4 + 2
+    assert numbers.loc[("es", 20.0), "evaluations"] == 2 + 33 * 10 and numbers.loc[("ddpg", 20.0), "evaluations"] == 11
     bad = runner.invoke(app, ["plot", "fig2", "--x", "evaluations", "--results", str(results)])
     assert bad.exit_code == 2 and "--x evaluations" in bad.output
+
+
+def test_fig3_by_evaluations_is_a_panel_per_power_with_every_learner_on_one_shared_log_axis():
+    """Not a panel per method with its own x range: per transmit power the instant and the average reward, each
+    panel holding both learners (DDPG to 11 evaluations, es to 332), all on one logarithmic axis."""
+    steps = np.arange(10)
+    ramp = np.minimum(1.0, (steps + 1) / 5.0)
+    es = pd.concat(
+        pd.DataFrame(
+            {"method": "es", "pt_w": pt, "seed": seed, "step": steps, "reward": pt * ramp, "average_reward": pt * ramp}
+        ).assign(evaluations=2 + 33 * (steps + 1), reference_bps_hz=1.2 * pt)
+        for pt in (5.0, 20.0, 30.0)
+        for seed in (0, 1)
+    )
+    ddpg = es.assign(method="ddpg", evaluations=es["step"] + 2, reward=0.5 * es["reward"])
+    figure, _ = render_rewards(pd.concat([es, ddpg]), "evaluations")
+    axes = figure.axes
+    assert len(axes) == 2 * 3  # instant and average reward for each of the three powers, whatever the learners
+    titles = [ax.get_title() for ax in axes]
+    for pt in (5, 20, 30):
+        assert sum(title.startswith(f"Pt = {pt} W: ") for title in titles) == 2, titles
+    for ax in axes:
+        assert ax.get_xscale() == "log"
+        assert axes[0].get_shared_x_axes().joined(axes[0], ax)
+        assert ax.get_xlim() == axes[0].get_xlim()
+        solid = [line for line in ax.lines if line.get_linestyle() == "-"]
+        assert [line.get_label() for line in solid] == ["DDPG (Table I) (2 seeds)", "ES (2 seeds)"]
+        assert max(solid[0].get_xdata()) == 11 and max(solid[1].get_xdata()) == 2 + 33 * 10
+    low, high = axes[0].get_xlim()
+    assert low <= 2 and high >= 2 + 33 * 10  # one range that holds both learners
+    instant = axes[0].lines[1]  # es at 5 W, instant reward: the mean over the two seeds at each count
+    np.testing.assert_allclose(instant.get_ydata(), 5.0 * ramp)
+    assert "mean over seeds (and episodes) at each evaluation count" in figure.get_suptitle()
 
 
 @pytest.mark.parametrize("figure", ["fig2", "sensitivity"])

@@ -1,12 +1,23 @@
-"""Fig. 3: the agents' reward versus training step for each transmit power.
+"""Fig. 3: the agents' reward versus training step for each transmit power, or versus the reward evaluations
+spent, to compare the learners at equal evaluations.
 
 Input: the rows of a Fig. 3 training sweep (`rewards.parquet`), columns pt_w, seed, step, reward, average_reward
-and, where present, method (the agent: `ddpg`, Table I, where absent), reference_bps_hz (`method.reference`'s
-sum rate on the episode's channel) and `method.reference` (its name, where the sweep set it; else the schema's
-default, manifold). One row of panels per agent. Left: the instant reward; right: the running average reward of
-the episode. Lines are means over seeds at each step of the run, bands span the seeds' minimum to maximum; the
-dashed lines are the reference on the same channels. `make reproduce` trains one episode
-per seed, so a curve is one run's steps, not episodes glued end to end.
+and, where present, method (the agent: `ddpg`, Table I, where absent), evaluations (reward evaluations in the
+episode so far), reference_bps_hz (`method.reference`'s sum rate on the episode's channel) and
+`method.reference` (its name, where the sweep set it; else the schema's default, manifold).
+
+`x="step"`: one row of panels per agent, a line per transmit power. Left: the instant reward; right: the running
+average reward of the episode. Lines are means over seeds at each step of the run, bands span the seeds' minimum
+to maximum; the dashed lines are the reference on the same channels.
+
+`x="evaluations"`: one column of panels per transmit power, every learner in each panel on one logarithmic axis
+of reward evaluations shared by all panels (a DDPG step spends one evaluation, an ES step a population's), so
+that the learners are read off at equal evaluations. Top: the instant reward; bottom: the running average reward
+of the episode. Lines are means over the seeds (and episodes) at each evaluation count, bands span their minimum
+to maximum; dashed, the reference on the same channels (grey where every learner ran on the same channels, else
+one line per learner in its colour).
+
+`make reproduce` trains one episode per seed, so a curve is one run's steps, not episodes glued end to end.
 """
 
 from __future__ import annotations
@@ -14,7 +25,7 @@ from __future__ import annotations
 import pandas as pd
 from matplotlib.figure import Figure
 
-from ristool.config.schema import TRAIN_METHOD, DdpgConfig
+from ristool.config.schema import METHODS, TRAIN_METHOD, DdpgConfig
 from ristool.methods.base import fraction_of
 
 COLUMNS = ("pt_w", "seed", "step", "reward", "average_reward")
@@ -91,17 +102,32 @@ X_AXES = {"step": ("step", "training step"), "evaluations": ("evaluations", "rew
 
 
 def render(table: pd.DataFrame, x: str = "step") -> tuple[Figure, pd.DataFrame]:
-    """The figure with `x` on its axis: the training step, or the reward evaluations spent (learners that
-    evaluate many actions a step, method=es, side by side with DDPG at equal evaluations)."""
+    """The figure with `x` on its axis: the training step (a row of panels per agent), or the reward evaluations
+    spent (a column of panels per transmit power, every learner on one shared logarithmic axis: method=es side by
+    side with DDPG at equal evaluations). Returns the figure and its numbers (`reference_table`, one row per
+    agent and transmit power)."""
     x_column, x_label = X_AXES[x]
     table = with_evaluations(agents(table))
     reference = reference_table(table).set_index(["method", "pt_w"])
+    figure = _by_evaluations(table, reference) if x == "evaluations" else _by_step(table, reference, x_column, x_label)
+    names = " / ".join(sorted(map(str, table["reference"].dropna().unique()))) or "no reference"
+    what = "seeds (and episodes) at each evaluation count" if x == "evaluations" else "seeds"
+    figure.suptitle(f"Lines: mean over {what}; bands: min to max; dashed: {names} on the same channels", fontsize=9)
+    return figure, reference.reset_index()
+
+
+COLORS = ("C0", "C1", "C2", "C3", "C4", "C5") * 4
+PANELS = (("reward", "instant reward"), ("average_reward", "average reward of the episode"))
+
+
+def _by_step(table: pd.DataFrame, reference: pd.DataFrame, x_column: str, x_label: str) -> Figure:
+    """A row of panels per agent (Table I's first), a line per transmit power: instant and average reward."""
     methods = list(dict.fromkeys(sorted(table["method"].unique(), key=lambda m: (m != TRAIN_METHOD, m))))
     figure = Figure(figsize=(10.0, 3.8 * len(methods)), layout="constrained")
     grid = figure.subplots(len(methods), 2, sharey=True, squeeze=False)
     for axes, method in zip(grid, methods, strict=True):
         rows = table[table["method"] == method]
-        for (pt_w, group), color in zip(rows.groupby("pt_w"), ("C0", "C1", "C2", "C3", "C4", "C5") * 4, strict=False):
+        for (pt_w, group), color in zip(rows.groupby("pt_w"), COLORS, strict=False):
             per_step = group.groupby(x_column)
             stats_row = reference.loc[(method, pt_w)]
             for ax, column in zip(axes, ("reward", "average_reward"), strict=True):
@@ -117,6 +143,44 @@ def render(table: pd.DataFrame, x: str = "step") -> tuple[Figure, pd.DataFrame]:
             ax.grid(True, alpha=0.3)
         axes[0].set_ylabel("reward = sum rate (bit/s/Hz)")
         axes[1].legend(fontsize=8)
-    names = " / ".join(sorted(map(str, table["reference"].dropna().unique()))) or "no reference"
-    figure.suptitle(f"Lines: mean over seeds; bands: min to max; dashed: {names} on the same channels", fontsize=9)
-    return figure, reference.reset_index()
+    return figure
+
+
+def _by_evaluations(table: pd.DataFrame, reference: pd.DataFrame) -> Figure:
+    """A column of panels per transmit power, a line per learner (the method table's order, one colour each),
+    every panel on one shared logarithmic axis of reward evaluations: instant reward on top, average below."""
+    order = {name: i for i, name in enumerate(METHODS)}
+    methods = sorted(table["method"].unique(), key=lambda name: (order.get(name, len(order)), name))
+    colors = dict(zip(methods, COLORS, strict=False))
+    powers = sorted(table["pt_w"].unique())
+    figure = Figure(figsize=(4.2 * len(powers) + 1.0, 7.2), layout="constrained")
+    grid = figure.subplots(2, len(powers), sharex=True, sharey="col", squeeze=False)
+    for column, pt_w in enumerate(powers):
+        at_power = table[(table["pt_w"] == pt_w) & (table["evaluations"] > 0)]
+        for method in methods:
+            rows = at_power[at_power["method"] == method]
+            if rows.empty:
+                continue
+            per_count = rows.groupby("evaluations")
+            stats_row = reference.loc[(method, pt_w)]
+            label = f"{METHODS[method].label if method in METHODS else method} ({int(stats_row['seeds'])} seeds)"
+            for ax, (name, _) in zip(grid[:, column], PANELS, strict=True):
+                stats = per_count[name].agg(["mean", "min", "max"])
+                ax.plot(stats.index, stats["mean"], color=colors[method], linewidth=0.8, label=label)
+                ax.fill_between(stats.index, stats["min"], stats["max"], color=colors[method], alpha=0.15, linewidth=0)
+        values = {m: reference.loc[(m, pt_w), "reference_bps_hz"] for m in methods if (m, pt_w) in reference.index}
+        shared = len({round(float(v), 9) for v in values.values()}) == 1  # every learner on the same channels
+        dashed = {"0.3": next(iter(values.values()))} if shared else {colors[m]: v for m, v in values.items()}
+        for color, value in dashed.items():
+            if pd.notna(value):
+                for ax in grid[:, column]:
+                    ax.axhline(value, color=color, linestyle="--", linewidth=1)
+        for ax, (_, what) in zip(grid[:, column], PANELS, strict=True):
+            ax.set_xscale("log")
+            ax.set_title(f"Pt = {pt_w:g} W: {what}", fontsize=9)
+            ax.grid(True, which="both", alpha=0.3)
+        grid[1, column].set_xlabel(X_AXES["evaluations"][1] + " (log)")
+        grid[0, column].legend(fontsize=8)
+    for ax in grid[:, 0]:
+        ax.set_ylabel("reward = sum rate (bit/s/Hz)")
+    return figure

@@ -88,7 +88,8 @@ def _hint(figure: str) -> str:
 
 
 def plot(figure: str, results_dir: str | None, figures_dir: str, x: str = "step") -> list[Path]:
-    """Draw `figure` from its table; `x` (fig3 only): `step` or `evaluations` on the horizontal axis."""
+    """Draw `figure` from its table; `x` (fig3 only): `step` or `evaluations` on the horizontal axis
+    (`figures.rewards.render`). Returns the files written: PNG, PDF and the figure's numbers."""
     if figure not in FIGURES:
         raise RistoolError(f"figure {figure!r}: expected one of {', '.join(FIGURES)}")
     if x not in rewards.X_AXES or (x != "step" and figure != "fig3"):
