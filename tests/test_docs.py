@@ -45,24 +45,27 @@ def test_every_documents_lists_are_what_the_code_gives():
 
 def test_a_method_added_to_the_table_makes_the_documents_stale_until_regenerated(tmp_path, monkeypatch):
     """Adding a method needs no edit of the documents: the test above fails until the one command has run."""
-    mine = Method(s.ZfConfig, "ristool.methods.mine.solve_mine", "my own phases, then ZF", "Mine")
-    monkeypatch.setattr(s, "BUILTIN_METHODS", {**s.BUILTIN_METHODS, "mine": mine})
-    assert docs.stale() == ["README.md", "docs/architecture.md"]
     for document in docs.DOCUMENTS:
         (tmp_path / document).parent.mkdir(parents=True, exist_ok=True)
         shutil.copy(ROOT / document, tmp_path / document)
+    docs.write(tmp_path)  # copies up to date with the code as it stands
+    assert docs.stale(tmp_path) == []
+    mine = Method(s.ZfConfig, "ristool.methods.mine.solve_mine", "my own phases, then ZF", "Mine")
+    monkeypatch.setattr(s, "BUILTIN_METHODS", {**s.BUILTIN_METHODS, "mine": mine})
+    assert docs.stale(tmp_path) == ["README.md", "docs/architecture.md"]
     assert docs.write(tmp_path) == ["README.md", "docs/architecture.md"]
     assert docs.stale(tmp_path) == []
     readme = (tmp_path / "README.md").read_text()
     assert "| `mine` | my own phases, then ZF | Mine |  |" in readme
-    assert "`ddpg_hybrid`, `es`, `mine`<!-- end generated: config/method-names -->" in readme
-    assert "`es` (`population.py`), `mine` (`mine.py`)<!-- end" in (tmp_path / "docs/architecture.md").read_text()
+    assert ", `mine`<!-- end generated: config/method-names -->" in readme
+    assert ", `mine` (`mine.py`)<!-- end generated: " in (tmp_path / "docs/architecture.md").read_text()
 
 
 def test_the_lists_name_what_conf_and_the_command_line_hold():
     """Each list against a source of its own: the files of conf/ and `ristool evaluate --help`."""
     methods = names_in(block("README.md", "method-names"))
-    assert set(methods) == stems("method") and names_in(block("README.md", "options/method")) == methods
+    assert set(methods) == stems("method"), REGENERATE
+    assert names_in(block("README.md", "options/method")) == methods
     shown = " ".join(CliRunner().invoke(app, ["evaluate", "--help"], terminal_width=200).output.split())
     assert f"method={'|'.join(methods)}" in shown  # the help's order, the figures' order
     table = block("README.md", "methods")
