@@ -45,7 +45,7 @@ def test_every_documents_lists_are_what_the_code_gives():
 
 def test_a_method_added_to_the_table_makes_the_documents_stale_until_regenerated(tmp_path, monkeypatch):
     """Adding a method needs no edit of the documents: the test above fails until the one command has run."""
-    for document in docs.DOCUMENTS:
+    for document in docs.documents():
         (tmp_path / document).parent.mkdir(parents=True, exist_ok=True)
         shutil.copy(ROOT / document, tmp_path / document)
     docs.write(tmp_path)  # copies up to date with the code as it stands

@@ -5,7 +5,7 @@ and docs/keys.md's table of every key (`ranges.markdown_table`).
 
 Each list is a generated block of its document, `<!-- begin generated: config/NAME -->` ... `<!-- end generated:
 config/NAME -->` (`tables.fill_text`): on lines of their own around a table, or inline around a list in a
-sentence or a table cell. `python -m ristool.config.docs` rewrites every such block of `DOCUMENTS` in place, so
+sentence or a table cell. `python -m ristool.config.docs` rewrites every such block of README.md and docs/*.md in place, so
 that a new method, channel model, launcher or group option needs no edit of the documents, only this command;
 `tests/test_docs.py` fails, naming the document, while one of them differs from what the code gives.
 
@@ -32,8 +32,12 @@ from ristool.tables import block_names, fill_text, marker
 
 FAMILY = "config"
 ROOT = Path(__file__).resolve().parents[2]
-DOCUMENTS = ("README.md", "docs/architecture.md", "docs/keys.md")
-"""The documents whose `config/` blocks this module writes, relative to the repository's root."""
+
+
+def documents(root: Path = ROOT) -> list[str]:
+    """The documents whose `config/` blocks this module writes: README.md and every docs/*.md under `root` (the
+    repository's root), relative to it."""
+    return ["README.md", *sorted(path.relative_to(root).as_posix() for path in (root / "docs").glob("*.md"))]
 
 
 def _names(names: list[str] | tuple[str, ...]) -> str:
@@ -42,6 +46,7 @@ def _names(names: list[str] | tuple[str, ...]) -> str:
 
 
 def _row(*cells: str) -> str:
+    """A markdown table row of `cells` (a `|` in a cell escaped)."""
     return "| " + " | ".join(cell.replace("|", "\\|") for cell in cells) + " |"
 
 
@@ -189,10 +194,10 @@ def generated(text: str, where: str) -> str:
 
 
 def stale(root: Path = ROOT) -> list[str]:
-    """The documents of `DOCUMENTS` under `root` whose blocks differ from what the code gives, and the blocks no
+    """The documents under `root` (`documents`) whose blocks differ from what the code gives, and the blocks no
     document holds ("nowhere: NAME"), one line each; empty when every list is up to date."""
     found, used = [], set()
-    for document in DOCUMENTS:
+    for document in documents(root):
         text = (root / document).read_text()
         used |= set(block_names(text, FAMILY, document))
         if generated(text, document) != text:
@@ -201,11 +206,11 @@ def stale(root: Path = ROOT) -> list[str]:
 
 
 def write(root: Path = ROOT) -> list[str]:
-    """Rewrite the blocks of every document of `DOCUMENTS` under `root` (atomically, only those that change).
+    """Rewrite the blocks of every document under `root` (`documents`; atomically, only those that change).
     Returns the documents rewritten."""
-    texts = {document: (root / document).read_text() for document in DOCUMENTS}
+    texts = {document: (root / document).read_text() for document in documents(root)}
     new = {document: generated(text, document) for document, text in texts.items()}  # every check before a write
-    changed = [document for document in DOCUMENTS if new[document] != texts[document]]
+    changed = [document for document in texts if new[document] != texts[document]]
     for document in changed:
         atomic_write_text(root / document, new[document])
     return changed
