@@ -22,6 +22,8 @@ from collections.abc import Sequence
 
 import torch
 
+from ristool.arrays import Array, conj_t
+
 DTYPES = {"complex64": torch.complex64, "complex128": torch.complex128}
 
 
@@ -36,25 +38,70 @@ def resolve_device(name: str) -> torch.device:
     return torch.device(name)
 
 
+def cascade(
+    W: Array, H: Sequence[Array], G: Sequence[Array | None], thetas: Sequence[Array]
+) -> tuple[Array, list[Array]]:
+    """(h [..., K, M], upstream): the effective channel h = W + sum_i G_i diag(theta_i) H_i ... diag(theta_1) H_1
+    and what reaches each RIS before its phases, U_i = H_i diag(theta_(i-1)) H_(i-1) ... diag(theta_1) H_1
+    [..., N_i, M] (U_1 = H_1), the factors `phase_gradients` needs. numpy arrays or torch tensors (`arrays`).
+
+    W: [..., K, M]; H[i]: [..., N_i, N_(i-1)] (N_0 = M); G[i]: [..., K, N_i] or None; thetas[i]: [..., N_i].
+    Only the first len(thetas) RISs take part (so `thetas=[]` gives h = W).
+    """
+    h = W
+    upstream: list[Array] = []
+    reached: Array | None = None  # diag(theta_i) U_i: what leaves RIS i
+    for H_i, G_i, theta in zip(H, G, thetas, strict=False):
+        U = H_i if reached is None else H_i @ reached
+        upstream.append(U)
+        reached = theta[..., None] * U
+        if G_i is not None:
+            h = h + G_i @ reached
+    return h, upstream
+
+
 def effective_channel(
     W: torch.Tensor,
     H: Sequence[torch.Tensor],
     G: Sequence[torch.Tensor | None],
     thetas: Sequence[torch.Tensor],
 ) -> torch.Tensor:
-    """h [R, K, M] = W + sum_i G_i diag(theta_i) H_i ... diag(theta_1) H_1.
+    """h [R, K, M] = W + sum_i G_i diag(theta_i) H_i ... diag(theta_1) H_1 (`cascade`'s h).
 
     W: [R, K, M]; H[i]: [R, N_i, N_(i-1)] (N_0 = M); G[i]: [R, K, N_i] or None; thetas[i]: [R, N_i].
     Only the first len(thetas) RISs take part (so `thetas=[]` gives h = W).
     """
-    h = W
-    cascade: torch.Tensor | None = None
-    for H_i, G_i, theta in zip(H, G, thetas, strict=False):
-        cascade = H_i if cascade is None else H_i @ cascade
-        cascade = theta.unsqueeze(-1) * cascade
-        if G_i is not None:
-            h = h + G_i @ cascade
-    return h
+    return cascade(W, H, G, thetas)[0]
+
+
+def phase_gradients(
+    dh: Array,
+    H: Sequence[Array],
+    G: Sequence[Array | None],
+    thetas: Sequence[Array],
+    upstream: Sequence[Array],
+    last: int = 0,
+) -> list[Array | None]:
+    """The gradient of a real function f(h) with respect to each RIS's phases, from its gradient in h:
+
+        df/d theta_i^* = sum_k conj(D_i)_k ⊙ (dh U_i^H)_k   [..., N_i],     dh = df/dh^* [..., K, M]
+
+    with U_i from `cascade` and D_i [..., K, N_i] how RIS i reaches the users, D_I = G_I,
+    D_i = G_i + (D_(i+1) ⊙ theta_(i+1)) H_(i+1) (G_i = 0 where None), computed from the last RIS back. The
+    entry is None for a RIS before `last` (not computed) and for one whose signal reaches no user (D_i = 0).
+    numpy arrays or torch tensors (`arrays`).
+    """
+    gradients: list[Array | None] = [None] * len(upstream)
+    D: Array | None = None
+    for i in range(len(upstream) - 1, last - 1, -1):
+        G_i = G[i]
+        D = G_i if D is None else (D if G_i is None else D + G_i)
+        if D is None:  # nothing after RIS i reaches a user yet
+            continue
+        gradients[i] = (D.conj() * (dh @ conj_t(upstream[i]))).sum(-2)
+        if i > last:
+            D = (D * thetas[i][..., None, :]) @ H[i]
+    return gradients
 
 
 def effective_channels_of_actions(

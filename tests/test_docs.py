@@ -85,7 +85,7 @@ def test_the_lists_name_what_conf_and_the_command_line_hold():
         first = re.search(r"defaults:\s*\n\s*- (base_\w+)", path.read_text())
         assert first is None or first.group(1) in bases, path
     assert "base_es" in bases and "base_multiray" in bases
-    assert names_in(block("README.md", "learners")) == ["ddpg", "ddpg_hybrid", "es"]
+    assert names_in(block("README.md", "learners")) == ["ddpg", "ddpg_hybrid", "es", "unfolded"]
     assert "`channel.scatter_margin_m` (multiray)" in block("README.md", "channel-keys")
 
 

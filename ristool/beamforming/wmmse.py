@@ -20,6 +20,8 @@ from __future__ import annotations
 
 import torch
 
+from ristool.arrays import Array, conj_t, eye, solve
+
 NEWTON_STEPS = 8  # worst relative error of mu after k steps over 128,000 random spectra: 4e-3 (4), 2e-7 (5), 1e-11 (6)
 
 
@@ -28,17 +30,44 @@ def _normalise(h: torch.Tensor, noise_w: float) -> tuple[torch.Tensor, torch.Ten
     return h / scale, noise_w / scale.square()[..., 0]  # [R, K, M], [R, 1]
 
 
-def mmse_receivers(
-    h: torch.Tensor, F: torch.Tensor, noise_w: float | torch.Tensor
-) -> tuple[torch.Tensor, torch.Tensor]:
-    """The MMSE receivers u_k = (h_k f_k)^* / T_k and weights w_k = 1 / (1 - |h_k f_k|^2 / T_k), [..., K], of
-    precoder F [..., M, K] on channels h [..., K, M] (T_k = sum_j |h_k f_j|^2 + sigma^2)."""
+def mmse_receivers(h: Array, F: Array, noise_w: float | Array) -> tuple[Array, Array]:
+    """The MMSE receivers u_k = (h_k f_k)^* / T_k and weights w_k = T_k / I_k = 1 / (1 - |h_k f_k|^2 / T_k),
+    [..., K], of precoder F [..., M, K] on channels h [..., K, M]: T_k = |h_k f_k|^2 + I_k with the interference
+    plus noise I_k = sum_(j != k) |h_k f_j|^2 + sigma^2 summed as (sum_j - the signal) + sigma^2, which is at
+    least sigma^2 in floating point too (a sum of non-negative terms is never below one of them). numpy or
+    torch."""
     gains = h @ F  # [..., K, K]
-    signal = torch.diagonal(gains, dim1=-2, dim2=-1)
-    total = gains.abs().square().sum(-1) + noise_w  # T_k
-    u = signal.conj() / total
-    w = 1.0 / (1.0 - signal.abs().square() / total).clamp_min(1e-12)
-    return u, w
+    signal = gains.diagonal(0, -2, -1)
+    powers = abs(gains) ** 2
+    own = powers.diagonal(0, -2, -1)
+    interference = powers.sum(-1) - own + noise_w  # I_k
+    total = interference + own  # T_k
+    return signal.conj() / total, total / interference
+
+
+def regularised_wmmse_step(
+    h: Array, F: Array, pt_w: float, noise_w: float, weight_exponent: float | Array = 1.0, mu_scale: float | Array = 1.0
+) -> tuple[Array, Array, Array]:
+    r"""One WMMSE update of F [..., M, K] with the power multiplier in closed form instead of a search:
+
+        a_k = w_k^kappa |u_k|^2,   b_k = w_k^kappa u_k^*          (`mmse_receivers`; kappa = weight_exponent)
+        F = c (A + mu I)^{-1} B,   A = h^H diag(a) h,  B = h^H diag(b),  mu = mu_scale sigma^2 sum_k a_k / P_t
+
+    with c scaling tr(F F^H) to P_t (Christensen et al., "Weighted sum-rate maximization using weighted MMSE for
+    MIMO-BC beamforming design", IEEE TWC 2008: the multiplier of the MSE with a common receive scaling). kappa = 1
+    and mu_scale = 1 is that step; the unfolded policy learns both per layer. One solve of M x M, no
+    eigendecomposition: the step of a decision that must be fast. Returns (F, a, b); numpy or torch.
+    """
+    u, w = mmse_receivers(h, F, noise_w)
+    weights = w if isinstance(weight_exponent, float) and weight_exponent == 1.0 else w**weight_exponent
+    a = weights * abs(u) ** 2
+    b = weights * u.conj()
+    hH = conj_t(h)
+    A = hH @ (a[..., None] * h)
+    mu = mu_scale * noise_w * a.sum(-1) / pt_w
+    F_new = solve(A + mu[..., None, None] * eye(h, h.shape[-1]), hH * b[..., None, :])
+    power = (abs(F_new) ** 2).sum((-2, -1))
+    return F_new * ((pt_w / power) ** 0.5)[..., None, None], a, b
 
 
 def wmmse_step(h: torch.Tensor, F: torch.Tensor, pt_w: float, noise_w: float) -> torch.Tensor:

@@ -10,6 +10,7 @@ Shapes (R realizations, M BS antennas, K users, I RISs with N_1..N_I elements):
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
@@ -93,3 +94,32 @@ class Channels:
     def realization(self, r: int) -> Channels:
         """Realization r alone, [1, ...] on every link."""
         return self.map(lambda link: link[r : r + 1])
+
+    def normalised(self) -> Channels:
+        """The same system in units of the noise power and of P_t: W and every G_i times sqrt(P_t / sigma^2),
+        pt_w = noise_w = 1. Every sum rate is unchanged (the SINR is P_t |h f|^2 / sigma^2 with tr F F^H = 1),
+        and draws of other distances and powers can then share one batch (`concatenate`)."""
+        scale = math.sqrt(self.pt_w / self.noise_w)
+        W = self.W * scale
+        G = [None if g is None else g * scale for g in self.G]
+        return replace(self, W=W, G=G, pt_w=1.0, noise_w=1.0)
+
+    @classmethod
+    def concatenate(cls, parts: list[Channels]) -> Channels:
+        """The realizations of `parts` one after another ([sum R, ...]); they must share their system (shapes,
+        which G_i are present, P_t, noise and bandwidth: `normalised` parts do)."""
+        first = parts[0]
+        for part in parts[1:]:
+            if (part.pt_w, part.noise_w, [g is None for g in part.G]) != (
+                first.pt_w,
+                first.noise_w,
+                [g is None for g in first.G],
+            ):
+                raise ValueError("channels of different systems cannot share a batch; normalise them first")
+        G = [None if g is None else torch.cat([p.G[i] for p in parts]) for i, g in enumerate(first.G)]  # type: ignore[misc]
+        return replace(
+            first,
+            W=torch.cat([p.W for p in parts]),
+            H=[torch.cat([p.H[i] for p in parts]) for i in range(first.hop)],
+            G=G,
+        )

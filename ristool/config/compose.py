@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import re
 from dataclasses import asdict
@@ -30,6 +31,7 @@ from ristool.config.schema import (
     DdpgConfig,
     EsConfig,
     RootConfig,
+    UnfoldedConfig,
 )
 from ristool.errors import RistoolError
 
@@ -325,7 +327,7 @@ def check_values(cfg: RootConfig) -> None:
     method = cfg.method
     if isinstance(method, EsConfig):
         _require(method.population % 2 == 0, "method.population", "an even count (antithetic pairs)", method.population)
-    if isinstance(method, (DdpgConfig, EsConfig)):
+    if isinstance(method, (DdpgConfig, EsConfig, UnfoldedConfig)):
         classical = [name for name in METHODS if name not in LEARNERS]
         _require(
             method.reference is None or method.reference in classical,
@@ -333,6 +335,15 @@ def check_values(cfg: RootConfig) -> None:
             f"null or one of {', '.join(classical)}",
             method.reference,
         )
+    if isinstance(method, UnfoldedConfig):
+        for name, unit in (("train_distances_m", "m"), ("train_pt_w", "W")):
+            values = getattr(method, name)
+            _require(
+                values is None or (len(values) > 0 and all(math.isfinite(v) and v > 0 for v in values)),
+                f"method.{name}",
+                f"null or a non-empty list of finite values > 0 {unit}",
+                values,
+            )
     if isinstance(method, DdpgConfig):
         _require(
             method.buffer_size >= method.batch_size,

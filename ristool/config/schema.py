@@ -370,6 +370,34 @@ class EsConfig:
 
 
 @dataclass
+class UnfoldedConfig:
+    """The unfolded policy: a fixed count of WMMSE and phase-alignment layers whose per-layer parameters are
+    learned over freshly drawn channels by the sum rate's gradient; one decision is one pass, no search
+    (`beamforming.unfolded`, `rl.unfolded`; docs/model.md, "The unfolded policy")."""
+
+    name: str = key("unfolded", "the option's name")
+    layers: int = key(6, "L, WMMSE + phase-alignment layers of a decision", COUNT)
+    start_sweeps: int = key(
+        2, "total-gain phase-alignment passes over the RISs before the first layer", at_least(0, "passes")
+    )
+    checkpoint: str | None = key(
+        None, "evaluate: the learned parameters of this training run; None: untrained", path=True
+    )
+    lr: float = key(0.02, "Adam's step size on the per-layer coefficients", LEARNING_RATE)
+    batch_size: int = key(32, "train: channels per gradient step, drawn from the episode's pool", COUNT)
+    draws_per_episode: int = key(512, "train: the pool of fresh channel draws of one episode", COUNT)
+    validation_draws: int = key(32, "train: held-out draws the validation fraction is measured on", COUNT)
+    validate_every: int = key(50, "train: steps between validations (and at the run's end)", COUNT)
+    train_distances_m: list[float] | None = key(
+        None, "train: the pool spreads over these BS-user distances (m); None: the config's `distance`"
+    )
+    train_pt_w: list[float] | None = key(None, "train: the pool spreads over these P_t (W); None: the config's `pt`")
+    reference: str | None = key(
+        "manifold", "train: the yardstick of the validation fraction; evaluate: of every draw; None: off"
+    )
+
+
+@dataclass
 class ProfileConfig:
     """Budgets: channel realizations an evaluation averages over; DDPG's episodes Z and steps T."""
 
@@ -447,6 +475,12 @@ BUILTIN_METHODS: dict[str, Method] = {
     "es": Method(
         EsConfig, "ristool.methods.population.solve_es", "evolution strategies on the phases, from rewards", "ES"
     ),
+    "unfolded": Method(
+        UnfoldedConfig,
+        "ristool.methods.unfolded.solve_unfolded",
+        "a trained unfolded WMMSE + phase-alignment policy: one pass a decision",
+        "unfolded policy",
+    ),
 }
 """ristool's own methods; `conf/method/NAME.yaml` is each one's preset (a test checks that the two agree)."""
 
@@ -460,8 +494,9 @@ order and the solvers read it. The methods whose schema is `DdpgConfig` run the 
 
 DDPG_METHODS = tuple(name for name, method in METHODS.items() if method.schema is DdpgConfig)
 """The methods that run the agent (one code path, `DdpgConfig`), Table I's first."""
-LEARNERS = tuple(name for name, method in METHODS.items() if method.schema in (DdpgConfig, EsConfig))
-"""The methods that learn from rewards, which `ristool train` trains: both DDPG agents and the population learner."""
+LEARNERS = tuple(name for name, method in METHODS.items() if method.schema in (DdpgConfig, EsConfig, UnfoldedConfig))
+"""The methods that learn, which `ristool train` trains: both DDPG agents and the population learner (from
+rewards), and the unfolded policy (from the sum rate's gradient)."""
 TRAIN_METHOD = "ddpg"
 """The method `ristool train` (and a sweep's job=train) runs unless told otherwise: Table I's agent."""
 assert TRAIN_METHOD in DDPG_METHODS

@@ -219,10 +219,19 @@ def evaluate(cfg: RootConfig, overrides: list[str]) -> Evaluation:
         "throughput_gbps": float(metrics["throughput_bps"].mean() / 1e9),
         "max_power_over_pt": float(metrics["power_w"].max() / channel_set.pt_w),
         "max_modulus_error": modulus_error,
+        **decision_times(metrics),
         **yardsticks,
         "run_dir": str(run_dir),
     }
     return Evaluation(run_dir=run_dir, metrics=metrics, summary=summary, channels=channels, solution=solution)
+
+
+def decision_times(metrics: pd.DataFrame) -> dict[str, float]:
+    """A method that times each decision (`decision_s`, method=unfolded): the median and the longest, in ms."""
+    if "decision_s" not in metrics.columns:
+        return {}
+    seconds = metrics["decision_s"]
+    return {"decision_ms": float(seconds.median() * 1e3), "decision_ms_max": float(seconds.max() * 1e3)}
 
 
 def learner_yardsticks(cfg: RootConfig, metrics: pd.DataFrame, channels: Channels, slots: int) -> dict[str, object]:

@@ -16,7 +16,8 @@ import csv
 import math
 import os
 import sys
-from dataclasses import astuple, dataclass, fields
+from collections.abc import Callable
+from dataclasses import astuple, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -24,15 +25,16 @@ import pandas as pd
 import torch
 from tqdm import tqdm
 
+from ristool.channels.channel_set import Channels
 from ristool.channels.draw import episode_channels
 from ristool.config.compose import require_learner
-from ristool.config.schema import DdpgConfig, EsConfig, RootConfig
+from ristool.config.schema import DdpgConfig, EsConfig, RootConfig, UnfoldedConfig
 from ristool.errors import RistoolError
 from ristool.io_atomic import atomic_write_text
 from ristool.jobs.run_folder import config_document, default_run_dir
-from ristool.methods.base import fraction_of, reference_rate
+from ristool.methods.base import REFERENCE_SEED_OFFSET, fraction_of, reference_rate, reference_sum_rates
 from ristool.rl.checkpoint import TrainingState, load_checkpoint, save_checkpoint
-from ristool.rl.learners import Learner, make_learner
+from ristool.rl.learners import Learner, TrainingData, Validated, make_learner, training_data
 from ristool.rl.loop import Step, evaluations_after, run_episodes
 from ristool.system_model import resolve_device
 from ristool.tables import read_table
@@ -53,8 +55,10 @@ class RewardRow:
     average_reward: float  # the episode's mean reward up to this step
     pt_w: float
     seed: int
-    reference_bps_hz: float  # method.reference's sum rate on the episode's channel
+    reference_bps_hz: float  # method.reference's sum rate on the episode's channel (the policy: on its held-out draws)
     evaluations: int  # reward evaluations spent in the episode up to this step, its start's included
+    validation_bps_hz: float  # the policy's latest mean sum rate on its held-out draws (NaN for the others)
+    validation_over_reference: float  # ... as the mean over those draws of its fraction of the reference's
 
 
 COLUMNS = [f.name for f in fields(RewardRow)]
@@ -72,6 +76,7 @@ class Training:
     final_initial_bps_hz: float = math.nan  # the rate of the final episode's initial action (learning off)
     final_reward: float = math.nan  # the reward of the final step: the action the learner ends on
     evaluations: int = 0  # reward evaluations per episode, its start's included
+    validated: Validated = field(default_factory=Validated)  # the latest measure on held-out draws (the policy)
 
     @property
     def rewards(self) -> pd.DataFrame:
@@ -95,6 +100,9 @@ class Training:
             out["reference"] = self.reference
             out["final_over_reference"] = fraction_of(self.final_average_reward, self.final_reference_bps_hz)
             out["final_reward_over_reference"] = fraction_of(self.final_reward, self.final_reference_bps_hz)
+        if math.isfinite(self.validated.rate_bps_hz):  # a learner validated on held-out draws
+            out["validation_bps_hz"] = self.validated.rate_bps_hz
+            out["validation_over_reference"] = self.validated.over_reference
         out["run_dir"] = str(self.run_dir)
         return out
 
@@ -111,16 +119,18 @@ class RewardLog:
         self.cfg, self.run_dir, self.learner, self.run = cfg, run_dir, learner, run
         self.writer = tensorboard_writer(cfg, run_dir)
         self.rows: list[RewardRow] = []
-        self.pending: list[tuple[Step, float]] = []  # (the step, its episode's reference rate)
+        self.pending: list[tuple[Step, float, Validated]] = []  # (the step, its episode's reference, validation)
         self.references: dict[int, float] = {}  # per episode, computed once
 
     def add(self, step: Step) -> None:
         if step.episode not in self.references:  # the episode's yardsticks, read once
-            self.references[step.episode] = reference_rate(self.cfg, step.channels, step.episode)
+            own = self.learner.validation().reference_bps_hz  # a validated learner's, on its held-out draws
+            reference = own if math.isfinite(own) else reference_rate(self.cfg, step.channels, step.episode)
+            self.references[step.episode] = reference
             assert self.run.initial_rate is not None
             self.run.last_reference_bps_hz = self.references[step.episode]
             self.run.last_initial_bps_hz = float(self.run.initial_rate[0])
-        self.pending.append((step, self.references[step.episode]))
+        self.pending.append((step, self.references[step.episode], self.learner.validation()))
         if (step.step + 1) % self.cfg.profile.checkpoint_every == 0:
             self.checkpoint()
         elif len(self.pending) >= SYNC_EVERY:
@@ -131,8 +141,8 @@ class RewardLog:
         if not self.pending:
             return
         run = self.run
-        values = torch.stack([torch.cat([s.reward[:1].to(s.losses.dtype), s.losses]) for s, _ in self.pending])
-        for (s, reference), (r, *losses) in zip(self.pending, values.double().cpu().tolist(), strict=True):
+        values = torch.stack([torch.cat([s.reward[:1].to(s.losses.dtype), s.losses]) for s, _, _ in self.pending])
+        for (s, reference, valid), (r, *losses) in zip(self.pending, values.double().cpu().tolist(), strict=True):
             if not all(math.isfinite(x) for x in (r, *losses)):  # a non-finite weight shows in the next loss
                 raise RistoolError(
                     f"training diverged at episode {s.episode}, step {s.episode_step}: non-finite reward or loss "
@@ -142,8 +152,19 @@ class RewardLog:
             run.best = max(run.best, r)
             run.last_reward = r
             average = run.reward_sum / (s.episode_step + 1)
+            pt_w = self.cfg.system.pt_w  # the configured P_t (a normalised pool's own is 1)
             row = RewardRow(
-                s.episode, s.step, s.episode_step, r, average, s.channels.pt_w, self.cfg.seed, reference, s.evaluations
+                s.episode,
+                s.step,
+                s.episode_step,
+                r,
+                average,
+                pt_w,
+                self.cfg.seed,
+                reference,
+                s.evaluations,
+                valid.rate_bps_hz,
+                valid.over_reference,
             )
             self.rows.append(row)
             if self.writer is not None:
@@ -194,9 +215,22 @@ def tensorboard_writer(cfg: RootConfig, run_dir: Path) -> Any:
     return SummaryWriter(log_dir=str(run_dir / "tb"))
 
 
-def open_run(cfg: RootConfig, overrides: list[str], device: torch.device) -> tuple[Path, Learner, TrainingState]:
-    """The run folder, the learner and where the run stands: a new run (config.yaml written), or the one in
-    output_dir resumed from its checkpoint (rewards.csv cut to the rows it covers)."""
+def held_out_yardstick(cfg: RootConfig) -> Callable[[Channels], torch.Tensor] | None:
+    """`method.reference`'s sum rates on a learner's held-out draws (its default settings, a generator of its own
+    seeded seed + REFERENCE_SEED_OFFSET); None without a reference."""
+    name = cfg.method.reference
+    if name is None:
+        return None
+    return lambda channels: reference_sum_rates(
+        name, channels, torch.Generator().manual_seed(cfg.seed + REFERENCE_SEED_OFFSET)
+    )
+
+
+def open_run(
+    cfg: RootConfig, overrides: list[str], device: torch.device
+) -> tuple[Path, Learner, TrainingState, TrainingData]:
+    """The run folder, the learner, where the run stands and what it trains on: a new run (config.yaml written),
+    or the one in output_dir resumed from its checkpoint (rewards.csv cut to the rows it covers)."""
     run_dir = Path(cfg.output_dir) if cfg.output_dir else default_run_dir("train")
     checkpoint_path, rewards_path = run_dir / CHECKPOINT, run_dir / REWARDS
     resume = cfg.resume and checkpoint_path.is_file()
@@ -210,33 +244,35 @@ def open_run(cfg: RootConfig, overrides: list[str], device: torch.device) -> tup
     for stale in run_dir.glob(".*.tmp") if run_dir.is_dir() else []:
         stale.unlink(missing_ok=True)  # a temporary file of a write that a kill interrupted
     generator = torch.Generator().manual_seed(cfg.seed)
-    learner = make_learner(cfg.method, episode_channels(cfg, 0, device), cfg.profile.steps_per_episode, generator)
+    data = training_data(cfg, device, held_out_yardstick(cfg))
+    steps = cfg.profile.steps_per_episode
+    learner = make_learner(cfg.method, episode_channels(cfg, 0, device), steps, generator, data.held_out)
     if not resume:
         run_dir.mkdir(parents=True, exist_ok=True)
         rewards_path.unlink(missing_ok=True)  # rows of a run killed before its first checkpoint: none is covered
         atomic_write_text(run_dir / "config.yaml", config_document(cfg, overrides, str(device)))
-        return run_dir, learner, TrainingState()
+        return run_dir, learner, TrainingState(), data
     state = load_checkpoint(checkpoint_path)
     learner.load(state, checkpoint_path)
     run = TrainingState.from_payload(state, device)
     _truncate_rows(rewards_path, run.rows)
-    return run_dir, learner, run
+    return run_dir, learner, run, data
 
 
 def train(cfg: RootConfig, overrides: list[str]) -> Training:
     """Compose the run, play its episodes through the shared loop, write what they yield."""
     require_learner(cfg)
     device = resolve_device(cfg.device.value)
-    run_dir, learner, run = open_run(cfg, overrides, device)
+    run_dir, learner, run, data = open_run(cfg, overrides, device)
     Z, T = cfg.profile.episodes, cfg.profile.steps_per_episode
     log = RewardLog(cfg, run_dir, learner, run)
     progress = tqdm(total=Z * T, initial=run.episode * T + run.episode_step, desc="train", unit="step", disable=None)
-    for step in run_episodes(learner, lambda e: episode_channels(cfg, e, device), T, Z, run):
+    for step in run_episodes(learner, data.episode, T, Z, run):
         log.add(step)
         progress.update(1)
     progress.close()
     log.close()
-    mcfg: DdpgConfig | EsConfig = cfg.method
+    mcfg: DdpgConfig | EsConfig | UnfoldedConfig = cfg.method
     return Training(
         method=mcfg.name,
         run_dir=run_dir,
@@ -248,4 +284,5 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
         final_initial_bps_hz=run.last_initial_bps_hz,
         final_reward=run.last_reward,
         evaluations=evaluations_after(learner, T),
+        validated=learner.validation(),
     )

@@ -6,23 +6,31 @@ reads its checkpoint.
                        one reward evaluation a step per episode (and one for the episode's initial action)
     PopulationLearner  method=es (`rl.population`): one ES step a step, P + 1 reward evaluations
                        (and one per starting candidate)
+    PolicyLearner      method=unfolded (`rl.unfolded`): one Adam step a step on the sum rate's gradient over a
+                       minibatch of the episode's pool (B rates evaluated), every `validate_every` steps its
+                       fraction of the reference on held-out draws
 
-A step's reward is the rate of the action the learner stands on: DDPG's exploring action, ES's current phases.
-P episodes are played side by side: R channel realizations (a learner method in `ristool evaluate`), or one
-realization (`ristool train`), for DDPG optionally `copies` times over.
+A step's reward is the rate of the action the learner stands on: DDPG's exploring action, ES's current phases,
+the policy's mean rate on its minibatch. P episodes are played side by side: R channel realizations (a learner
+method in `ristool evaluate`), or one realization (`ristool train`), for DDPG optionally `copies` times over; the
+policy's episode is a pool of fresh draws (`training_data`).
 
 A new learner implements `Learner` and is made by `make_learner` from its config.
 """
 
 from __future__ import annotations
 
+import math
+from collections.abc import Callable
+from dataclasses import astuple, dataclass
 from pathlib import Path
 from typing import Protocol
 
 import torch
 
 from ristool.channels.channel_set import Channels
-from ristool.config.schema import DdpgConfig, EsConfig
+from ristool.channels.draw import episode_channels
+from ristool.config.schema import DdpgConfig, EsConfig, RootConfig, UnfoldedConfig
 from ristool.errors import RistoolError
 from ristool.rl.agent import DdpgAgent
 from ristool.rl.checkpoint import TrainingState, check_compatible, checkpoint_payload, load_checkpoint
@@ -30,6 +38,7 @@ from ristool.rl.env import make_env
 from ristool.rl.population import START_CANDIDATES, PopulationSearch
 from ristool.rl.rollout import Episodes, begin_episodes, rollout_step
 from ristool.rl.spaces import Layout
+from ristool.rl.unfolded import UnfoldedPolicy, policy_loss, training_pool, validation_draws
 
 
 class Learner(Protocol):
@@ -44,12 +53,58 @@ class Learner(Protocol):
     def best_rate(self) -> float: ...  # the best sum rate among the episode's evaluated actions so far
     def initial_rate(self) -> torch.Tensor: ...  # [P] the rate of each episode's start (learning off)
     def solution(self) -> tuple[torch.Tensor, list[torch.Tensor]]: ...  # the best action: (F [P, M, K], thetas)
+    def validation(self) -> Validated: ...  # the latest measure on held-out draws (NaN where none is taken)
+
+
+@dataclass(frozen=True)
+class Validated:
+    """A learner's latest measure on held-out draws: its mean sum rate there (bit/s/Hz), the reference's, and the
+    mean over the draws of its fraction of the reference's; NaN where it takes none (Algorithm 1's agents, es)."""
+
+    rate_bps_hz: float = math.nan
+    reference_bps_hz: float = math.nan
+    over_reference: float = math.nan
+
+
+@dataclass(frozen=True)
+class HeldOut:
+    """Held-out draws and `method.reference`'s sum rates [V] on them (None: no reference)."""
+
+    channels: Channels
+    reference: torch.Tensor | None
+
+
+@dataclass(frozen=True)
+class TrainingData:
+    """What `ristool train` gives a learner: the channels of episode e, and the held-out draws it is validated on."""
+
+    episode: Callable[[int], Channels]
+    held_out: HeldOut | None = None
+
+
+def training_data(
+    cfg: RootConfig, device: torch.device, yardstick: Callable[[Channels], torch.Tensor] | None
+) -> TrainingData:
+    """Algorithm 1's agents and es play one fresh draw an episode (`episode_channels`); the unfolded policy an
+    episode's pool of fresh draws (`rl.unfolded.training_pool`), validated on its held-out draws with
+    `yardstick`'s rates on them (None: no reference)."""
+    if isinstance(cfg.method, UnfoldedConfig):
+        held_out = validation_draws(cfg, device)
+        reference = yardstick(held_out) if yardstick is not None else None
+        return TrainingData(lambda e: training_pool(cfg, e, device), HeldOut(held_out, reference))
+    return TrainingData(lambda e: episode_channels(cfg, e, device))
 
 
 def make_learner(
-    cfg: DdpgConfig | EsConfig, channels: Channels, steps_per_episode: int, generator: torch.Generator
+    cfg: DdpgConfig | EsConfig | UnfoldedConfig,
+    channels: Channels,
+    steps_per_episode: int,
+    generator: torch.Generator,
+    held_out: HeldOut | None = None,
 ) -> Learner:
-    """The learner of `cfg`'s method, made for the system of `channels`."""
+    """The learner of `cfg`'s method, made for the system of `channels` (the policy: validated on `held_out`)."""
+    if isinstance(cfg, UnfoldedConfig):
+        return PolicyLearner(cfg, steps_per_episode, generator, held_out)
     if isinstance(cfg, EsConfig):
         return PopulationLearner(cfg, channels, generator)
     return DdpgLearner(cfg, channels, steps_per_episode, generator)
@@ -136,6 +191,9 @@ class DdpgLearner:
             self.agent.state_dict(), self.cfg.name, self.layout, run, hidden=list(self.cfg.hidden)
         )
 
+    def validation(self) -> Validated:
+        return Validated()
+
 
 class PopulationLearner:
     """method=es on P = R episodes side by side (`rl.population.PopulationSearch`)."""
@@ -193,3 +251,121 @@ class PopulationLearner:
         return checkpoint_payload(
             {"generator": self.generator.get_state(), "search": search}, self.cfg.name, self.layout, run
         )
+
+    def validation(self) -> Validated:
+        return Validated()
+
+
+class PolicyLearner:
+    """method=unfolded trained over pools of fresh draws: each step one Adam step on `rl.unfolded.policy_loss`
+    over a minibatch of `batch_size` draws of the episode's pool (sampled with the learner's generator), its
+    reward the minibatch's mean sum rate; every `validate_every` steps of the run and at each episode's last, the
+    policy's rates on the held-out draws. The policy's coefficients hold for every system size (they act per
+    layer, not per element or user), so its checkpoint records the layout it was trained on without requiring it."""
+
+    start_evaluations = 0
+
+    def __init__(
+        self, cfg: UnfoldedConfig, steps_per_episode: int, generator: torch.Generator, held_out: HeldOut | None
+    ) -> None:
+        self.cfg, self.steps_per_episode, self.generator, self.held_out = cfg, steps_per_episode, generator, held_out
+        self.evaluations_per_step = cfg.batch_size
+        self.policy = UnfoldedPolicy(cfg.layers, cfg.start_sweeps)
+        self.optimiser = torch.optim.Adam(self.policy.parameters(), lr=cfg.lr)
+        self.pool: Channels | None = None
+        self.best = -math.inf
+        self.initial = torch.zeros(1)
+        reference = held_out.reference if held_out is not None else None
+        self.validated = Validated(
+            reference_bps_hz=float(reference.double().mean()) if reference is not None else math.nan
+        )
+
+    def load(self, state: dict, path: Path) -> None:
+        made_for = (state.get("learner"), state.get("layers"), state.get("start_sweeps"))
+        if made_for != (self.cfg.name, self.cfg.layers, self.cfg.start_sweeps):
+            raise RistoolError(
+                f"checkpoint {path}: made for {made_for[0]} with layers={made_for[1]} and start_sweeps={made_for[2]}, "
+                f"but this config has {self.cfg.name} with layers={self.cfg.layers} and "
+                f"start_sweeps={self.cfg.start_sweeps}"
+            )
+        agent = state["agent"]
+        self.policy.load_state_dict({"coefficients": agent["coefficients"]})
+        self.optimiser.load_state_dict(agent["optimiser"])
+        self.generator.set_state(agent["generator"])
+        self.validated = Validated(*agent["validated"])
+
+    def begin_episode(self, channels: Channels, run: TrainingState) -> None:
+        """The episode's pool; its rate with the neutral coefficients (learning off) is the episode's start."""
+        self.pool = channels
+        with torch.no_grad():
+            untrained = UnfoldedPolicy(self.cfg.layers, self.cfg.start_sweeps).sum_rates(channels).mean()
+        self.initial = untrained.reshape(1)
+        run.initial_rate = self.initial
+
+    def step(self, run: TrainingState) -> tuple[torch.Tensor, torch.Tensor]:
+        assert self.pool is not None, "no episode begun"
+        R = self.pool.shape[0]
+        index = torch.randint(R, (self.cfg.batch_size,), generator=self.generator).to(self.pool.W.device)
+        rates = self.policy.sum_rates(self.pool.map(lambda link: link[index]))
+        loss = policy_loss(rates)
+        self.optimiser.zero_grad()
+        loss.backward()
+        self.optimiser.step()
+        reward = rates.detach().mean()
+        self.best = max(self.best, float(reward))
+        step = run.episode * self.steps_per_episode + run.episode_step
+        if (step + 1) % self.cfg.validate_every == 0 or run.episode_step + 1 == self.steps_per_episode:
+            self.validated = self._validate()
+        return reward.reshape(1), torch.stack([loss.detach(), loss.new_zeros(())])
+
+    def _validate(self) -> Validated:
+        if self.held_out is None:
+            return Validated()
+        with torch.no_grad():
+            rates = self.policy.sum_rates(self.held_out.channels).double()
+        reference = self.held_out.reference
+        if reference is None:
+            return Validated(float(rates.mean()))
+        reference = reference.double().to(rates.device)
+        fractions = torch.where(reference > 0, rates / reference.clamp_min(1e-300), math.nan)
+        return Validated(float(rates.mean()), float(reference.mean()), float(fractions.nanmean()))
+
+    def end_episode(self) -> None:
+        """Nothing decays between episodes."""
+
+    def best_rate(self) -> float:
+        return self.best
+
+    def initial_rate(self) -> torch.Tensor:
+        return self.initial
+
+    def solution(self) -> tuple[torch.Tensor, list[torch.Tensor]]:
+        """The policy's decision on every draw of the episode's pool."""
+        assert self.pool is not None, "no episode begun"
+        with torch.no_grad():
+            decision = self.policy.decide(self.pool)
+        return decision.F, decision.thetas
+
+    def validation(self) -> Validated:
+        return self.validated
+
+    def coefficients(self) -> torch.Tensor:
+        """The learned coefficients [L + 1, 4, 2] (`beamforming.unfolded.PARAMETERS`)."""
+        return self.policy.coefficients.detach().cpu()
+
+    def payload(self, run: TrainingState) -> dict:
+        agent = {
+            "coefficients": self.coefficients(),
+            "optimiser": self.optimiser.state_dict(),
+            "generator": self.generator.get_state(),
+            "validated": list(astuple(self.validated)),
+        }
+        layout = self.pool and Layout.of(self.pool, phases_only=True, channel_state=False)
+        return {
+            "agent": agent,
+            "learner": self.cfg.name,
+            "layers": self.cfg.layers,
+            "start_sweeps": self.cfg.start_sweeps,
+            "layout": layout.describe() if layout else None,
+            **run.payload(),
+        }

@@ -1,0 +1,136 @@
+"""`method=unfolded`: the unfolded policy's decisions (`beamforming.unfolded.decide`), with the coefficients a
+training run learned (`method.checkpoint=PATH`, from `ristool train method=unfolded`) or untrained (none given:
+the plain algorithm).
+
+On the CPU every realization is decided on its own, as a receiver meets it: one channel's numpy arrays in, F
+and every RIS's phases out, timed (`decision_s` in metrics.csv; the first decision is repeated once, untimed,
+so that every time is warm). On a GPU the R realizations are decided in one batch (`decision_s` is then the
+batch's time over R). A checkpoint is read once per process: a second solve with the same file (same path,
+size and modification time) takes the parameters from memory. `initial_bps_hz` is the untrained policy's rate
+on the same draw (learning off), so a summary's `sum_rate_over_initial` is the learning's share; `evaluations`
+is 0 (a decision evaluates no reward).
+"""
+
+from __future__ import annotations
+
+import functools
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from ristool.beamforming.unfolded import Decision, decide, neutral
+from ristool.channels.channel_set import Channels
+from ristool.config.schema import UnfoldedConfig
+from ristool.errors import RistoolError
+from ristool.methods.base import Solution
+from ristool.rl.checkpoint import load_checkpoint
+from ristool.system_model import effective_channel, sum_rate
+
+
+@dataclass(frozen=True)
+class Parameters:
+    """What a decision runs with: coefficients [L + 1, 4, 2] and the start's sweeps."""
+
+    coefficients: np.ndarray
+    start_sweeps: int
+
+
+@functools.lru_cache(maxsize=16)
+def _read(path: str, modified_ns: int, size: int) -> tuple[np.ndarray, int, int]:
+    """(coefficients, layers, start_sweeps) of a checkpoint, read once per (path, modification time, size)."""
+    state = load_checkpoint(Path(path))
+    if state.get("learner") != "unfolded" or "coefficients" not in state.get("agent", {}):
+        raise RistoolError(f"checkpoint {path}: made by {state.get('learner', 'ddpg')}, not by the unfolded policy")
+    coefficients = state["agent"]["coefficients"].double().numpy()
+    return coefficients, int(state["layers"]), int(state["start_sweeps"])
+
+
+def parameters(cfg: UnfoldedConfig) -> Parameters:
+    """`cfg.checkpoint`'s learned coefficients (refused where its layers or start differ from cfg's), or the
+    neutral ones of `cfg.layers` layers."""
+    if not cfg.checkpoint:
+        return Parameters(neutral(cfg.layers), cfg.start_sweeps)
+    path = Path(cfg.checkpoint).resolve()
+    if not path.is_file():
+        raise RistoolError(f"method.checkpoint: {cfg.checkpoint} is not a file")
+    stat = path.stat()
+    coefficients, layers, sweeps = _read(str(path), stat.st_mtime_ns, stat.st_size)
+    if (layers, sweeps) != (cfg.layers, cfg.start_sweeps):
+        raise RistoolError(
+            f"checkpoint {cfg.checkpoint}: made with method.layers={layers} and method.start_sweeps={sweeps}, but "
+            f"this config has {cfg.layers} and {cfg.start_sweeps}"
+        )
+    return Parameters(coefficients, sweeps)
+
+
+def decide_each(channels: Channels, parameters: Parameters) -> tuple[Decision[torch.Tensor], np.ndarray]:
+    """Every realization decided on its own from its numpy arrays (CPU), each decision timed: (the decisions
+    stacked as tensors, seconds [R])."""
+    W, H, G = (
+        channels.W.numpy(),
+        [h.numpy() for h in channels.H],
+        [None if g is None else g.numpy() for g in channels.G],
+    )
+
+    def one(r: int) -> Decision[np.ndarray]:
+        G_r = [None if g is None else g[r] for g in G]
+        c, sweeps = parameters.coefficients, parameters.start_sweeps
+        return decide(W[r], [h[r] for h in H], G_r, channels.pt_w, channels.noise_w, c, sweeps)
+
+    one(0)  # warm
+    decisions, seconds = [], []
+    for r in range(W.shape[0]):
+        start = time.perf_counter()
+        decisions.append(one(r))
+        seconds.append(time.perf_counter() - start)
+    F = torch.from_numpy(np.stack([d.F for d in decisions]))
+    thetas = [torch.from_numpy(np.stack([d.thetas[i] for d in decisions])) for i in range(len(H))]
+    return Decision(F, thetas), np.asarray(seconds)
+
+
+def decide_all(channels: Channels, parameters: Parameters) -> Decision[torch.Tensor]:
+    """The R realizations decided in one batch of torch tensors."""
+    c = torch.as_tensor(parameters.coefficients, dtype=channels.W.real.dtype, device=channels.W.device)
+    return decide(channels.W, channels.H, channels.G, channels.pt_w, channels.noise_w, c, parameters.start_sweeps)
+
+
+def decide_batch(channels: Channels, parameters: Parameters) -> tuple[Decision[torch.Tensor], np.ndarray]:
+    """The R realizations in one batch (a GPU's way), timed after a warm-up batch: (the decision, the batch's
+    seconds over R [R])."""
+    device = channels.W.device
+    decide_all(channels, parameters)
+    if device.type == "cuda":
+        torch.cuda.synchronize(device)
+    start = time.perf_counter()
+    decision = decide_all(channels, parameters)
+    if device.type == "cuda":
+        torch.cuda.synchronize(device)
+    return decision, np.full(channels.shape[0], (time.perf_counter() - start) / channels.shape[0])
+
+
+def decision_rates(channels: Channels, decision: Decision[torch.Tensor]) -> torch.Tensor:
+    """C [R] (bit/s/Hz) of `decision` on `channels`."""
+    h = effective_channel(channels.W, channels.H, channels.G, decision.thetas)
+    return sum_rate(h, decision.F, channels.noise_w)
+
+
+def solve_unfolded(cfg: UnfoldedConfig, channels: Channels, generator: torch.Generator) -> Solution:
+    chosen = parameters(cfg)
+    run = decide_each if channels.W.device.type == "cpu" else decide_batch
+    decision, seconds = run(channels, chosen)
+    F = decision.F.to(channels.W.device)
+    thetas = [t.to(channels.W.device) for t in decision.thetas]
+    if cfg.checkpoint:
+        initial = decision_rates(channels, decide_all(channels, Parameters(neutral(cfg.layers), cfg.start_sweeps)))
+    else:
+        initial = decision_rates(channels, Decision(F, thetas))
+    R = channels.shape[0]
+    extras = {
+        "decision_s": seconds,
+        "evaluations": np.zeros(R),
+        "initial_bps_hz": initial.double().cpu().numpy(),
+    }
+    return Solution(F=F, thetas=thetas, extras=extras)
