@@ -9,7 +9,14 @@ import numpy as np
 import pytest
 
 from ristool.physics.absorption import Atmosphere, absorption_coefficient_per_m, specific_attenuation_db_km
-from ristool.physics.link_budget import link_gain, ris_element_gain, spreading_gain, thermal_noise_w, wavelength_m
+from ristool.physics.link_budget import (
+    coherence_time_s,
+    link_gain,
+    ris_element_gain,
+    spreading_gain,
+    thermal_noise_w,
+    wavelength_m,
+)
 
 F_HZ = 0.12e12
 # The mean annual global reference atmosphere of ITU-R P.835 at sea level, for which the physics notes give P.676's
@@ -19,6 +26,13 @@ REFERENCE = Atmosphere(temperature_k=288.15, pressure_hpa=1013.25, water_vapour_
 
 def test_wavelength_at_120_ghz():
     assert wavelength_m(F_HZ) == pytest.approx(2.498e-3, abs=1e-6)
+
+
+def test_coherence_time_of_a_walking_user_at_120_ghz():
+    # Doppler spread v / lambda: 400 Hz at 1 m/s; Clarke's T_c = 0.423 / f_D
+    assert coherence_time_s(F_HZ, 1.0) == pytest.approx(0.423 / 400.28, rel=1e-4)
+    assert coherence_time_s(F_HZ, 1.0) == pytest.approx(1.057e-3, rel=1e-3)
+    assert coherence_time_s(F_HZ, 3.0) == pytest.approx(0.352e-3, rel=1e-3)
 
 
 @pytest.mark.parametrize("distance_m, loss_db", [(1, 74.03), (2, 80.05), (10, 94.03), (20, 100.05)])

@@ -9,6 +9,7 @@ one module per family, each run one way:
     sb3         Stable-Baselines3's TD3 on the gymnasium environment, beside ristool's agents
     diagnose    why Table I's agent stalls (docs/ablation.md "Diagnosis")
     ao-quality  AO against an independent yardstick, and its cost (BENCHMARKS.md)
+    latency     a decision's time against its quality, every method; the unfolded policy's generalisation
 
 Each family writes its tables through `ristool.tables` (CSV and markdown side by side) and fills the documents'
 generated blocks from them (`--assemble`); `timing` holds what they time with. Every learner runs through the

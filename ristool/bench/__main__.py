@@ -155,6 +155,24 @@ def ao_quality(
     print(markdown(family.run(chosen, ao.split(), restarts, starts, out)))
 
 
+@app.command()
+def latency(
+    part: Annotated[str, typer.Option(help="latency, policy or warm")] = "",
+    out: Annotated[Path, typer.Option()] = Path("results/latency"),
+    assemble: Annotated[list[Path] | None, typer.Option(help="fill these documents' blocks from --out instead")] = None,
+) -> None:
+    """A decision's time against its quality, the unfolded policy's generalisation and es warm-started from it."""
+    from ristool.bench import latency as family
+    from ristool.tables import markdown
+
+    if assemble:
+        print("\n".join(family.assemble(out, assemble)) or "no table of --out has a block there")
+        return
+    if part not in family.PARTS:
+        raise typer.BadParameter(f"--part {part!r}: expected one of {', '.join(family.PARTS)}")
+    print(markdown(family.run(part, out)))
+
+
 def main() -> None:
     from ristool.errors import RistoolError
 

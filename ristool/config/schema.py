@@ -331,11 +331,13 @@ class PhasePrecoder(str, Enum):
 
 
 class PhaseStart(str, Enum):
-    """Where a phase learner starts: every theta = 1, the spectral closed form, or the better of the two."""
+    """Where a phase learner starts: every theta = 1, the spectral closed form, the better of the two, or the
+    unfolded policy's decision."""
 
     ones = "ones"
     spectral = "spectral"
     best = "best"
+    unfolded = "unfolded"
 
 
 @dataclass
@@ -362,7 +364,13 @@ class EsConfig:
         Interval(0, 1, open_high=True, what="share of the power"),
     )
     start: PhaseStart = key(
-        PhaseStart.best, "the phases it starts from: all ones, the spectral closed form, or the better"
+        PhaseStart.best,
+        "the phases it starts from: all ones, the spectral closed form, the better, or method=unfolded's",
+    )
+    start_checkpoint: str | None = key(
+        None,
+        "start=unfolded: the policy's trained checkpoint (ristool train method=unfolded); None: untrained",
+        path=True,
     )
     reference: str | None = key(
         "manifold", "train: this method's sum rate on each episode's channel, per row; None: off"

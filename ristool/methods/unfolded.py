@@ -6,17 +6,14 @@ On the CPU every realization is decided on its own, as a receiver meets it: one 
 and every RIS's phases out, timed (`decision_s` in metrics.csv; the first decision is repeated once, untimed,
 so that every time is warm). On a GPU the R realizations are decided in one batch (`decision_s` is then the
 batch's time over R). A checkpoint is read once per process: a second solve with the same file (same path,
-size and modification time) takes the parameters from memory. `initial_bps_hz` is the untrained policy's rate
+size and modification time) takes the parameters from memory (`rl.unfolded.read_parameters`). `initial_bps_hz` is the untrained policy's rate
 on the same draw (learning off), so a summary's `sum_rate_over_initial` is the learning's share; `evaluations`
 is 0 (a decision evaluates no reward).
 """
 
 from __future__ import annotations
 
-import functools
 import time
-from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import torch
@@ -26,26 +23,8 @@ from ristool.channels.channel_set import Channels
 from ristool.config.schema import UnfoldedConfig
 from ristool.errors import RistoolError
 from ristool.methods.base import Solution
-from ristool.rl.checkpoint import load_checkpoint
+from ristool.rl.unfolded import Parameters, read_parameters
 from ristool.system_model import effective_channel, sum_rate
-
-
-@dataclass(frozen=True)
-class Parameters:
-    """What a decision runs with: coefficients [L + 1, 4, 2] and the start's sweeps."""
-
-    coefficients: np.ndarray
-    start_sweeps: int
-
-
-@functools.lru_cache(maxsize=16)
-def _read(path: str, modified_ns: int, size: int) -> tuple[np.ndarray, int, int]:
-    """(coefficients, layers, start_sweeps) of a checkpoint, read once per (path, modification time, size)."""
-    state = load_checkpoint(Path(path))
-    if state.get("learner") != "unfolded" or "coefficients" not in state.get("agent", {}):
-        raise RistoolError(f"checkpoint {path}: made by {state.get('learner', 'ddpg')}, not by the unfolded policy")
-    coefficients = state["agent"]["coefficients"].double().numpy()
-    return coefficients, int(state["layers"]), int(state["start_sweeps"])
 
 
 def parameters(cfg: UnfoldedConfig) -> Parameters:
@@ -53,17 +32,13 @@ def parameters(cfg: UnfoldedConfig) -> Parameters:
     neutral ones of `cfg.layers` layers."""
     if not cfg.checkpoint:
         return Parameters(neutral(cfg.layers), cfg.start_sweeps)
-    path = Path(cfg.checkpoint).resolve()
-    if not path.is_file():
-        raise RistoolError(f"method.checkpoint: {cfg.checkpoint} is not a file")
-    stat = path.stat()
-    coefficients, layers, sweeps = _read(str(path), stat.st_mtime_ns, stat.st_size)
-    if (layers, sweeps) != (cfg.layers, cfg.start_sweeps):
+    trained = read_parameters(cfg.checkpoint)
+    if (trained.layers, trained.start_sweeps) != (cfg.layers, cfg.start_sweeps):
         raise RistoolError(
-            f"checkpoint {cfg.checkpoint}: made with method.layers={layers} and method.start_sweeps={sweeps}, but "
-            f"this config has {cfg.layers} and {cfg.start_sweeps}"
+            f"checkpoint {cfg.checkpoint}: made with method.layers={trained.layers} and "
+            f"method.start_sweeps={trained.start_sweeps}, but this config has {cfg.layers} and {cfg.start_sweeps}"
         )
-    return Parameters(coefficients, sweeps)
+    return trained
 
 
 def decide_each(channels: Channels, parameters: Parameters) -> tuple[Decision[torch.Tensor], np.ndarray]:

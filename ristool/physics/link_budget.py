@@ -36,6 +36,15 @@ def wavelength_m(frequency_hz: float) -> float:
     return SPEED_OF_LIGHT_M_S / frequency_hz
 
 
+CLARKE_COHERENCE = 0.423  # T_c f_D of Clarke's model (the time over which the channel's correlation stays above 1/2)
+
+
+def coherence_time_s(frequency_hz: float, speed_m_s: float) -> float:
+    """T_c = 0.423 / f_D with the Doppler spread f_D = v / lambda: how long a channel stays the same for a user
+    moving at `speed_m_s`; 1.06 ms at 1 m/s and 0.35 ms at 3 m/s at 0.12 THz (f_D = 400 and 1,200 Hz)."""
+    return CLARKE_COHERENCE * wavelength_m(frequency_hz) / speed_m_s
+
+
 def spreading_gain(distance_m: np.ndarray | float, frequency_hz: float) -> np.ndarray:
     """Free-space spreading gain (c / (4 pi f d))^2 between isotropic elements: 1 / 74.03 dB at 1 m, 120 GHz."""
     d = np.asarray(distance_m, dtype=float)

@@ -24,9 +24,11 @@ import torch
 
 from ristool.beamforming.precoding import best_closed_form_precoder, closed_form_precoder, rzf_precoder
 from ristool.beamforming.spectral import spectral_phases
+from ristool.beamforming.unfolded import decide, neutral
 from ristool.beamforming.wmmse import wmmse
 from ristool.channels.channel_set import Channels
-from ristool.config.schema import EsConfig
+from ristool.config.schema import EsConfig, UnfoldedConfig
+from ristool.rl.unfolded import Parameters, read_parameters
 from ristool.system_model import effective_channels_of_actions, sum_rate
 
 
@@ -83,22 +85,42 @@ def action_rates(
     return sum_rate(h, F, channels.noise_w).reshape(R, Q), F.reshape(R, Q, M, K)
 
 
-START_CANDIDATES = {"ones": ("ones",), "spectral": ("spectral",), "best": ("ones", "spectral")}
+START_CANDIDATES = {
+    "ones": ("ones",),
+    "spectral": ("spectral",),
+    "best": ("ones", "spectral"),
+    "unfolded": ("unfolded",),
+}
 """The starting points each `method.start` evaluates (one reward evaluation each), the better kept."""
 
 
-def start_angles(channels: Channels, start: str) -> torch.Tensor:
-    """Candidate starting angles [R, S, D] (`START_CANDIDATES`): theta = 1, the spectral closed form, or both."""
+def start_angles(
+    channels: Channels, start: str, checkpoint: str | None = None
+) -> tuple[torch.Tensor, torch.Tensor | None]:
+    """Candidate starting angles [R, S, D] (`START_CANDIDATES`): theta = 1, the spectral closed form, both, or
+    the unfolded policy's decision (with `checkpoint`'s coefficients; None: untrained, `UnfoldedConfig`'s
+    defaults); and the F [R, M, K] the candidates are evaluated from: the policy's own, or None (each
+    candidate's closed form)."""
     R = channels.shape[0]
     elements = [h.shape[1] for h in channels.H]
     ones = torch.zeros((R, sum(elements)), dtype=channels.W.real.dtype, device=channels.W.device)
     candidates = []
+    F: torch.Tensor | None = None
     if "ones" in START_CANDIDATES[start]:
         candidates.append(ones)
     if "spectral" in START_CANDIDATES[start]:
         unit = [torch.ones((R, n), dtype=channels.W.dtype, device=channels.W.device) for n in elements]
         candidates.append(torch.cat(spectral_phases(channels, unit), -1).angle().to(ones.dtype))
-    return torch.stack(candidates, 1)
+    if "unfolded" in START_CANDIDATES[start]:
+        if checkpoint:
+            chosen = read_parameters(checkpoint)
+        else:
+            chosen = Parameters(neutral(UnfoldedConfig.layers), UnfoldedConfig.start_sweeps)
+        c = torch.as_tensor(chosen.coefficients, dtype=ones.dtype, device=ones.device)
+        decision = decide(channels.W, channels.H, channels.G, channels.pt_w, channels.noise_w, c, chosen.start_sweeps)
+        candidates.append(torch.cat(decision.thetas, -1).angle().to(ones.dtype))
+        F = decision.F
+    return torch.stack(candidates, 1), F
 
 
 @dataclass
@@ -121,8 +143,8 @@ class PopulationSearch:
     @classmethod
     def begin(cls, cfg: EsConfig, channels: Channels) -> PopulationSearch:
         """Evaluate the start's candidates (`cfg.start`) and begin from the better, per episode."""
-        candidates = start_angles(channels, cfg.start.value)
-        rates, F = action_rates(channels, candidates, None, cfg.precoder.value, cfg.wmmse_steps)
+        candidates, F_start = start_angles(channels, cfg.start.value, cfg.start_checkpoint)
+        rates, F = action_rates(channels, candidates, F_start, cfg.precoder.value, cfg.wmmse_steps, cfg.refresh)
         pick = rates.argmax(1)
         rows = torch.arange(candidates.shape[0], device=pick.device)
         angles = candidates[rows, pick].clone().requires_grad_(True)

@@ -19,16 +19,20 @@ Every draw is `Channels.normalised` (noise power 1, P_t 1), so draws of every di
 
 from __future__ import annotations
 
-from dataclasses import replace
+import functools
+from dataclasses import dataclass, replace
 from itertools import product
+from pathlib import Path
 
 import numpy as np
 import torch
 
-from ristool.beamforming.unfolded import Decision, decide, neutral
+from ristool.beamforming.unfolded import PARAMETERS, Decision, decide, neutral
 from ristool.channels.channel_set import Channels
 from ristool.channels.draw import draw_channels
 from ristool.config.schema import RootConfig, UnfoldedConfig
+from ristool.errors import RistoolError
+from ristool.rl.checkpoint import load_checkpoint
 from ristool.system_model import DTYPES, effective_channel, sum_rate
 
 TRAINING_STREAM = 1  # the last word of a training pool's seed sequence
@@ -58,6 +62,42 @@ class UnfoldedPolicy(torch.nn.Module):
         decision = self.decide(channels)
         h = effective_channel(channels.W, channels.H, channels.G, decision.thetas)
         return sum_rate(h, decision.F, channels.noise_w)
+
+
+@dataclass(frozen=True)
+class Parameters:
+    """What a decision runs with: the coefficients [L + 1, 4, 2] and the start's sweeps."""
+
+    coefficients: np.ndarray
+    start_sweeps: int
+
+    @property
+    def layers(self) -> int:
+        return self.coefficients.shape[0] - 1
+
+
+def read_parameters(path: str | Path) -> Parameters:
+    """The learned parameters in a training run's checkpoint, read from the file once per process and version of
+    the file (its path, size and modification time): a second call takes them from memory."""
+    resolved = Path(path).resolve()
+    if not resolved.is_file():
+        raise RistoolError(f"checkpoint {path}: not a file")
+    stat = resolved.stat()
+    return _read_parameters(str(resolved), stat.st_mtime_ns, stat.st_size)
+
+
+@functools.lru_cache(maxsize=16)
+def _read_parameters(path: str, modified_ns: int, size: int) -> Parameters:
+    state = load_checkpoint(Path(path))
+    if state.get("learner") != "unfolded" or "coefficients" not in state.get("agent", {}):
+        raise RistoolError(f"checkpoint {path}: made by {state.get('learner', 'ddpg')}, not by the unfolded policy")
+    coefficients = state["agent"]["coefficients"].double().numpy()
+    if coefficients.ndim != 3 or coefficients.shape[1:] != (len(PARAMETERS), 2):
+        raise RistoolError(
+            f"checkpoint {path}: coefficients of shape {list(coefficients.shape)}, expected [layers + 1, "
+            f"{len(PARAMETERS)}, 2] ({', '.join(PARAMETERS)}); train it again with this version"
+        )
+    return Parameters(coefficients, int(state["start_sweeps"]))
 
 
 def policy_loss(rates: torch.Tensor) -> torch.Tensor:

@@ -1,0 +1,419 @@
+r"""A decision's time against its quality (`python -m ristool.bench latency`; BENCHMARKS.md, docs/ablation.md).
+
+At 0.12 THz a walking user's channel stays for about a millisecond (`physics.link_budget.coherence_time_s`:
+1.06 ms at 1 m/s, 0.35 ms at 3 m/s); a decision slower than that is made for a channel that is gone.
+
+Parts (`--part`), each writing `<part>.csv` and `<part>.md` under `--out` as its rows come:
+
+    latency   every method on the draws of each of `SETTINGS` (`ristool evaluate`'s channels of seed TEST_SEED,
+              which no training run draws): one decision's wall time, F and every phase from the channel in
+              memory, one thread, warm (median and worst over the draws); decisions per second batched on every
+              core; the sum rate as a fraction of manifold's (its defaults) on the same draws (mean and worst).
+              The classical front is manifold cut at 1-50 iterations; the learners are es at budgets, Table I's
+              agent trained over many episodes and used frozen (one actor pass), and the unfolded policy
+              untrained and trained (on the setting, `ristool train`) at each depth. Also latency.png: quality
+              against latency with the coherence times marked.
+    policy    the unfolded policy trained once per model of `MODELS` (a setting, or one model across the Fig. 2
+              distances, across P_t, on another channel model) and tested on unseen draws at each test point:
+              mean and worst fraction, beside the same layers untrained
+    warm      method=es from the trained policy's decision against es from its own start: the reward
+              evaluations each needs to reach 0.99 of manifold on the same draws
+
+Times are `time.perf_counter` around the solver on one realization (for method=unfolded its own per-decision
+time, `decision_s`, which leaves out the untrained comparison the solver also computes). The trained models go to
+`<out>/models/NAME` and are reused when they are there (a finished training run is resumed as finished).
+
+    python -m ristool.bench latency --part latency --out results/latency
+    python -m ristool.bench latency --out results/latency --assemble BENCHMARKS.md --assemble docs/ablation.md
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import torch
+
+from ristool import api
+from ristool.bench.timing import channels_for, one_thread
+from ristool.channels.channel_set import Channels
+from ristool.config.compose import load_config
+from ristool.methods.base import Solution, get_method, reference_sum_rates
+from ristool.methods.unfolded import decide_all, decision_rates, parameters
+from ristool.physics.link_budget import coherence_time_s
+from ristool.rl.learners import PopulationLearner
+from ristool.rl.loop import run_episode
+from ristool.rl.unfolded import read_parameters
+from ristool.system_model import effective_channel, sum_rate
+from ristool.tables import Rows, fill_blocks, write_table
+
+TEST_SEED = 100  # the seed of every test draw: `ristool evaluate`'s stream, which no training pool shares
+CPU = torch.device("cpu")
+SPEEDS_M_S = (1.0, 3.0)  # the walking users whose coherence times the figure marks
+
+SETTINGS: dict[str, tuple[list[str], int]] = {
+    "fig3 20 W": (["system=fig3", "pt=20"], 16),
+    "fig2 2 hops 10 m": (["system=fig2", "hop=2", "distance=10"], 8),
+}
+"""Each setting's overrides and test draws."""
+
+
+@dataclass(frozen=True)
+class Model:
+    """One trained unfolded policy: its training overrides (a setting, grids of distances or powers), depth, and
+    where it is tested: {label: (overrides, draws)}."""
+
+    overrides: list[str]
+    layers: int
+    tests: dict[str, tuple[list[str], int]] = field(default_factory=dict)
+    steps: int = 300  # per episode
+    episodes: int = 2
+
+
+def _fig2(hop: int) -> dict[str, tuple[list[str], int]]:
+    return {f"{d} m": ([f"hop={hop}", f"distance={d}"], 8) for d in range(2, 21, 2)}
+
+
+FIG2_DISTANCES = "method.train_distances_m=[2,4,6,8,10,12,14,16,18,20]"
+MODELS: dict[str, Model] = {
+    **{
+        f"fig3 {pt} W L{L}": Model(["system=fig3", f"pt={pt}"], L, {f"{pt} W": (["system=fig3", f"pt={pt}"], 16)})
+        for pt in (5, 20, 30)
+        for L in (2, 4, 6)
+    },
+    "fig3 5-30 W L4": Model(
+        ["system=fig3", "pt=20", "method.train_pt_w=[5,10,20,30]"],
+        4,
+        {f"{pt} W": (["system=fig3", f"pt={pt}"], 16) for pt in (5, 20, 30)},
+    ),
+    **{
+        f"fig2 2 hops 10 m L{L}": Model(["system=fig2", "hop=2", "distance=10"], L, {"10 m": (["hop=2"], 8)})
+        for L in (4, 8, 12)
+    },
+    "fig2 1 hop 2-20 m L4": Model(["system=fig2", "hop=1", FIG2_DISTANCES], 4, _fig2(1)),
+    "fig2 2 hops 2-20 m L8": Model(["system=fig2", "hop=2", FIG2_DISTANCES], 8, _fig2(2)),
+    "fig3 los L4": Model(
+        ["system=fig3", "pt=20", "channel=los"], 4, {"los": (["system=fig3", "pt=20", "channel=los"], 16)}
+    ),
+    "fig3 multiray L4": Model(
+        ["system=fig3", "pt=20", "channel=multiray"],
+        4,
+        {"multiray": (["system=fig3", "pt=20", "channel=multiray"], 16)},
+    ),
+    "fig3 20 W L4 (rayleigh) on los, multiray": Model(
+        ["system=fig3", "pt=20"],
+        4,
+        {m: (["system=fig3", "pt=20", f"channel={m}"], 16) for m in ("los", "multiray")},
+    ),
+}
+"""The trained policies of the `policy` part (and, by name, of `latency`)."""
+
+
+def train_model(name: str, out: Path) -> Path:
+    """`MODELS[name]` trained by `ristool train method=unfolded` into `out/models/NAME` (resumed where a run is
+    there, so a finished one is taken as it is); its checkpoint."""
+    model = MODELS[name]
+    folder = out / "models" / name.replace(" ", "_").replace(",", "")
+    api.train(
+        "method=unfolded",
+        *model.overrides,
+        f"method.layers={model.layers}",
+        f"profile.episodes={model.episodes}",
+        f"profile.steps_per_episode={model.steps}",
+        f"profile.checkpoint_every={model.steps}",
+        "resume=true",
+        f"output_dir={folder}",
+    )
+    return folder / "checkpoint.pt"
+
+
+def test_draws(overrides: list[str], draws: int) -> Channels:
+    """`ristool evaluate`'s draws of `overrides` with seed TEST_SEED."""
+    return channels_for([*overrides, f"seed={TEST_SEED}", f"profile.realizations={draws}"], CPU)
+
+
+def yardstick(channels: Channels) -> torch.Tensor:
+    """manifold's sum rates [R] (its defaults) on `channels`."""
+    return reference_sum_rates("manifold", channels, torch.Generator().manual_seed(TEST_SEED)).double()
+
+
+def rates(channels: Channels, solution: Solution) -> torch.Tensor:
+    h = effective_channel(channels.W, channels.H, channels.G, solution.thetas)
+    return sum_rate(h, solution.F, channels.noise_w).double()
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One row of the latency table: the method and its overrides; `model`: a trained policy of MODELS whose
+    checkpoint is added (`method.checkpoint`), or "table1" for Table I's agent trained on the setting."""
+
+    label: str
+    overrides: list[str]
+    model: str | None = None
+    batch: int = 64  # draws of the batched rate
+
+
+MANIFOLD_CUT = ["method=manifold", "method.restarts=1", "method.tolerance=0"]
+ENTRIES: list[Entry] = [
+    Entry("zf (no RIS)", ["method=zf"], batch=256),
+    Entry("random phases", ["method=random"], batch=256),
+    *[Entry(f"manifold, {n} iterations", [*MANIFOLD_CUT, f"method.max_iterations={n}"]) for n in (1, 2, 5, 10, 20, 50)],
+    Entry("manifold (its defaults: the yardstick)", ["method=manifold"], batch=16),
+    *[Entry(f"es, {n} evaluations", ["method=es", f"method.evaluations={n}"], batch=16) for n in (500, 2000, 20000)],
+    Entry(
+        "ddpg (Table I) trained, frozen: one pass",
+        ["method=ddpg", "method.online=false", "method.steps_per_episode=1"],
+        "table1",
+    ),
+    *[
+        Entry(f"unfolded L{L} untrained", ["method=unfolded", f"method.layers={L}"], batch=1024)
+        for L in (2, 4, 6, 8, 12)
+    ],
+    *[
+        Entry(f"unfolded L{L} trained", ["method=unfolded", f"method.layers={L}"], f"L{L}", batch=1024)
+        for L in (2, 4, 6, 8, 12)
+    ],
+]
+
+
+def table1_checkpoint(setting: str, out: Path) -> Path:
+    """Table I's agent trained on `setting` over 10 episodes of 300 steps (fresh channels each), its checkpoint."""
+    overrides, _ = SETTINGS[setting]
+    folder = out / "models" / f"table1_{setting.replace(' ', '_')}"
+    api.train(
+        "method=ddpg",
+        *overrides,
+        "profile.episodes=10",
+        "profile.steps_per_episode=300",
+        "profile.checkpoint_every=300",
+        "method.reference=null",
+        "resume=true",
+        f"output_dir={folder}",
+    )
+    return folder / "checkpoint.pt"
+
+
+def policy_model(setting: str, layers: int) -> str | None:
+    """The MODELS entry trained on `setting` at depth `layers` (named "SETTING L<layers>"), if there is one."""
+    name = f"{setting} L{layers}"
+    return name if name in MODELS else None
+
+
+def decision_times(entry: Entry, overrides: list[str], channels: Channels) -> tuple[Solution, np.ndarray]:
+    """The solution on every draw, each decided alone (one realization a call, after one warm-up call), and the
+    seconds of each decision (method=unfolded: its own `decision_s`)."""
+    cfg = load_config(overrides).method
+    solver = get_method(cfg.name)
+    R = channels.shape[0]
+    solver(cfg, channels.realization(0), torch.Generator().manual_seed(TEST_SEED))  # warm
+    parts, seconds = [], []
+    for r in range(R):
+        start = time.perf_counter()
+        solution = solver(cfg, channels.realization(r), torch.Generator().manual_seed(TEST_SEED + r))
+        seconds.append(
+            float(solution.extras["decision_s"][0]) if "decision_s" in solution.extras else time.perf_counter() - start
+        )
+        parts.append(solution)
+    F = torch.cat([p.F for p in parts])
+    thetas = [torch.cat([p.thetas[i] for p in parts]) for i in range(len(parts[0].thetas))]
+    return Solution(F=F, thetas=thetas), np.asarray(seconds)
+
+
+def batched_rate(entry: Entry, overrides: list[str]) -> float:
+    """Decisions per second of one batched call on `entry.batch` draws, every core (after a warm-up call)."""
+    cfg = load_config(overrides).method
+    channels = test_draws(overrides, entry.batch)
+    if cfg.name == "unfolded":  # the batched path of a policy is the torch one, not the per-channel numpy one
+
+        def call() -> object:
+            return decide_all(channels, parameters(cfg))
+    else:
+        solver = get_method(cfg.name)
+
+        def call() -> object:
+            return solver(cfg, channels, torch.Generator().manual_seed(TEST_SEED))
+
+    call()
+    start = time.perf_counter()
+    call()
+    return entry.batch / (time.perf_counter() - start)
+
+
+def part_latency(rows: Rows, out: Path) -> pd.DataFrame:
+    for setting, (overrides, draws) in SETTINGS.items():
+        channels = test_draws(overrides, draws)
+        reference = yardstick(channels)
+        for entry in ENTRIES:
+            extra = list(entry.overrides)
+            if entry.model == "table1":
+                extra.append(f"method.checkpoint={table1_checkpoint(setting, out)}")
+            elif entry.model is not None:
+                name = policy_model(setting, int(entry.model[1:]))
+                if name is None:
+                    continue
+                extra.append(f"method.checkpoint={train_model(name, out)}")
+            given = [*overrides, *extra]
+            with one_thread():
+                solution, seconds = decision_times(entry, given, channels)
+            fractions = (rates(channels, solution) / reference).numpy()
+            row = {
+                "setting": setting,
+                "method": entry.label,
+                "draws": draws,
+                "fraction mean": float(fractions.mean()),
+                "fraction worst": float(fractions.min()),
+                "decision ms median": statistics.median(seconds) * 1e3,
+                "decision ms worst": float(seconds.max()) * 1e3,
+                "batched decisions/s": batched_rate(entry, given),
+            }
+            rows.append(row)
+            print(row, flush=True)
+    table = pd.DataFrame(rows)
+    latency_figure(table, out / "latency.png")
+    return table
+
+
+def latency_figure(table: pd.DataFrame, path: Path) -> None:
+    """Quality (mean fraction of manifold, worst draw as the bar's foot) against one decision's median time (log
+    axis), one panel per setting, the coherence times at SPEEDS_M_S marked."""
+    from matplotlib.figure import Figure
+
+    from ristool.io_atomic import atomic_write
+
+    settings = list(dict.fromkeys(table["setting"]))
+    figure = Figure(figsize=(6.0 * len(settings), 4.6), layout="constrained")
+    axes = figure.subplots(1, len(settings), squeeze=False)[0]
+    frequency_hz = load_config([]).system.frequency_hz
+    groups: dict[str, Callable[[str], bool]] = {
+        "manifold cut at 1-50 iterations": lambda m: m.startswith("manifold,"),
+        "unfolded, untrained": lambda m: m.startswith("unfolded") and m.endswith("untrained"),
+        "unfolded, trained": lambda m: m.startswith("unfolded") and m.endswith(" trained"),
+        "es at 500 / 2,000 / 20,000 evaluations": lambda m: m.startswith("es,"),
+    }
+    for ax, setting in zip(axes, settings, strict=True):
+        rows = table[table["setting"] == setting]
+        placed = pd.Series(False, index=rows.index)
+        for (label, member), marker in zip(groups.items(), ("o-", "s-", "D-", "^-"), strict=True):
+            chosen = rows[rows["method"].map(member)].sort_values("decision ms median")
+            placed |= rows["method"].map(member)
+            x, y = chosen["decision ms median"], chosen["fraction mean"]
+            ax.semilogx(x, y, marker, label=label, markersize=4)
+            ax.vlines(x, chosen["fraction worst"], y, alpha=0.3, color=ax.lines[-1].get_color())
+        for _, row in rows[~placed].iterrows():
+            ax.semilogx(row["decision ms median"], row["fraction mean"], "k*", markersize=7)
+            ax.annotate(row["method"], (row["decision ms median"], row["fraction mean"]), fontsize=6)
+        for speed in SPEEDS_M_S:
+            t_ms = coherence_time_s(frequency_hz, speed) * 1e3
+            ax.axvline(t_ms, color="0.4", linestyle="--", linewidth=0.8)
+            ax.annotate(f"coherence time, {speed:g} m/s", (t_ms, 0.05), rotation=90, fontsize=7, color="0.3")
+        ax.set_ylim(0.0, 1.05)
+        ax.set_xlabel("one decision (ms, one thread, median over the draws)")
+        ax.set_ylabel("sum rate / manifold's (mean; bar: down to the worst draw)")
+        ax.set_title(f"{setting}: {int(rows['draws'].iloc[0])} unseen draws", fontsize=9)
+        ax.grid(True, alpha=0.3, which="both")
+        ax.legend(fontsize=7, loc="lower right")
+    atomic_write(path, lambda f: figure.savefig(f, format="png", dpi=130))
+
+
+def part_policy(rows: Rows, out: Path) -> pd.DataFrame:
+    for name, model in MODELS.items():
+        checkpoint = train_model(name, out)
+        trained = read_parameters(checkpoint)
+        for test, (overrides, draws) in model.tests.items():
+            channels = test_draws(overrides, draws)
+            reference = yardstick(channels)
+            given = [*overrides, "method=unfolded", f"method.layers={model.layers}"]
+            cfg = load_config(given).method
+            untrained = decision_rates(channels, decide_all(channels, parameters(cfg))).double() / reference
+            learned = decision_rates(channels, decide_all(channels, trained)).double() / reference
+            row = {
+                "model": name,
+                "test": test,
+                "layers": model.layers,
+                "draws": draws,
+                "trained mean": float(learned.mean()),
+                "trained worst": float(learned.min()),
+                "untrained mean": float(untrained.mean()),
+                "untrained worst": float(untrained.min()),
+            }
+            rows.append(row)
+            print(row, flush=True)
+    return pd.DataFrame(rows)
+
+
+WARM_MODELS = {"fig3 20 W": "fig3 20 W L4", "fig2 2 hops 10 m": "fig2 2 hops 10 m L8"}
+"""The trained policy es starts from in the `warm` part, per setting."""
+WARM_TARGET = 0.99
+WARM_BUDGET = 100_000  # reward evaluations per draw
+
+
+def evaluations_to(learner: PopulationLearner, channels: Channels, reference: torch.Tensor) -> np.ndarray:
+    """Play method=es on every draw side by side until each draw's best rate reaches WARM_TARGET of the
+    reference's or the budget is spent: the reward evaluations each draw needed ([R]; NaN: not within it)."""
+    needed = np.full(channels.shape[0], math.nan)
+    steps = (WARM_BUDGET - learner.start_evaluations) // learner.evaluations_per_step
+    for step in run_episode(learner, channels, steps):
+        search = learner.search
+        assert search is not None
+        if step.episode_step == 0:  # the start itself may already be there
+            started = (learner.initial_rate().double().cpu() >= WARM_TARGET * reference).numpy()
+            needed[started] = learner.start_evaluations
+        reached = (search.best_rate.double().cpu() >= WARM_TARGET * reference).numpy()
+        needed[reached & np.isnan(needed)] = step.evaluations
+        if not np.isnan(needed).any():
+            break
+    return needed
+
+
+def part_warm(rows: Rows, out: Path) -> pd.DataFrame:
+    for setting, (overrides, draws) in SETTINGS.items():
+        channels = test_draws(overrides, draws)
+        reference = yardstick(channels)
+        checkpoint = train_model(WARM_MODELS[setting], out)
+        for start, extra in (
+            ("its own (best of ones, spectral)", []),
+            (f"the policy {WARM_MODELS[setting]}", ["method.start=unfolded", f"method.start_checkpoint={checkpoint}"]),
+        ):
+            cfg = load_config([*overrides, "method=es", *extra]).method
+            learner = PopulationLearner(cfg, channels, torch.Generator().manual_seed(TEST_SEED))
+            with one_thread():
+                needed = evaluations_to(learner, channels, reference)
+            row = {
+                "setting": setting,
+                "es starts from": start,
+                "draws": draws,
+                "start's fraction mean": float((learner.initial_rate().double().cpu() / reference).mean()),
+                f"evaluations to {WARM_TARGET} median": float(np.nanmedian(needed))
+                if not np.isnan(needed).all()
+                else math.nan,
+                f"evaluations to {WARM_TARGET} worst": float(np.nanmax(needed))
+                if not np.isnan(needed).any()
+                else math.nan,
+                "draws not there": int(np.isnan(needed).sum()),
+            }
+            rows.append(row)
+            print(row, flush=True)
+    return pd.DataFrame(rows)
+
+
+PARTS = ("latency", "policy", "warm")
+RUNNERS = {"latency": part_latency, "policy": part_policy, "warm": part_warm}
+
+
+def run(part: str, out: Path) -> pd.DataFrame:
+    """One part's table, written to `out/<part>.csv` and `.md` as its rows come."""
+    rows = Rows(out, part)
+    table = RUNNERS[part](rows, out)
+    write_table(table, out, part)
+    return table
+
+
+def assemble(out: Path, documents: list[Path]) -> list[str]:
+    """Fill the `latency/PART` blocks of `documents` from `out/PART.md`."""
+    return fill_blocks(documents, "latency", out, PARTS)
