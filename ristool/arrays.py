@@ -9,6 +9,7 @@ costs about a microsecond, a torch one several), and on torch tensors for traini
 
 from __future__ import annotations
 
+import functools
 from typing import TypeVar
 
 import numpy as np
@@ -25,10 +26,17 @@ def conj_t(x: Array) -> Array:
 
 
 def eye(like: Array, n: int) -> Array:
-    """The n x n identity in the dtype (and on the device) of `like`."""
+    """The n x n identity in the dtype (and on the device) of `like` (numpy: one read-only array per size)."""
     if isinstance(like, torch.Tensor):
         return torch.eye(n, dtype=like.dtype, device=like.device)
-    return np.eye(n, dtype=like.dtype)
+    return _numpy_eye(n, like.dtype)
+
+
+@functools.lru_cache(maxsize=64)
+def _numpy_eye(n: int, dtype: np.dtype) -> np.ndarray:
+    identity = np.eye(n, dtype=dtype)
+    identity.setflags(write=False)
+    return identity
 
 
 def ones(like: Array, shape: tuple[int, ...]) -> Array:

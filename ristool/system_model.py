@@ -22,7 +22,7 @@ from collections.abc import Sequence
 
 import torch
 
-from ristool.arrays import Array, conj_t
+from ristool.arrays import Array
 
 DTYPES = {"complex64": torch.complex64, "complex128": torch.complex128}
 
@@ -92,13 +92,14 @@ def phase_gradients(
     numpy arrays or torch tensors (`arrays`).
     """
     gradients: list[Array | None] = [None] * len(upstream)
+    dh_conj = dh.conj()  # g_i = conj(sum_k D_i ⊙ conj(dh) U_i^T): one conjugate for every RIS
     D: Array | None = None
     for i in range(len(upstream) - 1, last - 1, -1):
         G_i = G[i]
         D = G_i if D is None else (D if G_i is None else D + G_i)
         if D is None:  # nothing after RIS i reaches a user yet
             continue
-        gradients[i] = (D.conj() * (dh @ conj_t(upstream[i]))).sum(-2)
+        gradients[i] = (D * (dh_conj @ upstream[i].swapaxes(-1, -2))).sum(-2).conj()
         if i > last:
             D = (D * thetas[i][..., None, :]) @ H[i]
     return gradients

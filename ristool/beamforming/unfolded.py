@@ -66,7 +66,7 @@ def hold_back(gradient: Array | None, theta: Array, inertia: Array | float) -> A
     back towards theta itself by nu."""
     if gradient is None:
         return None
-    return gradient + (inertia * abs(gradient).mean(-1))[..., None] * theta
+    return gradient + (inertia * abs(gradient).sum(-1) / gradient.shape[-1])[..., None] * theta
 
 
 def start_phases(W: Array, H: Sequence[Array], G: Sequence[Array | None], sweeps: int) -> list[Array]:

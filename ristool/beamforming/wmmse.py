@@ -30,18 +30,22 @@ def _normalise(h: torch.Tensor, noise_w: float) -> tuple[torch.Tensor, torch.Ten
     return h / scale, noise_w / scale.square()[..., 0]  # [R, K, M], [R, 1]
 
 
-def mmse_receivers(h: Array, F: Array, noise_w: float | Array) -> tuple[Array, Array]:
-    """The MMSE receivers u_k = (h_k f_k)^* / T_k and weights w_k = T_k / I_k = 1 / (1 - |h_k f_k|^2 / T_k),
-    [..., K], of precoder F [..., M, K] on channels h [..., K, M]: T_k = |h_k f_k|^2 + I_k with the interference
-    plus noise I_k = sum_(j != k) |h_k f_j|^2 + sigma^2 summed as (sum_j - the signal) + sigma^2, which is at
-    least sigma^2 in floating point too (a sum of non-negative terms is never below one of them). numpy or
-    torch."""
+def receiver_powers(h: Array, F: Array, noise_w: float | Array) -> tuple[Array, Array, Array, Array]:
+    """(s_k = h_k f_k, |s_k|^2, T_k, I_k) [..., K] of precoder F [..., M, K] on channels h [..., K, M]: the signal
+    amplitude and power, the total received power T_k = |s_k|^2 + I_k, and the interference plus noise
+    I_k = sum_(j != k) |h_k f_j|^2 + sigma^2, summed as (sum_j - the signal) + sigma^2, which is at least sigma^2 in
+    floating point too (a sum of non-negative terms is never below one of them). numpy or torch."""
     gains = h @ F  # [..., K, K]
-    signal = gains.diagonal(0, -2, -1)
     powers = abs(gains) ** 2
     own = powers.diagonal(0, -2, -1)
-    interference = powers.sum(-1) - own + noise_w  # I_k
-    total = interference + own  # T_k
+    interference = powers.sum(-1) - own + noise_w
+    return gains.diagonal(0, -2, -1), own, interference + own, interference
+
+
+def mmse_receivers(h: Array, F: Array, noise_w: float | Array) -> tuple[Array, Array]:
+    """The MMSE receivers u_k = s_k^* / T_k and weights w_k = T_k / I_k = 1 / (1 - |s_k|^2 / T_k), [..., K]
+    (`receiver_powers`); numpy or torch."""
+    signal, _, total, interference = receiver_powers(h, F, noise_w)
     return signal.conj() / total, total / interference
 
 
@@ -56,12 +60,17 @@ def regularised_wmmse_step(
     with c scaling tr(F F^H) to P_t (Christensen et al., "Weighted sum-rate maximization using weighted MMSE for
     MIMO-BC beamforming design", IEEE TWC 2008: the multiplier of the MSE with a common receive scaling). kappa = 1
     and mu_scale = 1 is that step; the unfolded policy learns both per layer. One solve of M x M, no
-    eigendecomposition: the step of a decision that must be fast. Returns (F, a, b); numpy or torch.
+    eigendecomposition: the step of a decision that must be fast, its weights written from the powers directly
+    (u_k^* = s_k / T_k, |u_k|^2 = |s_k|^2 / T_k^2). `weight_exponent` is a number or an array that broadcasts
+    against [..., K], `mu_scale` a number or [...]. Returns (F, a, b); numpy or torch.
     """
-    u, w = mmse_receivers(h, F, noise_w)
-    weights = w if isinstance(weight_exponent, float) and weight_exponent == 1.0 else w**weight_exponent
-    a = weights * abs(u) ** 2
-    b = weights * u.conj()
+    signal, own, total, interference = receiver_powers(h, F, noise_w)
+    if isinstance(weight_exponent, float) and weight_exponent == 1.0:
+        scale = 1.0 / interference  # w_k / T_k
+    else:
+        scale = (total / interference) ** weight_exponent / total
+    a = scale * own / total
+    b = scale * signal
     hH = conj_t(h)
     A = hH @ (a[..., None] * h)
     mu = mu_scale * noise_w * a.sum(-1) / pt_w
