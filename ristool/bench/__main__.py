@@ -31,6 +31,18 @@ def speed(
 
 
 @app.command()
+def quality(
+    out: Annotated[Path, typer.Option(help="the table, read by ristool report beside bench.csv")] = Path(
+        "results/bench/quality.csv"
+    ),
+) -> None:
+    """The learners' time to 0.90 and 0.95 of manifold at the long budgets (`make bench-quality`, about 35 min)."""
+    from ristool.bench import speed as family
+
+    family.run_quality(out)
+
+
+@app.command()
 def ddpg(
     stage: Annotated[list[str] | None, typer.Option(help="a stage number of ddpg.STAGES, or all (repeatable)")] = None,
     start: Annotated[int, typer.Option("--from", help="with --stage all: start at this stage number")] = 0,

@@ -216,24 +216,32 @@ def bench_ddpg_memory(size: str, overrides: list[str]) -> Row:
     return {"benchmark": "ddpg_memory", "size": size, "metric": "peak_rss_mib", "value": peak, "unit": "MiB"}
 
 
-def time_to_quality_rows(quick: bool) -> list[Row]:
+SPEED_BUDGETS = {"es": 20_000, "ddpg_hybrid": 2_000}
+"""`make bench`'s time-to-quality budgets (reward evaluations of es, steps of ddpg_hybrid): es reaches 0.95 on
+both channels within them; `make bench-quality` runs QUALITY_BUDGETS."""
+QUALITY_BUDGETS = {"es": 200_000, "ddpg_hybrid": 20_000}
+
+
+def time_to_quality_rows(budgets: dict[str, int]) -> list[Row]:
     """Reward evaluations and wall seconds (one thread, CPU) until method=es and ddpg_hybrid first reach 0.90 and
     0.95 of manifold on one channel of Fig. 3 and one of Fig. 2 at two hops (`bench.learners.trace_learner`; NaN:
-    not within the budget: es 200,000 evaluations, ddpg_hybrid 20,000 steps, a tenth of each with --quick)."""
+    not within `budgets`, es's in reward evaluations, ddpg_hybrid's in steps, also written as rows)."""
     from ristool.bench.learners import SETTINGS, trace_learner
 
     rows: list[Row] = []
     with one_thread():
         trace_learner([*SETTINGS["fig3 20 W seed 5"], "method=es"], 500, ())  # warm-up
         for size, setting in (("fig3", "fig3 20 W seed 5"), ("fig2_hop2_10m", "fig2 2 hops 10 m")):
-            for method, budget in (("es", 200_000), ("ddpg_hybrid", 20_000)):
-                budget = budget // 10 if quick else budget
+            for method, budget in budgets.items():
                 traced = trace_learner([*SETTINGS[setting], f"method={method}"], budget, (), (0.90, 0.95))
+                benchmark = f"{method}_to_quality"
+                unit = "evaluations" if method == "es" else "steps"
+                rows.append({"benchmark": benchmark, "size": size, "metric": "budget", "value": budget, "unit": unit})
                 for target in ("0.90", "0.95"):
                     for what, unit in (("evaluations", "evaluations"), ("seconds", "s")):
                         rows.append(
                             {
-                                "benchmark": f"{method}_to_quality",
+                                "benchmark": benchmark,
                                 "size": size,
                                 "metric": f"{what}_to_{target}_of_manifold",
                                 "value": traced[f"{what} to {target}"],
@@ -241,6 +249,16 @@ def time_to_quality_rows(quick: bool) -> list[Row]:
                             }
                         )
     return rows
+
+
+def run_quality(out: Path) -> None:
+    """`make bench-quality`: the time-to-quality rows at QUALITY_BUDGETS, written to `out` and printed."""
+    table = pd.DataFrame(
+        time_to_quality_rows(QUALITY_BUDGETS), columns=["benchmark", "size", "metric", "value", "unit"]
+    )
+    atomic_write_text(out, table.to_csv(index=False))
+    print(table.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+    print(f"written to {out}")
 
 
 def sum_rate_grid(quick: bool) -> list[tuple[int, int, int]]:
@@ -300,7 +318,7 @@ def run_benchmarks(device: torch.device, quick: bool) -> list[Row]:
         rows += [step, {"benchmark": "ddpg_step", "size": size, "metric": "matmul_share", "value": share, "unit": "1"}]
     rows.append(bench_ddpg_step("fig3", fig3, device, steps=100 if quick else 300, method="ddpg_hybrid"))
     rows.append(bench_ddpg_memory("fig2", ["system=fig2", "users=32", "profile=paper", "device=cpu"]))
-    rows += time_to_quality_rows(quick)
+    rows += time_to_quality_rows({m: b // 10 for m, b in SPEED_BUDGETS.items()} if quick else SPEED_BUDGETS)
     ao_batch = ["profile.realizations=2" if quick else "profile.realizations=3", "device=cpu", "hop=1"]
     rows += bench_method("ao", "fig3_hop1", ["system=fig3", *ao_batch], torch.device("cpu"), 1)
     rows += bench_method("ao", "hop1_n128_k8", ["system=fig2", *ao_batch], torch.device("cpu"), 1)

@@ -27,6 +27,9 @@ from ristool.tables import block_names, fill_blocks, marker, read_table, write_t
 FAMILY = "report"
 BLOCKS = ("claims", "bench")
 DEFAULT_BENCH = Path("results") / "bench" / "bench.csv"
+COMPANIONS = ("quality.csv", "latency.csv")
+"""Tables of the same columns that the other bench targets write beside bench.csv (`make bench-quality`, `make
+bench-latency`); their rows follow bench.csv's, so that a row they share (a longer budget) is theirs."""
 
 
 def _numeric(table: pd.DataFrame, columns: tuple[str, ...], path: Path, skip: tuple[str, ...] = ()) -> pd.DataFrame:
@@ -47,14 +50,20 @@ def measured_table(figure: str, folder: Path) -> pd.DataFrame | None:
 
 
 def bench_table(path: Path) -> pd.DataFrame | None:
-    """`make bench`'s rows (`claims.BENCH_COLUMNS`) from `path`, None where it is not there."""
+    """`make bench`'s rows (`claims.BENCH_COLUMNS`) from `path` and from the `COMPANIONS` beside it that are
+    there, None where `path` is not there."""
     if not path.is_file():
         return None
-    table = read_table(path)
-    missing = [c for c in claims.BENCH_COLUMNS if c not in table.columns]
-    if missing:
-        raise RistoolError(f"{path}: lacks the columns {', '.join(missing)}; is it make bench's bench.csv?")
-    return _numeric(table, ("value",), path)
+    tables = []
+    for part in [path, *(path.with_name(name) for name in COMPANIONS)]:
+        if part != path and not part.is_file():
+            continue
+        table = read_table(part)
+        missing = [c for c in claims.BENCH_COLUMNS if c not in table.columns]
+        if missing:
+            raise RistoolError(f"{part}: lacks the columns {', '.join(missing)}; is it a bench table (make bench)?")
+        tables.append(_numeric(table, ("value",), part))
+    return pd.concat(tables, ignore_index=True)
 
 
 def check_documents(documents: list[Path], names: list[str], bench_csv: Path) -> None:
