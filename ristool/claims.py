@@ -392,6 +392,21 @@ TARGETS = (
     ),
     Target("manifold", "manifold", "fig3", "s_per_realization", "s per realization", "<", 0.5, "< 0.5 s"),
     Target("ao (to convergence)", "ao", "hop1_n128_k8", "s_per_realization", "s per realization", "<", 20.0, "< 20 s"),
+    Target(
+        "unfolded policy: one decision at >= 0.95 of manifold (median, one thread)",
+        "unfolded_policy", "fig3_20w", "decision_ms_median", "ms", "≤", 1.0, "≤ 1 ms", "fig3, 20 W",
+        also=("fraction_mean", "of manifold"),
+    ),
+    Target(
+        "unfolded policy: one decision at >= 0.95 of manifold (median, one thread)",
+        "unfolded_policy", "fig2_hop2_10m", "decision_ms_median", "ms", "≤", 2.0, "≤ 2 ms", "fig2, 2 hops, 10 m",
+        also=("fraction_mean", "of manifold"),
+    ),
+    Target(
+        "unfolded policy: decisions batched (2 cores)",
+        "unfolded_policy", "fig3_20w", "batched_decisions_per_s", "decisions/s", "≥", 10_000.0, "≥ 10,000/s",
+        "fig3, 20 W",
+    ),
 )  # fmt: skip
 
 

@@ -12,7 +12,8 @@ Parts (`--part`), each writing `<part>.csv` and `<part>.md` under `--out` as its
               The classical front is manifold cut at 1-50 iterations; the learners are es at budgets, Table I's
               agent trained over many episodes and used frozen (one actor pass), and the unfolded policy
               untrained and trained (on the setting, `ristool train`) at each depth. Also latency.png: quality
-              against latency with the coherence times marked.
+              against latency with the coherence times marked, and BENCH_CSV: "the policy" of each setting
+              (the fastest trained depth at 0.95 of manifold, worst draw 0.90) for BENCHMARKS.md's targets.
     policy    the unfolded policy trained once per model of `MODELS` (a setting, or one model across the Fig. 2
               distances, across P_t, on another channel model) and tested on unseen draws at each test point:
               mean and worst fraction, beside the same layers untrained
@@ -44,6 +45,7 @@ from ristool import api
 from ristool.bench.timing import channels_for, one_thread
 from ristool.channels.channel_set import Channels
 from ristool.config.compose import load_config
+from ristool.io_atomic import atomic_write_text
 from ristool.methods.base import Solution, get_method, reference_sum_rates
 from ristool.methods.unfolded import decide_all, decision_rates, parameters
 from ristool.physics.link_budget import coherence_time_s
@@ -53,6 +55,10 @@ from ristool.rl.unfolded import read_parameters
 from ristool.system_model import effective_channel, sum_rate
 from ristool.tables import Rows, fill_blocks, write_table
 
+FIGURE = Path("docs") / "latency.png"
+"""Where the figure BENCHMARKS.md shows goes (beside `<out>/latency.png`)."""
+BENCH_CSV = Path("results") / "bench" / "latency.csv"
+"""The policy's rows in bench.csv's columns, which `ristool report` reads beside bench.csv (`jobs.report`)."""
 TEST_SEED = 100  # the seed of every test draw: `ristool evaluate`'s stream, which no training pool shares
 CPU = torch.device("cpu")
 SPEEDS_M_S = (1.0, 3.0)  # the walking users whose coherence times the figure marks
@@ -276,7 +282,45 @@ def part_latency(rows: Rows, out: Path) -> pd.DataFrame:
             print(row, flush=True)
     table = pd.DataFrame(rows)
     latency_figure(table, out / "latency.png")
+    latency_figure(table, FIGURE)
+    bench = pd.DataFrame(policy_rows(table), columns=["benchmark", "size", "metric", "value", "unit"])
+    atomic_write_text(BENCH_CSV, bench.to_csv(index=False))
     return table
+
+
+BENCH_SIZES = {"fig3 20 W": "fig3_20w", "fig2 2 hops 10 m": "fig2_hop2_10m"}  # the bench.csv size of each setting
+QUALITY = (0.95, 0.90)  # the policy's targets: the mean and the worst draw's fraction of manifold
+
+
+def policy_rows(table: pd.DataFrame) -> list[dict[str, object]]:
+    """bench.csv rows (`claims.BENCH_COLUMNS`) of "the policy" per setting: the fastest trained unfolded entry whose
+    mean and worst fractions meet QUALITY, or, where none does, the best one by its mean; `ristool report` sets them
+    against BENCHMARKS.md's targets."""
+    rows: list[dict[str, object]] = []
+    for setting, size in BENCH_SIZES.items():
+        trained = table[(table["setting"] == setting) & table["method"].str.match(r"unfolded L\d+ trained")]
+        if trained.empty:
+            continue
+        good = trained[(trained["fraction mean"] >= QUALITY[0]) & (trained["fraction worst"] >= QUALITY[1])]
+        best = (
+            good.loc[good["decision ms median"].idxmin()]
+            if len(good)
+            else trained.loc[trained["fraction mean"].idxmax()]
+        )
+        layers = int(str(best["method"]).split()[1][1:])
+        values = {
+            "layers": (layers, "layers"),
+            "decision_ms_median": (best["decision ms median"], "ms"),
+            "decision_ms_worst": (best["decision ms worst"], "ms"),
+            "fraction_mean": (best["fraction mean"], "of manifold"),
+            "fraction_worst": (best["fraction worst"], "of manifold"),
+            "batched_decisions_per_s": (best["batched decisions/s"], "1/s"),
+        }
+        for metric, (value, unit) in values.items():
+            rows.append(
+                {"benchmark": "unfolded_policy", "size": size, "metric": metric, "value": float(value), "unit": unit}
+            )
+    return rows
 
 
 def latency_figure(table: pd.DataFrame, path: Path) -> None:
