@@ -6,6 +6,8 @@
 
 from __future__ import annotations
 
+import copy
+import hashlib
 import math
 import os
 import re
@@ -273,13 +275,46 @@ def _as_object(node: Any, where: str) -> Any:
 
 def load_config(overrides: list[str] | tuple[str, ...] = (), job: str = "evaluate") -> RootConfig:
     """Compose `conf/config.yaml` with `overrides` and return the checked, typed config. For `job="train"` the
-    method defaults to `TRAIN_METHOD` (`method=ddpg`) and must run the agent (`require_learner`)."""
+    method defaults to `TRAIN_METHOD` (`method=ddpg`) and must run the agent (`require_learner`).
+
+    A composition is kept (`_COMPOSED`) and given again as a copy while the conf folder, its files and the
+    overrides are the same; the checks that read the file system (`check_values`) run on every call."""
     if job == "train":
         overrides = [f"method={TRAIN_METHOD}", *overrides]
-    cfg = validate(compose_raw(overrides))
+    key = _composition_key(overrides)
+    if key is not None and key in _COMPOSED:
+        cfg = copy.deepcopy(_COMPOSED[key])
+        check_values(cfg)
+    else:
+        cfg = validate(compose_raw(overrides))
+        if key is not None:
+            _COMPOSED[key] = copy.deepcopy(cfg)
     if job == "train":
         require_learner(cfg)
     return cfg
+
+
+_COMPOSED: dict[tuple[Any, ...], RootConfig] = {}  # load_config's compositions by _composition_key
+_RESOLVER_CALL = re.compile(r"\$\{[^}]*:")  # ${oc.env:HOME}, ${now:...}: a value that may differ between calls
+
+
+def _composition_key(overrides: list[str] | tuple[str, ...]) -> tuple[Any, ...] | None:
+    """What a composition depends on: the conf folder, the names and contents of its files, the plugins' methods
+    and the overrides; None (compose afresh) where an override or a conf file calls a resolver, whose value may
+    change from one call to the next, or for an override that is not a string."""
+    if not all(isinstance(item, str) for item in overrides) or any(_RESOLVER_CALL.search(i) for i in overrides):
+        return None
+    try:
+        root = config_dir()
+        digest = hashlib.sha256()
+        for path in sorted(root.rglob("*.yaml")):
+            text = path.read_bytes()
+            if _RESOLVER_CALL.search(text.decode(errors="replace")):
+                return None
+            digest.update(f"{path.relative_to(root)}\0{len(text)}\0".encode() + text)
+    except (OSError, RistoolError):
+        return None
+    return (str(root), digest.hexdigest(), tuple(sorted(PLUGINS.methods)), tuple(overrides))
 
 
 def require_learner(cfg: RootConfig) -> None:
