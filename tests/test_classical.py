@@ -79,9 +79,22 @@ def multi_user():
     return thz_like(3, R=8, K=3, M=4, elements=[16])
 
 
+@pytest.fixture(scope="module")
+def multi_user_solution(multi_user):
+    """Each method's solution on `multi_user` (seed 0), solved once for the tests that read it (AO takes ~20 s)."""
+    solved: dict[str, object] = {}
+
+    def get(method: str):
+        if method not in solved:
+            solved[method] = solve(method, multi_user)
+        return solved[method]
+
+    return get
+
+
 @pytest.mark.parametrize("method", ["zf", "random", "ao", "manifold"])
-def test_every_method_meets_unit_modulus_and_power(multi_user, method):
-    solution = solve(method, multi_user)
+def test_every_method_meets_unit_modulus_and_power(multi_user, multi_user_solution, method):
+    solution = multi_user_solution(method)
     assert solution.F.shape == (8, 4, 3)
     assert float(transmit_power(solution.F).max()) <= multi_user.pt_w * (1 + 1e-9)
     for theta in solution.thetas:
@@ -89,10 +102,8 @@ def test_every_method_meets_unit_modulus_and_power(multi_user, method):
     assert np.all(np.isfinite(rates(multi_user, solution)))
 
 
-def test_manifold_beats_random_by_a_margin_and_ao_on_average(multi_user):
-    manifold = rates(multi_user, solve("manifold", multi_user))
-    random = rates(multi_user, solve("random", multi_user))
-    ao = rates(multi_user, solve("ao", multi_user))
+def test_manifold_beats_random_by_a_margin_and_ao_on_average(multi_user, multi_user_solution):
+    manifold, random, ao = (rates(multi_user, multi_user_solution(m)) for m in ("manifold", "random", "ao"))
     assert manifold.mean() >= 1.2 * random.mean()  # manifold keeps its random start, so >= alone proves nothing
     assert manifold.mean() >= ao.mean() * (1 - 1e-3)
     assert ao.mean() > random.mean()
@@ -210,8 +221,8 @@ def test_quantised_manifold_solution_follows_the_factor_for_one_user():
         np.testing.assert_allclose(levels, np.round(levels), atol=1e-6)
 
 
-def test_local_search_never_lowers_the_rate(multi_user):
-    solution = solve("manifold", multi_user)
+def test_local_search_never_lowers_the_rate(multi_user, multi_user_solution):
+    solution = multi_user_solution("manifold")
     plain = rates(multi_user, apply_phase_bits(solution, multi_user, 1, search=False, sweeps=1))
     searched = rates(multi_user, apply_phase_bits(solution, multi_user, 1, search=True, sweeps=2))
     assert np.all(searched >= plain - 1e-9) and searched.mean() > plain.mean()

@@ -30,13 +30,49 @@ def test_the_groups_the_interface_names_exist():
         assert set(groups[group]) == set(schemas), group
 
 
+def _composes(names: list[str], choice: tuple[str, ...]) -> None:
+    cfg = load_config([f"{n}={o}" for n, o in zip(names, choice, strict=True)])
+    for group, option in zip(names, choice, strict=True):
+        assert getattr(cfg, group).name == option, (group, option)
+
+
+def _pairs(names: list[str], choice: tuple[str, ...]) -> set[tuple[tuple[str, str], tuple[str, str]]]:
+    return set(itertools.combinations(zip(names, choice, strict=True), 2))
+
+
+def covering_choices(groups: dict[str, list[str]]) -> list[tuple[str, ...]]:
+    """Combinations of one option per group in which every option of every group meets every option of every
+    other group at least once (a pairwise covering set, picked greedily from the product in its order)."""
+    names = list(groups)
+    product = list(itertools.product(*(groups[n] for n in names)))
+    uncovered = set().union(*(_pairs(names, choice) for choice in product))
+    chosen = []
+    while uncovered:
+        best = max(product, key=lambda choice: len(_pairs(names, choice) & uncovered))
+        chosen.append(best)
+        uncovered -= _pairs(names, best)
+    return chosen
+
+
+def test_every_pair_of_options_composes():
+    """Each option of each group with each option of every other group (every conflict between two options);
+    the whole product, every combination of all groups at once, is the slow test below."""
+    groups = group_options()
+    names = list(groups)
+    choices = covering_choices(groups)
+    assert set().union(*(_pairs(names, c) for c in choices)) == set().union(
+        *(_pairs(names, c) for c in itertools.product(*groups.values()))
+    )
+    for choice in choices:
+        _composes(names, choice)
+
+
+@pytest.mark.slow
 def test_every_combination_of_options_composes():
     groups = group_options()
     names = list(groups)
     for choice in itertools.product(*(groups[n] for n in names)):
-        cfg = load_config([f"{n}={o}" for n, o in zip(names, choice, strict=True)])
-        assert cfg.method.name == choice[names.index("method")]
-        assert cfg.channel.name == choice[names.index("channel")]
+        _composes(names, choice)
 
 
 def test_top_level_keys_are_interpolated_into_the_groups():

@@ -135,8 +135,9 @@ def test_train_rows_count_the_evaluations_and_a_killed_run_resumes_to_the_same_c
             os.kill(proc.pid, signal.SIGKILL)
             kills += 1
         proc.wait()
-    final = subprocess.run([*command, "resume=true"], capture_output=True, text=True, check=False)
-    assert final.returncode == 0, final.stderr
+    # the last resume runs here: only the runs to kill need processes of their own
+    final = runner.invoke(app, ["train", *args, f"output_dir={out}", "resume=true"])
+    assert final.exit_code == 0, final.output
     curve = pd.read_csv(out / "rewards.csv")
     assert kills == 2
     assert list(curve["step"]) == list(range(80))

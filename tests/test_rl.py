@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import shutil
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -122,16 +124,23 @@ def run_train(tmp_path, name, *extra):
     return out, pd.read_csv(out / "rewards.csv")
 
 
-def test_training_is_deterministic_and_complete(tmp_path):
-    _, a = run_train(tmp_path, "a")
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    """One finished run of TRAIN (its folder and rewards.csv), trained once for the tests that read it; a test
+    that writes into a run folder works on a copy."""
+    return run_train(tmp_path_factory.mktemp("trained"), "run")
+
+
+def test_training_is_deterministic_and_complete(tmp_path, trained):
+    _, a = trained
     _, b = run_train(tmp_path, "b")
     assert list(a["step"]) == list(range(80)) and list(a["episode"].unique()) == [0, 1]
     np.testing.assert_array_equal(a["reward"].to_numpy(), b["reward"].to_numpy())
     assert {"episode", "step", "reward", "average_reward"} <= set(a.columns)
 
 
-def test_resume_continues_without_gap_or_repeat(tmp_path):
-    _, full = run_train(tmp_path, "full")
+def test_resume_continues_without_gap_or_repeat(tmp_path, trained):
+    _, full = trained
     out, first = run_train(tmp_path, "part", "profile.episodes=1")  # stops after episode 0 (40 steps)
     assert len(first) == 40
     # pretend the process died after the checkpoint at step 20: extra rows past it must be dropped on resume
@@ -160,8 +169,8 @@ def test_reward_rises_over_training_at_the_fig3_size(tmp_path):
     assert rewards[-50:].mean() > 1.5 * rewards[:50].mean()
 
 
-def test_train_refuses_bad_runs(tmp_path):
-    run_train(tmp_path, "done")
+def test_train_refuses_bad_runs(tmp_path, trained):
+    shutil.copytree(trained[0], tmp_path / "done")
     again = runner.invoke(app, ["train", *TRAIN, f"output_dir={tmp_path / 'done'}"])
     assert again.exit_code == 2 and "already holds a training run" in again.output
     other = runner.invoke(app, ["train", *TRAIN, "elements=16", f"output_dir={tmp_path / 'done'}", "resume=true"])
@@ -172,9 +181,8 @@ def test_train_refuses_bad_runs(tmp_path):
     assert broken.exit_code == 2 and "unreadable" in broken.output
 
 
-def test_evaluate_ddpg_writes_feasible_solutions_and_loads_checkpoints(tmp_path):
-    trained, _ = run_train(tmp_path, "trained")
-    for name, extra in (("fresh", []), ("warm", [f"method.checkpoint={trained / 'checkpoint.pt'}"])):
+def test_evaluate_ddpg_writes_feasible_solutions_and_loads_checkpoints(tmp_path, trained):
+    for name, extra in (("fresh", []), ("warm", [f"method.checkpoint={trained[0] / 'checkpoint.pt'}"])):
         out = tmp_path / name
         args = ["evaluate", *SMALL, "profile.steps_per_episode=20", "profile.realizations=3", f"output_dir={out}"]
         result = runner.invoke(app, [*args, *extra])
@@ -195,18 +203,14 @@ def test_resume_after_sigkill_gives_the_uninterrupted_curve(tmp_path):
     import sys
     import time
 
-    args = [
-        *SMALL,
-        "profile.episodes=3",
-        "profile.steps_per_episode=60",
-        "profile.checkpoint_every=7",
-        "method.buffer_size=1000",
-    ]
-    _, reference = run_train(tmp_path, "reference", *args[len(SMALL) :])
+    args = [*TRAIN, "profile.checkpoint_every=7"]  # two episodes of 40 steps
+    _, reference = run_train(tmp_path, "reference", "profile.checkpoint_every=7")
     out = tmp_path / "killed"
     command = [sys.executable, "-m", "ristool", "train", *args, f"output_dir={out}"]
     kills = 0
-    for target_rows in (14, 70, 133):  # kill soon after these many rows are on disk (checkpoints every 7 steps)
+    # kill soon after these many rows are on disk (checkpoints every 7 steps): a fresh run in episode 0, then the
+    # resumed run after it crossed into episode 1; the last run resumes in the middle of episode 1
+    for target_rows in (14, 49):
         resume = ["resume=true"] if (out / "checkpoint.pt").exists() else []
         proc = subprocess.Popen([*command, *resume], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         deadline = time.monotonic() + 120
@@ -219,11 +223,12 @@ def test_resume_after_sigkill_gives_the_uninterrupted_curve(tmp_path):
             os.kill(proc.pid, signal.SIGKILL)
             kills += 1
         proc.wait()
-    final = subprocess.run([*command, "resume=true"], capture_output=True, text=True, check=False)
-    assert final.returncode == 0, final.stderr
+    # the last resume runs here: only the runs to kill need processes of their own
+    final = runner.invoke(app, ["train", *args, f"output_dir={out}", "resume=true"])
+    assert final.exit_code == 0, final.output
     curve = pd.read_csv(out / "rewards.csv")
-    assert kills == 3
-    assert list(curve["step"]) == list(range(180))
+    assert kills == 2
+    assert list(curve["step"]) == list(range(80))
     np.testing.assert_allclose(curve["reward"].to_numpy(), reference["reward"].to_numpy(), rtol=1e-5, atol=1e-7)
     leftovers = [p.name for p in out.iterdir() if p.name.startswith(".")]
     assert not leftovers, leftovers
@@ -245,13 +250,24 @@ def test_ddpg_beats_random_phases_on_a_small_seeded_case(tmp_path):
 
 
 def test_reward_rises_over_training_on_a_small_seeded_case(tmp_path):
-    out = tmp_path / "tiny"
-    result = runner.invoke(
-        app, ["train", *TINY, "profile.episodes=1", "profile.checkpoint_every=2000", f"output_dir={out}"]
-    )
-    assert result.exit_code == 0, result.output
-    rewards = pd.read_csv(out / "rewards.csv")["reward"].to_numpy()
-    assert rewards[-250:].mean() > 1.5 * rewards[:250].mean()
+    """Table I's agent, trained on four seeded channels of the tiny case for 500 steps each: its reward rises from
+    the first 100 steps to the last 250 by a tenth of manifold's rate on the same channel (each run's
+    reference_bps_hz), on average over the seeds, and ends above half of it. One seed's curve is chaotic
+    (its verdict would turn on BLAS's summation order, that is on the thread count); the mean over four is not:
+    measured on seeds 0-7 with one and two threads, the gain of four seeds averages 0.15-0.27."""
+    gains, ends = [], []
+    for seed in range(4):
+        out = tmp_path / f"seed{seed}"
+        args = ["train", *TINY, "profile.steps_per_episode=500", "profile.episodes=1", "profile.checkpoint_every=500"]
+        result = runner.invoke(app, [*args, f"seed={seed}", f"output_dir={out}"])
+        assert result.exit_code == 0, result.output
+        rows = pd.read_csv(out / "rewards.csv")
+        assert len(rows) == 500
+        fraction = (rows["reward"] / rows["reference_bps_hz"]).to_numpy()  # one episode: one reference
+        gains.append(fraction[-250:].mean() - fraction[:100].mean())
+        ends.append(fraction[-250:].mean())
+    assert np.mean(gains) >= 0.1, gains
+    assert np.mean(ends) >= 0.5, ends
 
 
 def test_tensorboard_logger(tmp_path):

@@ -236,7 +236,7 @@ def test_the_reproduction_configs_compose_to_the_values_they_name(profile):
 
 def test_a_train_sweep_takes_either_agent_and_refuses_a_classical_method(tmp_path):
     budget = ["profile.episodes=1", "profile.steps_per_episode=8", "profile.checkpoint_every=8", "method.warmup=4"]
-    args = ["job=train", *TINY, *budget, "method.batch_size=4", "launcher=basic"]
+    args = ["job=train", *TINY, *budget, "method.batch_size=4", "method.reference=null", "launcher=basic"]
     result = sweep([*args, "method=ddpg,ddpg_hybrid", f"output_dir={tmp_path / 'both'}"])
     assert (result.done, result.failures) == (2, [])
     rewards = pd.read_csv(tmp_path / "both" / "rewards.csv")
@@ -250,6 +250,7 @@ def test_a_train_sweep_takes_either_agent_and_refuses_a_classical_method(tmp_pat
 
 def test_sweeps_take_the_population_learner_and_their_rows_count_its_evaluations(tmp_path):
     budget = ["profile.episodes=1", "profile.steps_per_episode=5", "profile.checkpoint_every=5"]
+    budget += ["method.reference=null"]  # the rows' evaluations are read here, their yardstick below
     trained = sweep(
         ["job=train", *TINY, *budget, "method=es", "seed=0,1", "launcher=basic", f"output_dir={tmp_path / 't'}"]
     )
