@@ -365,3 +365,31 @@ def test_a_repeated_value_is_caught(tmp_path):
 def test_the_channel_file_key_also_answers_to_its_former_name():
     assert load_config(["channels=a.npz"]).channel_file == "a.npz" == load_config(["channel_file=a.npz"]).channel_file
     assert load_config([]).channel_file is None
+
+
+def test_a_kept_composition_follows_the_conf_files_and_the_file_system(tmp_path, monkeypatch):
+    """load_config gives a kept composition again only while the conf folder is the same: an edited option file
+    is composed afresh, the output_dir check reads the disk on every call, and a caller's change to the config it
+    got does not reach the next caller."""
+    import shutil
+
+    from ristool.config.compose import config_dir
+
+    conf = tmp_path / "conf"
+    shutil.copytree(config_dir(), conf)
+    monkeypatch.setenv("RISTOOL_CONF_DIR", str(conf))
+    first = load_config(["system=fig3"])
+    assert first.system.pt_w == 5.0
+    first.system.pt_w = 99.0
+    again = load_config(["system=fig3"])
+    assert again.system.pt_w == 5.0
+    again.system.pt_w = 98.0
+    assert load_config(["system=fig3"]).system.pt_w == 5.0
+    fig3 = conf / "system" / "fig3.yaml"
+    fig3.write_text(fig3.read_text().replace("pt: 5.0", "pt: 7.0"))
+    assert load_config(["system=fig3"]).system.pt_w == 7.0
+    taken = tmp_path / "taken"
+    assert load_config([f"output_dir={taken}"]).output_dir == str(taken)
+    taken.write_text("a file now")
+    with pytest.raises(RistoolError, match="output_dir: expected a folder or a path not there yet"):
+        load_config([f"output_dir={taken}"])
