@@ -4,6 +4,11 @@ Hypothesis runs under one of two profiles. `ci` (the default) derives every exam
 (derandomize) and reads no example database, so the suite's verdict is the same on every run and every clone.
 `fuzz` (`make fuzz`, HYPOTHESIS_PROFILE=fuzz) draws fresh random examples, many more of them, for a developer
 to run at will; a failure it finds becomes an explicit @example of its test.
+
+RISTOOL_TEST_THREADS=N runs torch on N threads in the test process and in every process it starts (through
+OMP_NUM_THREADS, which torch reads when it starts), so that a developer can check that no verdict depends on the
+thread count (the order in which BLAS sums); unset, torch keeps its default. Under pytest-xdist (`make test` runs
+two workers) each worker runs torch on one thread unless RISTOOL_TEST_THREADS says otherwise.
 """
 
 from __future__ import annotations
@@ -35,6 +40,11 @@ settings.register_profile(
     suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow],
 )
 settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "ci"))
+
+THREADS = os.environ.get("RISTOOL_TEST_THREADS") or ("1" if os.environ.get("PYTEST_XDIST_WORKER") else None)
+if THREADS is not None:
+    os.environ["OMP_NUM_THREADS"] = THREADS
+    torch.set_num_threads(int(THREADS))
 
 
 @pytest.fixture
