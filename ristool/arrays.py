@@ -25,6 +25,13 @@ def conj_t(x: Array) -> Array:
     return x.conj().swapaxes(-1, -2)
 
 
+def amax(x: Array) -> Array:
+    """The largest entry along the last axis, kept as an axis of one ([..., 1])."""
+    if isinstance(x, torch.Tensor):
+        return x.amax(-1, keepdim=True)
+    return x.max(-1, keepdims=True)
+
+
 def eye(like: Array, n: int) -> Array:
     """The n x n identity in the dtype (and on the device) of `like` (numpy: one read-only array per size)."""
     if isinstance(like, torch.Tensor):

@@ -9,7 +9,8 @@ In units where the noise power is 1 (W and every G_i divided by sigma), for chan
     start   theta = 1; `start_sweeps` times, for i = 1..I in turn (Gauss-Seidel):
                 theta_i <- align(d/dtheta_i^* sum_k ||h_k||^2)         (the total gain: phase alignment)
             F = the matched filter h^H, scaled to P_t;  z = log10(P_t ||h||^2 / K) / 10   (the SNR feature)
-    layer l (l = 1..L), with p_l = c_l0 + c_l1 z for each of lambda, log kappa, log gamma, nu (`PARAMETERS`):
+    layer l (l = 1..L), with p_l = c_l0 + c_l1 z for each of lambda, log kappa, log gamma, nu (`PARAMETERS`;
+            kappa and gamma bounded, `bounded_exp`):
             F, a, b <- regularised WMMSE step (weights w^kappa, multiplier gamma sigma^2 sum a / P_t)
             dh = b ⊙ F^H - a ⊙ (h F F^H) + lambda (||dh_wmse|| / ||h||) h   (-d WMSE / dh^*, plus the total gain)
             g_i = phase_gradients(dh)_i,  theta_i <- align(g_i + nu mean|g_i| theta_i)  for every RIS at once
@@ -96,8 +97,19 @@ def snr_feature(h: Array, pt_w: float) -> Array:
     return np.log10(energy) / 10.0
 
 
-def _exp(x: Array | float) -> Array | float:
-    return torch.exp(x) if isinstance(x, torch.Tensor) else math.exp(x) if isinstance(x, float) else np.exp(x)
+LOG_BOUND = 4.0
+"""kappa and gamma are exp(LOG_BOUND tanh(p / LOG_BOUND)) of their affine p: e^p near p = 0, and never beyond
+e^(+-4) (0.018-55), so that no learned layer makes the multiplier vanish (A + mu I singular) or the weights'
+power overflow."""
+
+
+def bounded_exp(p: Array | float) -> Array | float:
+    """exp(LOG_BOUND tanh(p / LOG_BOUND)): a positive scale, 1 at p = 0, within e^(+-LOG_BOUND)."""
+    if isinstance(p, torch.Tensor):
+        return torch.exp(LOG_BOUND * torch.tanh(p / LOG_BOUND))
+    if isinstance(p, float):
+        return math.exp(LOG_BOUND * math.tanh(p / LOG_BOUND))
+    return np.exp(LOG_BOUND * np.tanh(p / LOG_BOUND))
 
 
 def decide(
@@ -124,7 +136,7 @@ def decide(
     layers = len(c) - 1
     for layer in range(layers + 1):
         (m0, m1), (k0, k1), (g0, g1), (n0, n1) = c[layer]
-        F, a, b = regularised_wmmse_step(h, F, pt_w, 1.0, _exp(k0 + k1 * z_users), _exp(g0 + g1 * z))
+        F, a, b = regularised_wmmse_step(h, F, pt_w, 1.0, bounded_exp(k0 + k1 * z_users), bounded_exp(g0 + g1 * z))
         if layer == layers:
             break
         Fh = conj_t(F)

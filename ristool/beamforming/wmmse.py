@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import torch
 
-from ristool.arrays import Array, conj_t, eye, solve
+from ristool.arrays import Array, amax, conj_t, eye, solve
 
 NEWTON_STEPS = 8  # worst relative error of mu after k steps over 128,000 random spectra: 4e-3 (4), 2e-7 (5), 1e-11 (6)
 
@@ -62,13 +62,16 @@ def regularised_wmmse_step(
     and mu_scale = 1 is that step; the unfolded policy learns both per layer. One solve of M x M, no
     eigendecomposition: the step of a decision that must be fast, its weights written from the powers directly
     (u_k^* = s_k / T_k, |u_k|^2 = |s_k|^2 / T_k^2). `weight_exponent` is a number or an array that broadcasts
-    against [..., K], `mu_scale` a number or [...]. Returns (F, a, b); numpy or torch.
+    against [..., K], `mu_scale` a number or [...]. With kappa != 1 the weights are w_k^kappa / max_j w_j^kappa,
+    which scales a and b by one factor per channel (F is unchanged by it) and keeps the power from overflowing.
+    Returns (F, a, b); numpy or torch.
     """
     signal, own, total, interference = receiver_powers(h, F, noise_w)
     if isinstance(weight_exponent, float) and weight_exponent == 1.0:
         scale = 1.0 / interference  # w_k / T_k
-    else:
-        scale = (total / interference) ** weight_exponent / total
+    else:  # (w / max_k w)^kappa: F and the weighted MSE's direction are unchanged by a common factor of a and b
+        w = total / interference
+        scale = (w / amax(w)) ** weight_exponent / total
     a = scale * own / total
     b = scale * signal
     hH = conj_t(h)

@@ -384,7 +384,7 @@ class UnfoldedConfig:
     (`beamforming.unfolded`, `rl.unfolded`; docs/model.md, "The unfolded policy")."""
 
     name: str = key("unfolded", "the option's name")
-    layers: int = key(6, "L, WMMSE + phase-alignment layers of a decision", COUNT)
+    layers: int = key(4, "L, WMMSE + phase-alignment layers of a decision", COUNT)
     start_sweeps: int = key(
         2, "total-gain phase-alignment passes over the RISs before the first layer", at_least(0, "passes")
     )
