@@ -8,17 +8,18 @@ TORCH_VERSION := 2.13.0
 PROFILE ?= quick
 
 .DEFAULT_GOAL := help
-.PHONY: help install test test-all fuzz lint bench reproduce sensitivity clean
+.PHONY: help install test test-all fuzz lint bench bench-quality bench-latency reproduce sensitivity clean
 
 help: ## list the targets
-	@grep -hE '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-10s %s\n", $$1, $$2}'
+	@grep -hE '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-14s %s\n", $$1, $$2}'
 
 $(STAMP): pyproject.toml
-	$(PYTHON) -m venv $(VENV)
-	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet torch==$(TORCH_VERSION)
-	$(BIN)/python -m pip install --quiet -e '.[dev]'
-	@touch $(STAMP)
+	@start=$$(date +%s); set -ex; \
+	$(PYTHON) -m venv $(VENV); \
+	$(BIN)/python -m pip install --quiet --upgrade pip; \
+	$(BIN)/python -m pip install --quiet torch==$(TORCH_VERSION); \
+	$(BIN)/python -m pip install --quiet -e '.[dev]'; \
+	echo $$(( $$(date +%s) - start )) > $(VENV)/.install_s; touch $(STAMP)
 
 install: $(STAMP) ## create .venv (torch $(TORCH_VERSION) first, then ristool editable with the dev extra)
 
@@ -37,32 +38,53 @@ lint: $(STAMP) ## ruff and mypy
 	$(BIN)/ruff format --check ristool tests
 	$(BIN)/mypy ristool
 
-bench: $(STAMP) ## speed of the batched paths on this machine: prints a table, writes results/bench/bench.csv
+bench: $(STAMP) ## speed of the batched paths (about 12 min on 2 cores): prints a table, writes results/bench/bench.csv
 	$(BIN)/python -m ristool.bench speed
+
+bench-quality: $(STAMP) ## the learners' time to 0.90 / 0.95 of manifold at the long budgets (about 35 min): results/bench/quality.csv
+	$(BIN)/python -m ristool.bench quality
+
+bench-latency: $(STAMP) ## every method's decision time against its quality, the unfolded policy trained and tested (about 40 min)
+	@set -e; for part in policy latency warm; do $(BIN)/python -m ristool.bench latency --part $$part; done
+	$(BIN)/python -m ristool.bench latency --assemble BENCHMARKS.md --assemble docs/ablation.md
 
 # Budgets of `make reproduce` beyond the profile's. The quick profile runs AO to convergence on 8 draws at 5
 # distances, both DDPG agents online on 4 draws of 100 steps at 10 distances, the population learner (method=es)
-# online on 8 draws of 20,000 reward evaluations at the same 10 distances, and Fig. 3 as one episode per seed and
-# learner (a curve is one run's steps): 1500 steps for the DDPG agents, 600 ES steps (19,802 evaluations, about
-# Table I's 20,000 steps) for es, so that everything takes about 15 minutes on 2 cores; paper runs them whole.
+# online on 8 draws of 20,000 reward evaluations at the same 10 distances, the unfolded policy trained once per
+# hop count over Fig. 2's distances and then deciding every draw, and Fig. 3 as one episode per seed and learner
+# (a curve is one run's steps): 1000 steps for the DDPG agents, 600 ES steps (19,802 evaluations, about Table I's
+# 20,000 steps) for es, 300 steps for the policy, so that everything takes under 15 minutes on 2 cores; paper runs
+# them whole (the policy, which the paper does not have, 5 episodes of 2,000 steps).
+POLICY_DISTANCES := 'method.train_distances_m=[2,4,6,8,10,12,14,16,18,20]'
+POLICY_LAYERS_HOP1 := 4
+POLICY_LAYERS_HOP2 := 8
 ifeq ($(PROFILE),paper)
 FIG2_AO := distance=1:20
 FIG2_DDPG := distance=1:20
 FIG2_ES := distance=1:20 method.evaluations=200000
 FIG3_RUN :=
 FIG3_ES_RUN :=
+POLICY_RUN := profile.episodes=5 profile.steps_per_episode=2000 profile.checkpoint_every=2000
 FIG3_SEEDS := 0:4
 else
 FIG2_AO := distance=4:20:4 profile.realizations=8
 FIG2_DDPG := distance=2:20:2 profile.realizations=4 method.steps_per_episode=100
 FIG2_ES := distance=2:20:2 profile.realizations=8
-FIG3_RUN := profile.episodes=1 profile.steps_per_episode=1500 profile.checkpoint_every=500
+FIG3_RUN := profile.episodes=1 profile.steps_per_episode=1000 profile.checkpoint_every=500
 FIG3_ES_RUN := profile.episodes=1 profile.steps_per_episode=600 profile.checkpoint_every=200
+POLICY_RUN := profile.episodes=1 profile.steps_per_episode=300 profile.checkpoint_every=300 method.validation_draws=16
 FIG3_SEEDS := 0:2
 endif
 SWEEP = $(BIN)/ristool sweep profile=$(PROFILE)
 TIMES := results/reproduce_times.csv
 TIMED = start=$$SECONDS; set -e; stage() { echo "$$1,$$((SECONDS - start))" >> $(TIMES); start=$$SECONDS; }
+POLICY = results/models/unfolded_hop
+# the policy of hop count $(1) (its layers $(2)): trained over Fig. 2's distances, then swept over them; its
+# fraction is read against manifold's rows on the same draws, so it solves no yardstick of its own
+FIG2_POLICY = $(BIN)/ristool train profile=$(PROFILE) method=unfolded hop=$(1) method.layers=$(2) $(POLICY_DISTANCES) \
+	$(POLICY_RUN) resume=true output_dir=$(POLICY)$(1); \
+	$(SWEEP) method=unfolded hop=$(1) method.layers=$(2) method.checkpoint=$(POLICY)$(1)/checkpoint.pt \
+	method.reference=null distance=1:20 output_dir=results/fig2
 
 reproduce: $(STAMP) ## both figures from nothing (PROFILE=quick|paper): sweeps into results/fig2 and results/fig3, then plots
 	@mkdir -p results && echo "stage,wall_s" > $(TIMES)
@@ -72,13 +94,19 @@ reproduce: $(STAMP) ## both figures from nothing (PROFILE=quick|paper): sweeps i
 	$(SWEEP) method=ao hop=1 $(FIG2_AO) output_dir=results/fig2; stage fig2_ao; \
 	$(SWEEP) method=ddpg,ddpg_hybrid hop=1,2 $(FIG2_DDPG) output_dir=results/fig2; stage fig2_ddpg; \
 	$(SWEEP) method=es hop=1,2 $(FIG2_ES) output_dir=results/fig2; stage fig2_es; \
+	$(call FIG2_POLICY,1,$(POLICY_LAYERS_HOP1)); $(call FIG2_POLICY,2,$(POLICY_LAYERS_HOP2)); stage fig2_unfolded; \
 	$(SWEEP) job=train method=ddpg,ddpg_hybrid system=fig3 pt=5,20,30 seed=$(FIG3_SEEDS) $(FIG3_RUN) \
 		output_dir=results/fig3; stage fig3_train; \
 	$(SWEEP) job=train method=es system=fig3 pt=5,20,30 seed=$(FIG3_SEEDS) $(FIG3_ES_RUN) \
 		output_dir=results/fig3; stage fig3_es; \
+	$(SWEEP) job=train method=unfolded system=fig3 pt=5,20,30 seed=$(FIG3_SEEDS) $(POLICY_RUN) \
+		output_dir=results/fig3; stage fig3_unfolded; \
 	$(BIN)/ristool plot fig2; $(BIN)/ristool plot fig3; \
 	$(BIN)/ristool plot fig3 --x evaluations --out results/figures/evaluations; stage plots
-	@cat $(TIMES); $(BIN)/ristool report --update REPRODUCTION.md
+	@$(BIN)/ristool report --update REPRODUCTION.md
+	@echo "make reproduce, wall time by stage (s):"; \
+	awk -F, 'NR > 1 { printf "  %-16s %6d\n", $$1, $$2; total += $$2 } END { printf "  %-16s %6d\n", "total", total }' $(TIMES); \
+	if [ -f $(VENV)/.install_s ]; then echo "  install (of this .venv, once): $$(cat $(VENV)/.install_s) s"; fi
 
 # The sensitivity study (REPRODUCTION.md): the 1 Gbit/s reach of ZF, one hop and two hops as each knob the paper
 # leaves open varies, the others at the Fig. 2 defaults (KEY=a,b@KEY2=c: two keys of one sweep). complex128: at

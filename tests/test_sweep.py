@@ -210,8 +210,8 @@ def test_the_reproduction_configs_compose_to_the_values_they_name(profile):
             {"method": "ddpg_hybrid", "hop": 1, "distance_m": 2.0, "realizations": 4, "steps": 100},
         ),
         (
-            ["method=ddpg_hybrid", "system=fig3", "pt=5", "profile.episodes=1", "profile.steps_per_episode=1500"],
-            {"method": "ddpg_hybrid", "system": "fig3", "pt_w": 5.0, "steps": 1500},
+            ["method=ddpg_hybrid", "system=fig3", "pt=5", "profile.episodes=1", "profile.steps_per_episode=1000"],
+            {"method": "ddpg_hybrid", "system": "fig3", "pt_w": 5.0, "steps": 1000},
         ),
         (
             ["method=ddpg", "hop=2", "profile.realizations=4", "method.steps_per_episode=100"],
@@ -232,6 +232,12 @@ def test_the_reproduction_configs_compose_to_the_values_they_name(profile):
         assert cfg.profile.name == profile
         want = {"iterations": None, "steps": None, **base, **expected}
         assert values(cfg) == want, overrides
+    distances = "method.train_distances_m=[2,4,6,8,10,12,14,16,18,20]"
+    policy = load_config([f"profile={profile}", "method=unfolded", "hop=2", "method.layers=8", distances], job="train")
+    assert (policy.method.name, policy.system.hop, policy.method.layers) == ("unfolded", 2, 8)
+    assert policy.method.train_distances_m == [2.0 * d for d in range(1, 11)]
+    swept = load_config(["method=unfolded", "method.checkpoint=results/models/unfolded_hop2/checkpoint.pt"])
+    assert swept.method.checkpoint == "results/models/unfolded_hop2/checkpoint.pt"
 
 
 def test_a_train_sweep_takes_either_agent_and_refuses_a_classical_method(tmp_path):
@@ -242,7 +248,8 @@ def test_a_train_sweep_takes_either_agent_and_refuses_a_classical_method(tmp_pat
     rewards = pd.read_csv(tmp_path / "both" / "rewards.csv")
     assert sorted(set(rewards["method"])) == ["ddpg", "ddpg_hybrid"] and len(rewards) == 2 * 8
     with pytest.raises(
-        RistoolError, match="method=zf: train trains a learner; expected method=ddpg or method=ddpg_hybrid or method=es"
+        RistoolError,
+        match="method=zf: train trains a learner; expected method=ddpg or method=ddpg_hybrid or method=es or method=unfolded",
     ):
         sweep(["job=train", *TINY, "method=zf", "launcher=basic", f"output_dir={tmp_path / 'zf'}"])
     assert not (tmp_path / "zf").exists()
