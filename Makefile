@@ -24,7 +24,7 @@ $(STAMP): pyproject.toml
 install: $(STAMP) ## create .venv (torch $(TORCH_VERSION) first, then ristool editable with the dev extra)
 
 test: $(STAMP) ## run the default test suite (slow tests left out; deterministic) in two workers, with the ten slowest tests
-	$(BIN)/python -m pytest -q --durations=10 -n 2 --dist loadfile
+	$(BIN)/python -m pytest -q --durations=10 -n 2 --dist loadgroup
 
 test-all: $(STAMP) ## run every test, the slow ones included
 	$(BIN)/python -m pytest -q -m ''

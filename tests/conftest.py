@@ -74,3 +74,23 @@ def random_channels(
         G.append(torch.as_tensor(cn(rng, R, K, n)) if present else None)
         previous = n
     return Channels(torch.as_tensor(cn(rng, R, K, M)), H, G, pt_w=1.0, noise_w=1e-2, bandwidth_hz=1e9)
+
+
+def pytest_collection_modifyitems(config, items):
+    """Under pytest-xdist's loadgroup (`make test`), the tests that share a module-scoped fixture of their module
+    (a trained run, a solved AO) run in one worker, so that it is made once; the other tests go to whichever
+    worker is free."""
+    for item in items:
+        info = getattr(item, "_fixtureinfo", None)
+        module = getattr(item, "module", None)
+        if info is None or module is None:
+            continue
+        for name in info.names_closure:
+            definition = info.name2fixturedefs.get(name, (None,))[-1]
+            if (
+                definition is not None
+                and definition.scope != "function"
+                and definition.func.__module__ == module.__name__
+            ):
+                item.add_marker(pytest.mark.xdist_group(module.__name__))
+                break
