@@ -174,7 +174,7 @@ def test_help_lists_the_groups_and_options():
         assert result.exit_code == 0
         for text in (
             "method",
-            "ao | ddpg | ddpg_hybrid | es | manifold | random | zf",
+            "ao | ddpg | ddpg_hybrid | es | manifold | random | unfolded | zf",
             "fig2 | fig3",
             "los | multiray | rayleigh",
             "paper | quick",

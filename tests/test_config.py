@@ -101,7 +101,7 @@ def test_group_schemas_are_typed():
     [
         (
             ["method=nope"],
-            r"method=nope: unknown method; expected one of: ao, ddpg, ddpg_hybrid, es, manifold, random, zf",
+            r"method=nope: unknown method; expected one of: ao, ddpg, ddpg_hybrid, es, manifold, random, unfolded, zf",
         ),
         (["system=fig9"], r"system=fig9: unknown system"),
         (["nope=1"], r"nope: unknown config key"),

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 
 import numpy as np
@@ -92,3 +93,19 @@ def test_cascaded_gain_matches_tang_far_field_model():
     received = abs(np.sum(g2 * theta * h1)) ** 2
     tang = g_t * g_r * (n_cells * dx * dx) ** 2 / (16 * math.pi**2 * d1**2 * d2**2)
     assert received == pytest.approx(tang, rel=1e-9)
+
+
+def test_the_shipped_absorption_table_is_iturs_own_numbers_for_the_default_atmosphere():
+    from dataclasses import asdict
+
+    from ristool.config.compose import load_config
+    from ristool.physics import absorption
+
+    table = json.loads(absorption.TABLE.read_text())
+    assert len(table) == len(absorption.DEFAULTS)
+    for frequency_hz, atmosphere in absorption.DEFAULTS:
+        args = absorption.inputs(frequency_hz, atmosphere)
+        assert table[absorption.table_key(*args)] == list(absorption.itur_parts_db_km(*args))
+    system = load_config([]).system  # the configs' default atmosphere and carrier are in the table
+    default = absorption.inputs(system.frequency_hz, absorption.Atmosphere(**asdict(system.atmosphere)))
+    assert absorption.table_key(*default) in table

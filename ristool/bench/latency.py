@@ -31,6 +31,7 @@ time, `decision_s`, which leaves out the untrained comparison the solver also co
 from __future__ import annotations
 
 import math
+import re
 import statistics
 import time
 from collections.abc import Callable
@@ -125,7 +126,7 @@ def train_model(name: str, out: Path) -> Path:
     """`MODELS[name]` trained by `ristool train method=unfolded` into `out/models/NAME` (resumed where a run is
     there, so a finished one is taken as it is); its checkpoint."""
     model = MODELS[name]
-    folder = out / "models" / name.replace(" ", "_").replace(",", "")
+    folder = out / "models" / re.sub(r"[^A-Za-z0-9._-]+", "_", name)
     api.train(
         "method=unfolded",
         *model.overrides,
@@ -191,7 +192,7 @@ ENTRIES: list[Entry] = [
 def table1_checkpoint(setting: str, out: Path) -> Path:
     """Table I's agent trained on `setting` over 10 episodes of 300 steps (fresh channels each), its checkpoint."""
     overrides, _ = SETTINGS[setting]
-    folder = out / "models" / f"table1_{setting.replace(' ', '_')}"
+    folder = out / "models" / re.sub(r"[^A-Za-z0-9._-]+", "_", f"table1 {setting}")
     api.train(
         "method=ddpg",
         *overrides,
