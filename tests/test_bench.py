@@ -133,3 +133,50 @@ def test_fill_blocks_replaces_only_the_blocks_it_has_a_table_for(tmp_path):
         doc.read_text()
         == f"{begin}\n| a | b |\n| --- | --- |\n| 1.235 | x |\n{end}\n{other_begin}\nkept\n{other_end}\n"
     )
+
+
+def latency_table() -> pd.DataFrame:
+    """A latency table as `bench.latency.part_latency` writes it, with made-up numbers."""
+    rows = [
+        ("manifold, 5 iterations", 0.955, 0.92, 30.0, 300.0),
+        ("unfolded L2 trained", 0.94, 0.89, 0.6, 9000.0),  # fast, but short of 0.95
+        ("unfolded L4 trained", 0.97, 0.93, 0.9, 7000.0),  # the fastest that meets 0.95 / 0.90
+        ("unfolded L6 trained", 0.98, 0.95, 1.2, 5000.0),
+        ("unfolded L4 untrained", 0.96, 0.92, 0.8, 7100.0),  # untrained rows are never "the policy"
+    ]
+    table = pd.DataFrame(
+        rows, columns=["method", "fraction mean", "fraction worst", "decision ms median", "batched decisions/s"]
+    )
+    return table.assign(setting="fig3 20 W", draws=16, **{"decision ms worst": table["decision ms median"] * 1.2})
+
+
+def test_the_policys_benchmark_rows_are_the_fastest_trained_depth_that_meets_the_quality():
+    from ristool.bench.latency import policy_rows
+
+    rows = {row["metric"]: row["value"] for row in policy_rows(latency_table())}
+    check_rows([r for r in policy_rows(latency_table())])
+    assert rows["layers"] == 4 and rows["decision_ms_median"] == 0.9 and rows["batched_decisions_per_s"] == 7000.0
+    short = latency_table().assign(**{"fraction worst": 0.5})  # no depth meets the worst-draw target
+    assert {row["metric"]: row["value"] for row in policy_rows(short)}["layers"] == 6  # then the best mean
+
+
+def test_the_latency_figure_is_written_with_every_group(tmp_path):
+    from ristool.bench.latency import latency_figure
+
+    latency_figure(latency_table(), tmp_path / "latency.png")
+    assert (tmp_path / "latency.png").stat().st_size > 10_000
+
+
+def test_interleaved_timing_keeps_each_calls_best_round(monkeypatch):
+    from ristool.bench import latency
+
+    clock = [0.0]
+    monkeypatch.setattr(latency.time, "perf_counter", lambda: clock[0])
+
+    def call(costs):
+        spent = iter(costs)
+        return lambda: clock.__setitem__(0, clock[0] + next(spent))
+
+    monkeypatch.setattr(latency, "REPEATS", 3)
+    best = latency.interleaved_times({"a": [call([5.0, 1.0, 2.0])], "b": [call([3.0, 4.0, 0.5]), call([1, 1, 1])]})
+    assert list(best["a"]) == [1.0] and list(best["b"]) == [0.5, 1.0]

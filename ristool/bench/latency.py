@@ -21,7 +21,11 @@ Parts (`--part`), each writing `<part>.csv` and `<part>.md` under `--out` as its
               evaluations each needs to reach 0.99 of manifold on the same draws
 
 Times are `time.perf_counter` around the solver on one realization (for method=unfolded its own per-decision
-time, `decision_s`, which leaves out the untrained comparison the solver also computes). The trained models go to
+time, `decision_s`, which leaves out the untrained comparison the solver also computes; for Table I's frozen
+agent its networks are loaded once and each decision is its start plus one actor pass). Decisions under FAST_S
+are timed again REPEATS times, round-robin over every such method and draw (`interleaved_times`), and the
+best of each draw's kept: this shared machine has slow spells of seconds that would otherwise fall on one
+method's draws and not another's. The trained models go to
 `<out>/models/NAME` and are reused when they are there (a finished training run is resumed as finished).
 
     python -m ristool.bench latency --part latency --out results/latency
@@ -43,14 +47,17 @@ import pandas as pd
 import torch
 
 from ristool import api
+from ristool.beamforming.unfolded import decide
 from ristool.bench.timing import channels_for, one_thread
 from ristool.channels.channel_set import Channels
 from ristool.config.compose import load_config
+from ristool.config.schema import DdpgConfig
 from ristool.io_atomic import atomic_write_text
 from ristool.methods.base import Solution, get_method, reference_sum_rates
 from ristool.methods.unfolded import decide_all, decision_rates, parameters
 from ristool.physics.link_budget import coherence_time_s
-from ristool.rl.learners import PopulationLearner
+from ristool.rl.checkpoint import TrainingState
+from ristool.rl.learners import DdpgLearner, PopulationLearner
 from ristool.rl.loop import run_episode
 from ristool.rl.unfolded import read_parameters
 from ristool.system_model import effective_channel, sum_rate
@@ -62,6 +69,7 @@ BENCH_CSV = Path("results") / "bench" / "latency.csv"
 """The policy's rows in bench.csv's columns, which `ristool report` reads beside bench.csv (`jobs.report`)."""
 TEST_SEED = 100  # the seed of every test draw: `ristool evaluate`'s stream, which no training pool shares
 CPU = torch.device("cpu")
+REPEATS, FAST_S = 7, 0.05  # decisions faster than FAST_S are timed again, REPEATS times round-robin, the best kept
 SPEEDS_M_S = (1.0, 3.0)  # the walking users whose coherence times the figure marks
 
 SETTINGS: dict[str, tuple[list[str], int]] = {
@@ -212,24 +220,58 @@ def policy_model(setting: str, layers: int) -> str | None:
     return name if name in MODELS else None
 
 
-def decision_times(entry: Entry, overrides: list[str], channels: Channels) -> tuple[Solution, np.ndarray]:
-    """The solution on every draw, each decided alone (one realization a call, after one warm-up call), and the
-    seconds of each decision (method=unfolded: its own `decision_s`)."""
-    cfg = load_config(overrides).method
-    solver = get_method(cfg.name)
-    R = channels.shape[0]
-    solver(cfg, channels.realization(0), torch.Generator().manual_seed(TEST_SEED))  # warm
+def frozen_agent_times(cfg: DdpgConfig, channels: Channels) -> tuple[Solution, np.ndarray]:
+    """Table I's agent used frozen, its networks loaded once (as a deployed agent holds them): per draw, the
+    episode's start (the initial action, evaluated), one actor pass and its action evaluated, the better of the
+    two as F and the phases; (the solutions, the seconds of each)."""
+    assert cfg.checkpoint is not None
+    learner = DdpgLearner(cfg, channels.realization(0), 1, torch.Generator().manual_seed(TEST_SEED), online=False)
+    learner.start_from(Path(cfg.checkpoint))
+
+    def decide(r: int) -> Solution:
+        learner.begin_episode(channels.realization(r), TrainingState())
+        learner.step(TrainingState())
+        F, thetas = learner.solution()
+        return Solution(F=F, thetas=thetas)
+
+    decide(0)  # warm
     parts, seconds = [], []
-    for r in range(R):
+    for r in range(channels.shape[0]):
         start = time.perf_counter()
-        solution = solver(cfg, channels.realization(r), torch.Generator().manual_seed(TEST_SEED + r))
-        seconds.append(
-            float(solution.extras["decision_s"][0]) if "decision_s" in solution.extras else time.perf_counter() - start
-        )
-        parts.append(solution)
+        parts.append(decide(r))
+        seconds.append(time.perf_counter() - start)
+    return stacked(parts), np.asarray(seconds)
+
+
+def stacked(parts: list[Solution]) -> Solution:
+    """One solution of the realizations of `parts`, one after another."""
     F = torch.cat([p.F for p in parts])
     thetas = [torch.cat([p.thetas[i] for p in parts]) for i in range(len(parts[0].thetas))]
-    return Solution(F=F, thetas=thetas), np.asarray(seconds)
+    return Solution(F=F, thetas=thetas)
+
+
+def decision_times(entry: Entry, overrides: list[str], channels: Channels) -> tuple[Solution, np.ndarray]:
+    """The solution on every draw, each decided alone (one realization a call, after one warm-up call), and the
+    seconds of each decision (method=unfolded: its own `decision_s`; Table I's frozen agent: `frozen_agent_times`)."""
+    cfg = load_config(overrides).method
+    if entry.model == "table1":
+        return frozen_agent_times(cfg, channels)
+    solver = get_method(cfg.name)
+    R = channels.shape[0]
+
+    def decide(r: int) -> tuple[Solution, float]:
+        start = time.perf_counter()
+        solution = solver(cfg, channels.realization(r), torch.Generator().manual_seed(TEST_SEED + r))
+        seconds = time.perf_counter() - start
+        return solution, float(solution.extras["decision_s"][0]) if "decision_s" in solution.extras else seconds
+
+    decide(0)  # warm
+    parts, seconds = [], []
+    for r in range(R):
+        solution, took = decide(r)
+        seconds.append(took)
+        parts.append(solution)
+    return stacked(parts), np.asarray(seconds)
 
 
 def batched_rate(entry: Entry, overrides: list[str]) -> float:
@@ -252,10 +294,37 @@ def batched_rate(entry: Entry, overrides: list[str]) -> float:
     return entry.batch / (time.perf_counter() - start)
 
 
+def one_decision(overrides: list[str], channels: Channels, r: int) -> Callable[[], object]:
+    """A call that decides draw r as the method's solver does; method=unfolded: its numpy decision alone (what
+    `decision_s` times)."""
+    cfg = load_config(overrides).method
+    if cfg.name == "unfolded":
+        chosen = parameters(cfg)
+        W, H = channels.W[r].numpy(), [h[r].numpy() for h in channels.H]
+        G = [None if g is None else g[r].numpy() for g in channels.G]
+        return lambda: decide(W, H, G, channels.pt_w, channels.noise_w, chosen.coefficients, chosen.start_sweeps)
+    solver, one = get_method(cfg.name), channels.realization(r)
+    return lambda: solver(cfg, one, torch.Generator().manual_seed(TEST_SEED + r))
+
+
+def interleaved_times(calls: dict[str, list[Callable[[], object]]]) -> dict[str, np.ndarray]:
+    """The best of REPEATS timings of each call, the repeats taken round-robin over every entry and draw, so that
+    a slow spell of the machine falls on all of them alike: {entry: seconds per draw}."""
+    best = {name: np.full(len(draws), np.inf) for name, draws in calls.items()}
+    for _ in range(REPEATS):
+        for name, draws in calls.items():
+            for r, call in enumerate(draws):
+                start = time.perf_counter()
+                call()
+                best[name][r] = min(best[name][r], time.perf_counter() - start)
+    return best
+
+
 def part_latency(rows: Rows, out: Path) -> pd.DataFrame:
     for setting, (overrides, draws) in SETTINGS.items():
         channels = test_draws(overrides, draws)
         reference = yardstick(channels)
+        measured: list[tuple[Entry, list[str], np.ndarray, np.ndarray]] = []  # entry, overrides, fractions, seconds
         for entry in ENTRIES:
             extra = list(entry.overrides)
             if entry.model == "table1":
@@ -268,7 +337,18 @@ def part_latency(rows: Rows, out: Path) -> pd.DataFrame:
             given = [*overrides, *extra]
             with one_thread():
                 solution, seconds = decision_times(entry, given, channels)
-            fractions = (rates(channels, solution) / reference).numpy()
+            measured.append((entry, given, (rates(channels, solution) / reference).numpy(), seconds))
+        fast = {
+            e.label: [one_decision(g, channels, r) for r in range(draws)]
+            for e, g, _, t in measured
+            if t.max() < FAST_S and e.model != "table1"
+        }
+        with one_thread():
+            for call in (c for calls in fast.values() for c in calls):
+                call()  # warm
+            retimed = interleaved_times(fast)
+        for entry, given, fractions, seconds in measured:
+            seconds = retimed.get(entry.label, seconds)
             row = {
                 "setting": setting,
                 "method": entry.label,
