@@ -56,7 +56,7 @@ bench-latency: $(STAMP) ## every method's decision time against its quality, the
 # 20,000 steps) for es, 300 steps for the policy, so that everything takes under 15 minutes on 2 cores; paper runs
 # them whole (the policy, which the paper does not have, 5 episodes of 2,000 steps).
 POLICY_DISTANCES := 'method.train_distances_m=[2,4,6,8,10,12,14,16,18,20]'
-POLICY_LAYERS_HOP1 := 4
+POLICY_LAYERS_HOP1 := 6
 POLICY_LAYERS_HOP2 := 8
 ifeq ($(PROFILE),paper)
 FIG2_AO := distance=1:20

@@ -112,7 +112,9 @@ MODELS: dict[str, Model] = {
         for L in (4, 8, 12)
     },
     "fig2 1 hop 2-20 m L4": Model(["system=fig2", "hop=1", FIG2_DISTANCES], 4, _fig2(1)),
+    "fig2 1 hop 2-20 m L6": Model(["system=fig2", "hop=1", FIG2_DISTANCES], 6, _fig2(1)),
     "fig2 2 hops 2-20 m L8": Model(["system=fig2", "hop=2", FIG2_DISTANCES], 8, _fig2(2)),
+    "fig2 2 hops 2-20 m L12": Model(["system=fig2", "hop=2", FIG2_DISTANCES], 12, _fig2(2)),
     "fig3 los L4": Model(
         ["system=fig3", "pt=20", "channel=los"], 4, {"los": (["system=fig3", "pt=20", "channel=los"], 16)}
     ),
