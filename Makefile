@@ -38,14 +38,14 @@ lint: $(STAMP) ## ruff and mypy
 	$(BIN)/ruff format --check ristool tests
 	$(BIN)/mypy ristool
 
-bench: $(STAMP) ## speed of the batched paths (about 12 min on 2 cores): prints a table, writes results/bench/bench.csv
+bench: $(STAMP) ## speed of the batched paths (about 5 min on 2 cores): prints a table, writes results/bench/bench.csv
 	$(BIN)/python -m ristool.bench speed
 
 bench-quality: $(STAMP) ## the learners' time to 0.90 / 0.95 of manifold at the long budgets (about 35 min): results/bench/quality.csv
 	$(BIN)/python -m ristool.bench quality
 
 bench-latency: $(STAMP) ## every method's decision time against its quality, the unfolded policy trained and tested (about 40 min)
-	@set -e; for part in policy latency warm; do $(BIN)/python -m ristool.bench latency --part $$part; done
+	@set -e; for part in policy latency warm training; do $(BIN)/python -m ristool.bench latency --part $$part; done
 	$(BIN)/python -m ristool.bench latency --assemble BENCHMARKS.md --assemble docs/ablation.md
 
 # Budgets of `make reproduce` beyond the profile's. The quick profile runs AO to convergence on 8 draws at 5

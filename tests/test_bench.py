@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pandas as pd
 import pytest
 import torch
@@ -180,3 +181,29 @@ def test_interleaved_timing_keeps_each_calls_best_round(monkeypatch):
     monkeypatch.setattr(latency, "REPEATS", 3)
     best = latency.interleaved_times({"a": [call([5.0, 1.0, 2.0])], "b": [call([3.0, 4.0, 0.5]), call([1, 1, 1])]})
     assert list(best["a"]) == [1.0] and list(best["b"]) == [0.5, 1.0]
+
+
+def test_the_training_curve_reads_the_running_minibatch_rate_and_the_held_out_fraction(tmp_path, monkeypatch):
+    from ristool.bench import latency
+
+    name = "fig3 20 W L4"
+    folder = latency.model_folder(name, tmp_path)
+    folder.mkdir(parents=True)
+    steps = np.arange(120)
+    pd.DataFrame(
+        {
+            "step": steps,
+            "reward": 2.0 + 0.01 * steps,
+            "reference_bps_hz": 4.0,
+            "validation_over_reference": np.where(steps < 50, 0.9, 0.95),
+        }
+    ).to_csv(folder / "rewards.csv", index=False)
+    monkeypatch.setattr(latency, "train_model", lambda *_: None)
+    curve = latency.training_curve(name, tmp_path)
+    assert list(curve["step"]) == list(range(1, 121))
+    assert curve["minibatch"].iloc[0] == pytest.approx(0.5)
+    # the last 50 steps' rewards 2.70 ... 3.19, mean 2.945, over the reference 4
+    assert curve["minibatch"].iloc[-1] == pytest.approx(2.945 / 4.0)
+    assert curve["validation"].iloc[0] == 0.9 and curve["validation"].iloc[-1] == 0.95
+    latency.training_figure({name: curve, "another": curve}, tmp_path / "training.png")
+    assert (tmp_path / "training.png").stat().st_size > 10_000

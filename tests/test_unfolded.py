@@ -195,9 +195,8 @@ def trained(tmp_path_factory):
 def test_training_writes_the_validation_fraction_and_beats_the_untrained_layers(trained):
     rewards = pd.read_csv(trained / "rewards.csv")
     assert list(rewards["step"]) == list(range(80))
-    validated = rewards.dropna(subset=["validation_over_reference"])
-    assert len(validated) >= 70  # from step 10 on, every row carries the latest validation
-    assert (validated["validation_over_reference"].between(0.3, 1.2)).all()
+    assert rewards["validation_over_reference"].notna().all()  # every row carries the latest validation
+    assert (rewards["validation_over_reference"].between(0.3, 1.2)).all()
     assert (rewards["evaluations"] == 16 * (rewards["episode_step"] + 1)).all()
     cfg = load_config([*TRAIN, f"method.checkpoint={trained / 'checkpoint.pt'}"]).method
     held_out = validation_draws(load_config(TRAIN, job="train"), torch.device("cpu"))
@@ -206,6 +205,9 @@ def test_training_writes_the_validation_fraction_and_beats_the_untrained_layers(
     learned = decision_rates(held_out, decide_all(held_out, parameters(cfg))).mean()
     plain = decision_rates(held_out, decide_all(held_out, parameters(load_config(TRAIN).method))).mean()
     assert float(learned) > 1.005 * float(plain), (float(learned), float(plain))
+    # the curve starts at the untrained layers' rate on the held-out draws and ends at the trained policy's
+    assert rewards["validation_bps_hz"].iloc[0] == pytest.approx(float(plain), rel=1e-5)
+    assert rewards["validation_bps_hz"].iloc[-1] == pytest.approx(float(learned), rel=1e-5)
 
 
 def test_a_resumed_training_continues_the_same_run(trained, tmp_path):

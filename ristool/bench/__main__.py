@@ -169,11 +169,11 @@ def ao_quality(
 
 @app.command()
 def latency(
-    part: Annotated[str, typer.Option(help="latency, policy or warm")] = "",
+    part: Annotated[str, typer.Option(help="latency, policy, warm or training")] = "",
     out: Annotated[Path, typer.Option()] = Path("results/latency"),
     assemble: Annotated[list[Path] | None, typer.Option(help="fill these documents' blocks from --out instead")] = None,
 ) -> None:
-    """A decision's time against its quality, the unfolded policy's generalisation and es warm-started from it."""
+    """A decision's time against its quality; the unfolded policy's generalisation, training curves, es from it."""
     from ristool.bench import latency as family
     from ristool.tables import markdown
 

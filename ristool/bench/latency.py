@@ -19,6 +19,8 @@ Parts (`--part`), each writing `<part>.csv` and `<part>.md` under `--out` as its
               mean and worst fraction, beside the same layers untrained
     warm      method=es from the trained policy's decision against es from its own start: the reward
               evaluations each needs to reach 0.99 of manifold on the same draws
+    training  the training curves of `TRAINING_MODELS` (from their rewards.csv): the minibatch's rate against
+              the held-out fraction of manifold, from the untrained layers' (step 0) on; and policy_training.png
 
 Times are `time.perf_counter` around the solver on one realization (for method=unfolded its own per-decision
 time, `decision_s`, which leaves out the untrained comparison the solver also computes; for Table I's frozen
@@ -132,11 +134,16 @@ MODELS: dict[str, Model] = {
 """The trained policies of the `policy` part (and, by name, of `latency`)."""
 
 
+def model_folder(name: str, out: Path) -> Path:
+    """Where `MODELS[name]` is trained: `out/models/NAME`, NAME made safe for a path."""
+    return out / "models" / re.sub(r"[^A-Za-z0-9._-]+", "_", name)
+
+
 def train_model(name: str, out: Path) -> Path:
-    """`MODELS[name]` trained by `ristool train method=unfolded` into `out/models/NAME` (resumed where a run is
+    """`MODELS[name]` trained by `ristool train method=unfolded` into `model_folder` (resumed where a run is
     there, so a finished one is taken as it is); its checkpoint."""
     model = MODELS[name]
-    folder = out / "models" / re.sub(r"[^A-Za-z0-9._-]+", "_", name)
+    folder = model_folder(name, out)
     api.train(
         "method=unfolded",
         *model.overrides,
@@ -529,8 +536,68 @@ def part_warm(rows: Rows, out: Path) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-PARTS = ("latency", "policy", "warm")
-RUNNERS = {"latency": part_latency, "policy": part_policy, "warm": part_warm}
+TRAINING_MODELS = ("fig3 20 W L4", "fig3 5 W L4", "fig2 2 hops 10 m L8", "fig2 1 hop 2-20 m L6", "fig3 los L4")
+"""The models whose training curves the `training` part tabulates and draws."""
+TRAINING_FIGURE = Path("docs") / "policy_training.png"
+WINDOW = 50  # steps: the training curve's running mean
+
+
+def training_curve(name: str, out: Path) -> pd.DataFrame:
+    """`MODELS[name]`'s training run (trained first where it is not there), one row a step: `minibatch`, its
+    minibatch's mean sum rate over the held-out draws' manifold mean (a running mean over WINDOW steps), and
+    `validation`, the policy's mean fraction of manifold on the held-out draws (row 0: the untrained layers')."""
+    train_model(name, out)
+    rewards = pd.read_csv(model_folder(name, out) / "rewards.csv")
+    ratio = rewards["reward"] / rewards["reference_bps_hz"]
+    return pd.DataFrame(
+        {
+            "step": rewards["step"] + 1,
+            "minibatch": ratio.rolling(WINDOW, min_periods=1).mean(),
+            "validation": rewards["validation_over_reference"],
+        }
+    )
+
+
+def training_figure(curves: dict[str, pd.DataFrame], path: Path) -> None:
+    """One panel per model: the running mean of the minibatch's rate against the validation fraction."""
+    from matplotlib.figure import Figure
+
+    from ristool.io_atomic import atomic_write
+
+    figure = Figure(figsize=(3.4 * len(curves), 3.4), layout="constrained")
+    axes = figure.subplots(1, len(curves), squeeze=False, sharey=True)[0]
+    for ax, (name, curve) in zip(axes, curves.items(), strict=True):
+        ax.plot(curve["step"], curve["minibatch"], label=f"minibatch (mean of {WINDOW} steps)", linewidth=0.9)
+        ax.step(curve["step"], curve["validation"], where="post", label="held-out draws")
+        ax.set_title(name, fontsize=8)
+        ax.set_xlabel("training step")
+        ax.grid(True, alpha=0.3)
+    axes[0].set_ylabel("sum rate / manifold's on the held-out draws")
+    axes[0].legend(fontsize=7, loc="lower right")
+    atomic_write(path, lambda f: figure.savefig(f, format="png", dpi=130))
+
+
+def part_training(rows: Rows, out: Path) -> pd.DataFrame:
+    curves = {name: training_curve(name, out) for name in TRAINING_MODELS}
+    for name, curve in curves.items():
+        last = int(curve["step"].iloc[-1])
+        for done in sorted({1, 50, 100, 200, 300, last // 2, last}):
+            at = curve[curve["step"] == done].iloc[0]
+            row = {
+                "model": name,
+                "steps done": done,
+                f"minibatch / manifold (mean of {WINDOW} steps)": float(at["minibatch"]),
+                "held-out fraction": float(at["validation"]),
+            }
+            rows.append(row)
+            print(row, flush=True)
+    training_figure(curves, out / "policy_training.png")
+    training_figure(curves, TRAINING_FIGURE)
+    return pd.DataFrame(rows)
+
+
+PARTS = ("latency", "policy", "warm", "training")
+RUNNERS = {"latency": part_latency, "policy": part_policy, "warm": part_warm, "training": part_training}
 
 
 def run(part: str, out: Path) -> pd.DataFrame:

@@ -395,7 +395,7 @@ class UnfoldedConfig:
     batch_size: int = key(32, "train: channels per gradient step, drawn from the episode's pool", COUNT)
     draws_per_episode: int = key(512, "train: the pool of fresh channel draws of one episode", COUNT)
     validation_draws: int = key(32, "train: held-out draws the validation fraction is measured on", COUNT)
-    validate_every: int = key(50, "train: steps between validations (and at the run's end)", COUNT)
+    validate_every: int = key(50, "train: steps between validations (also before the first and at the end)", COUNT)
     train_distances_m: list[float] | None = key(
         None, "train: the pool spreads over these BS-user distances (m); None: the config's `distance`"
     )

@@ -259,8 +259,8 @@ class PopulationLearner:
 class PolicyLearner:
     """method=unfolded trained over pools of fresh draws: each step one Adam step on `rl.unfolded.policy_loss`
     over a minibatch of `batch_size` draws of the episode's pool (sampled with the learner's generator), its
-    reward the minibatch's mean sum rate; every `validate_every` steps of the run and at each episode's last, the
-    policy's rates on the held-out draws. The policy's coefficients hold for every system size (they act per
+    reward the minibatch's mean sum rate; before the first step (the neutral coefficients), every `validate_every`
+    steps of the run and at each episode's last, the policy's rates on the held-out draws. The policy's coefficients hold for every system size (they act per
     layer, not per element or user), so its checkpoint records the layout it was trained on without requiring it."""
 
     start_evaluations = 0
@@ -275,10 +275,7 @@ class PolicyLearner:
         self.pool: Channels | None = None
         self.best = -math.inf
         self.initial = torch.zeros(1)
-        reference = held_out.reference if held_out is not None else None
-        self.validated = Validated(
-            reference_bps_hz=float(reference.double().mean()) if reference is not None else math.nan
-        )
+        self.validated = self._validate()  # the untrained layers': the curve's start, before the first step
 
     def load(self, state: dict, path: Path) -> None:
         made_for = (state.get("learner"), state.get("layers"), state.get("start_sweeps"))
