@@ -157,7 +157,7 @@ def test_train_refuses_a_ddpg_checkpoint(tmp_path):
     assert runner.invoke(app, ["train", *ddpg, f"output_dir={out}"]).exit_code == 0
     es = [*SMALL, "profile.episodes=1", "profile.steps_per_episode=10", f"output_dir={out}", "resume=true"]
     result = runner.invoke(app, ["train", *es])
-    assert result.exit_code == 2 and "made for ddpg" in result.output
+    assert result.exit_code == 2 and "made for method.name='ddpg', not 'es'" in result.output
     assert not math.isnan(pd.read_csv(out / "rewards.csv")["reward"].iloc[0])
 
 

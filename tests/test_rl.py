@@ -153,6 +153,22 @@ def test_resume_continues_without_gap_or_repeat(tmp_path, trained):
     np.testing.assert_allclose(resumed["reward"].to_numpy(), full["reward"].to_numpy(), rtol=1e-5, atol=1e-7)
 
 
+def test_a_run_begun_before_the_validation_columns_resumes_with_them(tmp_path, trained):
+    _, full = trained
+    out, first = run_train(tmp_path, "old", "profile.episodes=1")
+    (out / "rewards.csv").write_text("step,a column of another file\n0,1\n")
+    refused = runner.invoke(app, ["train", *TRAIN, f"output_dir={out}", "resume=true"])
+    assert refused.exit_code == 2 and "rewards.csv" in refused.output and "Traceback" not in refused.output
+    old = first.drop(columns=["validation_bps_hz", "validation_over_reference"])  # rewards.csv before they came
+    old.to_csv(out / "rewards.csv", index=False)
+    result = runner.invoke(app, ["train", *TRAIN, f"output_dir={out}", "resume=true"])
+    assert result.exit_code == 0, result.output
+    resumed = pd.read_csv(out / "rewards.csv")
+    assert list(resumed.columns) == list(full.columns)
+    assert list(resumed["step"]) == list(range(80))
+    np.testing.assert_allclose(resumed["reward"].to_numpy(), full["reward"].to_numpy(), rtol=1e-5, atol=1e-7)
+
+
 @pytest.mark.slow
 def test_reward_rises_over_training_at_the_fig3_size(tmp_path):
     out = tmp_path / "fig3"

@@ -13,21 +13,24 @@ a resumed run truncates the file to that count, so the curve has neither gaps no
 from __future__ import annotations
 
 import csv
+import io
 import math
 import os
 import sys
 from collections.abc import Callable
 from dataclasses import astuple, dataclass, field, fields
+from itertools import islice
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 import torch
+import yaml
 from tqdm import tqdm
 
 from ristool.channels.channel_set import Channels
 from ristool.channels.draw import episode_channels
-from ristool.config.compose import require_learner
+from ristool.config.compose import require_learner, to_yaml
 from ristool.config.schema import DdpgConfig, EsConfig, RootConfig, UnfoldedConfig
 from ristool.errors import RistoolError
 from ristool.io_atomic import atomic_write_text
@@ -197,11 +200,25 @@ def _append_rows(path: Path, rows: list[RewardRow]) -> None:
 
 
 def _truncate_rows(path: Path, rows: int) -> None:
-    """Keep the header and the first `rows` data rows of rewards.csv (those a checkpoint covers)."""
+    """Keep the header and the first `rows` data rows of rewards.csv (those a checkpoint covers). A file of a
+    run begun before columns were added is rewritten with today's header, NaN in the new columns, so that the
+    rows the resumed run appends line up with it."""
     if not path.exists():
         return
     lines = path.read_text().splitlines(keepends=True)
-    atomic_write_text(path, "".join(lines[: rows + 1]))
+    header = next(csv.reader(lines[:1]), [])
+    if header == COLUMNS:
+        atomic_write_text(path, "".join(lines[: rows + 1]))
+        return
+    if not header or not set(header) <= set(COLUMNS):
+        raise RistoolError(f"{path}: its columns {header} are not those of rewards.csv ({', '.join(COLUMNS)})")
+    out = io.StringIO()
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(COLUMNS)
+    for values in islice(csv.reader(lines[1:]), rows):
+        given = dict(zip(header, values, strict=True))
+        writer.writerow([given.get(column, "nan") for column in COLUMNS])
+    atomic_write_text(path, out.getvalue())
 
 
 def tensorboard_writer(cfg: RootConfig, run_dir: Path) -> Any:
@@ -224,6 +241,44 @@ def held_out_yardstick(cfg: RootConfig) -> Callable[[Channels], torch.Tensor] | 
     return lambda channels: reference_sum_rates(
         name, channels, torch.Generator().manual_seed(cfg.seed + REFERENCE_SEED_OFFSET)
     )
+
+
+TRAINED_ON = ("seed", "precision", "csi_error", "ris", "system", "scenario", "channel", "method")
+"""The config.yaml sections that say what a run trains on; a resume may change the rest (profile.episodes to
+train on, device, logger, ...)."""
+
+
+def refuse_another_run(cfg: RootConfig, saved_path: Path) -> None:
+    """A resume with a config that trains on something else than the run's own config.yaml (TRAINED_ON) is a
+    `RistoolError` naming the first key that differs; a folder without config.yaml is taken as it is."""
+    if not saved_path.is_file():
+        return
+    try:
+        saved = yaml.safe_load(saved_path.read_text())
+    except yaml.YAMLError:
+        raise RistoolError(
+            f"{saved_path}: unreadable YAML; resume it with its own config or use another output_dir"
+        ) from None
+    current = yaml.safe_load(to_yaml(cfg))
+    for key in TRAINED_ON:
+        differs = _first_difference(saved.get(key) if isinstance(saved, dict) else None, current.get(key), key)
+        if differs is not None:
+            name, old, new = differs
+            raise RistoolError(
+                f"resume=true: {saved_path.parent} holds a run made for {name}={old!r}, not {new!r}; "
+                "resume it with its own config or use another output_dir"
+            )
+
+
+def _first_difference(saved: object, current: object, name: str) -> tuple[str, object, object] | None:
+    """The first dotted key (below `name`) where two config.yaml values differ, with both values."""
+    if isinstance(saved, dict) and isinstance(current, dict):
+        for key in dict.fromkeys([*saved, *current]):
+            differs = _first_difference(saved.get(key), current.get(key), f"{name}.{key}")
+            if differs is not None:
+                return differs
+        return None
+    return None if saved == current else (name, saved, current)
 
 
 def open_run(
@@ -252,6 +307,7 @@ def open_run(
         rewards_path.unlink(missing_ok=True)  # rows of a run killed before its first checkpoint: none is covered
         atomic_write_text(run_dir / "config.yaml", config_document(cfg, overrides, str(device)))
         return run_dir, learner, TrainingState(), data
+    refuse_another_run(cfg, run_dir / "config.yaml")
     state = load_checkpoint(checkpoint_path)
     learner.load(state, checkpoint_path)
     run = TrainingState.from_payload(state, device)
