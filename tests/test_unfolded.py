@@ -6,6 +6,7 @@ held-out draws, resume continues the same run), the disjoint seed streams, and t
 from __future__ import annotations
 
 import math
+import shutil
 
 import numpy as np
 import pandas as pd
@@ -120,13 +121,18 @@ def small_draws():
     return Channels.from_set(draw_channels(cfg), torch.device("cpu"), torch.complex128)
 
 
-def test_a_decision_has_unit_moduli_and_full_power_and_is_the_same_in_numpy_and_torch(small_draws):
+@pytest.mark.parametrize("kind", ["learned", "neutral"])
+def test_a_decision_has_unit_moduli_and_full_power_and_is_the_same_in_numpy_and_torch(small_draws, kind):
+    """Per channel in numpy (numbers: the neutral layers take the plain step's shortcuts), batched in numpy, and
+    batched in torch with the coefficients as a tensor (no shortcut): one decision."""
     ch = small_draws
-    rng = np.random.default_rng(8)
-    coefficients = rng.normal(0, 0.3, neutral(3).shape)
+    coefficients = np.random.default_rng(8).normal(0, 0.3, neutral(3).shape) if kind == "learned" else neutral(3)
     batch = decide(ch.W, ch.H, ch.G, ch.pt_w, ch.noise_w, torch.as_tensor(coefficients), 2)
+    numpy_G = [None if g is None else g.numpy() for g in ch.G]
+    numpy_batch = decide(ch.W.numpy(), [h.numpy() for h in ch.H], numpy_G, ch.pt_w, ch.noise_w, coefficients, 2)
+    np.testing.assert_allclose(numpy_batch.F, batch.F.numpy(), rtol=1e-8, atol=1e-12)
     for r in range(ch.shape[0]):
-        G = [None if g is None else g[r].numpy() for g in ch.G]
+        G = [None if g is None else g[r] for g in numpy_G]
         one = decide(ch.W[r].numpy(), [h[r].numpy() for h in ch.H], G, ch.pt_w, ch.noise_w, coefficients, 2)
         assert isinstance(one.F, np.ndarray)
         np.testing.assert_allclose(one.F, batch.F[r].numpy(), rtol=1e-8, atol=1e-12)
@@ -219,6 +225,25 @@ def test_a_resumed_training_continues_the_same_run(trained, tmp_path):
     whole, halves = pd.read_csv(trained / "rewards.csv"), pd.read_csv(out / "rewards.csv")
     np.testing.assert_allclose(halves["reward"], whole["reward"], rtol=1e-6)
     np.testing.assert_allclose(halves["validation_bps_hz"], whole["validation_bps_hz"], rtol=1e-6)
+
+
+def test_a_resume_that_would_train_on_other_channels_is_refused_and_changes_nothing(trained, tmp_path):
+    run = tmp_path / "run"
+    shutil.copytree(trained, run)
+    before = {path.name: path.read_bytes() for path in run.iterdir() if path.is_file()}
+    for changed, named in (
+        ("method.train_distances_m=[5,10]", "method.train_distances_m=None"),
+        ("pt=5", "system.pt_w=10.0"),
+        ("method.lr=0.5", "method.lr=0.1"),
+    ):
+        refused = runner.invoke(
+            app, ["train", *TRAIN, changed, "profile.episodes=3", "resume=true", f"output_dir={run}"]
+        )
+        assert refused.exit_code == 2 and named in refused.output and "Traceback" not in refused.output, refused.output
+    assert {path.name: path.read_bytes() for path in run.iterdir() if path.is_file()} == before
+    more = runner.invoke(app, ["train", *TRAIN, "profile.episodes=3", "resume=true", f"output_dir={run}"])
+    assert more.exit_code == 0, more.output  # more episodes on the same channels: a resume
+    assert len(pd.read_csv(run / "rewards.csv")) == 120
 
 
 def test_evaluate_decides_unseen_draws_and_reads_the_checkpoint_once(trained, tmp_path, monkeypatch):

@@ -131,24 +131,25 @@ def decide(
     h, upstream = cascade(W, H, G, thetas)
     F = matched_filter(h, pt_w)
     z = snr_feature(h, pt_w)
-    z_users = z[..., None] if isinstance(z, torch.Tensor) else z  # the weight exponent acts on [..., K]
-    c = coefficients.tolist() if isinstance(coefficients, np.ndarray) else coefficients
+    z_users = z[..., None]  # the weight exponent acts on [..., K]
+    fixed = isinstance(coefficients, np.ndarray)  # numbers, not a tensor to differentiate through
+    c = coefficients.tolist() if fixed else coefficients
     layers = len(c) - 1
     for layer in range(layers + 1):
         (m0, m1), (k0, k1), (g0, g1), (n0, n1) = c[layer]
-        F, a, b = regularised_wmmse_step(h, F, pt_w, 1.0, bounded_exp(k0 + k1 * z_users), bounded_exp(g0 + g1 * z))
+        kappa = 1.0 if fixed and k0 == k1 == 0.0 else bounded_exp(k0 + k1 * z_users)  # 1.0: the plain step
+        gamma = 1.0 if fixed and g0 == g1 == 0.0 else bounded_exp(g0 + g1 * z)
+        F, a, b = regularised_wmmse_step(h, F, pt_w, 1.0, kappa, gamma)
         if layer == layers:
             break
         Fh = conj_t(F)
         dh = b[..., None] * Fh - a[..., None] * (h @ (F @ Fh))
-        mix = m0 + m1 * z
-        if not (isinstance(mix, float) and mix == 0.0):
+        if not (fixed and m0 == m1 == 0.0):
             norms = ((abs(dh) ** 2).sum((-2, -1)) / (abs(h) ** 2).sum((-2, -1))) ** 0.5
-            dh = dh + (mix * norms)[..., None, None] * h
+            dh = dh + ((m0 + m1 * z) * norms)[..., None, None] * h
         gradients = phase_gradients(dh, H, G, thetas, upstream)
-        inertia = n0 + n1 * z
-        if not (isinstance(inertia, float) and inertia == 0.0):
-            gradients = [hold_back(g, theta, inertia) for g, theta in zip(gradients, thetas, strict=True)]
+        if not (fixed and n0 == n1 == 0.0):
+            gradients = [hold_back(g, theta, n0 + n1 * z) for g, theta in zip(gradients, thetas, strict=True)]
         thetas = [align(theta, g) for theta, g in zip(thetas, gradients, strict=True)]
         h, upstream = cascade(W, H, G, thetas)
     return Decision(F, thetas)

@@ -6,9 +6,9 @@ On the CPU every realization is decided on its own, as a receiver meets it: one 
 and every RIS's phases out, timed (`decision_s` in metrics.csv; the first decision is repeated once, untimed,
 so that every time is warm). On a GPU the R realizations are decided in one batch (`decision_s` is then the
 batch's time over R). A checkpoint is read once per process: a second solve with the same file (same path,
-size and modification time) takes the parameters from memory (`rl.unfolded.read_parameters`). `initial_bps_hz` is the untrained policy's rate
-on the same draw (learning off), so a summary's `sum_rate_over_initial` is the learning's share; `evaluations`
-is 0 (a decision evaluates no reward).
+size and modification time) takes the parameters from memory (`rl.unfolded.read_parameters`).
+`initial_bps_hz` is the untrained policy's rate on the same draw (learning off), so a summary's
+`sum_rate_over_initial` is the learning's share; `evaluations` is 0 (a decision evaluates no reward).
 """
 
 from __future__ import annotations
@@ -67,9 +67,10 @@ def decide_each(channels: Channels, parameters: Parameters) -> tuple[Decision[to
 
 
 def decide_all(channels: Channels, parameters: Parameters) -> Decision[torch.Tensor]:
-    """The R realizations decided in one batch of torch tensors."""
-    c = torch.as_tensor(parameters.coefficients, dtype=channels.W.real.dtype, device=channels.W.device)
-    return decide(channels.W, channels.H, channels.G, channels.pt_w, channels.noise_w, c, parameters.start_sweeps)
+    """The R realizations decided in one batch of torch tensors; the coefficients go in as numbers (nothing to
+    differentiate), so the neutral layers take the plain step's shortcuts."""
+    c, sweeps = parameters.coefficients, parameters.start_sweeps
+    return decide(channels.W, channels.H, channels.G, channels.pt_w, channels.noise_w, c, sweeps)
 
 
 def decide_batch(channels: Channels, parameters: Parameters) -> tuple[Decision[torch.Tensor], np.ndarray]:

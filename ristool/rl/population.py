@@ -116,7 +116,7 @@ def start_angles(
             chosen = read_parameters(checkpoint)
         else:
             chosen = Parameters(neutral(UnfoldedConfig.layers), UnfoldedConfig.start_sweeps)
-        c = torch.as_tensor(chosen.coefficients, dtype=ones.dtype, device=ones.device)
+        c = torch.tensor(chosen.coefficients, dtype=ones.dtype, device=ones.device)
         decision = decide(channels.W, channels.H, channels.G, channels.pt_w, channels.noise_w, c, chosen.start_sweeps)
         candidates.append(torch.cat(decision.thetas, -1).angle().to(ones.dtype))
         F = decision.F

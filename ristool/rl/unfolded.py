@@ -78,7 +78,7 @@ class Parameters:
 
 def read_parameters(path: str | Path) -> Parameters:
     """The learned parameters in a training run's checkpoint, read from the file once per process and version of
-    the file (its path, size and modification time): a second call takes them from memory."""
+    the file (its path, size and modification time): a second call takes them from memory (read-only, shared)."""
     resolved = Path(path).resolve()
     if not resolved.is_file():
         raise RistoolError(f"checkpoint {path}: not a file")
@@ -97,6 +97,7 @@ def _read_parameters(path: str, modified_ns: int, size: int) -> Parameters:
             f"checkpoint {path}: coefficients of shape {list(coefficients.shape)}, expected [layers + 1, "
             f"{len(PARAMETERS)}, 2] ({', '.join(PARAMETERS)}); train it again with this version"
         )
+    coefficients.flags.writeable = False  # one array for every caller of the process: none may change it
     return Parameters(coefficients, int(state["start_sweeps"]))
 
 
