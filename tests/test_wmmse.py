@@ -50,3 +50,40 @@ def test_a_step_from_columns_without_power_never_lowers_the_rate():
     assert bool((after >= before * (1 - 1e-9)).all()), (before - after).max()
     assert bool((after > 0).all())
     assert bool((transmit_power(F_new) <= channels.pt_w * (1 + 1e-9)).all())
+
+
+@pytest.mark.parametrize("spread", [1e-2, 1e-5])
+def test_the_multiplier_solves_the_power_budget_on_ill_conditioned_channels(spread):
+    """F = (A + mu I)^-1 B with mu the root of tr(F F^H) = P_t, the root found by scipy's brentq on direct solves
+    (no eigendecomposition), on channels whose singular values span `spread` to 1 (A's eigenvalues: spread^2)."""
+    from scipy.optimize import brentq
+
+    rng = np.random.default_rng(11)
+    R, K, M, pt_w, noise_w = 16, 6, 6, 1.0, 1e-3
+
+    def unitary(n: int) -> np.ndarray:
+        q, _ = np.linalg.qr(rng.normal(size=(n, n)) + 1j * rng.normal(size=(n, n)))
+        return q
+
+    h = np.stack([unitary(K) @ np.diag(np.logspace(np.log10(spread), 0, K)) @ unitary(M) for _ in range(R)])
+    F = rng.normal(size=(R, M, K)) + 1j * rng.normal(size=(R, M, K))
+    F *= np.sqrt(pt_w / (abs(F) ** 2).sum((-2, -1)))[:, None, None]
+    got = wmmse_step(torch.as_tensor(h), torch.as_tensor(F), pt_w, noise_w).numpy()
+    binding = 0
+    for r in range(R):
+        gains = h[r] @ F[r]  # [K, K]: h_k f_j
+        total = (abs(gains) ** 2).sum(-1) + noise_w
+        signal = np.diag(gains)
+        u = signal.conj() / total
+        w = total / (total - abs(signal) ** 2)
+        A = (h[r].conj().T * (w * abs(u) ** 2)) @ h[r]
+        B = h[r].conj().T * (w * u.conj())
+
+        def excess(mu: float, A: np.ndarray = A, B: np.ndarray = B) -> float:
+            return float((abs(np.linalg.solve(A + mu * np.eye(M), B)) ** 2).sum() - pt_w)
+
+        mu = brentq(excess, 0.0, 1e6, xtol=1e-14, rtol=1e-14) if excess(0.0) > 0 else 0.0
+        binding += mu > 0
+        expected = np.linalg.solve(A + mu * np.eye(M), B)
+        np.testing.assert_allclose(got[r], expected, rtol=1e-6, atol=1e-9 * abs(expected).max())
+    assert binding == R  # every draw exercises the multiplier
