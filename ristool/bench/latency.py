@@ -63,7 +63,7 @@ from ristool.rl.learners import DdpgLearner, PopulationLearner
 from ristool.rl.loop import run_episode
 from ristool.rl.unfolded import read_parameters
 from ristool.system_model import effective_channel, sum_rate
-from ristool.tables import Rows, fill_blocks, write_table
+from ristool.tables import Rows, fill_blocks, read_table, write_table
 
 FIGURE = Path("docs") / "latency.png"
 """Where the figure BENCHMARKS.md shows goes (beside `<out>/latency.png`)."""
@@ -135,7 +135,7 @@ MODELS: dict[str, Model] = {
 
 
 def model_folder(name: str, out: Path) -> Path:
-    """Where `MODELS[name]` is trained: `out/models/NAME`, NAME made safe for a path."""
+    """Where the model `name` is trained: `out/models/NAME`, NAME made safe for a path."""
     return out / "models" / re.sub(r"[^A-Za-z0-9._-]+", "_", name)
 
 
@@ -209,7 +209,7 @@ ENTRIES: list[Entry] = [
 def table1_checkpoint(setting: str, out: Path) -> Path:
     """Table I's agent trained on `setting` over 10 episodes of 300 steps (fresh channels each), its checkpoint."""
     overrides, _ = SETTINGS[setting]
-    folder = out / "models" / re.sub(r"[^A-Za-z0-9._-]+", "_", f"table1 {setting}")
+    folder = model_folder(f"table1 {setting}", out)
     api.train(
         "method=ddpg",
         *overrides,
@@ -547,7 +547,7 @@ def training_curve(name: str, out: Path) -> pd.DataFrame:
     minibatch's mean sum rate over the held-out draws' manifold mean (a running mean over WINDOW steps), and
     `validation`, the policy's mean fraction of manifold on the held-out draws (row 0: the untrained layers')."""
     train_model(name, out)
-    rewards = pd.read_csv(model_folder(name, out) / "rewards.csv")
+    rewards = read_table(model_folder(name, out) / "rewards.csv")
     ratio = rewards["reward"] / rewards["reference_bps_hz"]
     return pd.DataFrame(
         {

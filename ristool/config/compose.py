@@ -318,7 +318,7 @@ def _composition_key(overrides: list[str] | tuple[str, ...]) -> tuple[Any, ...] 
 
 
 def require_learner(cfg: RootConfig) -> None:
-    """Refuse a method that `ristool train` cannot train (one that does not learn from rewards), by name."""
+    """Refuse a method that `ristool train` cannot train (one that does not learn), by name."""
     if cfg.method.name not in LEARNERS:
         options = " or ".join(f"method={name}" for name in LEARNERS)
         raise RistoolError(f"method={cfg.method.name}: train trains a learner; expected {options}")

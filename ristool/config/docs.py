@@ -63,7 +63,7 @@ def method_names() -> str:
 
 
 def learner_names() -> str:
-    """The methods that learn from rewards (`ristool train` trains them), in the method table's order."""
+    """The methods that learn (`ristool train` trains them; es from rewards, unfolded from the gradient), in order."""
     return _names([name for name in s.LEARNERS if name in s.BUILTIN_METHODS])
 
 

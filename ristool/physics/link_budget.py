@@ -36,12 +36,16 @@ def wavelength_m(frequency_hz: float) -> float:
     return SPEED_OF_LIGHT_M_S / frequency_hz
 
 
-CLARKE_COHERENCE = 0.423  # T_c f_D of Clarke's model (the time over which the channel's correlation stays above 1/2)
+CLARKE_COHERENCE = 0.423
+"""T_c f_D: the rule of thumb sqrt(9 / (16 pi)) = 0.423, the geometric mean of Clarke's model's time over which
+the envelope's correlation stays above 1/2 (9 / (16 pi f_D) = 0.179 / f_D) and 1 / f_D (Rappaport, Wireless
+Communications, 2nd ed., ch. 5). The 1/2-correlation time is 0.42 times as long: 0.45 ms at 1 m/s, 0.15 ms at 3 m/s."""
 
 
 def coherence_time_s(frequency_hz: float, speed_m_s: float) -> float:
-    """T_c = 0.423 / f_D with the Doppler spread f_D = v / lambda: how long a channel stays the same for a user
-    moving at `speed_m_s`; 1.06 ms at 1 m/s and 0.35 ms at 3 m/s at 0.12 THz (f_D = 400 and 1,200 Hz)."""
+    """T_c = 0.423 / f_D (CLARKE_COHERENCE) with the Doppler spread f_D = v / lambda: how long a channel stays
+    about the same for a user moving at `speed_m_s`; 1.06 ms at 1 m/s and 0.35 ms at 3 m/s at 0.12 THz
+    (f_D = 400 and 1,200 Hz)."""
     return CLARKE_COHERENCE * wavelength_m(frequency_hz) / speed_m_s
 
 
