@@ -131,7 +131,9 @@ def decide(
     h, upstream = cascade(W, H, G, thetas)
     F = matched_filter(h, pt_w)
     z = snr_feature(h, pt_w)
-    z_users = z[..., None]  # the weight exponent acts on [..., K]
+    if not isinstance(z, torch.Tensor) and z.ndim == 0:
+        z = float(z)  # one channel: every learned scale a number, not an array of one
+    z_users = z if isinstance(z, float) else z[..., None]  # the weight exponent acts on [..., K]
     fixed = isinstance(coefficients, np.ndarray)  # numbers, not a tensor to differentiate through
     c = coefficients.tolist() if fixed else coefficients
     layers = len(c) - 1

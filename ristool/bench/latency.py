@@ -50,7 +50,7 @@ import torch
 
 from ristool import api
 from ristool.beamforming.unfolded import decide
-from ristool.bench.timing import channels_for, one_thread
+from ristool.bench.timing import best_time, channels_for, one_thread
 from ristool.channels.channel_set import Channels
 from ristool.config.compose import load_config
 from ristool.config.schema import DdpgConfig
@@ -72,6 +72,7 @@ BENCH_CSV = Path("results") / "bench" / "latency.csv"
 TEST_SEED = 100  # the seed of every test draw: `ristool evaluate`'s stream, which no training pool shares
 CPU = torch.device("cpu")
 REPEATS, FAST_S = 7, 0.05  # decisions faster than FAST_S are timed again, REPEATS times round-robin, the best kept
+BATCH_REPEAT_S = 2.0  # batched calls faster than this are timed REPEATS times more, the best kept
 SPEEDS_M_S = (1.0, 3.0)  # the walking users whose coherence times the figure marks
 
 SETTINGS: dict[str, tuple[list[str], int]] = {
@@ -284,7 +285,8 @@ def decision_times(entry: Entry, overrides: list[str], channels: Channels) -> tu
 
 
 def batched_rate(entry: Entry, overrides: list[str]) -> float:
-    """Decisions per second of one batched call on `entry.batch` draws, every core (after a warm-up call)."""
+    """Decisions per second of one batched call on `entry.batch` draws, every core (after a warm-up call; the
+    best of REPEATS more where a call takes under BATCH_REPEAT_S)."""
     cfg = load_config(overrides).method
     channels = test_draws(overrides, entry.batch)
     if cfg.name == "unfolded":  # the batched path of a policy is the torch one, not the per-channel numpy one
@@ -300,7 +302,10 @@ def batched_rate(entry: Entry, overrides: list[str]) -> float:
     call()
     start = time.perf_counter()
     call()
-    return entry.batch / (time.perf_counter() - start)
+    seconds = time.perf_counter() - start
+    if seconds < BATCH_REPEAT_S:  # a slow spell of the shared machine would otherwise decide the row
+        seconds = min(seconds, best_time(call, repeats=REPEATS))
+    return entry.batch / seconds
 
 
 def one_decision(overrides: list[str], channels: Channels, r: int) -> Callable[[], object]:
