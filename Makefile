@@ -48,31 +48,33 @@ bench-latency: $(STAMP) ## every method's decision time against its quality, the
 	@set -e; for part in policy latency warm training; do $(BIN)/python -m ristool.bench latency --part $$part; done
 	$(BIN)/python -m ristool.bench latency --assemble BENCHMARKS.md --assemble docs/ablation.md
 
-# Budgets of `make reproduce` beyond the profile's. The quick profile runs AO to convergence on 8 draws at 5
+# Budgets of `make reproduce` beyond the profile's. The quick profile runs AO to convergence on 6 draws at 5
 # distances, both DDPG agents online on 4 draws of 100 steps at 10 distances, the population learner (method=es)
-# online on 8 draws of 20,000 reward evaluations at the same 10 distances, the unfolded policy trained once per
-# hop count over Fig. 2's distances and then deciding every draw, and Fig. 3 as one episode per seed and learner
-# (a curve is one run's steps): 1000 steps for the DDPG agents, 600 ES steps (19,802 evaluations, about Table I's
-# 20,000 steps) for es, 300 steps for the policy, so that everything takes under 15 minutes on 2 cores; paper runs
-# them whole (the policy, which the paper does not have, 5 episodes of 2,000 steps).
+# online on 4 draws of 20,000 reward evaluations at the same 10 distances, the unfolded policy trained once per
+# hop count over Fig. 2's distances (150 steps: its held-out fraction is flat after 100, docs/ablation.md) and
+# then deciding every draw, and Fig. 3 as one episode per seed and learner (a curve is one run's steps): 600 steps
+# for the DDPG agents, 600 ES steps (19,802 evaluations, about Table I's 20,000 steps) for es, 150 steps for the
+# policy, so that everything takes under 15 minutes on 2 cores, install included; paper runs them whole (the
+# policy, which the paper does not have, 5 episodes of 2,000 steps). The Fig. 2 learner sweeps solve no yardstick
+# of their own: the claims read them against manifold's rows on the same draws.
 POLICY_DISTANCES := 'method.train_distances_m=[2,4,6,8,10,12,14,16,18,20]'
 POLICY_LAYERS_HOP1 := 6
 POLICY_LAYERS_HOP2 := 8
 ifeq ($(PROFILE),paper)
 FIG2_AO := distance=1:20
-FIG2_DDPG := distance=1:20
-FIG2_ES := distance=1:20 method.evaluations=200000
+FIG2_DDPG := distance=1:20 method.reference=null
+FIG2_ES := distance=1:20 method.evaluations=200000 method.reference=null
 FIG3_RUN :=
 FIG3_ES_RUN :=
 POLICY_RUN := profile.episodes=5 profile.steps_per_episode=2000 profile.checkpoint_every=2000
 FIG3_SEEDS := 0:4
 else
-FIG2_AO := distance=4:20:4 profile.realizations=8
-FIG2_DDPG := distance=2:20:2 profile.realizations=4 method.steps_per_episode=100
-FIG2_ES := distance=2:20:2 profile.realizations=8
-FIG3_RUN := profile.episodes=1 profile.steps_per_episode=1000 profile.checkpoint_every=500
+FIG2_AO := distance=4:20:4 profile.realizations=6
+FIG2_DDPG := distance=2:20:2 profile.realizations=4 method.steps_per_episode=100 method.reference=null
+FIG2_ES := distance=2:20:2 profile.realizations=4 method.reference=null
+FIG3_RUN := profile.episodes=1 profile.steps_per_episode=600 profile.checkpoint_every=300
 FIG3_ES_RUN := profile.episodes=1 profile.steps_per_episode=600 profile.checkpoint_every=200
-POLICY_RUN := profile.episodes=1 profile.steps_per_episode=300 profile.checkpoint_every=300 method.validation_draws=16
+POLICY_RUN := profile.episodes=1 profile.steps_per_episode=150 profile.checkpoint_every=150 method.validation_draws=16
 FIG3_SEEDS := 0:2
 endif
 SWEEP = $(BIN)/ristool sweep profile=$(PROFILE)
