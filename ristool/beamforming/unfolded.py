@@ -130,10 +130,11 @@ def decide(
     thetas = start_phases(W, H, G, start_sweeps)
     h, upstream = cascade(W, H, G, thetas)
     F = matched_filter(h, pt_w)
-    z = snr_feature(h, pt_w)
-    if not isinstance(z, torch.Tensor) and z.ndim == 0:
-        z = float(z)  # one channel: every learned scale a number, not an array of one
-    z_users = z if isinstance(z, float) else z[..., None]  # the weight exponent acts on [..., K]
+    feature = snr_feature(h, pt_w)
+    # one channel: every learned scale a number, not an array of one; a batch: z [...], z_users [..., 1] for [..., K]
+    one_channel = not isinstance(feature, torch.Tensor) and feature.ndim == 0
+    z: Array | float = float(feature) if one_channel else feature
+    z_users = z if one_channel else feature[..., None]
     fixed = isinstance(coefficients, np.ndarray)  # numbers, not a tensor to differentiate through
     c = coefficients.tolist() if fixed else coefficients
     layers = len(c) - 1
