@@ -39,7 +39,8 @@ def wavelength_m(frequency_hz: float) -> float:
 CLARKE_COHERENCE = 0.423
 """T_c f_D: the rule of thumb sqrt(9 / (16 pi)) = 0.423, the geometric mean of Clarke's model's time over which
 the envelope's correlation stays above 1/2 (9 / (16 pi f_D) = 0.179 / f_D) and 1 / f_D (Rappaport, Wireless
-Communications, 2nd ed., ch. 5). The 1/2-correlation time is 0.42 times as long: 0.45 ms at 1 m/s, 0.15 ms at 3 m/s."""
+Communications, 2nd ed., ch. 5). The 1/2-correlation time is 0.42 times as long: 0.45 ms at 1 m/s and 0.15 ms
+at 3 m/s at 0.12 THz."""
 
 
 def coherence_time_s(frequency_hz: float, speed_m_s: float) -> float:

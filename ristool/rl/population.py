@@ -116,8 +116,8 @@ def start_angles(
             chosen = read_parameters(checkpoint)
         else:
             chosen = Parameters(neutral(UnfoldedConfig.layers), UnfoldedConfig.start_sweeps)
-        c = torch.tensor(chosen.coefficients, dtype=ones.dtype, device=ones.device)
-        decision = decide(channels.W, channels.H, channels.G, channels.pt_w, channels.noise_w, c, chosen.start_sweeps)
+        c, sweeps = chosen.coefficients, chosen.start_sweeps  # numbers: nothing here is differentiated
+        decision = decide(channels.W, channels.H, channels.G, channels.pt_w, channels.noise_w, c, sweeps)
         candidates.append(torch.cat(decision.thetas, -1).angle().to(ones.dtype))
         F = decision.F
     return torch.stack(candidates, 1), F
