@@ -166,6 +166,7 @@ def ris_linear_form(
     G: Sequence[torch.Tensor | None],
     thetas: Sequence[torch.Tensor],
     i: int,
+    h: torch.Tensor | None = None,
 ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """The effective channel as an affine function of RIS i's phases (0-based i), the others held fixed:
 
@@ -173,7 +174,9 @@ def ris_linear_form(
 
     U [R, N_i, M] = H_i Phi_(i-1) H_(i-1) ... Phi_1 H_1 is what reaches RIS i (upstream),
     D [R, K, N_i] = G_i + sum_(l > i) G_l Phi_l H_l ... Phi_(i+1) H_(i+1) is how RIS i reaches the users (downstream),
-    c [R, K, M] collects every term without theta_i.
+    c [R, K, M] collects every term without theta_i. `h`, the effective channel at `thetas` where the caller holds
+    it, spares the cascade it is computed from (c = h - (D ⊙ theta_i) U): U and D cost N_i N_(i-1) M and
+    K N_(i+1) N_i, the cascade as much again.
     """
     upstream = H[0]
     for H_l, theta in zip(H[1 : i + 1], thetas[:i], strict=True):
@@ -188,6 +191,7 @@ def ris_linear_form(
     G_i = G[i]
     if G_i is not None:
         downstream = downstream + G_i
-    h = effective_channel(W, H, G, thetas)
+    if h is None:
+        h = effective_channel(W, H, G, thetas)
     c = h - (downstream * thetas[i].unsqueeze(-2)) @ upstream
     return c, downstream, upstream

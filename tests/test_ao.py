@@ -10,7 +10,7 @@ import torch
 from conftest import random_channels
 
 from ristool.beamforming.precoding import rzf_precoder, waterfilling
-from ristool.beamforming.spectral import homogenised_quadratic, total_gain_quadratic
+from ristool.beamforming.spectral import homogenised_quadratic, principal_homogenised_vector, total_gain_quadratic
 from ristool.channels.channel_set import Channels
 from ristool.config.compose import load_config
 from ristool.jobs.evaluate import evaluate
@@ -170,6 +170,20 @@ def test_total_gain_quadratic_and_its_homogenised_form_match_the_total_gain():
     v = np.append(z, 1.0)
     P = homogenised_quadratic(torch.as_tensor(Psi), torch.as_tensor(b)).numpy()
     assert (v.conj() @ P @ v).real == pytest.approx(quadratic)
+
+
+@pytest.mark.parametrize(("K", "N", "M"), [(2, 40, 3), (1, 9, 2), (3, 5, 4)])
+def test_the_principal_vector_of_the_homogenised_gain_is_the_dense_eigenvectors(K, N, M):
+    """Found in the span of P's range (N + 1 > K M + 2) or by the dense eigh (the span is everything): the same
+    vector, up to a unit factor, as numpy's eigh of the dense P, and its Rayleigh quotient P's largest eigenvalue."""
+    rng = np.random.default_rng(K * 100 + N)
+    c, D, U = (rng.standard_normal(s) + 1j * rng.standard_normal(s) for s in ((2, K, M), (2, K, N), (2, N, M)))
+    v = principal_homogenised_vector(*map(torch.as_tensor, (c, D, U))).numpy()
+    P = homogenised_quadratic(*total_gain_quadratic(*map(torch.as_tensor, (c, D, U)))).numpy()
+    for r in range(2):
+        eigenvalues, vectors = np.linalg.eigh(P[r])
+        assert abs(np.vdot(vectors[:, -1], v[r])) == pytest.approx(1.0, abs=1e-9)
+        assert np.vdot(v[r], P[r] @ v[r]).real == pytest.approx(eigenvalues[-1], rel=1e-9)
 
 
 def test_affine_channel_is_the_single_hop_effective_channel(case):

@@ -59,10 +59,11 @@ def test_manifold_equals_ao_for_one_user(single_user, single_user_ao):
     assert manifold.mean() == pytest.approx(ao.mean(), rel=0.01)
 
 
+@pytest.mark.parametrize("phase_step", ["tangent", "aligned"])
 @pytest.mark.parametrize("elements", [[12], [8, 10], [6, 8, 6]])
-def test_manifold_objective_never_decreases(elements):
+def test_manifold_objective_never_decreases(elements, phase_step):
     ch = thz_like(1, R=6, K=3, M=4, elements=elements)
-    solution = solve("manifold", ch, overrides=("method.max_iterations=60",))
+    solution = solve("manifold", ch, overrides=("method.max_iterations=60", f"method.phase_step={phase_step}"))
     history = solution.history.numpy()
     assert history.shape[1] > 2
     assert np.all(np.diff(history, axis=1) >= -1e-9 * np.abs(history[:, :-1]))
@@ -181,6 +182,24 @@ def test_manifold_serves_per_user_hop_masks():
         ch.G[i - 1] = G_i * torch.tensor([h == i for h in hops], dtype=G_i.dtype)[None, :, None]
     manifold = rates(ch, solve("manifold", ch))
     assert np.all(manifold >= rates(ch, solve("random", ch)) - 1e-9)
+
+
+def test_the_aligned_phase_step_reaches_the_tangent_steps_optimum(multi_user, multi_user_solution):
+    """Another step rule to the same stationary points: within 1 % of the default's rate on every draw, at least as
+    high on average less 0.2 % (each a local method), and its phases on the unit circle."""
+    tangent = rates(multi_user, multi_user_solution("manifold"))
+    solution = solve("manifold", multi_user, overrides=("method.phase_step=aligned", "method.phase_steps=1"))
+    aligned = rates(multi_user, solution)
+    assert np.all(aligned >= 0.99 * tangent)
+    assert aligned.mean() >= 0.998 * tangent.mean()
+    for theta in solution.thetas:
+        np.testing.assert_allclose(theta.abs().numpy(), 1.0, atol=1e-6)
+
+
+def test_ao_refuses_a_surface_too_large_for_its_sdr():
+    big = thz_like(5, R=1, K=2, M=2, elements=[257])
+    with pytest.raises(RistoolError, match=r"elements=257 \(at most 256\); use method=manifold"):
+        solve("ao", big)
 
 
 def test_ao_refuses_a_chain(multi_user):

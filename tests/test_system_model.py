@@ -162,3 +162,20 @@ def test_the_channels_of_a_population_of_actions_equal_each_actions_own():
     for q in range(4):
         alone = effective_channel(ch.W, ch.H, ch.G, [t[:, q] for t in thetas])
         torch.testing.assert_close(together[:, q], alone, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize("i", [0, 1, 2])
+def test_the_linear_form_of_one_ris_gives_its_channel_and_takes_the_callers(i):
+    """h = c + (D ⊙ theta_i) U at the phases it was formed at, against the dense product; with the caller's h the
+    same (c, D, U)."""
+    from ristool.system_model import affine_channel, ris_linear_form
+
+    rng = np.random.default_rng(4)
+    ch = random_channels(rng, R=3, K=2, M=3, elements=[5, 6, 4])
+    thetas = [torch.as_tensor(np.exp(1j * rng.uniform(0, 2 * np.pi, (3, n)))) for n in (5, 6, 4)]
+    c, D, U = ris_linear_form(ch.W, ch.H, ch.G, thetas, i)
+    dense = dense_effective_channel(ch, thetas)
+    np.testing.assert_allclose(affine_channel(c, D, U, thetas[i]).numpy(), dense, rtol=1e-12, atol=1e-12)
+    given = ris_linear_form(ch.W, ch.H, ch.G, thetas, i, torch.as_tensor(dense))
+    for mine, theirs in zip(given, (c, D, U), strict=True):
+        np.testing.assert_allclose(mine.numpy(), theirs.numpy(), rtol=1e-12, atol=1e-12)

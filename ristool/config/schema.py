@@ -58,6 +58,11 @@ class PowerAllocation(str, Enum):
     equal = "equal"
 
 
+class PhaseStep(str, Enum):
+    tangent = "tangent"
+    aligned = "aligned"
+
+
 class Scheduling(str, Enum):
     round_robin = "round_robin"
     none = "none"
@@ -201,6 +206,11 @@ class ManifoldConfig:
     phase_steps: int = key(2, "Riemannian gradient steps per RIS per outer iteration", COUNT)
     wmmse_steps: int = key(1, "WMMSE updates of F per outer iteration", COUNT)
     step_rad: float = key(0.5, "initial largest per-element phase move of a gradient step (rad)", RADIANS)
+    phase_step: PhaseStep = key(
+        PhaseStep.tangent,
+        "a phase step along the Riemannian gradient (Guo et al.), or turning each element a share of its way to"
+        " alignment with its gradient (faster at large N)",
+    )
 
 
 @dataclass

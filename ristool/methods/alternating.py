@@ -220,7 +220,18 @@ def _multi_user(
     return theta, F, history
 
 
+MAX_ELEMENTS = 256
+"""The largest RIS `method=ao` takes: its SDR is an (N + 1) x (N + 1) semidefinite program, and cvxpy's SCS form of
+it took 74 s and 17.6 GB for one realization at N = 256; at N = 512 it asks for 259 GiB."""
+
+
 def solve_ao(cfg: AoConfig, channels: Channels, generator: torch.Generator) -> Solution:
+    elements = channels.H[0].shape[1] if channels.H else 0
+    if elements > MAX_ELEMENTS:
+        raise RistoolError(
+            f"method=ao: its SDR is (N + 1) x (N + 1) and would not fit in memory at elements={elements} "
+            f"(at most {MAX_ELEMENTS}); use method=manifold"
+        )
     if channels.hop != 1:
         raise RistoolError(
             f"method=ao: Wu & Zhang's alternating optimisation is single-hop, got hop={channels.hop}; "

@@ -11,7 +11,14 @@ One outer iteration:
         g   = Euclidean gradient of C(theta_i) = sum_k log2(1 + rho_k)           (autograd)
         xi  = g - Re(g ⊙ conj(theta_i)) ⊙ theta_i                               (tangent projection)
         theta_i <- (theta_i + a xi) / |theta_i + a xi|                           (retraction)
-      with a backtracking (Armijo) step per realization, so no step lowers the sum rate.
+      with a backtracking (Armijo) step per realization, so no step lowers the sum rate;
+      h <- c + (D ⊙ theta_i) U, the affine form's own product (no cascade recomputed).
+
+`method.phase_step=aligned` turns each element a share a <= 1 of its way to alignment with its gradient instead,
+    phi_n = arg(g_n conj(theta_in)),   theta_in <- theta_in exp(j a phi_n)
+(a direction of ascent: the slope is sum_n |g_n| phi_n sin(phi_n) >= 0), with the same backtracking: the step of
+`beamforming.unfolded.align` (a = 1) made monotone. Each element moves by its own angle rather than in proportion
+to |g_n|, which preconditions the many weak elements of a large surface (docs/model.md, "Large surfaces").
 
 Batched over realizations x restarts, on the CPU or a GPU. Restart 0 starts from spectral phases: RIS by RIS,
 the principal eigenvector of the homogenised total channel gain sum_k ||h_k||^2 = z^H Psi z + 2 Re(b^H z) + const,
@@ -57,26 +64,36 @@ def riemannian_ascent(
     noise_w: float,
     steps: int,
     step_size: torch.Tensor,
+    aligned: bool = False,
 ) -> tuple[torch.Tensor, torch.Tensor]:
     """`steps` monotone gradient steps on one RIS's phases theta [R, N]; returns (theta, step_size [R, 1]).
 
     `step_size` is in radians of the largest per-element move and adapts per realization (doubled after an
-    accepted step, halved on each backtrack)."""
+    accepted step, halved on each backtrack). `aligned`: each element turns towards its gradient by its own angle
+    (at most all the way), not along the tangent."""
     for _ in range(steps):
         leaf = theta.detach().requires_grad_(True)
         rate = _rate_of_phase(c, D, U, leaf, F, noise_w)
         (gradient,) = torch.autograd.grad(rate.sum(), leaf)
         with torch.no_grad():
-            tangent = gradient - (gradient * theta.conj()).real * theta
-            largest = tangent.abs().amax(-1, keepdim=True).clamp_min(1e-30)
-            slope = tangent.abs().square().sum(-1, keepdim=True)
+            if aligned:
+                direction = torch.angle(gradient * theta.conj())  # phi [R, N], rad
+                slope = (gradient.abs() * direction * torch.sin(direction)).sum(-1, keepdim=True)
+            else:
+                direction = gradient - (gradient * theta.conj()).real * theta  # the tangent xi
+                slope = direction.abs().square().sum(-1, keepdim=True)
+            largest = direction.abs().amax(-1, keepdim=True).clamp_min(1e-30)
             accepted = torch.zeros_like(step_size, dtype=torch.bool)
             new_theta = theta
             alpha = step_size
             for _ in range(BACKTRACKS):
                 a = alpha / largest
-                trial = theta + a * tangent
-                trial = trial / trial.abs()
+                if aligned:
+                    a = a.clamp_max(1.0)
+                    trial = theta * torch.polar(torch.ones_like(direction), a * direction)
+                else:
+                    trial = theta + a * direction
+                    trial = trial / trial.abs()
                 trial_rate = _rate_of_phase(c, D, U, trial, F, noise_w).unsqueeze(-1)
                 ok = (trial_rate >= rate.detach().unsqueeze(-1) + ARMIJO * a * slope) & ~accepted
                 new_theta = torch.where(ok, trial, new_theta)
@@ -121,9 +138,11 @@ def solve_manifold(cfg: ManifoldConfig, channels: Channels, generator: torch.Gen
     for _ in range(cfg.max_iterations):
         F = wmmse(h, F, pt_w, noise_w, cfg.wmmse_steps)
         for i in range(len(elements)):
-            c, D, U = ris_linear_form(batch.W, batch.H, batch.G, thetas, i)
-            thetas[i], steps[i] = riemannian_ascent(c, D, U, thetas[i], F, noise_w, cfg.phase_steps, steps[i])
-        h = effective_channel(batch.W, batch.H, batch.G, thetas)
+            c, D, U = ris_linear_form(batch.W, batch.H, batch.G, thetas, i, h)
+            thetas[i], steps[i] = riemannian_ascent(
+                c, D, U, thetas[i], F, noise_w, cfg.phase_steps, steps[i], cfg.phase_step.value == "aligned"
+            )
+            h = affine_channel(c, D, U, thetas[i])
         rate = sum_rate(h, F, noise_w)
         gain = rate - history[-1]
         history.append(rate)
@@ -132,6 +151,7 @@ def solve_manifold(cfg: ManifoldConfig, channels: Channels, generator: torch.Gen
         if not bool(active.any()):
             break
 
+    h = effective_channel(batch.W, batch.H, batch.G, thetas)  # afresh: h was updated RIS by RIS in the loop
     F = keep_better_precoder(h, F, pt_w, noise_w)
     rate = sum_rate(h, F, noise_w)
     # the random start with ZF water-filling, so that manifold is never below method=random
