@@ -2,12 +2,20 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
+import torch
 
-from ristool.channels.draw import draw_channels
-from ristool.channels.geometry import ris_positions_m, upa_shape
+from ristool.channels.channel_set import Channels
+from ristool.channels.draw import Node, Propagation, draw_channels, link_channel
+from ristool.channels.geometry import ris_positions_m, ula_offsets_m, upa_offsets_m, upa_shape
 from ristool.config.compose import load_config
+from ristool.config.schema import LosConfig, MultirayConfig, Wavefront
+from ristool.errors import RistoolError
+from ristool.physics.link_budget import link_gain, wavelength_m
+from ristool.system_model import effective_channel, sum_rate
 
 
 def test_shapes_follow_the_interface(small_cfg):
@@ -113,3 +121,186 @@ def test_direct_link_loses_clutter_and_blockage(small_overrides):
     )
     ratio_db = 10 * np.log10(np.mean(clear.extras["gain_W"]) / np.mean(blocked.extras["gain_W"]))
     assert ratio_db == pytest.approx(10.0 + 5.0, abs=1e-6)  # 1 dB/m over 10 m, plus 5 dB
+
+
+# Spherical wavefronts (channel.wavefront=spherical). The links below are built from `link_channel` with explicit
+# nodes: 0.12 THz, 2-lambda RIS cells, 0.5-lambda BS antennas, an absorption of 1.5 dB/km.
+FREQUENCY_HZ = 0.12e12
+LAMBDA_M = wavelength_m(FREQUENCY_HZ)
+ABSORPTION_PER_M = 1.5e-3 * math.log(10) / 10
+CELL_GAIN = 16 * math.pi  # G_e of a 2-lambda cell
+
+
+def aperture_diagonal_m(offsets_m):
+    """D: the diagonal of the box that holds an array's element centres (from the geometry's offsets)."""
+    return float(np.linalg.norm(offsets_m.max(axis=0) - offsets_m.min(axis=0)))
+
+
+def one_link(tx_offsets_m, rx_offsets_m, rx_centre_m, wavefront, clutter_db_per_m=0.0):
+    """The pure-LOS channel [N_r, N_t] of one link from a node at the origin to one at `rx_centre_m`, and beta."""
+    tx = Node(np.zeros((1, 1, 3)), tx_offsets_m, CELL_GAIN)
+    rx = Node(np.asarray(rx_centre_m, dtype=float).reshape(1, 1, 3), rx_offsets_m, CELL_GAIN)
+    model = LosConfig(k_factor_db=None, wavefront=wavefront)
+    h, beta = link_channel(
+        tx, rx, Propagation(FREQUENCY_HZ, ABSORPTION_PER_M, model), np.random.default_rng(0), clutter_db_per_m
+    )
+    return h[0, 0], float(beta[0, 0])
+
+
+def test_the_spherical_wave_meets_the_plane_wave_beyond_the_fraunhofer_distance():
+    """RIS-RIS link of two 8 x 8 UPAs at d = 10 and 100 Fraunhofer distances 2 D^2 / lambda (D = 4.95 cm, the
+    centre span's diagonal, so 2 D^2 / lambda = 1.96 m), along an oblique direction.
+
+    Tolerance: with q = p_r,n - p_t,m (|q| <= D_r / 2 + D_t / 2 = D) and B = d + u . q, the pair distance is
+    d_nm = sqrt(B^2 + |q_perp|^2), so the plane wave's phase error is 2 pi (d_nm - B) / lambda, between 0 and
+    pi |q_perp|^2 / (lambda B) <= pi D^2 / (lambda (d - D)); the amplitude sqrt(beta(d_nm) / beta(d)) is off by
+    at most D / (d - D) + k D / 2 (spreading, absorption). Every entry's relative error, and so the relative
+    Frobenius error, stays below their sum: 0.158 at 10x, 0.0158 at 100x (measured: 0.036 and 0.0036). The
+    error's leading term falls as 1 / d, so the two errors stand about 10 : 1."""
+    offsets = upa_offsets_m(64, 2 * LAMBDA_M)
+    D = aperture_diagonal_m(offsets)
+    fraunhofer_m = 2 * D**2 / LAMBDA_M
+    u = np.array([0.6, 0.8, 0.0])
+    errors = []
+    for multiple in (10, 100):
+        d = multiple * fraunhofer_m
+        plane, _ = one_link(offsets, offsets, d * u, Wavefront.plane)
+        spherical, _ = one_link(offsets, offsets, d * u, Wavefront.spherical)
+        error = np.linalg.norm(spherical - plane) / np.linalg.norm(plane)
+        tolerance = math.pi * D**2 / (LAMBDA_M * (d - D)) + D / (d - D) + ABSORPTION_PER_M * D / 2
+        assert error < tolerance, (multiple, error, tolerance)
+        errors.append(error)
+    assert 8 < errors[0] / errors[1] < 12
+
+
+@pytest.mark.parametrize("channel", [["channel=los"], ["channel=multiray"]])
+def test_the_spherical_wave_keeps_the_sum_rate_far_away(channel):
+    """Every link of a two-hop chain (BS-user, BS-RIS 1, RIS 1-RIS 2, RIS 2-user) 56 m long or more: beyond 100
+    Fraunhofer distances of the 4 x 4 RISs (2 D^2 / lambda = 0.36 m, the larger aperture). The same draws (seed), the same random
+    phases and precoder F: the sum rate of the spherical channels within 1 % of the plane-wave one. The direct link
+    is blocked by 130 dB so that the RIS path carries most of the power; the noise is set 10 dB below the
+    plane-wave signal, so that the rates are neither 0 nor saturated."""
+    overrides = [
+        *["antennas=4", "users=3", "elements=16", "hop=2", "profile.realizations=4", "precision=complex128"],
+        *["distance=100", "scenario.first_ris_x_m=-40", "scenario.first_ris_y_m=-40", "scenario.ris_offset_m=40"],
+        *["scenario.last_ris=fixed", "scenario.last_ris_x_m=50", "scenario.direct_blockage_db=130"],
+        *channel,
+    ]
+    assert 2 * aperture_diagonal_m(upa_offsets_m(16, 2 * LAMBDA_M)) ** 2 / LAMBDA_M * 100 < 36.1
+    generator = torch.Generator().manual_seed(1)
+    thetas = [torch.exp(2j * math.pi * torch.rand(4, 16, generator=generator, dtype=torch.float64)) for _ in "12"]
+    F = torch.randn(4, 4, 3, dtype=torch.complex128, generator=generator)
+    F = F * math.sqrt(10.0) / F.abs().square().sum((-2, -1), keepdim=True).sqrt()
+    h = {}
+    for wavefront in ("plane", "spherical"):
+        draw = draw_channels(load_config(overrides + [f"channel.wavefront={wavefront}"]))
+        c = Channels.from_set(draw, torch.device("cpu"), torch.complex128)
+        h[wavefront] = effective_channel(c.W, c.H, c.G, thetas)
+    noise_w = float((h["plane"] @ F).abs().square().mean()) / 10
+    plane, spherical = sum_rate(h["plane"], F, noise_w), sum_rate(h["spherical"], F, noise_w)
+    assert plane.min() > 0.5
+    np.testing.assert_allclose(spherical.numpy(), plane.numpy(), rtol=0.01)
+
+
+def test_a_spherical_links_power_is_the_sum_of_its_element_pairs_gains():
+    """BS (8-antenna ULA) to a 8 x 16 RIS at 0.7 m, with 2 dB/m of clutter: |H_nm|^2 = beta(d_nm) for each pair's
+    own distance, recomputed here from the absolute element positions, so ||H||_F^2 = sum_nm beta(d_nm). At 100
+    Fraunhofer distances it tends to N_r N_t beta(d): the offsets are symmetric, so sum_nm (d_nm - d) vanishes to
+    first order and the ratio is 1 + O(D^2 / d^2, (kappa D)^2) (within 1e-3)."""
+    bs = ula_offsets_m(8, LAMBDA_M / 2)
+    ris = upa_offsets_m(128, 2 * LAMBDA_M)
+    centre = np.array([0.5, -0.5, 0.0])
+    h, _ = one_link(bs, ris, centre, Wavefront.spherical, clutter_db_per_m=2.0)
+    distances = np.linalg.norm((centre + ris)[:, None, :] - bs[None, :, :], axis=-1)
+    gains = link_gain(distances, FREQUENCY_HZ, ABSORPTION_PER_M, CELL_GAIN, CELL_GAIN, 2.0)
+    np.testing.assert_allclose(np.abs(h) ** 2, gains, rtol=1e-10)
+    assert np.linalg.norm(h) ** 2 == pytest.approx(gains.sum(), rel=1e-10)
+    far = 100 * 2 * aperture_diagonal_m(ris) ** 2 / LAMBDA_M * centre / np.linalg.norm(centre)
+    h_far, beta = one_link(bs, ris, far, Wavefront.spherical, clutter_db_per_m=2.0)
+    assert np.linalg.norm(h_far) ** 2 / (8 * 128 * beta) == pytest.approx(1.0, abs=1e-3)
+
+
+def test_a_spherical_ris_ris_link_gains_rank_as_the_surfaces_come_close():
+    """Two 8 x 8 RISs facing each other (both in x-z planes, their centres d apart along y; 2 D^2 / lambda =
+    1.96 m). Far away (100 Fraunhofer distances, 196 m) the link is rank one as the plane wave's is,
+    sigma_2 / sigma_1 < 0.01 (0.0017 measured); at 0.3 m several singular values stand above 0.1 sigma_1; their
+    count does not grow with d (measured 13, 4, 3, 1, 1 at 0.3, 1, 3, 10, 196 m). 64 x 64 keeps the SVDs below
+    OpenBLAS's threading, so the test stays fast on a loaded machine."""
+    ris = upa_offsets_m(64, 2 * LAMBDA_M)
+    far_m = 100 * 2 * aperture_diagonal_m(ris) ** 2 / LAMBDA_M
+    counts = []
+    for d in (0.3, 1.0, 3.0, 10.0, far_m):
+        h, _ = one_link(ris, ris, [0.0, d, 0.0], Wavefront.spherical)
+        singular = np.linalg.svd(h, compute_uv=False)
+        counts.append(int((singular > 0.1 * singular[0]).sum()))
+    assert singular[1] / singular[0] < 0.01
+    assert counts[0] >= 10
+    assert counts == sorted(counts, reverse=True) and counts[-1] == 1, counts
+
+
+@pytest.mark.parametrize("channel", [["channel=los"], ["channel=multiray"]])
+def test_plane_and_spherical_draws_share_every_random_number(small_overrides, channel, monkeypatch):
+    """The two wavefronts draw the same numbers in the same order: the generator ends in the same state, the users
+    stand at the same places, and (Rician) the scatter parts sqrt(beta / (K + 1)) X, what is left once the LOS
+    part of a pure-LOS draw of the same seed is taken off, are the same."""
+    states = []
+    seeded = np.random.default_rng
+
+    def recorded(seed):
+        generator = seeded(seed)
+        states.append(generator.bit_generator)
+        return generator
+
+    monkeypatch.setattr(np.random, "default_rng", recorded)
+    base = small_overrides + channel + ["precision=complex128"]
+    draws = {w: draw_channels(load_config(base + [f"channel.wavefront={w}"])) for w in ("plane", "spherical")}
+    assert states[0].state == states[1].state
+    np.testing.assert_array_equal(
+        draws["plane"].extras["user_positions_m"], draws["spherical"].extras["user_positions_m"]
+    )
+    if channel == ["channel=los"]:
+        k = 10.0 ** (10.0 / 10)  # the default K factor, 10 dB
+        scatter = {}
+        for w, draw in draws.items():
+            pure = draw_channels(load_config(base + [f"channel.wavefront={w}", "channel.k_factor_db=null"]))
+            scatter[w] = draw.H[1] - math.sqrt(k / (k + 1)) * pure.H[1]
+        np.testing.assert_allclose(scatter["spherical"], scatter["plane"], rtol=1e-9)
+        assert not np.allclose(draws["spherical"].H[1], draws["plane"].H[1], rtol=1e-3)  # the LOS parts differ
+
+
+def test_a_spherical_nlos_ray_is_rank_one_with_its_centre_amplitude(small_overrides):
+    """One NLOS ray (multiray with rays = 1, less the rays = 0 draw of the same seed): a rank-one outer product of
+    two spherical responses whose entries all have the modulus sqrt(beta(d_s) Gamma) of the ray's centre length."""
+    base = small_overrides + ["channel=multiray", "channel.wavefront=spherical", "precision=complex128"]
+    ray = (
+        draw_channels(load_config(base + ["channel.rays=1"])).H[1]
+        - draw_channels(load_config(base + ["channel.rays=0"])).H[1]
+    )
+    for matrix in ray:
+        singular = np.linalg.svd(matrix, compute_uv=False)
+        assert singular[1] / singular[0] < 1e-9
+        np.testing.assert_allclose(np.abs(matrix), np.abs(matrix[0, 0]), rtol=1e-9)
+
+
+def test_the_plane_wave_is_the_default_and_rayleigh_takes_no_wavefront(small_overrides):
+    """`plane` keeps every earlier draw: the default, and an explicit `plane`, give the same bytes; rayleigh has no
+    wavefront (the key is refused by name), so its draws cannot depend on one."""
+    assert LosConfig().wavefront == MultirayConfig().wavefront == Wavefront.plane
+    for channel in (["channel=los"], ["channel=multiray"]):
+        default = draw_channels(load_config(small_overrides + channel))
+        plane = draw_channels(load_config(small_overrides + channel + ["channel.wavefront=plane"]))
+        for a, b in zip([default.W, *default.H], [plane.W, *plane.H], strict=True):
+            np.testing.assert_array_equal(a, b)
+    with pytest.raises(RistoolError, match="^channel.wavefront: unknown config key"):
+        load_config(small_overrides + ["channel=rayleigh", "channel.wavefront=spherical"])
+
+
+def test_the_spherical_blocks_do_not_change_the_matrices(small_overrides, monkeypatch):
+    """The element-pair distances computed in blocks of 37 pairs (several links a block for the 4 x 1 BS-user
+    links, 2-row blocks of one link for the 16 x 16 RIS-RIS link, ragged ends) give the whole-link matrices."""
+    overrides = small_overrides + ["channel=multiray", "channel.wavefront=spherical", "precision=complex128"]
+    whole = draw_channels(load_config(overrides))
+    monkeypatch.setattr("ristool.channels.draw.PAIRS_PER_CHUNK", 37)
+    blocked = draw_channels(load_config(overrides))
+    for a, b in zip([whole.W, *whole.H, whole.G[1]], [blocked.W, *blocked.H, blocked.G[1]], strict=True):
+        np.testing.assert_array_equal(a, b)

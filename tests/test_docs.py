@@ -86,7 +86,7 @@ def test_the_lists_name_what_conf_and_the_command_line_hold():
         assert first is None or first.group(1) in bases, path
     assert "base_es" in bases and "base_multiray" in bases
     assert names_in(block("README.md", "learners")) == ["ddpg", "ddpg_hybrid", "es", "unfolded"]
-    assert "`channel.scatter_margin_m` (multiray)" in block("README.md", "channel-keys")
+    assert "`channel.scatter_margin_m`, `channel.wavefront` (multiray)" in block("README.md", "channel-keys")
 
 
 def test_the_prose_describes_every_method_and_channel_model():

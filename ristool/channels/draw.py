@@ -11,11 +11,19 @@ link's large-scale gain beta (`ristool.physics.link_budget.link_gain`). The smal
 with the plane-wave LOS matrix L(u)_nm = exp(-j 2 pi d / lambda) conj(a_r(u))_n a_t(u)_m, u the unit vector from
 transmitter to receiver and a(u)_n = exp(j 2 pi / lambda p_n . u) (`geometry.array_response`). A NLOS ray s
 bounces off a scattering point z_s, travels d_s = |z_s - c_t| + |c_r - z_s| and loses Gamma (reflection loss).
+
+`channel.wavefront=spherical` (los and multiray) replaces the plane wave by each element pair's own distance
+d_nm = |(c_r + p_r,n) - (c_t + p_t,m)| (`_spherical_los`): sqrt(beta) L(u) becomes the matrix
+S_nm = sqrt(beta(d_nm)) exp(-j 2 pi d_nm / lambda), and a NLOS ray's phases follow each element's own path
+|z_s - (c_t + p_t,m)| + |(c_r + p_r,n) - z_s| (`_spherical_response`). The two agree to first order in p / d, so
+they meet beyond the Fraunhofer distance 2 D^2 / lambda. Both forms draw the same random numbers in the same
+order (users, Rician scatter, scattering points), so a plane and a spherical draw of one seed share them.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -31,7 +39,7 @@ from ristool.channels.geometry import (
     upa_offsets_m,
     user_positions_m,
 )
-from ristool.config.schema import LosConfig, MultirayConfig, RootConfig
+from ristool.config.schema import LosConfig, MultirayConfig, RootConfig, Wavefront
 from ristool.physics.absorption import Atmosphere, absorption_coefficient_per_m
 from ristool.physics.link_budget import (
     db_to_linear,
@@ -81,6 +89,44 @@ def _plane_wave(tx: Node, rx: Node, direction: np.ndarray, length_m: np.ndarray,
     return phase * np.conj(a_r)[..., :, None] * a_t[..., None, :]
 
 
+PAIRS_PER_CHUNK = 1 << 20
+"""Element pairs whose distances `_spherical_los` holds at once (8 MiB per float64 array): the RIS-RIS link of
+N = 4096 (N^2 = 16.8 M pairs per realization) is computed in 16 such row blocks."""
+
+
+def _pair_distances_m(centre_m: np.ndarray, rx_offsets_m: np.ndarray, tx_offsets_m: np.ndarray) -> np.ndarray:
+    """d [B, n, m] = |centre_b + p_r,n - p_t,m| (float64): the element-pair distances of B links whose receiving
+    centre lies `centre_m` [B, 3] from the transmitting one, rx_offsets_m [n, 3], tx_offsets_m [m, 3]."""
+    squared = np.zeros((centre_m.shape[0], rx_offsets_m.shape[0], tx_offsets_m.shape[0]))
+    for c in range(3):
+        squared += (centre_m[:, None, None, c] + rx_offsets_m[None, :, None, c] - tx_offsets_m[None, None, :, c]) ** 2
+    return np.sqrt(squared)
+
+
+def _spherical_los(tx: Node, rx: Node, gain: Callable[[np.ndarray], np.ndarray], wavelength: float) -> np.ndarray:
+    """S [R, L, N_r, N_t], S_nm = sqrt(beta(d_nm)) exp(-j 2 pi d_nm / lambda) with each element pair's own
+    distance d_nm = |(c_r + p_r,n) - (c_t + p_t,m)| and `gain` = beta (isotropic elements, F = 1, as the plane
+    wave has). Computed in float64, in blocks of at most PAIRS_PER_CHUNK pairs (whole links while they are
+    small, else row blocks of one link), so no [R, N_r, N_t, 3] array is built."""
+    centre_m = (rx.centres_m - tx.centres_m).reshape(-1, 3)  # [B, 3], B = R L
+    n_r, n_t = rx.offsets_m.shape[0], tx.offsets_m.shape[0]
+    out = np.empty((centre_m.shape[0], n_r, n_t), dtype=np.complex128)
+    links = max(1, PAIRS_PER_CHUNK // (n_r * n_t))
+    rows = max(1, PAIRS_PER_CHUNK // n_t)
+    for b in range(0, centre_m.shape[0], links):
+        for n in range(0, n_r, rows):
+            d = _pair_distances_m(centre_m[b : b + links], rx.offsets_m[n : n + rows], tx.offsets_m)
+            out[b : b + links, n : n + rows] = np.sqrt(gain(d)) * np.exp(-2j * math.pi / wavelength * d)
+    return out.reshape(*rx.centres_m.shape[:-1], n_r, n_t)
+
+
+def _spherical_response(offsets_m: np.ndarray, from_point_m: np.ndarray, wavelength: float) -> np.ndarray:
+    """exp(-j 2 pi |v + p_n| / lambda) [..., N] of every element p_n ([N, 3]) of an array whose centre lies
+    v = `from_point_m` [..., 3] from a point: the spherical wave between that point and each element."""
+    distance = np.linalg.norm(from_point_m[..., None, :] + offsets_m, axis=-1)
+    return np.exp(-2j * math.pi / wavelength * distance)
+
+
 def link_channel(
     tx: Node,
     rx: Node,
@@ -90,7 +136,12 @@ def link_channel(
     extra_loss_db: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Channel matrices [R, L, N_r, N_t] from `tx` (one node per realization) to each of the L nodes of `rx`,
-    and their large-scale gains beta [R, L]."""
+    and their large-scale gains beta [R, L] (at the centres' distance, whatever the wavefront).
+
+    With `wavefront=spherical` the LOS part is `_spherical_los`. A NLOS ray's phases are each element's own path
+    |z - (c_t + p_t,m)| + |(c_r + p_r,n) - z| (a rank-one outer product of two spherical responses); its
+    amplitude sqrt(beta(d_s) Gamma) is the ray's centre length d_s's, as with the plane wave. The Rician scatter
+    X keeps the centres' beta. The random draws are the plane wave's, in the same order."""
     direction, distance = _unit(rx.centres_m - tx.centres_m)  # [R, L, 3], [R, L]
 
     def gain(d: np.ndarray) -> np.ndarray:
@@ -108,6 +159,13 @@ def link_channel(
     shape = (*distance.shape, rx.offsets_m.shape[0], tx.offsets_m.shape[0])
     model = propagation.model
     amplitude = np.sqrt(beta)[..., None, None]
+    spherical = isinstance(model, LosConfig | MultirayConfig) and model.wavefront == Wavefront.spherical
+    if isinstance(model, LosConfig) and spherical:
+        los = _spherical_los(tx, rx, gain, propagation.wavelength_m)
+        if model.k_factor_db is None:
+            return los, beta
+        k = db_to_linear(model.k_factor_db)
+        return math.sqrt(k / (k + 1)) * los + math.sqrt(1 / (k + 1)) * amplitude * _cn(rng, shape), beta
     if isinstance(model, LosConfig):
         los = _plane_wave(tx, rx, direction, distance, propagation.wavelength_m)
         if model.k_factor_db is None:
@@ -115,7 +173,10 @@ def link_channel(
         k = db_to_linear(model.k_factor_db)
         return amplitude * (math.sqrt(k / (k + 1)) * los + math.sqrt(1 / (k + 1)) * _cn(rng, shape)), beta
     if isinstance(model, MultirayConfig):
-        h = amplitude * _plane_wave(tx, rx, direction, distance, propagation.wavelength_m)
+        if spherical:
+            h = _spherical_los(tx, rx, gain, propagation.wavelength_m)
+        else:
+            h = amplitude * _plane_wave(tx, rx, direction, distance, propagation.wavelength_m)
         if model.rays == 0:
             return h, beta
         low = np.minimum(tx.centres_m, rx.centres_m) - model.scatter_margin_m
@@ -126,6 +187,12 @@ def link_channel(
             out_dir, out_len = _unit(point - tx.centres_m)
             in_dir, in_len = _unit(rx.centres_m - point)
             length = out_len + in_len
+            if spherical:
+                a_t = _spherical_response(tx.offsets_m, tx.centres_m - point, propagation.wavelength_m)
+                a_r = _spherical_response(rx.offsets_m, rx.centres_m - point, propagation.wavelength_m)
+                ray = np.sqrt(gain(length) * reflection)[..., None, None]
+                h = h + ray * a_r[..., :, None] * a_t[..., None, :]
+                continue
             a_t = array_response(tx.offsets_m, out_dir, propagation.wavelength_m)
             a_r = array_response(rx.offsets_m, in_dir, propagation.wavelength_m)
             phase = np.exp(-2j * math.pi * length / propagation.wavelength_m)

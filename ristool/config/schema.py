@@ -152,12 +152,23 @@ class RayleighConfig:
     name: str = key("rayleigh", "the option's name")
 
 
+class Wavefront(str, Enum):
+    """How a ray crosses the arrays: one plane wave (far field, the paper's reading), or each element pair's own
+    distance (spherical wave, near field); docs/model.md, "Spherical wavefronts"."""
+
+    plane = "plane"
+    spherical = "spherical"
+
+
 @dataclass
 class LosConfig:
-    """Rician: a plane-wave LOS ray with array responses plus Rayleigh scatter."""
+    """Rician: a LOS ray (plane wave with array responses, or spherical wave) plus Rayleigh scatter."""
 
     name: str = key("los", "the option's name")
     k_factor_db: float | None = key(10.0, "Rician K factor, LOS to scatter power (dB); None: pure LOS", DB_GAIN)
+    wavefront: Wavefront = key(
+        Wavefront.plane, "plane: array responses (far field); spherical: each element pair's own distance"
+    )
 
 
 @dataclass
@@ -169,6 +180,9 @@ class MultirayConfig:
     reflection_loss_db: float = key(10.0, "Gamma, the loss of every reflection (dB)", DB_LOSS)
     scatter_margin_m: float = key(
         2.0, "scattering points uniform in the link's bounding box grown by this margin (m)", at_least(0, "m")
+    )
+    wavefront: Wavefront = key(
+        Wavefront.plane, "plane: array responses (far field); spherical: each element's own path length per ray"
     )
 
 
