@@ -114,10 +114,14 @@ def effective_channels_of_actions(
     """h [R, Q, K, M]: `effective_channel` for Q phase settings of each realization, thetas[i] [R, Q, N_i].
 
     The same cascade, with each link's matrix applied once per realization to all Q settings side by side
-    ([R, N_i, N_(i-1)] @ [R, N_(i-1), Q M]) instead of Q times: the cost of a population of actions.
+    ([R, N_i, N_(i-1)] @ [R, N_(i-1), Q M]) instead of Q times: the cost of a population of actions. With fewer
+    users than antennas it runs from the users' end instead (`_actions_from_the_users`), Q K N_i N_(i-1) a link
+    rather than Q M N_i N_(i-1).
     """
     R, Q = thetas[0].shape[:2] if thetas else (W.shape[0], 1)
     K, M = W.shape[-2:]
+    if thetas and K < M:
+        return _actions_from_the_users(W, H[: len(thetas)], G[: len(thetas)], thetas)
     h = W.unsqueeze(1).expand(R, Q, K, M)
     cascade: torch.Tensor | None = None  # [R, N_i, Q, M]
     for H_i, G_i, theta in zip(H, G, thetas, strict=False):
@@ -131,6 +135,28 @@ def effective_channels_of_actions(
             N_i = cascade.shape[1]
             h = h + (G_i @ cascade.reshape(R, N_i, Q * M)).reshape(R, K, Q, M).transpose(1, 2)
     return h
+
+
+def _actions_from_the_users(
+    W: torch.Tensor,
+    H: Sequence[torch.Tensor],
+    G: Sequence[torch.Tensor | None],
+    thetas: Sequence[torch.Tensor],
+) -> torch.Tensor:
+    """h [R, Q, K, M] by Horner's rule from the last RIS back, D <- (D + G_i) ⊙ theta_i H_i, D [R, Q K, N_i]
+    (`ris_linear_form`'s downstream, for Q settings at once); len(H) = len(G) = len(thetas)."""
+    R, Q = thetas[0].shape[:2]
+    K, M = W.shape[-2:]
+    down: torch.Tensor | None = None  # [R, Q, K, N_i]
+    for H_i, G_i, theta in zip(reversed(H), reversed(G), reversed(thetas), strict=True):
+        if G_i is not None:
+            down = G_i.unsqueeze(1) if down is None else down + G_i.unsqueeze(1)
+        if down is None:  # nothing after this RIS reaches a user yet
+            continue
+        down = down * theta.unsqueeze(2)
+        down = (down.expand(R, Q, K, -1).reshape(R, Q * K, -1) @ H_i).reshape(R, Q, K, -1)
+    h = W.unsqueeze(1).expand(R, Q, K, M)
+    return h if down is None else h + down
 
 
 def sinr(h: torch.Tensor, F: torch.Tensor, noise_w: float) -> torch.Tensor:

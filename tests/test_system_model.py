@@ -152,13 +152,18 @@ def test_random_phases_are_unit_modulus_and_seeded():
         assert not torch.allclose(x, z)
 
 
-def test_the_channels_of_a_population_of_actions_equal_each_actions_own():
-    """effective_channels_of_actions [R, Q, K, M] against effective_channel per action, a RIS without G_i too."""
-    ch = random_channels(np.random.default_rng(8), 3, 2, 4, [6, 5, 7], g_present=[True, False, True])
+@pytest.mark.parametrize(("K", "M"), [(2, 4), (4, 2), (3, 3)])
+@pytest.mark.parametrize("present", [[True, False, True], [True, True, False], [False, False, True]])
+@pytest.mark.parametrize("used", [3, 2])
+def test_the_channels_of_a_population_of_actions_equal_each_actions_own(K, M, present, used):
+    """effective_channels_of_actions [R, Q, K, M] against effective_channel per action: from the users' end
+    (K < M) and the BS's, a RIS without G_i, and phases for the first RISs only."""
+    ch = random_channels(np.random.default_rng(8), 3, K, M, [6, 5, 7], g_present=present)
     generator = torch.Generator().manual_seed(0)
     thetas = [torch.exp(1j * torch.rand((3, 4, n), generator=generator, dtype=torch.float64)) for n in (6, 5, 7)]
+    thetas = thetas[:used]
     together = effective_channels_of_actions(ch.W, ch.H, ch.G, thetas)
-    assert together.shape == (3, 4, 2, 4)
+    assert together.shape == (3, 4, K, M)
     for q in range(4):
         alone = effective_channel(ch.W, ch.H, ch.G, [t[:, q] for t in thetas])
         torch.testing.assert_close(together[:, q], alone, rtol=1e-12, atol=1e-12)
