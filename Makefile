@@ -8,7 +8,7 @@ TORCH_VERSION := 2.13.0
 PROFILE ?= quick
 
 .DEFAULT_GOAL := help
-.PHONY: help install test test-all fuzz lint bench bench-quality bench-latency reproduce sensitivity clean
+.PHONY: help install test test-all fuzz lint bench bench-quality bench-latency bench-scaling reproduce sensitivity size clean
 
 help: ## list the targets
 	@grep -hE '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-14s %s\n", $$1, $$2}'
@@ -47,6 +47,10 @@ bench-quality: $(STAMP) ## the learners' time to 0.90 / 0.95 of manifold at the 
 bench-latency: $(STAMP) ## every method's decision time against its quality, the unfolded policy trained and tested (about 40 min)
 	@set -e; for part in policy latency warm training; do $(BIN)/python -m ristool.bench latency --part $$part; done
 	$(BIN)/python -m ristool.bench latency --assemble BENCHMARKS.md --assemble docs/ablation.md
+
+bench-scaling: $(STAMP) ## every method's time and peak memory per realization against N = 64-4,096, one thread (about 10 min)
+	$(BIN)/python -m ristool.bench scaling
+	$(BIN)/python -m ristool.bench scaling --assemble BENCHMARKS.md
 
 # Budgets of `make reproduce` beyond the profile's. The quick profile runs AO to convergence on 6 draws at 5
 # distances, both DDPG agents online on 4 draws of 100 steps at 10 distances, the population learner (method=es)
@@ -124,6 +128,16 @@ sensitivity: $(STAMP) ## the reach-versus-knobs sweeps into results/sensitivity,
 		$(SENS) method=zf hop=0 $${knob//@/ } $(SENS_DISTANCES); \
 		$(SENS) method=manifold hop=1,2 $${knob//@/ } $(SENS_DISTANCES); \
 	done; $(BIN)/ristool plot sensitivity
+
+# Reach against surface size (docs/model.md, "Large surfaces"): ZF, one and two hops with manifold in its large-N
+# setting, N = 64-4,096 per RIS, plane against spherical wavefronts on the same Rician (los) draws. complex128: at
+# the far distances complex64 underflows.
+SIZE := $(BIN)/ristool sweep profile=quick profile.realizations=4 precision=complex128 channel=los \
+	channel.wavefront=plane,spherical elements=64,256,1024,4096 distance=5,10,15,20,25,30,40,50,60 output_dir=results/size
+SIZE_MANIFOLD := method.restarts=1 method.phase_steps=1 method.phase_step=aligned method.tolerance=1e-4
+
+size: $(STAMP) ## the reach-versus-surface-size sweeps into results/size, then ristool plot size (about 30 min)
+	@set -e; $(SIZE) method=zf hop=0; $(SIZE) method=manifold hop=1,2 $(SIZE_MANIFOLD); $(BIN)/ristool plot size
 
 clean: ## remove .venv, caches and everything under results/ except its README
 	rm -rf $(VENV) .pytest_cache .ruff_cache .mypy_cache .hypothesis *.egg-info

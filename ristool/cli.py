@@ -152,7 +152,8 @@ def show_config(overrides: list[str] = OVERRIDES) -> None:
 def plot(
     figure: str = typer.Argument(
         ...,
-        help="fig2 (throughput versus distance), fig3 (reward versus step) or sensitivity (reach versus the open knobs).",
+        help="fig2 (throughput versus distance), fig3 (reward versus step), sensitivity (reach versus the open knobs)"
+        " or size (reach versus elements per RIS, plane against spherical waves).",
     ),
     results_dir: str = typer.Option(None, "--results", help="The sweep folder to read (default results/FIGURE)."),
     figures_dir: str = typer.Option("results/figures", "--out", help="Where FIGURE.png and FIGURE.pdf go."),

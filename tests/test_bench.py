@@ -207,3 +207,63 @@ def test_the_training_curve_reads_the_running_minibatch_rate_and_the_held_out_fr
     assert curve["validation"].iloc[0] == 0.9 and curve["validation"].iloc[-1] == 0.95
     latency.training_figure({name: curve, "another": curve}, tmp_path / "training.png")
     assert (tmp_path / "training.png").stat().st_size > 10_000
+
+
+def test_the_scaling_exponent_and_summary_read_the_rows_as_their_docstrings_say():
+    """Time c N^1.5 from N = 256 on (and an overhead-bound N = 64 left out of the fit); a failed point says so;
+    the share is of manifold (large-N)'s rate at the same N, and the draw rows time the draw."""
+    from ristool.bench.scaling import exponent, summary
+
+    elements = pd.Series([64, 256, 1024, 4096])
+    seconds = pd.Series([5.0, 256**1.5, 1024**1.5, 4096**1.5]) * 1e-6
+    assert exponent(elements, seconds) == pytest.approx(1.5)
+    assert math.isnan(exponent(pd.Series([64, 256]), pd.Series([1.0, 2.0])))
+    rows = pd.DataFrame(
+        [
+            {
+                "method": "manifold (large-N)",
+                "elements": 256,
+                "draw_s": 9.0,
+                "time_s": 2.0,
+                "rate": 4.0,
+                "peak_mb": 500.0,
+            },
+            {
+                "method": "manifold (large-N)",
+                "elements": 1024,
+                "draw_s": 9.0,
+                "time_s": 16.0,
+                "rate": 8.0,
+                "peak_mb": 900.0,
+            },
+            {"method": "zf", "elements": 256, "draw_s": 9.0, "time_s": 0.5, "rate": 1.0, "peak_mb": 400.0},
+            {"method": "zf", "elements": 1024, "error": "MemoryError"},
+            {"method": "draw (rayleigh)", "elements": 256, "draw_s": 0.1, "time_s": 5.0, "rate": 1.0, "peak_mb": 300.0},
+            {
+                "method": "draw (rayleigh)",
+                "elements": 1024,
+                "draw_s": 1.6,
+                "time_s": 5.0,
+                "rate": 1.0,
+                "peak_mb": 700.0,
+            },
+        ]
+    )
+    table = summary(rows).set_index("method")
+    assert table.loc["manifold (large-N)", "N = 256"] == "2 s, 500 MB, 1.000"
+    assert table.loc["manifold (large-N)", "exponent"] == pytest.approx(1.5)
+    assert table.loc["zf", "N = 256"] == "0.5 s, 400 MB, 0.250"
+    assert table.loc["zf", "N = 1,024"] == "failed: MemoryError"
+    assert table.loc["draw (rayleigh)", "N = 1,024"] == "1.6 s, 700 MB"
+    assert table.loc["draw (rayleigh)", "exponent"] == pytest.approx(2.0)
+
+
+def test_a_scaling_point_is_measured_in_a_process_of_its_own():
+    from ristool.bench.scaling import Case, _child
+
+    result = _child(Case("zf", ("method=zf",)), 16, 1)
+    assert isinstance(result, dict), result
+    assert set(result) == {"draw_s", "time_s", "worst_s", "rate", "iterations", "peak_mb"}
+    assert math.isnan(result.pop("iterations"))  # zf iterates nothing
+    assert all(math.isfinite(v) and v > 0 for v in result.values())
+    assert isinstance(_child(Case("ao", ("method=ao", "hop=2")), 16, 1), str)  # AO refuses a chain: its line

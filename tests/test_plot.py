@@ -269,6 +269,54 @@ def test_fig3_by_evaluations_is_a_panel_per_power_with_every_learner_on_one_shar
     assert "mean over seeds (and episodes) at each evaluation count" in figure.get_suptitle()
 
 
+def test_size_finds_each_schemes_reach_per_surface_and_the_spherical_waves_share(tmp_path):
+    """Reaches set per (scheme, N): the figure's numbers give them back, the throughput at 10 m and 20 m is the
+    curve's there, and the spherical rows (each reach 0.8x the plane one's) carry the ratios; the plane rows,
+    swept without a wavefront column, count as plane waves."""
+    distances = np.arange(1.0, 31.0)
+    reaches = {
+        ("zf", 0): {64: 7.0, 1024: 7.0},
+        ("manifold", 1): {64: 12.0, 1024: 16.0},
+        ("manifold", 2): {64: 18.0, 1024: 35.0},
+    }
+    parts = []
+    for (method, hop), per_n in reaches.items():
+        for elements, reach in per_n.items():
+            parts.append(_exponential_rows(method, hop, reach, "elements", elements, distances))
+            spherical = _exponential_rows(method, hop, 0.8 * reach, "elements", elements, distances)
+            parts.append(spherical.assign(**{"channel.wavefront": "spherical"}))
+    results = tmp_path / "size"
+    results.mkdir()
+    pd.concat(parts).to_csv(results / "results.csv", index=False)
+    out = tmp_path / "figures"
+    result = runner.invoke(app, ["plot", "size", "--results", str(results), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert (out / "size.png").stat().st_size > 10_000
+    numbers = pd.read_csv(out / "size_reach.csv").set_index(["wavefront", "method", "hop", "elements"])
+    plane = numbers.loc["plane"]
+    for (method, hop), per_n in reaches.items():
+        for elements, reach in per_n.items():
+            row = plane.loc[(method, hop, elements)]
+            assert bool(row["censored"]) == (reach > 30)
+            assert row["reach_1gbps_m"] == pytest.approx(min(reach, 30.0), rel=1e-9)
+            assert row["at_10m_gbps"] == pytest.approx(np.exp(-(10 - reach) / 3.0), rel=1e-9)
+            assert row["at_20m_gbps"] == pytest.approx(np.exp(-(20 - reach) / 3.0), rel=1e-9)
+            ratio = numbers.loc[("spherical", method, hop, elements)]
+            assert ratio["reach_ratio"] == pytest.approx(0.8 * reach / min(reach, 30.0), rel=1e-9)
+            assert ratio["at_10m_ratio"] == pytest.approx(np.exp(-0.2 * reach / 3.0), rel=1e-9)
+    assert plane["reach_ratio"].isna().all()
+
+
+def test_size_refuses_a_sweep_without_elements(tmp_path):
+    results = tmp_path / "fig2"
+    results.mkdir()
+    _exponential_rows("zf", 0, 7.0, "pt_w", 10.0, np.arange(1.0, 5.0)).to_csv(results / "results.csv", index=False)
+    result = runner.invoke(app, ["plot", "size", "--results", str(results), "--out", str(tmp_path / "figures")])
+    assert result.exit_code == 2 and len(result.output.strip().splitlines()) == 1
+    assert "lacks the columns elements" in " ".join(result.output.split())
+    assert not (tmp_path / "figures").exists()
+
+
 @pytest.mark.parametrize("figure", ["fig2", "sensitivity"])
 def test_a_figure_without_its_folder_names_the_latest_fitting_sweep(tmp_path, monkeypatch, figure):
     monkeypatch.chdir(tmp_path)

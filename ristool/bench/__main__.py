@@ -185,6 +185,22 @@ def latency(
     print(markdown(family.run(part, out)))
 
 
+@app.command()
+def scaling(
+    out: Annotated[Path, typer.Option()] = Path("results/scaling"),
+    draws: Annotated[int, typer.Option(help="realizations per point below N = 4,096 (one there)")] = 2,
+    assemble: Annotated[list[Path] | None, typer.Option(help="fill these documents' blocks from --out instead")] = None,
+) -> None:
+    """Every method's time and peak memory per realization against N, one thread, with the fitted exponent."""
+    from ristool.bench import scaling as family
+    from ristool.tables import markdown
+
+    if assemble:
+        print("\n".join(family.assemble(out, assemble)) or "no table of --out has a block there")
+        return
+    print(markdown(family.run("scaling", out, draws)))
+
+
 def main() -> None:
     from ristool.errors import RistoolError
 

@@ -1,0 +1,121 @@
+"""Reach against surface size: each scheme's 1 Gbit/s reach, and its throughput at 10 m and 20 m, against the
+number of elements N of every RIS, plane against spherical wavefronts (`channel.wavefront`) side by side.
+
+Input: the rows of a sweep over `elements` (and `distance`, and optionally `channel.wavefront`), columns method,
+hop, distance_m, throughput_bps, elements. Per (wavefront, scheme, N) the reach of the mean curve over distance is
+found as in Fig. 2 (`throughput.reach_m`); rows without a `channel.wavefront` column are plane-wave (or Rayleigh)
+draws. Where both wavefronts were swept, `spherical_over_plane` compares them on the same draws (the two forms
+share every random number, `channels.draw`):
+
+    reach_ratio = reach(spherical) / reach(plane),   at_10m_ratio, at_20m_ratio  likewise for the throughput
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+from matplotlib.ticker import FixedLocator, NullFormatter
+
+from ristool.figures.throughput import THRESHOLD_BPS, curves, reach_m, scheme_label
+
+COLUMNS = ("method", "hop", "distance_m", "throughput_bps", "elements")
+WAVEFRONT = "channel.wavefront"
+AT_M = (10.0, 20.0)  # the distances whose throughput the figure also draws
+KEYS = ("scheme", "method", "hop", "elements")
+
+
+def _with_wavefront(table: pd.DataFrame) -> pd.DataFrame:
+    """The rows with a `wavefront` column (plane where the sweep did not set one) and ZF's hop as 0."""
+    wavefront = table[WAVEFRONT].fillna("plane") if WAVEFRONT in table.columns else "plane"
+    return table.assign(wavefront=wavefront, hop=np.where(table["method"] == "zf", 0, table["hop"]))
+
+
+def size_table(table: pd.DataFrame) -> pd.DataFrame:
+    """Per (wavefront, method, hop, elements): the 1 Gbit/s reach (m), whether it is censored (beyond the
+    distance grid), the mean throughput (Gbit/s) at 10 m and 20 m (NaN off the grid), and the draws per point."""
+    rows = []
+    data = _with_wavefront(table)
+    for (wavefront, elements), part in data.groupby(["wavefront", "elements"]):
+        for (method, hop), curve in curves(part).groupby(["method", "hop"]):
+            curve = curve.sort_values("distance_m")
+            reach, censored = reach_m(curve["distance_m"].to_numpy(), curve["mean"].to_numpy())
+            at = dict(zip(curve["distance_m"].astype(float), curve["mean"] / 1e9, strict=True))
+            rows.append(
+                {
+                    "wavefront": wavefront,
+                    "scheme": scheme_label(method, int(hop)),
+                    "method": method,
+                    "hop": int(hop),
+                    "elements": int(elements),
+                    "reach_1gbps_m": reach,
+                    "censored": censored,
+                    **{f"at_{d:g}m_gbps": at.get(d, np.nan) for d in AT_M},
+                    "draws_per_point": int(curve["draws"].min()),
+                }
+            )
+    return pd.DataFrame(rows).sort_values(["wavefront", "method", "hop", "elements"], ignore_index=True)
+
+
+def spherical_over_plane(sizes: pd.DataFrame) -> pd.DataFrame:
+    """Per (scheme, elements) swept with both wavefronts: spherical's reach and throughputs over plane's."""
+    keys = list(KEYS)
+    columns = ["reach_1gbps_m", *(f"at_{d:g}m_gbps" for d in AT_M)]
+    plane = sizes[sizes["wavefront"] == "plane"].set_index(keys)[columns]
+    spherical = sizes[sizes["wavefront"] == "spherical"].set_index(keys)[columns]
+    both = plane.index.intersection(spherical.index)
+    ratio = spherical.loc[both] / plane.loc[both]
+    ratio.columns = ["reach_ratio", *(f"at_{d:g}m_ratio" for d in AT_M)]
+    return ratio.reset_index()
+
+
+def render(table: pd.DataFrame) -> tuple[Figure, pd.DataFrame]:
+    sizes = size_table(table)
+    figure = Figure(figsize=(12.0, 4.4), layout="constrained")
+    axes = figure.subplots(1, 1 + len(AT_M))
+    panels = [
+        ("reach_1gbps_m", "1 Gbit/s reach (m)"),
+        *((f"at_{d:g}m_gbps", f"throughput at {d:g} m (Gbit/s)") for d in AT_M),
+    ]
+    styles = {"plane": "-", "spherical": "--"}
+    colours: dict[str, str] = {}
+    for ax, (column, label) in zip(axes, panels, strict=True):
+        for (wavefront, scheme), group in sizes.groupby(["wavefront", "scheme"], sort=False):
+            group = group.sort_values("elements")
+            colour = colours.get(scheme)
+            (line,) = ax.plot(
+                group["elements"],
+                group[column],
+                marker="o",
+                markersize=3,
+                linestyle=styles.get(wavefront, ":"),
+                color=colour,
+                label=f"{scheme} ({wavefront})",
+            )
+            colours.setdefault(scheme, line.get_color())
+            if column == "reach_1gbps_m":
+                beyond = group[group["censored"]]
+                ax.plot(beyond["elements"], beyond[column], marker="^", linestyle="none", color=line.get_color())
+        ax.set_xscale("log", base=2)
+        ticks = sorted(sizes["elements"].unique())
+        ax.xaxis.set_major_locator(FixedLocator(ticks))
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.set_xticklabels([f"{t:,}" for t in ticks], fontsize=7)
+        ax.set_xlabel("elements per RIS, N")
+        ax.set_ylabel(label)
+        if column != "reach_1gbps_m":
+            ax.set_yscale("log")
+            ax.axhline(THRESHOLD_BPS / 1e9, color="0.4", linestyle=":", linewidth=1)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].legend(fontsize=7)
+    low, high = int(sizes["draws_per_point"].min()), int(sizes["draws_per_point"].max())
+    draws = f"{low}" if low == high else f"{low} to {high}"
+    figure.suptitle(
+        f"Reach against surface size: means over {draws} channel draws per point; solid: plane wave, dashed: "
+        "spherical wave; ▲: reach beyond the distance grid",
+        fontsize=9,
+    )
+    ratios = spherical_over_plane(sizes)
+    if len(ratios):  # beside the spherical rows, the plane rows' own numbers are the denominators
+        sizes = sizes.merge(ratios.assign(wavefront="spherical"), on=["wavefront", *KEYS], how="left")
+    return figure, sizes
