@@ -87,3 +87,36 @@ def test_keyword_arguments_are_the_clis_overrides(tmp_path):
     saved = rt.save_channels(rt.draw(*SMALL), tmp_path / "ch.npz")
     again = rt.evaluate("method=zf", *SMALL, channel_file=saved, output_dir=tmp_path / "again")
     np.testing.assert_array_equal(again.metrics.sum_rate_bps_hz, run.metrics.sum_rate_bps_hz)
+
+
+def test_an_evaluation_in_chunks_scores_every_realization_of_the_chunked_draw(tmp_path):
+    """Chunks of 1 and of 2 realizations: the same draws (each realization its own stream), so the same ZF rows
+    and F, numbered 0..R-1, realization 3's F that of its stream's draw alone; a learner's reference column is
+    filled chunk by chunk."""
+    import torch
+
+    from ristool.channels.channel_set import Channels
+    from ristool.channels.draw import CHUNK_STREAM, draw_channels, realization_bytes
+    from ristool.methods import get_method
+    from ristool.system_model import DTYPES
+
+    small = ["system=fig3", "antennas=4", "users=2", "elements=8", "hop=2", "profile.realizations=5"]
+    cfg = rt.config("method=zf", *small)
+    one = realization_bytes(cfg) / 2**20
+    runs = [
+        rt.evaluate("method=zf", *small, f"profile.chunk_mb={mb}", output_dir=tmp_path / f"zf{i}")
+        for i, mb in enumerate((one, 2.5 * one))
+    ]
+    assert list(runs[0].metrics.realization) == [0, 1, 2, 3, 4]
+    np.testing.assert_array_equal(runs[0].metrics.sum_rate_bps_hz, runs[1].metrics.sum_rate_bps_hz)
+    torch.testing.assert_close(runs[0].solution.F, runs[1].solution.F, rtol=0, atol=0)
+    alone = draw_channels(cfg, 1, stream=(3, CHUNK_STREAM))
+    third = Channels.from_set(alone, torch.device("cpu"), DTYPES[cfg.precision.value])
+    F = get_method("zf")(cfg.method, third, torch.Generator().manual_seed(0)).F
+    torch.testing.assert_close(runs[0].solution.F[3:4], F, rtol=0, atol=0)
+    es = rt.evaluate(
+        "method=es", *small, "method.evaluations=200", f"profile.chunk_mb={2.5 * one}", output_dir=tmp_path / "es"
+    )
+    assert es.metrics.reference_bps_hz.notna().all() and len(es.metrics) == 5
+    assert 0 < es.summary["sum_rate_over_reference"] <= 1.01
+    assert np.load(tmp_path / "es" / "solution.npz")["theta2"].shape == (5, 8)

@@ -304,3 +304,27 @@ def test_the_spherical_blocks_do_not_change_the_matrices(small_overrides, monkey
     blocked = draw_channels(load_config(overrides))
     for a, b in zip([whole.W, *whole.H, whole.G[1]], [blocked.W, *blocked.H, blocked.G[1]], strict=True):
         np.testing.assert_array_equal(a, b)
+
+
+def test_a_draw_in_chunks_gives_each_realization_its_own_stream_whatever_the_chunk_size():
+    """With `profile.chunk_mb` below the realizations' size: realization r is the draw of stream (seed, r, 4)
+    alone, so chunks of 1 and of 2 realizations give the same arrays; above it, the one draw of old."""
+    from ristool.channels.draw import CHUNK_STREAM, channel_chunks, realization_bytes
+
+    base = ["system=fig3", "antennas=4", "users=2", "elements=8", "hop=2", "profile.realizations=5"]
+    cfg = load_config(base)
+    assert realization_bytes(cfg) == 16 * (2 * 4 + 8 * 4 + 8 * 8 + 2 * 2 * 8)
+    one = realization_bytes(cfg) / 2**20
+    by_one = list(channel_chunks(load_config([*base, f"profile.chunk_mb={one}"])))
+    by_two = list(channel_chunks(load_config([*base, f"profile.chunk_mb={2.5 * one}"])))
+    assert [c.realizations for c in by_one] == [1] * 5 and [c.realizations for c in by_two] == [2, 2, 1]
+    alone = draw_channels(cfg, 1, stream=(3, CHUNK_STREAM))
+    np.testing.assert_array_equal(by_one[3].H[1], alone.H[1])
+    np.testing.assert_array_equal(by_two[1].G[1][1], alone.G[1][0])
+    for name in ("W", "user_positions_m", "gain_G2"):
+        ones = np.concatenate([c.W if name == "W" else c.extras[name] for c in by_one])
+        twos = np.concatenate([c.W if name == "W" else c.extras[name] for c in by_two])
+        np.testing.assert_array_equal(ones, twos)
+    np.testing.assert_array_equal(by_two[0].extras["ris_positions_m"], alone.extras["ris_positions_m"])
+    (whole,) = channel_chunks(cfg)
+    np.testing.assert_array_equal(whole.H[1], draw_channels(cfg).H[1])

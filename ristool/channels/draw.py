@@ -23,7 +23,7 @@ order (users, Rician scatter, scattering points), so a plane and a spherical dra
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass
 
 import numpy as np
@@ -267,6 +267,61 @@ def draw_channels(cfg: RootConfig, realizations: int | None = None, stream: tupl
         bandwidth_hz=s.bandwidth_hz,
         extras=extras,
     )
+
+
+CHUNK_STREAM = 4
+"""Realization r of a draw made in chunks comes from the stream (seed, r, CHUNK_STREAM): apart from a training
+episode's (seed, e) and the unfolded policy's (seed, e, j, 1) and (seed, 0, j, 2)."""
+
+PER_REALIZATION = ("user_positions_m", "gain_")
+"""The extras of `draw_channels` with one entry per realization (the names, or their prefix): the rest (the
+distance, the seed, the RISs' positions) are the system's."""
+
+
+def realization_bytes(cfg: RootConfig) -> int:
+    """The bytes of one realization's channel entries as drawn, in complex128: K M + N_1 M + sum_i N_i N_(i-1)
+    + K sum_i N_i."""
+    s = cfg.system
+    K, M, N = s.users, s.antennas, s.elements
+    entries = K * M + (N * M + (s.hop - 1) * N * N + s.hop * K * N if s.hop else 0)
+    return 16 * entries
+
+
+def concatenate_draws(parts: list[ChannelSet]) -> ChannelSet:
+    """The realizations of `parts` (draws of one system) one after another."""
+    first = parts[0]
+
+    def cat(arrays: list[np.ndarray]) -> np.ndarray:
+        return np.concatenate(arrays)
+
+    extras = {
+        key: cat([p.extras[key] for p in parts]) if key.startswith(PER_REALIZATION) else value
+        for key, value in first.extras.items()
+    }
+    return ChannelSet(
+        W=cat([p.W for p in parts]),
+        H=[cat([p.H[i] for p in parts]) for i in range(first.hop)],
+        G=[None if g is None else cat([p.G[i] for p in parts]) for i, g in enumerate(first.G)],  # type: ignore[misc]
+        pt_w=first.pt_w,
+        noise_w=first.noise_w,
+        bandwidth_hz=first.bandwidth_hz,
+        extras=extras,
+    )
+
+
+def channel_chunks(cfg: RootConfig) -> Iterator[ChannelSet]:
+    """The realizations a job runs on, as `prepare_channels` gives them, in chunks of at most
+    `profile.chunk_mb` of complex128 entries: one chunk (the draw of `draw_channels` itself) where they fit or
+    come from a file; else realization r from its own stream (seed, r, CHUNK_STREAM), so that the draws do not
+    depend on the chunk size, only on whether the job is chunked at all."""
+    R = cfg.profile.realizations
+    size = max(1, int(cfg.profile.chunk_mb * 2**20 // realization_bytes(cfg)))
+    if cfg.channel_file or size >= R:
+        yield prepare_channels(cfg)
+        return
+    for start in range(0, R, size):
+        stop = min(R, start + size)
+        yield concatenate_draws([draw_channels(cfg, 1, stream=(r, CHUNK_STREAM)) for r in range(start, stop)])
 
 
 def episode_channels(cfg: RootConfig, episode: int, device: torch.device) -> Channels:

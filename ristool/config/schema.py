@@ -438,6 +438,12 @@ class ProfileConfig:
     episodes: int = key(4, "Z, training episodes (one channel each)", COUNT)
     steps_per_episode: int = key(500, "T, steps per episode", COUNT)
     checkpoint_every: int = key(500, "training steps between checkpoints", COUNT)
+    chunk_mb: float = key(
+        512.0,
+        "evaluate: realizations whose channels exceed this (MB, drawn in complex128) are drawn and decided in"
+        " chunks, each realization from a stream of its own",
+        Interval(0, 1e7, open_low=True, what="MB"),
+    )
 
 
 @dataclass

@@ -19,7 +19,7 @@ import torch
 
 from ristool.channels.channel_set import Channels, ChannelSet
 from ristool.channels.csi import estimated_channels
-from ristool.channels.draw import prepare_channels
+from ristool.channels.draw import channel_chunks
 from ristool.config.schema import LEARNERS, RootConfig
 from ristool.io_atomic import npz_writer, text_writer
 from ristool.jobs.run_folder import config_document, default_run_dir, write_run_folder
@@ -40,7 +40,7 @@ class Evaluation:
     run_dir: Path
     metrics: pd.DataFrame
     summary: dict[str, object]
-    channels: Channels  # the true channels the rates were measured on
+    channels: Channels  # the true channels the rates were measured on (the last chunk's, drawn in chunks)
     solution: Solution  # F [R, M, K], thetas[i] [R, N_i] ([R, S, N_i] with S user slots)
 
 
@@ -180,21 +180,71 @@ def solution_arrays(solution: Solution, method: str, rate: np.ndarray) -> dict[s
     return arrays
 
 
-def evaluate(cfg: RootConfig, overrides: list[str]) -> Evaluation:
+@dataclass
+class Part:
+    """One chunk of realizations decided: its rows (realization counted within the chunk), its combined
+    solution, its user slots and the true channels."""
+
+    metrics: pd.DataFrame
+    solution: Solution
+    slots: list[torch.Tensor]
+    channels: Channels
+
+
+def evaluate_part(cfg: RootConfig, channel_set: ChannelSet, generator: torch.Generator, csi: torch.Generator) -> Part:
+    """The configured method on the realizations of `channel_set`: estimated channels (`csi`), each user slot
+    solved (`generator`), the rows of metrics.csv with the learners' reference column."""
     device = resolve_device(cfg.device.value)
-    channel_set = prepare_channels(cfg)
     channels = Channels.from_set(channel_set, device, DTYPES[cfg.precision.value])
-    generator = torch.Generator().manual_seed(cfg.seed)
-    known = estimated_channels(channels, cfg.csi_error, torch.Generator().manual_seed(cfg.seed + CSI_SEED_OFFSET))
+    known = estimated_channels(channels, cfg.csi_error, csi)
     _, K, M = channels.shape
     slots = user_slots(K, M, cfg.system.scheduling.value)
     results = [solve_slot(cfg, users_of(channels, s), users_of(known, s), generator) for s in slots]
     combined = combine_slots(results, slots, K)
-    solution, rho, continuous = combined.solution, combined.rho, combined.continuous
     share = torch.full((K,), 1.0 / len(slots))
     power_w = torch.stack([transmit_power(r.solution.F) for r in results]).amax(0)
-    metrics = metrics_table(cfg, channel_set, rho, share, power_w, solution, continuous)
-    yardsticks = learner_yardsticks(cfg, metrics, channels, len(slots))
+    metrics = metrics_table(cfg, channel_set, combined.rho, share, power_w, combined.solution, combined.continuous)
+    reference_column(cfg, metrics, channels, len(slots))
+    return Part(metrics, combined.solution, slots, channels)
+
+
+def concatenate_solutions(solutions: list[Solution]) -> Solution:
+    """The realizations of `solutions` one after another; histories padded with their last value to the longest."""
+    if len(solutions) == 1:
+        return solutions[0]
+    histories = [s.history for s in solutions if s.history is not None]
+    history = None
+    if len(histories) == len(solutions):
+        length = max(h.shape[-1] for h in histories)
+        history = torch.cat(
+            [torch.cat([h, h[..., -1:].expand(*h.shape[:-1], length - h.shape[-1])], -1) for h in histories]
+        )
+    return Solution(
+        F=torch.cat([s.F for s in solutions]),
+        thetas=[torch.cat([s.thetas[i] for s in solutions]) for i in range(solutions[0].hop)],
+        history=history,
+        extras={key: np.concatenate([np.asarray(s.extras[key]) for s in solutions]) for key in solutions[0].extras},
+    )
+
+
+def evaluate(cfg: RootConfig, overrides: list[str]) -> Evaluation:
+    """The configured method on every realization: in one batch, or chunk by chunk where the realizations'
+    channels exceed `profile.chunk_mb` (`channels.draw.channel_chunks`), so that memory stays bounded."""
+    device = resolve_device(cfg.device.value)
+    generator = torch.Generator().manual_seed(cfg.seed)
+    csi = torch.Generator().manual_seed(cfg.seed + CSI_SEED_OFFSET)
+    tables, solutions = [], []
+    for chunk in channel_chunks(cfg):  # one chunk's channels held at a time
+        part = evaluate_part(cfg, chunk, generator, csi)
+        tables.append(part.metrics)
+        solutions.append(part.solution)
+        del chunk
+    metrics = pd.concat(tables, ignore_index=True)
+    metrics["realization"] = np.arange(len(metrics))
+    solution = concatenate_solutions(solutions)
+    slots, channels = part.slots, part.channels
+    K = channels.shape[1]
+    yardsticks = learner_yardsticks(cfg, metrics, len(slots))
     arrays = solution_arrays(solution, cfg.method.name, metrics["sum_rate_bps_hz"].to_numpy())
     if len(slots) > 1:
         arrays["slot"] = np.zeros(K, dtype=np.int64)
@@ -217,7 +267,7 @@ def evaluate(cfg: RootConfig, overrides: list[str]) -> Evaluation:
         "sum_rate_bps_hz": float(rate.mean()),
         "sum_rate_std": float(rate.std(ddof=0)),
         "throughput_gbps": float(metrics["throughput_bps"].mean() / 1e9),
-        "max_power_over_pt": float(metrics["power_w"].max() / channel_set.pt_w),
+        "max_power_over_pt": float(metrics["power_w"].max() / channels.pt_w),
         "max_modulus_error": modulus_error,
         **decision_times(metrics),
         **yardsticks,
@@ -234,13 +284,22 @@ def decision_times(metrics: pd.DataFrame) -> dict[str, float]:
     return {"decision_ms": float(seconds.median() * 1e3), "decision_ms_max": float(seconds.max() * 1e3)}
 
 
-def learner_yardsticks(cfg: RootConfig, metrics: pd.DataFrame, channels: Channels, slots: int) -> dict[str, object]:
+def reference_column(cfg: RootConfig, metrics: pd.DataFrame, channels: Channels, slots: int) -> None:
+    """For a learner (`LEARNERS`) without user slots, `metrics` gains `reference_bps_hz`: `method.reference`'s
+    sum rate on each draw of `channels` (with its default settings, from a generator of its own seeded by
+    `seed`)."""
+    mcfg = cfg.method
+    if mcfg.name in LEARNERS and slots == 1 and mcfg.reference:
+        reference = reference_sum_rates(mcfg.reference, channels, torch.Generator().manual_seed(cfg.seed))
+        metrics["reference_bps_hz"] = reference.double().cpu().numpy()
+
+
+def learner_yardsticks(cfg: RootConfig, metrics: pd.DataFrame, slots: int) -> dict[str, object]:
     """For a learner (`LEARNERS`), the yardsticks it is judged by, part of every evaluation (the CLI's, a
-    sweep's results table, a Python caller's): `metrics` gains `reference_bps_hz`, `method.reference`'s sum rate
-    on each draw (with its default settings, from a generator of its own seeded by `seed`), and the summary its
-    mean sum rate as a fraction of its own start's (learning off, the `initial_bps_hz` column) and of the
-    reference's on the same draws (the names as in a train summary), and the reward evaluations it spent per
-    realization. Nothing for other methods or with user slots."""
+    sweep's results table, a Python caller's): its mean sum rate as a fraction of its own start's (learning off,
+    the `initial_bps_hz` column) and of the reference's on the same draws (`reference_column`; the names as in
+    a train summary), and the reward evaluations it spent per realization. Nothing for other methods or with
+    user slots."""
     mcfg = cfg.method
     if mcfg.name not in LEARNERS or slots != 1:
         return {}
@@ -249,9 +308,7 @@ def learner_yardsticks(cfg: RootConfig, metrics: pd.DataFrame, channels: Channel
     if {"evaluations", "initial_bps_hz"} <= set(metrics.columns):
         out["evaluations"] = int(metrics["evaluations"].max())
         out["sum_rate_over_initial"] = fraction_of(rate, float(metrics["initial_bps_hz"].mean()))
-    if mcfg.reference:
-        reference = reference_sum_rates(mcfg.reference, channels, torch.Generator().manual_seed(cfg.seed))
-        metrics["reference_bps_hz"] = reference.double().cpu().numpy()
+    if mcfg.reference and "reference_bps_hz" in metrics.columns:
         out["reference"] = mcfg.reference
         out["sum_rate_over_reference"] = fraction_of(rate, float(metrics["reference_bps_hz"].mean()))
     return out
