@@ -98,6 +98,22 @@ def test_chain_geometry():
     assert upa_shape(128) == (8, 16) and upa_shape(64) == (8, 8) and upa_shape(7) == (1, 7)
 
 
+def test_a_non_square_surface_has_the_rows_asked_for_and_a_bad_count_is_refused():
+    """system.ris_rows=4 at N = 64: 4 rows along z of 16 cells along x, 2 lambda apart; 5 does not divide 64."""
+    cells = upa_offsets_m(64, 0.005, rows=4)
+    assert len(np.unique(cells[:, 2].round(9))) == 4 and len(np.unique(cells[:, 0].round(9))) == 16
+    np.testing.assert_allclose(np.ptp(cells[:, 0]), 15 * 0.005)
+    np.testing.assert_allclose(np.ptp(cells[:, 2]), 3 * 0.005)
+    assert np.ptp(cells[:, 1]) == 0
+    wide = draw_channels(
+        load_config(["channel=los", "channel.k_factor_db=null", "elements=64", "system.ris_rows=4"]), 1
+    )
+    square = draw_channels(load_config(["channel=los", "channel.k_factor_db=null", "elements=64"]), 1)
+    assert wide.H[0].shape == square.H[0].shape and not np.allclose(wide.H[0], square.H[0])
+    with pytest.raises(RistoolError, match=r"system.ris_rows: expected a divisor of elements=64"):
+        load_config(["elements=64", "system.ris_rows=5"])
+
+
 @pytest.mark.parametrize(
     ("where", "last_x_m"), [("users", 12.0), ("halfway", 0.5 + 11.5 / 2), ("fixed", 5.0), ("fixed", 30.0)]
 )

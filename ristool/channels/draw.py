@@ -227,7 +227,7 @@ def draw_channels(cfg: RootConfig, realizations: int | None = None, stream: tupl
     ris_m = ris_positions_m(s.hop, last_x_m, sc.ris_offset_m, sc.first_ris_x_m, sc.first_ris_y_m)
     bs = Node(np.zeros((R, 1, 3)), ula_offsets_m(s.antennas, s.bs_spacing_wavelengths * lam), g_bs)
     users = Node(users_m, np.zeros((1, 3)), g_user)
-    cell_offsets = upa_offsets_m(s.elements, s.ris_spacing_wavelengths * lam)
+    cell_offsets = upa_offsets_m(s.elements, s.ris_spacing_wavelengths * lam, s.ris_rows)
     ris = [Node(np.broadcast_to(p, (R, 1, 3)), cell_offsets, g_cell) for p in ris_m]
     clutter = sc.user_clutter_db_per_m
 

@@ -58,9 +58,10 @@ def ula_offsets_m(antennas: int, spacing_m: float) -> np.ndarray:
     return np.stack([np.zeros_like(y), y, np.zeros_like(y)], axis=-1)
 
 
-def upa_offsets_m(elements: int, spacing_m: float) -> np.ndarray:
-    """RIS cell offsets from the surface centre, [N, 3], in the x-z plane (the wall), row-major."""
-    rows, cols = upa_shape(elements)
+def upa_offsets_m(elements: int, spacing_m: float, rows: int | None = None) -> np.ndarray:
+    """RIS cell offsets from the surface centre, [N, 3], in the x-z plane (the wall), row-major: `rows` rows
+    along z (a divisor of N; None: `upa_shape`'s most nearly square) of N / rows cells along x."""
+    rows, cols = upa_shape(elements) if rows is None else (rows, elements // rows)
     z = (np.arange(rows) - (rows - 1) / 2) * spacing_m
     x = (np.arange(cols) - (cols - 1) / 2) * spacing_m
     zz, xx = np.meshgrid(z, x, indexing="ij")

@@ -341,6 +341,12 @@ def check_values(cfg: RootConfig) -> None:
     )
     s, sc = cfg.system, cfg.scenario
     _require(
+        s.ris_rows is None or s.elements % s.ris_rows == 0,
+        "system.ris_rows",
+        f"a divisor of elements={s.elements} (rows x columns = N_i)",
+        s.ris_rows,
+    )
+    _require(
         s.hop <= sc.max_ris,
         "hop",
         f"at most the {sc.max_ris} RISs that scenario {sc.name} deploys (scenario.max_ris)",

@@ -96,6 +96,9 @@ class SystemConfig:
     bandwidth_hz: float = key(12e9, "B, bandwidth of the noise k T B F (Hz)", positive("Hz"))
     bs_spacing_wavelengths: float = key(0.5, "BS antenna spacing (wavelengths)", positive("wavelengths"))
     ris_spacing_wavelengths: float = key(2.0, "RIS element spacing dx = dy (wavelengths)", positive("wavelengths"))
+    ris_rows: int | None = key(
+        None, "rows of every RIS's UPA (vertical, z), a divisor of N_i; None: the most nearly square", COUNT
+    )
     bs_antenna_gain_dbi: float = key(0.0, "G_t, gain of every BS antenna (dBi)", DB_GAIN)
     user_antenna_gain_dbi: float = key(0.0, "G_r, gain of every user's antenna (dBi)", DB_GAIN)
     ris_element_gain_dbi: float | None = key(
