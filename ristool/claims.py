@@ -7,7 +7,8 @@ Inputs, each None where its folder holds no table (its claims then read "not mea
   (bit/s), one row per channel draw; `realization` and `seed`, where present, pair the draws of two methods);
 - `fig3`: the rows of the Fig. 3 training sweeps (`rewards.COLUMNS`, with method, reference_bps_hz (bit/s/Hz) and
   evaluations where present), one row per step;
-- `sensitivity`: the rows of `make sensitivity` (`sensitivity.COLUMNS` and the swept knobs' columns).
+- `sensitivity`: the rows of `make sensitivity` (`sensitivity.COLUMNS` and the swept knobs' columns);
+- `size_rows`: the rows of `make size` (`size.COLUMNS`, with `channel.wavefront`), for claim 7.
 
 Output (`claims`): the columns of `CLAIM_COLUMNS`: `#` (the claim's number in REPRODUCTION.md), `claim`, `paper`
 (the paper's number or statement), `measured`, `how` (how `measured` was computed) and `holds` (yes, no,
@@ -27,6 +28,9 @@ The numbers:
    (`rewards.steps_to_settle`), at the lowest against the highest power.
 6. Each learner as a fraction of manifold: Fig. 2, the mean over distances of `paired_ratio(learner, manifold)`
    per hop; Fig. 3, the final reward over the `reference_bps_hz` column's mean.
+7. The paper's plane-wave links against spherical waves on the same draws (beyond the paper): per scheme, the
+   spherical over the plane reach and throughput at 10 m and 20 m over the swept surface sizes
+   (`size.spherical_over_plane`); the plane-wave reading holds where every ratio is within `sensitivity.TOLERANCE`.
 """
 
 from __future__ import annotations
@@ -40,7 +44,7 @@ import numpy as np
 import pandas as pd
 
 from ristool.config.schema import LEARNERS, METHODS
-from ristool.figures import rewards, sensitivity, throughput
+from ristool.figures import rewards, sensitivity, size, throughput
 
 CLAIM_COLUMNS = ("#", "claim", "paper", "measured", "how", "holds")
 NOT_MEASURED = "not measured"
@@ -178,6 +182,35 @@ def regime_claims(table: pd.DataFrame | None) -> list[Row]:
             measured = f"{number(share)} at {r['knob']}={r['value']}"
             how_3 = "share of the distances in 1-20 m with two hops' mean ≥ one hop's (manifold)"
             rows.append(_row(3, claim_3, "nearly all", measured, how_3, _yes(share >= NEARLY_ALL)))
+    return rows
+
+
+def wavefront_claims(size_rows: pd.DataFrame | None) -> list[Row]:
+    """Claim 7: per scheme, how far the plane-wave figure is from the spherical one over the surface sizes."""
+    claim = "plane-wave links (the paper's reading) against spherical waves, same draws"
+    paper = "plane waves (array responses)"
+    if size_rows is None:
+        return [_absent(7, claim, paper, "size table")]
+    ratios = size.spherical_over_plane(size.size_table(size_rows))
+    if ratios.empty:
+        return [_absent(7, claim, paper, "plane and spherical rows in the size table")]
+    columns = {"reach": "reach_ratio", **{f"{d:g} m": f"at_{d:g}m_ratio" for d in size.AT_M}}
+    how = "spherical / plane per N (reach, throughput at 10 and 20 m); holds: every ratio within ±10 %"
+    rows = []
+    for scheme, group in ratios.groupby("scheme", sort=False):
+        group = group.set_index("elements").sort_index()
+        spans = []
+        worst = 0.0
+        for name, column in columns.items():
+            values = group[column].dropna()
+            if values.empty:
+                continue
+            worst = max(worst, float((values - 1).abs().max()))
+            lo, hi = number(float(values.min())), number(float(values.max()))
+            spans.append(f"{name} {lo if lo == hi else f'{lo}-{hi}'}")
+        where = f"N = {group.index.min():,}-{group.index.max():,}"
+        measured = f"{'; '.join(spans)} over {where}"
+        rows.append(_row(7, f"{claim}, {scheme}", paper, measured, how, _yes(worst <= sensitivity.TOLERANCE)))
     return rows
 
 
@@ -333,7 +366,10 @@ def reward_claims(fig3: pd.DataFrame | None) -> list[Row]:
 
 
 def claims(
-    fig2: pd.DataFrame | None, fig3: pd.DataFrame | None, sensitivity_table: pd.DataFrame | None
+    fig2: pd.DataFrame | None,
+    fig3: pd.DataFrame | None,
+    sensitivity_table: pd.DataFrame | None,
+    size_rows: pd.DataFrame | None = None,
 ) -> pd.DataFrame:
     """Every claim's row (`CLAIM_COLUMNS`), ordered by claim number; a table that is None reads "not measured"."""
     rows = [
@@ -343,6 +379,7 @@ def claims(
         *hop_claims(fig2),
         *reward_claims(fig3),
         *fraction_claims(fig2, fig3),
+        *wavefront_claims(size_rows),
     ]
     table = pd.DataFrame(rows, columns=list(CLAIM_COLUMNS))
     return table.sort_values("#", key=lambda s: s.astype(int), kind="stable").reset_index(drop=True)

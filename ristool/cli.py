@@ -177,6 +177,7 @@ def report(
     fig2_dir: str = typer.Option("results/fig2", "--fig2", help="The Fig. 2 sweep folder (results.parquet/csv)."),
     fig3_dir: str = typer.Option("results/fig3", "--fig3", help="The Fig. 3 training sweep folder (rewards)."),
     sensitivity_dir: str = typer.Option("results/sensitivity", "--sensitivity", help="make sensitivity's folder."),
+    size_dir: str = typer.Option("results/size", "--size", help="make size's folder (claim 7)."),
     out_dir: str = typer.Option("results/figures", "--out", help="Where claims.md/csv (and bench.md/csv) go."),
     bench_csv: str = typer.Option("results/bench/bench.csv", "--bench", help="make bench's table, if there."),
     update: list[str] = typer.Option(None, "--update", help="A document whose report/ blocks to fill (repeatable)."),  # noqa: B008
@@ -190,7 +191,7 @@ def report(
     try:
         documents = [Path(document) for document in update or []]
         folders = (Path(fig2_dir), Path(fig3_dir), Path(sensitivity_dir))
-        lines = run_report(*folders, Path(out_dir), documents, Path(bench_csv))
+        lines = run_report(*folders, Path(out_dir), documents, Path(bench_csv), Path(size_dir))
     except RistoolError as error:
         raise _fail(str(error)) from None
     for line in lines:

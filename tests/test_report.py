@@ -135,9 +135,10 @@ def write_fixtures(tmp_path):
     return fig2, fig3, bench
 
 
-def invoke(tmp_path, *extra: str, fig2=None, fig3=None, bench=None):
+def invoke(tmp_path, *extra: str, fig2=None, fig3=None, bench=None, size=None):
     args = ["report", "--fig2", str(fig2 or tmp_path / "none"), "--fig3", str(fig3 or tmp_path / "none")]
-    args += ["--sensitivity", str(tmp_path / "none"), "--out", str(tmp_path / "out")]
+    args += ["--sensitivity", str(tmp_path / "none"), "--size", str(size or tmp_path / "none")]
+    args += ["--out", str(tmp_path / "out")]
     args += ["--bench", str(bench or tmp_path / "none.csv"), *extra]
     return runner.invoke(app, args)
 
@@ -245,7 +246,7 @@ def test_report_without_tables_says_not_measured(tmp_path):
     assert result.exit_code == 0, result.output
     table = pd.read_csv(tmp_path / "out" / "claims.csv", dtype=str, keep_default_na=False)
     assert set(table["measured"]) == {NOT_MEASURED} and set(table["holds"]) == {NOT_MEASURED}
-    assert set(table["#"]) == {"1", "2", "3", "4", "5", "6"}
+    assert set(table["#"]) == {"1", "2", "3", "4", "5", "6", "7"}
     assert not (tmp_path / "out" / "bench.csv").exists()  # no bench.csv: no targets table
 
 
@@ -344,6 +345,43 @@ def test_update_of_a_document_with_no_block_to_fill_or_one_not_closed_is_one_lin
 def test_update_of_a_missing_document_is_one_line(tmp_path):
     result = invoke(tmp_path, "--update", str(tmp_path / "missing.md"))
     assert result.exit_code == 2 and "missing.md" in result.output and len(result.output.strip().splitlines()) == 1
+
+
+def test_the_report_says_how_far_the_plane_wave_figure_is_from_the_spherical_one(tmp_path):
+    """Claim 7 from a size sweep: spherical throughput 0.8x the plane one's for two hops at N = 1,024 (its reach
+    and 10 m, 20 m points all shift), 1.02x elsewhere; holds where every ratio is within 10 %."""
+    distances = np.arange(5.0, 65.0, 5.0)
+    rows = []
+    for method, hop in (("zf", 0), ("manifold", 2)):
+        for elements in (64, 1024):
+            for wavefront, factor in (("plane", 1.0), ("spherical", 0.8 if (hop, elements) == (2, 1024) else 1.02)):
+                throughput = factor * 1e9 * np.exp(-(distances - 30.0) / 5.0)
+                rows.append(
+                    pd.DataFrame(
+                        {
+                            "method": method,
+                            "hop": hop,
+                            "distance_m": distances,
+                            "throughput_bps": throughput,
+                            "elements": elements,
+                            "channel.wavefront": wavefront,
+                        }
+                    )
+                )
+    size = tmp_path / "size"
+    size.mkdir()
+    pd.concat(rows).to_csv(size / "results.csv", index=False)
+    result = invoke(tmp_path, size=size)
+    assert result.exit_code == 0, result.output
+    table = pd.read_csv(tmp_path / "out" / "claims.csv", dtype=str, keep_default_na=False)
+    seven = table[table["#"] == "7"].set_index("claim")
+    zf = seven.loc["plane-wave links (the paper's reading) against spherical waves, same draws, ZF, no RIS"]
+    two = seven.loc["plane-wave links (the paper's reading) against spherical waves, same draws, manifold, 2-hop"]
+    assert zf["holds"] == "yes" and two["holds"] == "no"
+    assert "10 m 1.02" in zf["measured"] and "over N = 64-1,024" in zf["measured"]
+    assert "10 m 0.800-1.02" in two["measured"]  # 1,024: 0.8; 64: 1.02
+    reach_at_0_8 = (30.0 + 5.0 * np.log(0.8)) / 30.0  # where 0.8 e^(-(d - 30) / 5) falls to 1 Gbit/s
+    assert f"reach {reach_at_0_8:.3f}" in two["measured"]
 
 
 def test_claims_of_the_pure_function_without_tables():
