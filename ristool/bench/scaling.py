@@ -171,7 +171,7 @@ def summary(rows: pd.DataFrame) -> pd.DataFrame:
             row[f"N = {r.elements:,}"] = f"{seconds:.3g} s, {r.peak_mb:,.0f} MB{share}"
         row["exponent"] = round(exponent(group["elements"], group[column]), 2)
         out.append(row)
-    return pd.DataFrame(out).fillna("-")
+    return pd.DataFrame(out).astype(object).fillna("-")
 
 
 def assemble(out: Path, documents: list[Path]) -> list[str]:
