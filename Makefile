@@ -133,11 +133,14 @@ sensitivity: $(STAMP) ## the reach-versus-knobs sweeps into results/sensitivity,
 # setting, N = 64-4,096 per RIS, plane against spherical wavefronts on the same Rician (los) draws. complex128: at
 # the far distances complex64 underflows.
 SIZE := $(BIN)/ristool sweep profile=quick profile.realizations=4 precision=complex128 channel=los \
-	channel.wavefront=plane,spherical elements=64,256,1024,4096 distance=5,10,15,20,25,30,40,50,60 output_dir=results/size
-SIZE_MANIFOLD := method.restarts=1 method.phase_steps=1 method.phase_step=aligned method.tolerance=1e-4
+	channel.wavefront=plane,spherical elements=64,256,1024,4096 output_dir=results/size
+SIZE_NEAR := distance=5,10,15,20,25,30,40,50,60
+SIZE_MANIFOLD := method=manifold method.restarts=1 method.phase_steps=1 method.phase_step=aligned method.tolerance=1e-4
 
-size: $(STAMP) ## the reach-versus-surface-size sweeps into results/size, then ristool plot size (about 30 min)
-	@set -e; $(SIZE) method=zf hop=0; $(SIZE) method=manifold hop=1,2 $(SIZE_MANIFOLD); $(BIN)/ristool plot size
+# two hops reach beyond 60 m: their curves go on to 200 m
+size: $(STAMP) ## the reach-versus-surface-size sweeps into results/size, then ristool plot size (about 50 min)
+	@set -e; $(SIZE) $(SIZE_NEAR) method=zf hop=0; $(SIZE) $(SIZE_NEAR) $(SIZE_MANIFOLD) hop=1,2; \
+	$(SIZE) distance=80,100,130,160,200 $(SIZE_MANIFOLD) hop=2; $(BIN)/ristool plot size
 
 clean: ## remove .venv, caches and everything under results/ except its README
 	rm -rf $(VENV) .pytest_cache .ruff_cache .mypy_cache .hypothesis *.egg-info

@@ -208,6 +208,8 @@ def wavefront_claims(size_rows: pd.DataFrame | None) -> list[Row]:
             worst = max(worst, float((values - 1).abs().max()))
             lo, hi = number(float(values.min())), number(float(values.max()))
             spans.append(f"{name} {lo if lo == hi else f'{lo}-{hi}'}")
+        if group["reach_ratio"].isna().all():
+            spans.insert(0, "reach beyond the grid")
         where = f"N = {group.index.min():,}-{group.index.max():,}"
         measured = f"{'; '.join(spans)} over {where}"
         rows.append(_row(7, f"{claim}, {scheme}", paper, measured, how, _yes(worst <= sensitivity.TOLERANCE)))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import math
 import os
 from pathlib import Path
 
@@ -302,7 +303,10 @@ def test_size_finds_each_schemes_reach_per_surface_and_the_spherical_waves_share
             assert row["at_10m_gbps"] == pytest.approx(np.exp(-(10 - reach) / 3.0), rel=1e-9)
             assert row["at_20m_gbps"] == pytest.approx(np.exp(-(20 - reach) / 3.0), rel=1e-9)
             ratio = numbers.loc[("spherical", method, hop, elements)]
-            assert ratio["reach_ratio"] == pytest.approx(0.8 * reach / min(reach, 30.0), rel=1e-9)
+            if reach > 30:  # the plane reach beyond the 30 m grid (the spherical one at 28 m): no ratio
+                assert math.isnan(ratio["reach_ratio"])
+            else:
+                assert ratio["reach_ratio"] == pytest.approx(0.8, rel=1e-9)
             assert ratio["at_10m_ratio"] == pytest.approx(np.exp(-0.2 * reach / 3.0), rel=1e-9)
     assert plane["reach_ratio"].isna().all()
 

@@ -8,6 +8,8 @@ draws. Where both wavefronts were swept, `spherical_over_plane` compares them on
 share every random number, `channels.draw`):
 
     reach_ratio = reach(spherical) / reach(plane),   at_10m_ratio, at_20m_ratio  likewise for the throughput
+
+(no reach ratio where either reach lies beyond the distance grid).
 """
 
 from __future__ import annotations
@@ -61,10 +63,12 @@ def spherical_over_plane(sizes: pd.DataFrame) -> pd.DataFrame:
     """Per (scheme, elements) swept with both wavefronts: spherical's reach and throughputs over plane's."""
     keys = list(KEYS)
     columns = ["reach_1gbps_m", *(f"at_{d:g}m_gbps" for d in AT_M)]
-    plane = sizes[sizes["wavefront"] == "plane"].set_index(keys)[columns]
-    spherical = sizes[sizes["wavefront"] == "spherical"].set_index(keys)[columns]
+    plane = sizes[sizes["wavefront"] == "plane"].set_index(keys)
+    spherical = sizes[sizes["wavefront"] == "spherical"].set_index(keys)
     both = plane.index.intersection(spherical.index)
-    ratio = spherical.loc[both] / plane.loc[both]
+    ratio = spherical.loc[both, columns] / plane.loc[both, columns]
+    censored = plane.loc[both, "censored"].astype(bool) | spherical.loc[both, "censored"].astype(bool)
+    ratio.loc[censored, "reach_1gbps_m"] = np.nan  # a reach beyond the grid has no ratio
     ratio.columns = ["reach_ratio", *(f"at_{d:g}m_ratio" for d in AT_M)]
     return ratio.reset_index()
 
