@@ -344,3 +344,24 @@ def test_a_draw_in_chunks_gives_each_realization_its_own_stream_whatever_the_chu
     np.testing.assert_array_equal(by_two[0].extras["ris_positions_m"], alone.extras["ris_positions_m"])
     (whole,) = channel_chunks(cfg)
     np.testing.assert_array_equal(whole.H[1], draw_channels(cfg).H[1])
+
+
+def test_moving_fading_keeps_clarkes_autocorrelation_at_every_lag_and_stands_still_at_speed_0():
+    """20,000 entries at f_D = 400 Hz (1 m/s at 0.12 THz), 0-5 ms every 0.25 ms: the ensemble autocorrelation
+    against J0(2 pi f_D tau) = scipy's Bessel function, within 0.02 at every lag (the standard error of a mean
+    of 20,000 unit-power products is about 0.007), unit power; at f_D = 0 every step equals the first."""
+    from scipy.special import j0
+
+    from ristool.channels.motion import fading_sequence
+
+    times = np.arange(0.0, 5.25e-3, 0.25e-3)
+    x = fading_sequence(np.random.default_rng(0), (100, 200), times, 400.0)
+    measured = (x[0][None] * x.conj()).mean(axis=(1, 2)).real
+    expected = j0(2 * np.pi * 400.0 * times)
+    assert np.abs(measured - expected).max() < 0.02
+    assert expected.min() < -0.3  # the lags reach J0's negative lobe, where a Gauss-Markov process cannot go
+    np.testing.assert_allclose((np.abs(x) ** 2).mean(axis=(1, 2)), 1.0, atol=0.02)
+    still = fading_sequence(np.random.default_rng(1), (3, 4), times, 0.0)
+    np.testing.assert_array_equal(still, np.broadcast_to(still[0], still.shape))
+    with pytest.raises(ValueError, match="doppler_hz"):
+        fading_sequence(np.random.default_rng(1), (1,), times, -1.0)
