@@ -48,9 +48,10 @@ bench-latency: $(STAMP) ## every method's decision time against its quality, the
 	@set -e; for part in policy latency warm training; do $(BIN)/python -m ristool.bench latency --part $$part; done
 	$(BIN)/python -m ristool.bench latency --assemble BENCHMARKS.md --assemble docs/ablation.md
 
-bench-scaling: $(STAMP) ## every method's time and peak memory per realization against N = 64-4,096, one thread (about 10 min)
+bench-scaling: $(STAMP) ## every method's time and peak memory per realization against N = 64-4,096, one thread; manifold's large-N setting against its defaults (about 13 min)
 	$(BIN)/python -m ristool.bench scaling
-	$(BIN)/python -m ristool.bench scaling --assemble BENCHMARKS.md
+	$(BIN)/python -m ristool.bench scaling --large-n
+	$(BIN)/python -m ristool.bench scaling --assemble BENCHMARKS.md --assemble docs/model.md
 
 # Budgets of `make reproduce` beyond the profile's. The quick profile runs AO to convergence on 6 draws at 5
 # distances, both DDPG agents online on 4 draws of 100 steps at 10 distances, the population learner (method=es)

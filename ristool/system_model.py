@@ -154,7 +154,7 @@ def _actions_from_the_users(
         if down is None:  # nothing after this RIS reaches a user yet
             continue
         down = down * theta.unsqueeze(2)
-        down = (down.expand(R, Q, K, -1).reshape(R, Q * K, -1) @ H_i).reshape(R, Q, K, -1)
+        down = (down.reshape(R, Q * K, -1) @ H_i).reshape(R, Q, K, -1)  # [R, Q, K, N_i] since theta's product
     h = W.unsqueeze(1).expand(R, Q, K, M)
     return h if down is None else h + down
 

@@ -205,7 +205,7 @@ def test_the_training_curve_reads_the_running_minibatch_rate_and_the_held_out_fr
     # the last 50 steps' rewards 2.70 ... 3.19, mean 2.945, over the reference 4
     assert curve["minibatch"].iloc[-1] == pytest.approx(2.945 / 4.0)
     assert curve["validation"].iloc[0] == 0.9 and curve["validation"].iloc[-1] == 0.95
-    latency.training_figure({name: curve, "another": curve}, tmp_path / "training.png")
+    latency.training_figure({name: curve, "another": curve}, [tmp_path / "training.png"])
     assert (tmp_path / "training.png").stat().st_size > 10_000
 
 

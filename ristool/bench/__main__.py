@@ -189,6 +189,9 @@ def latency(
 def scaling(
     out: Annotated[Path, typer.Option()] = Path("results/scaling"),
     draws: Annotated[int, typer.Option(help="realizations per point below N = 4,096 (one there)")] = 2,
+    large_n: Annotated[
+        bool, typer.Option("--large-n", help="manifold's settings against its defaults, es at N = 1,024, instead")
+    ] = False,
     assemble: Annotated[list[Path] | None, typer.Option(help="fill these documents' blocks from --out instead")] = None,
 ) -> None:
     """Every method's time and peak memory per realization against N, one thread, with the fitted exponent."""
@@ -198,7 +201,7 @@ def scaling(
     if assemble:
         print("\n".join(family.assemble(out, assemble)) or "no table of --out has a block there")
         return
-    print(markdown(family.run("scaling", out, draws)))
+    print(markdown(family.run_large_n(out) if large_n else family.run("scaling", out, draws)))
 
 
 def main() -> None:

@@ -563,8 +563,9 @@ def training_curve(name: str, out: Path) -> pd.DataFrame:
     )
 
 
-def training_figure(curves: dict[str, pd.DataFrame], path: Path) -> None:
-    """One panel per model: the running mean of the minibatch's rate against the validation fraction."""
+def training_figure(curves: dict[str, pd.DataFrame], paths: list[Path]) -> None:
+    """One panel per model: the running mean of the minibatch's rate against the validation fraction, drawn once
+    and written to each of `paths`."""
     from matplotlib.figure import Figure
 
     from ristool.io_atomic import atomic_write
@@ -579,7 +580,8 @@ def training_figure(curves: dict[str, pd.DataFrame], path: Path) -> None:
         ax.grid(True, alpha=0.3)
     axes[0].set_ylabel("sum rate / manifold's on the held-out draws")
     axes[0].legend(fontsize=7, loc="lower right")
-    atomic_write(path, lambda f: figure.savefig(f, format="png", dpi=130))
+    for path in paths:
+        atomic_write(path, lambda f: figure.savefig(f, format="png", dpi=130))
 
 
 def part_training(rows: Rows, out: Path) -> pd.DataFrame:
@@ -596,8 +598,7 @@ def part_training(rows: Rows, out: Path) -> pd.DataFrame:
             }
             rows.append(row)
             print(row, flush=True)
-    training_figure(curves, out / "policy_training.png")
-    training_figure(curves, TRAINING_FIGURE)
+    training_figure(curves, [out / "policy_training.png", TRAINING_FIGURE])
     return pd.DataFrame(rows)
 
 

@@ -24,9 +24,10 @@ import numpy as np
 import pandas as pd
 import torch
 
+from ristool.channels.channel_set import Channels
 from ristool.tables import Rows, fill_blocks, write_table
 
-PARTS = ("scaling",)
+PARTS = ("scaling", "large_n")
 SYSTEM = ("system=fig3", "pt=20", "hop=2")
 LARGE_N = ("method.restarts=1", "method.phase_steps=1", "method.phase_step=aligned", "method.tolerance=1e-4")
 
@@ -68,30 +69,20 @@ def measure(overrides: list[str], elements: int, draws: int) -> dict[str, float]
     import time
 
     from ristool import api
-    from ristool.channels.channel_set import Channels
-    from ristool.jobs.evaluate import solution_metrics
     from ristool.methods import get_method
     from ristool.system_model import DTYPES
 
     torch.set_num_threads(1)
     cfg = api.config(*SYSTEM, *overrides, f"elements={elements}", f"profile.realizations={draws}")
     warm = api.config(*SYSTEM, *overrides, "elements=16", "profile.realizations=1")
-    solve = get_method(cfg.method.name)
     device, dtype = torch.device("cpu"), DTYPES[cfg.precision.value]
     small = Channels.from_set(api.draw(*SYSTEM, *overrides, "elements=16", profile__realizations=1), device, dtype)
-    solve(warm.method, small, torch.Generator().manual_seed(0))
+    get_method(cfg.method.name)(warm.method, small, torch.Generator().manual_seed(0))
     start = time.perf_counter()
     channel_set = api.draw(*SYSTEM, *overrides, f"elements={elements}", profile__realizations=draws)
     draw_s = (time.perf_counter() - start) / draws
     channels = Channels.from_set(channel_set, device, dtype)
-    times, rates, iterations = [], [], []
-    for r in range(draws):
-        one = channels.map(functools.partial(_realization, r))
-        start = time.perf_counter()
-        solution = solve(cfg.method, one, torch.Generator().manual_seed(r))
-        times.append(time.perf_counter() - start)
-        rates.append(float(solution_metrics(one, solution)["sum_rate_bps_hz"].iloc[0]))
-        iterations.append(float(np.asarray(solution.extras.get("iterations", np.nan)).reshape(-1)[0]))
+    times, rates, iterations = decide_each([*SYSTEM, *overrides, f"elements={elements}"], channels, warm=False)
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return {
         "draw_s": draw_s,
@@ -174,6 +165,106 @@ def summary(rows: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(out).astype(object).fillna("-")
 
 
+LARGE_N_CASES = (
+    ("Fig. 3, 20 W", ("system=fig3", "pt=20"), (64, 256, 1024)),
+    ("Fig. 2, two hops, 10 m", ("system=fig2", "hop=2", "distance=10"), (1024,)),
+)
+MANIFOLD_SETTINGS = {
+    "defaults": (),
+    "large-N": LARGE_N,
+    "aligned, 2 restarts": ("method.phase_steps=1", "method.phase_step=aligned"),
+}
+ES_STARTS = ("best", "unfolded")
+
+
+def decide_each(
+    overrides: list[str], channels: Channels, warm: bool = True
+) -> tuple[list[float], list[float], list[float]]:
+    """The configured method on each realization alone (one thread), realization r from the generator seeded r:
+    the wall time, the sum rate and the outer iterations (NaN where the method counts none) of each. `warm`:
+    realization 0 is decided once more first, untimed."""
+    import time
+
+    from ristool import api
+    from ristool.jobs.evaluate import solution_metrics
+    from ristool.methods import get_method
+
+    cfg = api.config(*overrides)
+    solve = get_method(cfg.method.name)
+    times, rates, iterations = [], [], []
+    for r in range(channels.shape[0]):
+        one = channels.map(functools.partial(_realization, r))
+        if warm and r == 0:
+            solve(cfg.method, one, torch.Generator().manual_seed(r))
+        start = time.perf_counter()
+        solution = solve(cfg.method, one, torch.Generator().manual_seed(r))
+        times.append(time.perf_counter() - start)
+        rates.append(float(solution_metrics(one, solution)["sum_rate_bps_hz"].iloc[0]))
+        iterations.append(float(np.asarray(solution.extras.get("iterations", np.nan)).reshape(-1)[0]))
+    return times, rates, iterations
+
+
+def run_large_n(out: Path, draws: int = 4, es_draws: int = 2) -> pd.DataFrame:
+    """Manifold's settings against its defaults on the same `draws` draws (time, iterations, rate / defaults'),
+    and es at its default 20,000 evaluations at N = 1,024 from each start against manifold (large-N): the rows
+    docs/model.md's "Large surfaces" and BENCHMARKS.md quote. One thread, in this process."""
+    from ristool import api
+    from ristool.bench.timing import one_thread
+    from ristool.system_model import DTYPES
+
+    rows = Rows(out, "large_n")
+    with one_thread():
+        for setting, system, sizes in LARGE_N_CASES:
+            for elements in sizes:
+                base = [*system, f"elements={elements}"]
+                drawn = api.draw(*base, profile__realizations=draws)
+                channels = Channels.from_set(drawn, torch.device("cpu"), DTYPES[api.config(*base).precision.value])
+                results = {
+                    name: decide_each(["method=manifold", *base, *extra], channels)
+                    for name, extra in MANIFOLD_SETTINGS.items()
+                }
+                defaults = np.array(results["defaults"][1])
+                for name, (times, rates, iterations) in results.items():
+                    share = np.array(rates) / defaults
+                    rows.append(
+                        {
+                            "setting": setting,
+                            "N": elements,
+                            "method": f"manifold ({name})",
+                            "median s": round(float(np.median(times)), 2),
+                            "worst s": round(max(times), 2),
+                            "iterations": f"{min(iterations):.0f}-{max(iterations):.0f}",
+                            "rate / defaults, mean": round(float(share.mean()), 4),
+                            "rate / defaults, min": round(float(share.min()), 4),
+                        }
+                    )
+        setting, system, _ = LARGE_N_CASES[0]
+        base = [*system, "elements=1024"]
+        drawn = api.draw(*base, profile__realizations=es_draws)
+        channels = Channels.from_set(drawn, torch.device("cpu"), DTYPES[api.config(*base).precision.value])
+        yardstick = np.array(decide_each(["method=manifold", *base, *LARGE_N], channels)[1])
+        for start in ES_STARTS:
+            times, rates, _ = decide_each(
+                ["method=es", *base, f"method.start={start}", "method.reference=null"], channels
+            )
+            share = np.array(rates) / yardstick
+            rows.append(
+                {
+                    "setting": setting,
+                    "N": 1024,
+                    "method": f"es (20,000 evaluations, start={start}) / manifold (large-N)",
+                    "median s": round(float(np.median(times)), 2),
+                    "worst s": round(max(times), 2),
+                    "iterations": "-",
+                    "rate / defaults, mean": round(float(share.mean()), 4),
+                    "rate / defaults, min": round(float(share.min()), 4),
+                }
+            )
+    table = pd.DataFrame(list(rows))
+    write_table(table, out, "large_n")
+    return table
+
+
 def assemble(out: Path, documents: list[Path]) -> list[str]:
-    """Fill the `scaling/scaling` blocks of `documents` from `out/scaling.md`."""
+    """Fill the `scaling/PART` blocks of `documents` from `out/PART.md` (PARTS)."""
     return fill_blocks(documents, "scaling", out, PARTS)

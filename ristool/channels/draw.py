@@ -290,10 +290,7 @@ def realization_bytes(cfg: RootConfig) -> int:
 def concatenate_draws(parts: list[ChannelSet]) -> ChannelSet:
     """The realizations of `parts` (draws of one system) one after another."""
     first = parts[0]
-
-    def cat(arrays: list[np.ndarray]) -> np.ndarray:
-        return np.concatenate(arrays)
-
+    cat = np.concatenate
     extras = {
         key: cat([p.extras[key] for p in parts]) if key.startswith(PER_REALIZATION) else value
         for key, value in first.extras.items()
@@ -301,7 +298,7 @@ def concatenate_draws(parts: list[ChannelSet]) -> ChannelSet:
     return ChannelSet(
         W=cat([p.W for p in parts]),
         H=[cat([p.H[i] for p in parts]) for i in range(first.hop)],
-        G=[None if g is None else cat([p.G[i] for p in parts]) for i, g in enumerate(first.G)],  # type: ignore[misc]
+        G=[None if g is None else cat([p.G[i] for p in parts]) for i, g in enumerate(first.G)],
         pt_w=first.pt_w,
         noise_w=first.noise_w,
         bandwidth_hz=first.bandwidth_hz,

@@ -163,11 +163,15 @@ def combine_slots(results: list[SlotResult], slots: list[torch.Tensor], users: i
     return SlotResult(Solution(F=F, thetas=thetas, history=history, extras=extras), rho, continuous)
 
 
+def padded_histories(histories: list[torch.Tensor]) -> list[torch.Tensor]:
+    """Objective traces [..., T_j], each padded with its last value to the longest T."""
+    length = max(h.shape[-1] for h in histories)
+    return [torch.cat([h, h[..., -1:].expand(*h.shape[:-1], length - h.shape[-1])], -1) for h in histories]
+
+
 def slot_histories(histories: list[torch.Tensor]) -> torch.Tensor:
     """Each slot's objective trace [R, T_s] padded with its last value to the longest: [R, S, T]."""
-    length = max(h.shape[1] for h in histories)
-    padded = [torch.cat([h, h[:, -1:].expand(-1, length - h.shape[1])], 1) for h in histories]
-    return torch.stack(padded, 1)
+    return torch.stack(padded_histories(histories), 1)
 
 
 def solution_arrays(solution: Solution, method: str, rate: np.ndarray) -> dict[str, np.ndarray]:
@@ -191,10 +195,11 @@ class Part:
     channels: Channels
 
 
-def evaluate_part(cfg: RootConfig, channel_set: ChannelSet, generator: torch.Generator, csi: torch.Generator) -> Part:
-    """The configured method on the realizations of `channel_set`: estimated channels (`csi`), each user slot
-    solved (`generator`), the rows of metrics.csv with the learners' reference column."""
-    device = resolve_device(cfg.device.value)
+def evaluate_part(
+    cfg: RootConfig, channel_set: ChannelSet, device: torch.device, generator: torch.Generator, csi: torch.Generator
+) -> Part:
+    """The configured method on the realizations of `channel_set` on `device`: estimated channels (`csi`), each
+    user slot solved (`generator`), the rows of metrics.csv with the learners' reference column."""
     channels = Channels.from_set(channel_set, device, DTYPES[cfg.precision.value])
     known = estimated_channels(channels, cfg.csi_error, csi)
     _, K, M = channels.shape
@@ -213,12 +218,7 @@ def concatenate_solutions(solutions: list[Solution]) -> Solution:
     if len(solutions) == 1:
         return solutions[0]
     histories = [s.history for s in solutions if s.history is not None]
-    history = None
-    if len(histories) == len(solutions):
-        length = max(h.shape[-1] for h in histories)
-        history = torch.cat(
-            [torch.cat([h, h[..., -1:].expand(*h.shape[:-1], length - h.shape[-1])], -1) for h in histories]
-        )
+    history = torch.cat(padded_histories(histories)) if len(histories) == len(solutions) else None
     return Solution(
         F=torch.cat([s.F for s in solutions]),
         thetas=[torch.cat([s.thetas[i] for s in solutions]) for i in range(solutions[0].hop)],
@@ -235,7 +235,7 @@ def evaluate(cfg: RootConfig, overrides: list[str]) -> Evaluation:
     csi = torch.Generator().manual_seed(cfg.seed + CSI_SEED_OFFSET)
     tables, solutions = [], []
     for chunk in channel_chunks(cfg):  # one chunk's channels held at a time
-        part = evaluate_part(cfg, chunk, generator, csi)
+        part = evaluate_part(cfg, chunk, device, generator, csi)
         tables.append(part.metrics)
         solutions.append(part.solution)
         del chunk
