@@ -9,7 +9,7 @@ import pytest
 import torch
 
 from ristool.channels.channel_set import Channels
-from ristool.channels.draw import Node, Propagation, draw_channels, link_channel
+from ristool.channels.draw import LinkRandomness, Node, Propagation, draw_channels, link_channel
 from ristool.channels.geometry import ris_positions_m, ula_offsets_m, upa_offsets_m, upa_shape
 from ristool.config.compose import load_config
 from ristool.config.schema import LosConfig, MultirayConfig, Wavefront
@@ -158,7 +158,7 @@ def one_link(tx_offsets_m, rx_offsets_m, rx_centre_m, wavefront, clutter_db_per_
     rx = Node(np.asarray(rx_centre_m, dtype=float).reshape(1, 1, 3), rx_offsets_m, CELL_GAIN)
     model = LosConfig(k_factor_db=None, wavefront=wavefront)
     h, beta = link_channel(
-        tx, rx, Propagation(FREQUENCY_HZ, ABSORPTION_PER_M, model), np.random.default_rng(0), clutter_db_per_m
+        tx, rx, Propagation(FREQUENCY_HZ, ABSORPTION_PER_M, model), LinkRandomness(None), clutter_db_per_m
     )
     return h[0, 0], float(beta[0, 0])
 

@@ -70,10 +70,12 @@ def hold_back(gradient: Array | None, theta: Array, inertia: Array | float) -> A
     return gradient + (inertia * abs(gradient).sum(-1) / gradient.shape[-1])[..., None] * theta
 
 
-def start_phases(W: Array, H: Sequence[Array], G: Sequence[Array | None], sweeps: int) -> list[Array]:
-    """theta_i [..., N_i] from theta = 1 by `sweeps` Gauss-Seidel passes of phase alignment on the total gain
-    sum_k ||h_k||^2 (whose gradient in h is h itself)."""
-    thetas = [ones(W, (*W.shape[:-2], H_i.shape[-2])) for H_i in H]
+def start_phases(
+    W: Array, H: Sequence[Array], G: Sequence[Array | None], sweeps: int, initial: Sequence[Array] | None = None
+) -> list[Array]:
+    """theta_i [..., N_i] from theta = 1 (or from `initial`, a previous decision's phases) by `sweeps` Gauss-Seidel
+    passes of phase alignment on the total gain sum_k ||h_k||^2 (whose gradient in h is h itself)."""
+    thetas = [ones(W, (*W.shape[:-2], H_i.shape[-2])) for H_i in H] if initial is None else list(initial)
     for _ in range(sweeps):
         for i in range(len(H)):
             h, upstream = cascade(W, H, G, thetas)
@@ -120,14 +122,16 @@ def decide(
     noise_w: float,
     coefficients: np.ndarray | torch.Tensor,
     start_sweeps: int,
+    initial: Sequence[Array] | None = None,
 ) -> Decision[Array]:
     """The unfolded ascent on one channel (W [K, M], H[i] [N_i, N_(i-1)], G[i] [K, N_i] | None) or a batch
     ([..., K, M], ...). `coefficients` [L + 1, 4, 2] (`PARAMETERS`; `neutral(L)` for the plain algorithm): a numpy
-    array, or a torch tensor through which the result can be differentiated."""
+    array, or a torch tensor through which the result can be differentiated. `initial`: the phases the start
+    sweeps begin from (a previous decision's, a warm start; None: theta = 1)."""
     scale = 1.0 / math.sqrt(noise_w)
     W = W * scale
     G = [None if G_i is None else G_i * scale for G_i in G]
-    thetas = start_phases(W, H, G, start_sweeps)
+    thetas = start_phases(W, H, G, start_sweeps, initial)
     h, upstream = cascade(W, H, G, thetas)
     F = matched_filter(h, pt_w)
     feature = snr_feature(h, pt_w)

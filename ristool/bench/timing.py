@@ -2,11 +2,8 @@
 
 from __future__ import annotations
 
-import functools
 import time
-from collections.abc import Callable, Iterator
-from contextlib import contextmanager
-from typing import ParamSpec, TypeVar
+from collections.abc import Callable
 
 import torch
 
@@ -14,6 +11,9 @@ from ristool.channels.channel_set import Channels
 from ristool.channels.draw import draw_channels
 from ristool.config.compose import load_config
 from ristool.system_model import DTYPES
+from ristool.threads import on_one_thread, one_thread
+
+__all__ = ["best_time", "channels_for", "on_one_thread", "one_thread"]
 
 
 def best_time(run: Callable[[], object], repeats: int = 3, device: torch.device | None = None) -> float:
@@ -36,30 +36,3 @@ def channels_for(overrides: list[str], device: torch.device) -> Channels:
     """The realizations `ristool generate` would draw for `overrides`, on `device`."""
     cfg = load_config(overrides)
     return Channels.from_set(draw_channels(cfg), device, DTYPES[cfg.precision.value])
-
-
-@contextmanager
-def one_thread() -> Iterator[None]:
-    """torch on one thread inside (the families measure one core), its thread count restored after, so that a
-    caller in the same process (a notebook, the tests) keeps its own."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        yield
-    finally:
-        torch.set_num_threads(threads)
-
-
-P = ParamSpec("P")
-T = TypeVar("T")
-
-
-def on_one_thread(function: Callable[P, T]) -> Callable[P, T]:
-    """`function` run inside `one_thread()`."""
-
-    @functools.wraps(function)
-    def wrapped(*args: P.args, **kwargs: P.kwargs) -> T:
-        with one_thread():
-            return function(*args, **kwargs)
-
-    return wrapped

@@ -127,21 +127,48 @@ def _spherical_response(offsets_m: np.ndarray, from_point_m: np.ndarray, wavelen
     return np.exp(-2j * math.pi / wavelength * distance)
 
 
+@dataclass(frozen=True)
+class LinkRandomness:
+    """What one link draws from the generator, in this order: the scatter X [R, L, N_r, N_t] ~ CN(0, 1) (Rayleigh's
+    whole channel, or the Rician scatter; None for pure LOS and multiray) and, for multiray, each NLOS ray's
+    scattering point [R, L, 3]. A moving user keeps the points and evolves X (`channels.sequence`)."""
+
+    scatter: np.ndarray | None
+    points_m: tuple[np.ndarray, ...] = ()
+
+
+def draw_link_randomness(tx: Node, rx: Node, model: object, rng: np.random.Generator) -> LinkRandomness:
+    """The random numbers of the link from `tx` to `rx` under `model`, drawn from `rng`."""
+    shape = (
+        *np.broadcast_shapes(tx.centres_m.shape, rx.centres_m.shape)[:-1],
+        rx.offsets_m.shape[0],
+        tx.offsets_m.shape[0],
+    )
+    if isinstance(model, LosConfig):
+        return LinkRandomness(None if model.k_factor_db is None else _cn(rng, shape))
+    if isinstance(model, MultirayConfig):
+        low = np.minimum(tx.centres_m, rx.centres_m) - model.scatter_margin_m
+        high = np.maximum(tx.centres_m, rx.centres_m) + model.scatter_margin_m
+        return LinkRandomness(None, tuple(rng.uniform(low, high) for _ in range(model.rays)))
+    return LinkRandomness(_cn(rng, shape))
+
+
 def link_channel(
     tx: Node,
     rx: Node,
     propagation: Propagation,
-    rng: np.random.Generator,
+    randomness: LinkRandomness,
     clutter_db_per_m: float = 0.0,
     extra_loss_db: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Channel matrices [R, L, N_r, N_t] from `tx` (one node per realization) to each of the L nodes of `rx`,
-    and their large-scale gains beta [R, L] (at the centres' distance, whatever the wavefront).
+    and their large-scale gains beta [R, L] (at the centres' distance, whatever the wavefront), from the link's
+    random numbers (`draw_link_randomness`) and the nodes' positions.
 
     With `wavefront=spherical` the LOS part is `_spherical_los`. A NLOS ray's phases are each element's own path
     |z - (c_t + p_t,m)| + |(c_r + p_r,n) - z| (a rank-one outer product of two spherical responses); its
     amplitude sqrt(beta(d_s) Gamma) is the ray's centre length d_s's, as with the plane wave. The Rician scatter
-    X keeps the centres' beta. The random draws are the plane wave's, in the same order."""
+    X keeps the centres' beta."""
     direction, distance = _unit(rx.centres_m - tx.centres_m)  # [R, L, 3], [R, L]
 
     def gain(d: np.ndarray) -> np.ndarray:
@@ -156,34 +183,29 @@ def link_channel(
         )
 
     beta = gain(distance)
-    shape = (*distance.shape, rx.offsets_m.shape[0], tx.offsets_m.shape[0])
     model = propagation.model
     amplitude = np.sqrt(beta)[..., None, None]
+    scatter = randomness.scatter
     spherical = isinstance(model, LosConfig | MultirayConfig) and model.wavefront == Wavefront.spherical
     if isinstance(model, LosConfig) and spherical:
         los = _spherical_los(tx, rx, gain, propagation.wavelength_m)
-        if model.k_factor_db is None:
+        if scatter is None or model.k_factor_db is None:
             return los, beta
         k = db_to_linear(model.k_factor_db)
-        return math.sqrt(k / (k + 1)) * los + math.sqrt(1 / (k + 1)) * amplitude * _cn(rng, shape), beta
+        return math.sqrt(k / (k + 1)) * los + math.sqrt(1 / (k + 1)) * amplitude * scatter, beta
     if isinstance(model, LosConfig):
         los = _plane_wave(tx, rx, direction, distance, propagation.wavelength_m)
-        if model.k_factor_db is None:
+        if scatter is None or model.k_factor_db is None:
             return amplitude * los, beta
         k = db_to_linear(model.k_factor_db)
-        return amplitude * (math.sqrt(k / (k + 1)) * los + math.sqrt(1 / (k + 1)) * _cn(rng, shape)), beta
+        return amplitude * (math.sqrt(k / (k + 1)) * los + math.sqrt(1 / (k + 1)) * scatter), beta
     if isinstance(model, MultirayConfig):
         if spherical:
             h = _spherical_los(tx, rx, gain, propagation.wavelength_m)
         else:
             h = amplitude * _plane_wave(tx, rx, direction, distance, propagation.wavelength_m)
-        if model.rays == 0:
-            return h, beta
-        low = np.minimum(tx.centres_m, rx.centres_m) - model.scatter_margin_m
-        high = np.maximum(tx.centres_m, rx.centres_m) + model.scatter_margin_m
         reflection = db_to_linear(-model.reflection_loss_db)
-        for _ in range(model.rays):
-            point = rng.uniform(low, high)  # [R, L, 3]
+        for point in randomness.points_m:
             out_dir, out_len = _unit(point - tx.centres_m)
             in_dir, in_len = _unit(rx.centres_m - point)
             length = out_len + in_len
@@ -199,7 +221,60 @@ def link_channel(
             ray_amp = np.sqrt(gain(length) * reflection) * phase
             h = h + ray_amp[..., None, None] * np.conj(a_r)[..., :, None] * a_t[..., None, :]
         return h, beta
-    return amplitude * _cn(rng, shape), beta
+    assert scatter is not None
+    return amplitude * scatter, beta
+
+
+@dataclass(frozen=True)
+class UserLink:
+    """A link that ends at the users (BS -> users, or RIS i -> users): its transmitter, the users it serves
+    (a mask [K], or None: all), its random numbers and the extra loss on it; what a moving user re-evaluates."""
+
+    tx: Node
+    served: np.ndarray | None
+    randomness: LinkRandomness
+    extra_loss_db: float
+
+
+@dataclass(frozen=True)
+class SystemDraw:
+    """One draw of the configured system: its channels, and the users' links as drawn (`UserLink`: the direct
+    link first, then RIS 1..I's, None where a RIS serves no user), so that `channels.sequence` can move the users
+    and keep everything else."""
+
+    channel_set: ChannelSet
+    users: Node
+    user_links: list[UserLink | None]
+    propagation: Propagation
+    clutter_db_per_m: float
+
+
+def user_channels(
+    user_links: list[UserLink | None],
+    users: Node,
+    propagation: Propagation,
+    clutter_db_per_m: float,
+    randomness: list[LinkRandomness | None] | None = None,
+) -> tuple[np.ndarray, list[np.ndarray | None], dict[str, np.ndarray]]:
+    """W [R, K, M] and every G_i [R, K, N_i] (None where RIS i serves no user), complex128, over `user_links`
+    (`SystemDraw.user_links`) with the users at `users` and each link's random numbers `randomness` (default: as
+    drawn); and their gains (`gain_W`, `gain_Gi`, [R, K])."""
+    links: list[np.ndarray | None] = []
+    gains: dict[str, np.ndarray] = {}
+    for i, link in enumerate(user_links):
+        name = "W" if i == 0 else f"G{i}"
+        if link is None:
+            links.append(None)
+            continue
+        moved = None if randomness is None else randomness[i]
+        chosen = link.randomness if moved is None else moved
+        h, beta = link_channel(link.tx, users, propagation, chosen, clutter_db_per_m, link.extra_loss_db)
+        served = np.ones(users.centres_m.shape[1], dtype=bool) if link.served is None else link.served
+        links.append(h[:, :, 0, :] * served[None, :, None])
+        gains[f"gain_{name}"] = beta * served[None, :]
+    W = links[0]
+    assert W is not None
+    return W, links[1:], gains
 
 
 def draw_channels(cfg: RootConfig, realizations: int | None = None, stream: tuple[int, ...] = ()) -> ChannelSet:
@@ -208,6 +283,11 @@ def draw_channels(cfg: RootConfig, realizations: int | None = None, stream: tupl
     Reproducible: the draws depend only on `cfg`, `cfg.seed` and `stream` (e.g. an episode number, for one draw
     per training episode), through one numpy Generator seeded by (seed, *stream).
     """
+    return draw_system(cfg, realizations, stream).channel_set
+
+
+def draw_system(cfg: RootConfig, realizations: int | None = None, stream: tuple[int, ...] = ()) -> SystemDraw:
+    """`draw_channels`'s draw, with the users' links as drawn (`SystemDraw`)."""
     s, sc = cfg.system, cfg.scenario
     R = cfg.profile.realizations if realizations is None else realizations
     rng = np.random.default_rng((cfg.seed, *stream) if stream else cfg.seed)
@@ -229,37 +309,38 @@ def draw_channels(cfg: RootConfig, realizations: int | None = None, stream: tupl
     users = Node(users_m, np.zeros((1, 3)), g_user)
     cell_offsets = upa_offsets_m(s.elements, s.ris_spacing_wavelengths * lam, s.ris_rows)
     ris = [Node(np.broadcast_to(p, (R, 1, 3)), cell_offsets, g_cell) for p in ris_m]
-    clutter = sc.user_clutter_db_per_m
+    model = cfg.channel
 
-    w, beta_w = link_channel(bs, users, propagation, rng, clutter, sc.direct_blockage_db)
+    user_links: list[UserLink | None] = [
+        UserLink(bs, None, draw_link_randomness(bs, users, model, rng), sc.direct_blockage_db)
+    ]
+    H: list[np.ndarray] = []
+    ris_gains: dict[str, np.ndarray] = {}
+    previous = bs
+    for i, node in enumerate(ris, start=1):
+        h, beta_h = link_channel(previous, node, propagation, draw_link_randomness(previous, node, model, rng))
+        H.append(h[:, 0])
+        ris_gains[f"gain_H{i}"] = beta_h[:, 0]
+        previous = node
+    hops = [s.hop] * s.users if sc.user_hops is None else list(sc.user_hops)
+    for i, node in enumerate(ris, start=1):
+        served = np.array([h == i for h in hops])
+        randomness = draw_link_randomness(node, users, model, rng) if served.any() else None
+        user_links.append(None if randomness is None else UserLink(node, served, randomness, 0.0))
+    W, G, gains = user_channels(user_links, users, propagation, sc.user_clutter_db_per_m)
     extras: dict[str, np.ndarray] = {
         "distance_m": np.asarray(sc.distance_m),
         "seed": np.asarray(cfg.seed),
         "user_positions_m": users_m,
         "ris_positions_m": ris_m,
-        "gain_W": beta_w,
+        "gain_W": gains.pop("gain_W"),
+        **ris_gains,
+        **gains,
     }
-    H: list[np.ndarray] = []
-    G: list[np.ndarray | None] = []
-    previous = bs
-    for i, node in enumerate(ris, start=1):
-        h, beta_h = link_channel(previous, node, propagation, rng)
-        H.append(h[:, 0])
-        extras[f"gain_H{i}"] = beta_h[:, 0]
-        previous = node
-    hops = [s.hop] * s.users if sc.user_hops is None else list(sc.user_hops)
-    for i, node in enumerate(ris, start=1):
-        served = np.array([h == i for h in hops])
-        if not served.any():
-            G.append(None)
-            continue
-        g, beta_g = link_channel(node, users, propagation, rng, clutter)
-        G.append(g[:, :, 0, :] * served[None, :, None])
-        extras[f"gain_G{i}"] = beta_g * served[None, :]
     noise_w = thermal_noise_w(s.bandwidth_hz, s.noise_figure_db, s.noise_temperature_k)
     dtype = np.complex64 if cfg.precision.value == "complex64" else np.complex128
-    return ChannelSet(
-        W=w[:, :, 0, :].astype(dtype),
+    channel_set = ChannelSet(
+        W=W.astype(dtype),
         H=[h.astype(dtype) for h in H],
         G=[None if g is None else g.astype(dtype) for g in G],
         pt_w=s.pt_w,
@@ -267,6 +348,7 @@ def draw_channels(cfg: RootConfig, realizations: int | None = None, stream: tupl
         bandwidth_hz=s.bandwidth_hz,
         extras=extras,
     )
+    return SystemDraw(channel_set, users, user_links, propagation, sc.user_clutter_db_per_m)
 
 
 CHUNK_STREAM = 4

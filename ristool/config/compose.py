@@ -395,6 +395,48 @@ def check_values(cfg: RootConfig) -> None:
         _require(
             len(method.hidden) == 2 and min(method.hidden) >= 1, "method.hidden", "two positive widths", method.hidden
         )
+    check_motion(cfg)
+
+
+def check_motion(cfg: RootConfig) -> None:
+    """The keys of a moving evaluation (`speed_m_s`): a latency that lands within the sequence, a warm start only
+    for a method that takes one, no user slots, no channel file (the sequence is drawn)."""
+    motion = cfg.motion
+    if cfg.speed_m_s is None:
+        _require(
+            cfg.latency_ms is None, "latency_ms", "null unless speed_m_s is set (a moving evaluation)", cfg.latency_ms
+        )
+        return
+    _require(
+        motion.interval_ms <= motion.duration_ms,
+        "motion.interval_ms",
+        f"at most motion.duration_ms={motion.duration_ms} (one step of the sequence)",
+        motion.interval_ms,
+    )
+    _require(
+        cfg.latency_ms is None or cfg.latency_ms < motion.duration_ms,
+        "latency_ms",
+        f"a latency shorter than the sequence (motion.duration_ms={motion.duration_ms} ms), so that a decision lands",
+        cfg.latency_ms,
+    )
+    name = cfg.method.name
+    warm = [n for n, m in METHODS.items() if m.warm_start]
+    _require(
+        not motion.warm_start or METHODS[name].warm_start,
+        "motion.warm_start",
+        f"false for method={name}, which has no warm start (it has: {', '.join(warm)})",
+        motion.warm_start,
+    )
+    _require(
+        cfg.channel_file is None, "channel_file", "null with speed_m_s (the moving sequence is drawn)", cfg.channel_file
+    )
+    s = cfg.system
+    _require(
+        s.users <= s.antennas or s.scheduling.value == "none",
+        "speed_m_s",
+        f"null with users={s.users} > antennas={s.antennas} in user slots (system.scheduling=round_robin)",
+        cfg.speed_m_s,
+    )
 
 
 def to_yaml(cfg: RootConfig) -> str:

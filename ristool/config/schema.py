@@ -463,6 +463,24 @@ class RisConfig:
 
 
 @dataclass
+class MotionConfig:
+    """Users who move (`speed_m_s`): the channel's time grid and how a moving evaluation is scored
+    (docs/model.md, "Users who move")."""
+
+    interval_ms: float = key(
+        0.1, "the sequence's time step, a frame: decisions start and land on it (ms)", positive("ms")
+    )
+    duration_ms: float = key(
+        5.0, "the sequence's length: decisions are scored from the first landing to here (ms)", positive("ms")
+    )
+    samples: int = key(
+        64, "frames scored per realization, evenly spaced from the first landing to the end (all, where fewer)", COUNT
+    )
+    paths: int = key(32, "plane waves per fading entry in the sum of sinusoids (Clarke's model)", COUNT)
+    warm_start: bool = key(False, "each decision starts from the previous one's phases (manifold, es, unfolded)")
+
+
+@dataclass
 class RootConfig:
     """The whole config. Top-level keys are the ones users override; the groups interpolate them."""
 
@@ -490,7 +508,18 @@ class RootConfig:
         "methods design on H + E, E ~ CN(0, csi_error x the link's mean power); rates use H",
         at_least(0, "error variance relative to each link's mean power"),
     )
+    speed_m_s: float | None = key(
+        None,
+        "users' speed (m/s): evaluate scores each decision after its latency on the moving channel; None: it stands still",
+        at_least(0, "m/s"),
+    )
+    latency_ms: float | None = key(
+        None,
+        "speed_m_s: each decision's latency (ms); None: the method's median decision time measured here",
+        at_least(0, "ms"),
+    )
     ris: RisConfig = key(factory=RisConfig, meaning="practical RIS phase control (quantised phases, local search)")
+    motion: MotionConfig = key(factory=MotionConfig, meaning="the moving channel's time grid and scoring (speed_m_s)")
     system: SystemConfig = key(factory=SystemConfig, meaning="the radio system: `system=<option>` of conf/system/")
     scenario: ScenarioConfig = key(
         factory=ScenarioConfig, meaning="the geometry: `scenario=<option>` of conf/scenario/"
@@ -507,20 +536,29 @@ BUILTIN_METHODS: dict[str, Method] = {
         AoConfig, "ristool.methods.alternating.solve_ao", "SDR + alternating optimisation, one hop", "AO (Wu & Zhang)"
     ),
     "manifold": Method(
-        ManifoldConfig, "ristool.methods.manifold.solve_manifold", "WMMSE + manifold ascent, any hop", "manifold"
+        ManifoldConfig,
+        "ristool.methods.manifold.solve_manifold",
+        "WMMSE + manifold ascent, any hop",
+        "manifold",
+        warm_start=True,
     ),
     "ddpg": Method(DdpgConfig, "ristool.methods.ddpg.solve_ddpg", "the DDPG agent of Table I", "DDPG (Table I)"),
     "ddpg_hybrid": Method(
         DdpgConfig, "ristool.methods.ddpg.solve_ddpg", "DDPG on the phases, F in closed form", "DDPG hybrid"
     ),
     "es": Method(
-        EsConfig, "ristool.methods.population.solve_es", "evolution strategies on the phases, from rewards", "ES"
+        EsConfig,
+        "ristool.methods.population.solve_es",
+        "evolution strategies on the phases, from rewards",
+        "ES",
+        warm_start=True,
     ),
     "unfolded": Method(
         UnfoldedConfig,
         "ristool.methods.unfolded.solve_unfolded",
         "a trained unfolded WMMSE + phase-alignment policy: one pass a decision",
         "unfolded policy",
+        warm_start=True,
     ),
 }
 """ristool's own methods; `conf/method/NAME.yaml` is each one's preset (a test checks that the two agree)."""

@@ -85,6 +85,23 @@ def solution_metrics(channels: Channels, solution: Solution) -> pd.DataFrame:
     )
 
 
+def setting_columns(cfg: RootConfig, channel_set: ChannelSet, hop: int) -> dict[str, object]:
+    """The columns of metrics.csv that say what was run on what: realization, method, hop, distance_m, pt_w, seed,
+    users, csi_error, phase_bits."""
+    distance = channel_set.extras.get("distance_m")
+    return {
+        "realization": np.arange(channel_set.realizations),
+        "method": cfg.method.name,
+        "hop": hop,
+        "distance_m": float(np.asarray(distance).reshape(-1)[0]) if distance is not None else np.nan,
+        "pt_w": channel_set.pt_w,
+        "seed": cfg.seed,
+        "users": channel_set.users,
+        "csi_error": cfg.csi_error,
+        "phase_bits": cfg.ris.phase_bits if cfg.ris.phase_bits is not None else np.nan,
+    }
+
+
 def metrics_table(
     cfg: RootConfig,
     channel_set: ChannelSet,
@@ -98,18 +115,9 @@ def metrics_table(
     transmit power [R] (the largest of any slot), the method's own columns."""
     rate = rates_bps_hz(rho, share)
     mean_sinr = rho.double().mean(-1).cpu().numpy()
-    distance = channel_set.extras.get("distance_m")
     table = pd.DataFrame(
         {
-            "realization": np.arange(channel_set.realizations),
-            "method": cfg.method.name,
-            "hop": solution.hop,
-            "distance_m": float(np.asarray(distance).reshape(-1)[0]) if distance is not None else np.nan,
-            "pt_w": channel_set.pt_w,
-            "seed": cfg.seed,
-            "users": channel_set.users,
-            "csi_error": cfg.csi_error,
-            "phase_bits": cfg.ris.phase_bits if cfg.ris.phase_bits is not None else np.nan,
+            **setting_columns(cfg, channel_set, solution.hop),
             "sum_rate_bps_hz": rate,
             "throughput_bps": rate * channel_set.bandwidth_hz,
             "power_w": power_w.double().cpu().numpy(),
@@ -130,9 +138,19 @@ class SlotResult:
     continuous: torch.Tensor | None  # [R] sum rate before phase quantisation
 
 
-def solve_slot(cfg: RootConfig, true: Channels, known: Channels, generator: torch.Generator) -> SlotResult:
-    """The configured method (and phase quantisation) on one slot's users."""
-    solution = get_method(cfg.method.name)(cfg.method, known, generator)
+def solve_slot(
+    cfg: RootConfig,
+    true: Channels,
+    known: Channels,
+    generator: torch.Generator,
+    start: Solution | None = None,
+) -> SlotResult:
+    """The configured method (and phase quantisation) on one slot's users; `start`: the previous decision a
+    warm-starting method (`Method.warm_start`) starts from."""
+    solver = get_method(cfg.method.name)
+    solution = (
+        solver(cfg.method, known, generator) if start is None else solver(cfg.method, known, generator, start=start)
+    )
     continuous = None
     ris = cfg.ris
     if ris.phase_bits is not None:
@@ -229,7 +247,12 @@ def concatenate_solutions(solutions: list[Solution]) -> Solution:
 
 def evaluate(cfg: RootConfig, overrides: list[str]) -> Evaluation:
     """The configured method on every realization: in one batch, or chunk by chunk where the realizations'
-    channels exceed `profile.chunk_mb` (`channels.draw.channel_chunks`), so that memory stays bounded."""
+    channels exceed `profile.chunk_mb` (`channels.draw.channel_chunks`), so that memory stays bounded. With
+    `speed_m_s`, on the moving channel, each decision after its latency (`jobs.moving`)."""
+    if cfg.speed_m_s is not None:
+        from ristool.jobs.moving import evaluate_moving  # it builds on this module's steps
+
+        return evaluate_moving(cfg, overrides)
     device = resolve_device(cfg.device.value)
     generator = torch.Generator().manual_seed(cfg.seed)
     csi = torch.Generator().manual_seed(cfg.seed + CSI_SEED_OFFSET)

@@ -1,8 +1,13 @@
-"""`ristool generate`: draw the configured channel realizations and write them to `channels.npz`."""
+"""`ristool generate`: draw the configured channel realizations and write them to `channels.npz`.
+
+With `speed_m_s`, the file also holds the moving sequence (`channels.sequence`), T = motion.duration_ms /
+motion.interval_ms + 1 steps: `times_s` [T] and the links that end at a user at every step, `W_t` [T, R, K, M]
+and `Gi_t` [T, R, K, N_i]; W and Gi are step 0 (the static draw), H_i stand still.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -10,6 +15,7 @@ import numpy as np
 from ristool.channels.channel_set import ChannelSet
 from ristool.channels.draw import draw_channels
 from ristool.channels.files import channels_writer
+from ristool.channels.sequence import draw_sequence
 from ristool.config.schema import RootConfig
 from ristool.jobs.run_folder import config_document, default_run_dir, write_run_folder
 
@@ -52,8 +58,19 @@ def mean_link_gains_db(channel_set: ChannelSet) -> dict[str, float]:
     return gains
 
 
+def sequence_set(cfg: RootConfig) -> ChannelSet:
+    """Step 0 of the moving sequence, with every step's user links as extras (`times_s`, `W_t`, `Gi_t`)."""
+    sequence = draw_sequence(cfg)
+    steps = [sequence.at(n) for n in range(sequence.steps)]
+    extras = {"times_s": sequence.times_s, "W_t": np.stack([step.W for step in steps])}
+    for i, g in enumerate(sequence.static.G, start=1):
+        if g is not None:
+            extras[f"G{i}_t"] = np.stack([np.asarray(step.G[i - 1]) for step in steps])
+    return replace(sequence.static, extras={**sequence.static.extras, **extras})
+
+
 def generate(cfg: RootConfig, overrides: list[str]) -> Generation:
-    channel_set = draw_channels(cfg)
+    channel_set = draw_channels(cfg) if cfg.speed_m_s is None else sequence_set(cfg)
     run_dir = Path(cfg.output_dir) if cfg.output_dir else default_run_dir("generate")
     write_run_folder(
         run_dir,

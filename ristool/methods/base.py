@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any
 
 import hydra.utils
 import numpy as np
@@ -37,7 +36,8 @@ class Solution:
         return len(self.thetas)
 
 
-Solver = Callable[[Any, Channels, torch.Generator], Solution]
+Solver = Callable[..., Solution]
+"""solve(method_cfg, channels, generator) -> Solution; a method with `Method.warm_start` also takes start=Solution."""
 
 
 def get_method(name: str) -> Solver:

@@ -26,7 +26,7 @@ the principal eigenvector of the homogenised total channel gain sum_k ||h_k||^2 
     Psi = (D^H D) ⊙ conj(U U^H),   b_n = sum_k conj(D_kn) (c U^H)_kn,   P = [[Psi, b], [b^H, 0]]
 
 (`ristool.beamforming.spectral`: the rank-one counterpart of Wu & Zhang's SDR, exact for one user up to the
-relaxation gap). Restart 1 starts from the phases `method=random` draws with the same seed, later restarts from
+relaxation gap), or from a previous decision's phases (`start=`, a moving evaluation's warm start). Restart 1 starts from the phases `method=random` draws with the same seed, later restarts from
 further random draws. The best of every restart's final point (with its WMMSE or a ZF water-filling precoder) and
 of the random start with ZF water-filling is returned, so the result is never below `method=random`.
 """
@@ -113,22 +113,28 @@ def _repeat(channels: Channels, times: int) -> Channels:
     return channels.map(lambda x: x.repeat((times,) + (1,) * (x.ndim - 1)))
 
 
-def solve_manifold(cfg: ManifoldConfig, channels: Channels, generator: torch.Generator) -> Solution:
+def solve_manifold(
+    cfg: ManifoldConfig, channels: Channels, generator: torch.Generator, start: Solution | None = None
+) -> Solution:
+    """The ascent from every restart's phases; `start` (a previous decision, a warm start) replaces restart 0's
+    spectral phases by its phases and restart 0's first precoder by its F."""
     R, K, M = channels.shape
     S = max(1, cfg.restarts)
     batch = _repeat(channels, S)
     pt_w, noise_w = channels.pt_w, channels.noise_w
     elements = [h.shape[1] for h in channels.H]
-    start = random_phases(R, elements, generator, channels.W)  # method=random's phases
-    inits = [spectral_phases(channels, start)]  # restart 0
+    drawn = random_phases(R, elements, generator, channels.W)  # method=random's phases
+    inits = [spectral_phases(channels, drawn) if start is None else [t.to(drawn[0]) for t in start.thetas]]
     if S > 1:
-        inits.append(start)  # restart 1
+        inits.append(drawn)  # restart 1
     if S > 2:
         inits.append(random_phases(R * (S - 2), elements, generator, channels.W))
     thetas = [torch.cat([init[i] for init in inits]) for i in range(len(elements))]
 
     h = effective_channel(batch.W, batch.H, batch.G, thetas)
     F = rzf_precoder(h, pt_w, noise_w)
+    if start is not None:
+        F = torch.cat([start.F.to(F), F[R:]])
     steps = [
         torch.full((R * S, 1), cfg.step_rad, dtype=channels.W.real.dtype, device=channels.W.device) for _ in elements
     ]
@@ -155,7 +161,7 @@ def solve_manifold(cfg: ManifoldConfig, channels: Channels, generator: torch.Gen
     F = keep_better_precoder(h, F, pt_w, noise_w)
     rate = sum_rate(h, F, noise_w)
     # the random start with ZF water-filling, so that manifold is never below method=random
-    h0 = effective_channel(channels.W, channels.H, channels.G, start)
+    h0 = effective_channel(channels.W, channels.H, channels.G, drawn)
     F0 = best_closed_form_precoder(h0, pt_w, noise_w)
     rate0 = sum_rate(h0, F0, noise_w)
 
@@ -165,7 +171,7 @@ def solve_manifold(cfg: ManifoldConfig, channels: Channels, generator: torch.Gen
     F_best, thetas_best = F[pick], [t[pick] for t in thetas]
     use_start = (rate0 > rate_rs.max(0).values)[:, None]
     F_best = torch.where(use_start[..., None], F0, F_best)
-    thetas_best = [torch.where(use_start, s, t) for s, t in zip(start, thetas_best, strict=True)]
+    thetas_best = [torch.where(use_start, s, t) for s, t in zip(drawn, thetas_best, strict=True)]
     trace = torch.stack(history, -1)[pick]
     return Solution(
         F=F_best,

@@ -22,6 +22,8 @@ def es_steps(cfg: EsConfig, start_evaluations: int) -> int:
     return max(0, (cfg.evaluations - start_evaluations) // (cfg.population + 1))
 
 
-def solve_es(cfg: EsConfig, channels: Channels, generator: torch.Generator) -> Solution:
-    learner = PopulationLearner(cfg, channels, generator)
+def solve_es(cfg: EsConfig, channels: Channels, generator: torch.Generator, start: Solution | None = None) -> Solution:
+    """The search from `cfg.start`'s candidates; `start` (a previous decision, a warm start): its phases are one
+    more candidate, one more reward evaluation."""
+    learner = PopulationLearner(cfg, channels, generator, None if start is None else start.thetas)
     return learned_solution(learner, channels, es_steps(cfg, learner.start_evaluations))

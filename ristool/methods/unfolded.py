@@ -41,50 +41,60 @@ def parameters(cfg: UnfoldedConfig) -> Parameters:
     return trained
 
 
-def decide_each(channels: Channels, parameters: Parameters) -> tuple[Decision[torch.Tensor], np.ndarray]:
-    """Every realization decided on its own from its numpy arrays (CPU), each decision timed: (the decisions
-    stacked as tensors, seconds [R])."""
+def decide_each(
+    channels: Channels, parameters: Parameters, start: list[torch.Tensor] | None = None
+) -> tuple[Decision[torch.Tensor], np.ndarray]:
+    """Every realization decided on its own from its numpy arrays (CPU), each decision timed, from `start`'s
+    phases where given: (the decisions stacked as tensors, seconds [R])."""
     W, H, G = (
         channels.W.numpy(),
         [h.numpy() for h in channels.H],
         [None if g is None else g.numpy() for g in channels.G],
     )
+    initial = None if start is None else [t.numpy().astype(W.dtype) for t in start]
 
     def one(r: int) -> Decision[np.ndarray]:
         G_r = [None if g is None else g[r] for g in G]
         c, sweeps = parameters.coefficients, parameters.start_sweeps
-        return decide(W[r], [h[r] for h in H], G_r, channels.pt_w, channels.noise_w, c, sweeps)
+        initial_r = None if initial is None else [t[r] for t in initial]
+        return decide(W[r], [h[r] for h in H], G_r, channels.pt_w, channels.noise_w, c, sweeps, initial_r)
 
     one(0)  # warm
     decisions, seconds = [], []
     for r in range(W.shape[0]):
-        start = time.perf_counter()
+        began = time.perf_counter()
         decisions.append(one(r))
-        seconds.append(time.perf_counter() - start)
+        seconds.append(time.perf_counter() - began)
     F = torch.from_numpy(np.stack([d.F for d in decisions]))
     thetas = [torch.from_numpy(np.stack([d.thetas[i] for d in decisions])) for i in range(len(H))]
     return Decision(F, thetas), np.asarray(seconds)
 
 
-def decide_all(channels: Channels, parameters: Parameters) -> Decision[torch.Tensor]:
-    """The R realizations decided in one batch of torch tensors; the coefficients go in as numbers (nothing to
-    differentiate), so the neutral layers take the plain step's shortcuts."""
+def decide_all(
+    channels: Channels, parameters: Parameters, start: list[torch.Tensor] | None = None
+) -> Decision[torch.Tensor]:
+    """The R realizations decided in one batch of torch tensors (from `start`'s phases where given); the
+    coefficients go in as numbers (nothing to differentiate), so the neutral layers take the plain step's
+    shortcuts."""
     c, sweeps = parameters.coefficients, parameters.start_sweeps
-    return decide(channels.W, channels.H, channels.G, channels.pt_w, channels.noise_w, c, sweeps)
+    initial = None if start is None else [t.to(channels.W) for t in start]
+    return decide(channels.W, channels.H, channels.G, channels.pt_w, channels.noise_w, c, sweeps, initial)
 
 
-def decide_batch(channels: Channels, parameters: Parameters) -> tuple[Decision[torch.Tensor], np.ndarray]:
+def decide_batch(
+    channels: Channels, parameters: Parameters, start: list[torch.Tensor] | None = None
+) -> tuple[Decision[torch.Tensor], np.ndarray]:
     """The R realizations in one batch (a GPU's way), timed after a warm-up batch: (the decision, the batch's
     seconds over R [R])."""
     device = channels.W.device
-    decide_all(channels, parameters)
+    decide_all(channels, parameters, start)
     if device.type == "cuda":
         torch.cuda.synchronize(device)
-    start = time.perf_counter()
-    decision = decide_all(channels, parameters)
+    began = time.perf_counter()
+    decision = decide_all(channels, parameters, start)
     if device.type == "cuda":
         torch.cuda.synchronize(device)
-    return decision, np.full(channels.shape[0], (time.perf_counter() - start) / channels.shape[0])
+    return decision, np.full(channels.shape[0], (time.perf_counter() - began) / channels.shape[0])
 
 
 def decision_rates(channels: Channels, decision: Decision[torch.Tensor]) -> torch.Tensor:
@@ -93,20 +103,26 @@ def decision_rates(channels: Channels, decision: Decision[torch.Tensor]) -> torc
     return sum_rate(h, decision.F, channels.noise_w)
 
 
-def solve_unfolded(cfg: UnfoldedConfig, channels: Channels, generator: torch.Generator) -> Solution:
+def solve_unfolded(
+    cfg: UnfoldedConfig, channels: Channels, generator: torch.Generator, start: Solution | None = None
+) -> Solution:
+    """The policy's decisions; `start`: a previous decision, whose phases the start sweeps begin from instead of
+    theta = 1 (a warm start)."""
     chosen = parameters(cfg)
+    initial = None if start is None else start.thetas
     run = decide_each if channels.W.device.type == "cpu" else decide_batch
-    decision, seconds = run(channels, chosen)
+    decision, seconds = run(channels, chosen, initial)
     F = decision.F.to(channels.W.device)
     thetas = [t.to(channels.W.device) for t in decision.thetas]
     if cfg.checkpoint:
-        initial = decision_rates(channels, decide_all(channels, Parameters(neutral(cfg.layers), cfg.start_sweeps)))
+        untrained = Parameters(neutral(cfg.layers), cfg.start_sweeps)
+        initial_rate = decision_rates(channels, decide_all(channels, untrained, initial))
     else:
-        initial = decision_rates(channels, Decision(F, thetas))
+        initial_rate = decision_rates(channels, Decision(F, thetas))
     R = channels.shape[0]
     extras = {
         "decision_s": seconds,
         "evaluations": np.zeros(R),
-        "initial_bps_hz": initial.double().cpu().numpy(),
+        "initial_bps_hz": initial_rate.double().cpu().numpy(),
     }
     return Solution(F=F, thetas=thetas, extras=extras)

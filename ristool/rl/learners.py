@@ -200,10 +200,12 @@ class PopulationLearner:
 
     evaluations_per_step: int
 
-    def __init__(self, cfg: EsConfig, channels: Channels, generator: torch.Generator) -> None:
-        self.cfg, self.generator = cfg, generator
+    def __init__(
+        self, cfg: EsConfig, channels: Channels, generator: torch.Generator, start: list[torch.Tensor] | None = None
+    ) -> None:
+        self.cfg, self.generator, self.start = cfg, generator, start
         self.layout = Layout.of(channels, phases_only=True, channel_state=False)
-        self.start_evaluations = len(START_CANDIDATES[cfg.start.value])
+        self.start_evaluations = len(START_CANDIDATES[cfg.start.value]) + (start is not None)
         self.evaluations_per_step = cfg.population + 1
         self.search: PopulationSearch | None = None
         self.saved: dict | None = None  # a resumed episode's search, until its channel is there
@@ -221,7 +223,7 @@ class PopulationLearner:
         if run.episode_step > 0 and self.saved is not None:
             self.search = PopulationSearch.from_state(self.cfg, channels, self.saved)
         else:
-            self.search = PopulationSearch.begin(self.cfg, channels)
+            self.search = PopulationSearch.begin(self.cfg, channels, self.start)
         self.saved = None
         run.initial_rate = self.search.initial_rate
 

@@ -141,9 +141,13 @@ class PopulationSearch:
     evaluations: int
 
     @classmethod
-    def begin(cls, cfg: EsConfig, channels: Channels) -> PopulationSearch:
-        """Evaluate the start's candidates (`cfg.start`) and begin from the better, per episode."""
+    def begin(cls, cfg: EsConfig, channels: Channels, previous: list[torch.Tensor] | None = None) -> PopulationSearch:
+        """Evaluate the start's candidates (`cfg.start`, and `previous` decision's phases thetas[i] [R, N_i]
+        where given) and begin from the best, per episode."""
         candidates, F_start = start_angles(channels, cfg.start.value, cfg.start_checkpoint)
+        if previous is not None:
+            warm = torch.cat([t.to(channels.W) for t in previous], -1).angle().to(candidates.dtype)
+            candidates = torch.cat([candidates, warm.unsqueeze(1)], 1)
         rates, F = action_rates(channels, candidates, F_start, cfg.precoder.value, cfg.wmmse_steps, cfg.refresh)
         pick = rates.argmax(1)
         rows = torch.arange(candidates.shape[0], device=pick.device)
