@@ -31,6 +31,9 @@ The numbers:
 7. The paper's plane-wave links against spherical waves on the same draws (beyond the paper): per scheme, the
    spherical over the plane reach and throughput at 10 m and 20 m over the swept surface sizes
    (`size.spherical_over_plane`); the plane-wave reading holds where every ratio is within `sensitivity.TOLERANCE`.
+8. Users who move (beyond the paper): per setting and method, the share of its static rate it keeps at
+   `WALKING_M_S` and the speed at which it falls below ZF without RIS (`motion.motion_table`); and whether the best
+   method at walking speed keeps `KEPT_TARGET` of the static optimum (manifold's static rate on the same draws).
 """
 
 from __future__ import annotations
@@ -44,13 +47,15 @@ import numpy as np
 import pandas as pd
 
 from ristool.config.schema import LEARNERS, METHODS
-from ristool.figures import rewards, sensitivity, size, throughput
+from ristool.figures import motion, rewards, sensitivity, size, throughput
 
 CLAIM_COLUMNS = ("#", "claim", "paper", "measured", "how", "holds")
 NOT_MEASURED = "not measured"
 A_LITTLE = 1.10  # "AO a little better than the single-hop learner": AO / learner within [1, A_LITTLE]
 NEARLY_ALL = 0.9  # "two hops best over nearly all of 1-20 m": a share of the distances of at least this
 PAPER_DISTANCES_M = (1.0, 20.0)  # the paper's distance axis (m)
+WALKING_M_S = 1.0  # claim 8's speed
+KEPT_TARGET = 0.90  # claim 8: the best method keeps this share of the static optimum at walking speed
 
 Row = dict[str, str]
 
@@ -216,6 +221,52 @@ def wavefront_claims(size_rows: pd.DataFrame | None) -> list[Row]:
     return rows
 
 
+def motion_claims(motion_rows: pd.DataFrame | None) -> list[Row]:
+    """Claim 8: per setting, each method's share of its static rate at walking speed and the speed where it falls
+    below ZF; the best method at walking speed against the static optimum."""
+    claim = f"users walking at {WALKING_M_S:g} m/s, each decision after its latency"
+    paper = "not studied (every decision scored on its own channel)"
+    if motion_rows is None:
+        return [_absent(8, claim, paper, "motion table")]
+    numbers = motion.motion_table(motion_rows)
+    walking = numbers[np.isclose(numbers["speed_m_s"], WALKING_M_S) & ~numbers["warm_start"]]
+    if walking.empty:
+        return [_absent(8, claim, paper, f"rows at speed_m_s={WALKING_M_S:g} in the motion table")]
+    rows = []
+    how = "mean rate at the speed / the same method's static rate, same draws; ZF crossing interpolated in log speed"
+    for setting, part in walking.groupby(list(motion.SETTING), dropna=False, sort=False):
+        where = motion.setting_label(*setting)
+        for method in _in_order(part["method"]):
+            r = part[part["method"] == method].iloc[0]
+            below = r["falls_below_zf_m_s"]
+            crossing = (
+                "never below ZF up to the fastest speed swept"
+                if not math.isfinite(below)
+                else (f"below ZF from {number(float(below))} m/s")
+            )
+            measured = f"keeps {number(float(r['kept']))} of its static rate ({r['latency_ms']:.3g} ms, {r['latency']}); {crossing}"
+            rows.append(_row(8, f"{claim}, {where}, {method}", paper, measured, how, "n/a"))
+        if not part["of_optimum"].notna().any():
+            continue
+        best = part.loc[part["of_optimum"].idxmax()]
+        share = float(best["of_optimum"])
+        measured = (
+            f"{best['method']}: {number(share)} of the static optimum ({best['latency_ms']:.3g} ms, {best['latency']})"
+        )
+        target = f"best method keeps >= {KEPT_TARGET:g} of the static optimum at {WALKING_M_S:g} m/s, {where}"
+        rows.append(
+            _row(
+                8,
+                target,
+                paper,
+                measured,
+                "rate / manifold's static rate on the same draws",
+                _yes(share >= KEPT_TARGET),
+            )
+        )
+    return rows
+
+
 # --- claims 2, 3 and 6: sum rates on the same draws ---------------------------------------------------------------
 
 
@@ -372,6 +423,7 @@ def claims(
     fig3: pd.DataFrame | None,
     sensitivity_table: pd.DataFrame | None,
     size_rows: pd.DataFrame | None = None,
+    motion_rows: pd.DataFrame | None = None,
 ) -> pd.DataFrame:
     """Every claim's row (`CLAIM_COLUMNS`), ordered by claim number; a table that is None reads "not measured"."""
     rows = [
@@ -382,6 +434,7 @@ def claims(
         *reward_claims(fig3),
         *fraction_claims(fig2, fig3),
         *wavefront_claims(size_rows),
+        *motion_claims(motion_rows),
     ]
     table = pd.DataFrame(rows, columns=list(CLAIM_COLUMNS))
     return table.sort_values("#", key=lambda s: s.astype(int), kind="stable").reset_index(drop=True)

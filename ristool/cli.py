@@ -153,7 +153,8 @@ def plot(
     figure: str = typer.Argument(
         ...,
         help="fig2 (throughput versus distance), fig3 (reward versus step), sensitivity (reach versus the open knobs)"
-        " or size (reach versus elements per RIS, plane against spherical waves).",
+        ", size (reach versus elements per RIS, plane against spherical waves) or motion (sum rate versus user"
+        " speed, each decision after its latency).",
     ),
     results_dir: str = typer.Option(None, "--results", help="The sweep folder to read (default results/FIGURE)."),
     figures_dir: str = typer.Option("results/figures", "--out", help="Where FIGURE.png and FIGURE.pdf go."),
@@ -178,6 +179,7 @@ def report(
     fig3_dir: str = typer.Option("results/fig3", "--fig3", help="The Fig. 3 training sweep folder (rewards)."),
     sensitivity_dir: str = typer.Option("results/sensitivity", "--sensitivity", help="make sensitivity's folder."),
     size_dir: str = typer.Option("results/size", "--size", help="make size's folder (claim 7)."),
+    motion_dir: str = typer.Option("results/motion", "--motion", help="make motion's folder (claim 8)."),
     out_dir: str = typer.Option("results/figures", "--out", help="Where claims.md/csv (and bench.md/csv) go."),
     bench_csv: str = typer.Option("results/bench/bench.csv", "--bench", help="make bench's table, if there."),
     update: list[str] = typer.Option(None, "--update", help="A document whose report/ blocks to fill (repeatable)."),  # noqa: B008
@@ -191,7 +193,7 @@ def report(
     try:
         documents = [Path(document) for document in update or []]
         folders = (Path(fig2_dir), Path(fig3_dir), Path(sensitivity_dir))
-        lines = run_report(*folders, Path(out_dir), documents, Path(bench_csv), Path(size_dir))
+        lines = run_report(*folders, Path(out_dir), documents, Path(bench_csv), Path(size_dir), Path(motion_dir))
     except RistoolError as error:
         raise _fail(str(error)) from None
     for line in lines:

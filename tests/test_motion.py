@@ -95,20 +95,22 @@ def test_a_moving_user_walks_at_its_speed_and_its_los_channel_follows_each_eleme
 
 
 def test_the_schedule_lands_each_decision_after_its_latency_and_refuses_one_past_the_sequence():
-    plan = schedule(0.35e-3, 1e-4, 51, 64, warm_start=False)
+    plan = schedule(0.35e-3, 1e-4, 51, 20, 64, warm_start=False)
     assert plan.lag == 4  # ceil(0.35 / 0.1): it lands on the fourth frame
     assert plan.scored[0] == 4 and plan.scored[-1] == 50 and len(plan.scored) == 47
     for step in plan.scored:
         j = plan.in_force(int(step))
         assert plan.lag <= step - j * plan.lag < 2 * plan.lag  # the channel it was made on is k to 2k - 1 old
-    assert schedule(0.0, 1e-4, 51, 64, False).lag == 1  # no latency still waits for the next frame
-    assert schedule(0.3e-3, 1e-4, 51, 64, False).lag == 3  # 0.3 / 0.1 is 3, not 4, despite rounding
-    sparse = schedule(0.05, 1e-4, 2001, 8, warm_start=False)
-    assert len(sparse.scored) == 8 and list(sparse.decisions) == [0, 1, 2, 3]  # step 2000 is decision 3's
-    chained = schedule(0.1e-3, 1e-4, 51, 4, warm_start=True)
+    capped = schedule(0.35e-3, 1e-4, 51, 4, 64, warm_start=False)  # 4 decisions in force: steps 4..19
+    assert list(capped.scored) == list(range(4, 20)) and list(capped.decisions) == [0, 1, 2, 3]
+    assert schedule(0.0, 1e-4, 51, 4, 64, False).lag == 1  # no latency still waits for the next frame
+    assert schedule(0.3e-3, 1e-4, 51, 4, 64, False).lag == 3  # 0.3 / 0.1 is 3, not 4, despite rounding
+    sparse = schedule(0.05, 1e-4, 2001, 3, 8, warm_start=False)  # k = 500: steps 500..1999, 8 of them
+    assert len(sparse.scored) == 8 and sparse.scored[-1] == 1999 and list(sparse.decisions) == [0, 1, 2]
+    chained = schedule(0.1e-3, 1e-4, 51, 100, 4, warm_start=True)
     assert list(chained.decisions) == list(range(50))  # scored steps 1, 17, 34, 50: every decision up to 49
     with pytest.raises(RistoolError, match="longer than the sequence"):
-        schedule(5.1e-3, 1e-4, 51, 64, False)
+        schedule(5.1e-3, 1e-4, 51, 4, 64, False)
 
 
 @pytest.mark.parametrize("method", ["zf", "manifold", "unfolded"])
@@ -118,9 +120,7 @@ def test_at_speed_0_the_moving_evaluation_equals_the_static_one_exactly(tmp_path
     still = api.evaluate(*keys, "speed_m_s=0", "latency_ms=0.3", output_dir=str(tmp_path / "still"))
     np.testing.assert_array_equal(still.metrics["sum_rate_bps_hz"], static.metrics["sum_rate_bps_hz"])
     np.testing.assert_array_equal(still.metrics["static_bps_hz"], static.metrics["sum_rate_bps_hz"])
-    assert (
-        still.summary["kept"] == 1.0 and still.summary["decisions"] == 16 and not still.metrics["latency_measured"][0]
-    )
+    assert still.summary["kept"] == 1.0 and still.summary["decisions"] == 4 and not still.metrics["latency_measured"][0]
 
 
 def test_a_stale_decision_loses_rate_as_the_user_speeds_up(tmp_path):
@@ -193,14 +193,13 @@ def test_a_warm_moving_evaluation_chains_every_decision(tmp_path):
         "method.reference=null",
         "speed_m_s=0.1",
         "latency_ms=1",
-        "motion.samples=4",
+        "motion.samples=2",
         "motion.warm_start=true",
         output_dir=str(tmp_path / "w"),
     )
     solution = np.load(tmp_path / "w" / "solution.npz")
-    assert list(solution["decision_steps"]) == list(range(0, 50, 10))[: len(solution["decision_steps"])]
-    # scored steps 10, 23, 37, 50 need decisions 0, 1, 2, 4; the warm start makes 3 as well, to chain them
-    assert result.summary["decisions"] == len(solution["decision_steps"]) == 5
+    # scored steps 10 and 49 need decisions 0 and 3; the warm start makes 1 and 2 as well, to chain them
+    assert list(solution["decision_steps"]) == [0, 10, 20, 30] and result.summary["decisions"] == 4
     assert bool(result.metrics["warm_start"].all())
 
 

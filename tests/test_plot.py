@@ -345,3 +345,33 @@ def test_a_figure_without_its_folder_names_the_latest_fitting_sweep(tmp_path, mo
     assert "run the figure's sweep first, or draw the latest sweep with --results" in message
     assert message.endswith(str(Path("results") / "sweep" / "2026-01-02_00-00-00"))
     assert not (tmp_path / "figures").exists()
+
+
+def test_motion_draws_each_setting_and_its_numbers_give_the_rates_back(tmp_path):
+    """Two settings (K = 4 and K = 8), ZF and manifold at five speeds, manifold also warm: the numbers hold each
+    (setting, method, warm start, speed)'s mean, its share of its static rate and of manifold's static rate."""
+    from test_report import motion_rows
+
+    rates = {"zf": [0.4, 0.35, 0.3, 0.2, 0.1], "manifold": [1.0, 0.5, 0.2, 0.15, 0.1]}
+    static = {"zf": 0.4, "manifold": 1.0}
+    fig3 = motion_rows(rates, static)
+    fig2 = motion_rows(rates, static).assign(users=8, distance_m=10.0, pt_w=10.0)
+    fig2["sum_rate_bps_hz"] *= 2.0
+    warm = motion_rows({"manifold": [1.0, 0.6, 0.3, 0.2, 0.1]}, static).assign(warm_start=True)
+    results = tmp_path / "motion"
+    results.mkdir()
+    pd.concat([fig3, fig2, warm]).to_csv(results / "results.csv", index=False)
+    out = tmp_path / "figures"
+    result = runner.invoke(app, ["plot", "motion", "--results", str(results), "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert (out / "motion.png").stat().st_size > 10_000
+    numbers = pd.read_csv(out / "motion_speed.csv")
+    row = numbers[(numbers["users"] == 4) & (numbers["method"] == "manifold") & ~numbers["warm_start"]]
+    row = row.set_index("speed_m_s")
+    assert row.loc[0.3, "rate_bps_hz"] == pytest.approx(0.2) and row.loc[0.3, "kept"] == pytest.approx(0.2)
+    assert row.loc[0.3, "of_optimum"] == pytest.approx(0.2) and row.loc[0.3, "zf_bps_hz"] == pytest.approx(0.3)
+    # margin over ZF +0.15 at 0.1 m/s, -0.1 at 0.3 m/s: 0.6 of the way in log speed
+    assert row.loc[1.0, "falls_below_zf_m_s"] == pytest.approx(0.1 * 3**0.6, rel=1e-9)
+    doubled = numbers[(numbers["users"] == 8) & (numbers["method"] == "manifold")].set_index("speed_m_s")
+    assert doubled.loc[1.0, "kept"] == pytest.approx(0.3) and doubled.loc[1.0, "latency"] == "measured"
+    assert len(numbers[numbers["warm_start"]]) == 5

@@ -135,9 +135,10 @@ def write_fixtures(tmp_path):
     return fig2, fig3, bench
 
 
-def invoke(tmp_path, *extra: str, fig2=None, fig3=None, bench=None, size=None):
+def invoke(tmp_path, *extra: str, fig2=None, fig3=None, bench=None, size=None, motion=None):
     args = ["report", "--fig2", str(fig2 or tmp_path / "none"), "--fig3", str(fig3 or tmp_path / "none")]
     args += ["--sensitivity", str(tmp_path / "none"), "--size", str(size or tmp_path / "none")]
+    args += ["--motion", str(motion or tmp_path / "none")]
     args += ["--out", str(tmp_path / "out")]
     args += ["--bench", str(bench or tmp_path / "none.csv"), *extra]
     return runner.invoke(app, args)
@@ -246,7 +247,7 @@ def test_report_without_tables_says_not_measured(tmp_path):
     assert result.exit_code == 0, result.output
     table = pd.read_csv(tmp_path / "out" / "claims.csv", dtype=str, keep_default_na=False)
     assert set(table["measured"]) == {NOT_MEASURED} and set(table["holds"]) == {NOT_MEASURED}
-    assert set(table["#"]) == {"1", "2", "3", "4", "5", "6", "7"}
+    assert set(table["#"]) == {"1", "2", "3", "4", "5", "6", "7", "8"}
     assert not (tmp_path / "out" / "bench.csv").exists()  # no bench.csv: no targets table
 
 
@@ -382,6 +383,59 @@ def test_the_report_says_how_far_the_plane_wave_figure_is_from_the_spherical_one
     assert "10 m 0.800-1.02" in two["measured"]  # 1,024: 0.8; 64: 1.02
     reach_at_0_8 = (30.0 + 5.0 * np.log(0.8)) / 30.0  # where 0.8 e^(-(d - 30) / 5) falls to 1 Gbit/s
     assert f"reach {reach_at_0_8:.3f}" in two["measured"]
+
+
+def motion_rows(rates: dict[str, list[float]], static: dict[str, float], speeds=(0.0, 0.1, 0.3, 1.0, 3.0)):
+    """A speed sweep's rows: two draws per (method, speed) whose mean is the given rate, static rates as given."""
+    rows = []
+    for method, values in rates.items():
+        for speed, rate in zip(speeds, values, strict=True):
+            for draw, offset in enumerate((-0.01, 0.01)):
+                rows.append(
+                    {
+                        "method": method,
+                        "speed_m_s": speed,
+                        "realization": draw,
+                        "sum_rate_bps_hz": rate + offset,
+                        "static_bps_hz": static[method] + offset,
+                        "latency_ms": {"zf": 0.7, "unfolded": 0.5, "manifold": 800.0}[method],
+                        "latency_measured": True,
+                        "warm_start": False,
+                        "users": 4,
+                        "distance_m": 10.0,
+                        "pt_w": 20.0,
+                    }
+                )
+    return pd.DataFrame(rows)
+
+
+def test_the_report_says_what_each_method_keeps_at_walking_speed_and_where_it_falls_below_zf(tmp_path):
+    """Claim 8 from a speed sweep: the policy keeps 0.3 / 0.8 of its static rate at 1 m/s and crosses ZF between
+    1 and 3 m/s (its margin +0.1 at 1, -0.1 at 3: half-way in log speed, sqrt(3) m/s); manifold is below ZF from
+    0.1 m/s on (first swept speed above 0 where it is below); ZF never falls below itself. The best at 1 m/s keeps
+    0.3 / 1.0 of the static optimum: the target of 0.9 is missed."""
+    rates = {
+        "zf": [0.4, 0.35, 0.3, 0.2, 0.1],
+        "unfolded": [0.8, 0.7, 0.5, 0.3, 0.0],
+        "manifold": [1.0, 0.1, 0.1, 0.1, 0.1],
+    }
+    folder = tmp_path / "motion"
+    folder.mkdir()
+    motion_rows(rates, {"zf": 0.4, "unfolded": 0.8, "manifold": 1.0}).to_csv(folder / "results.csv", index=False)
+    result = invoke(tmp_path, motion=folder)
+    assert result.exit_code == 0, result.output
+    table = pd.read_csv(tmp_path / "out" / "claims.csv", dtype=str, keep_default_na=False)
+    eight = table[table["#"] == "8"].set_index("claim")
+    where = "K = 4, 10 m, P_t = 20 W"
+    policy = eight.loc[f"users walking at 1 m/s, each decision after its latency, {where}, unfolded"]["measured"]
+    assert policy.startswith("keeps 0.375 of its static rate (0.5 ms, measured)")
+    assert f"below ZF from {np.sqrt(3):.2f} m/s" in policy
+    manifold = eight.loc[f"users walking at 1 m/s, each decision after its latency, {where}, manifold"]["measured"]
+    assert "below ZF from 0.100 m/s" in manifold
+    zf = eight.loc[f"users walking at 1 m/s, each decision after its latency, {where}, zf"]["measured"]
+    assert "never below ZF" in zf
+    target = eight.loc[f"best method keeps >= 0.9 of the static optimum at 1 m/s, {where}"]
+    assert target["measured"].startswith("unfolded: 0.300 of the static optimum") and target["holds"] == "no"
 
 
 def test_claims_of_the_pure_function_without_tables():

@@ -186,7 +186,7 @@ def decide_each(
     import time
 
     from ristool import api
-    from ristool.jobs.evaluate import solution_metrics
+    from ristool.jobs.scoring import solution_metrics
     from ristool.methods import get_method
 
     cfg = api.config(*overrides)

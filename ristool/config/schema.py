@@ -470,11 +470,12 @@ class MotionConfig:
     interval_ms: float = key(
         0.1, "the sequence's time step, a frame: decisions start and land on it (ms)", positive("ms")
     )
-    duration_ms: float = key(
-        5.0, "the sequence's length: decisions are scored from the first landing to here (ms)", positive("ms")
+    duration_ms: float = key(5.0, "the sequence's length (ms): no decision is scored beyond it", positive("ms"))
+    decisions: int = key(
+        4, "decisions scored per realization: the frames from the first landing to the last one's end", COUNT
     )
     samples: int = key(
-        64, "frames scored per realization, evenly spaced from the first landing to the end (all, where fewer)", COUNT
+        64, "frames scored per realization, evenly spaced over the scored span (all, where fewer)", COUNT
     )
     paths: int = key(32, "plane waves per fading entry in the sum of sinusoids (Clarke's model)", COUNT)
     warm_start: bool = key(False, "each decision starts from the previous one's phases (manifold, es, unfolded)")

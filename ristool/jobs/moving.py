@@ -10,9 +10,11 @@ j k and lands k steps later, where it stays in force until the next one lands,
 The latency is `latency_ms` (the same on every machine) or, where that is null, the method's median decision time
 measured on this machine (`measured_latency_s`: one channel, one thread, warm, from the channel to F and every
 phase). The rate of step n is the sum rate of decision j(n) on the true channel of step n; a realization's
-`sum_rate_bps_hz` is the mean over the scored steps: every step from k to the end of the sequence, or
-`motion.samples` of them evenly spaced where there are more (only the decisions in force at a scored step are
-made, unless `motion.warm_start` chains them all). `static_bps_hz` is decision 0 on step 0: what `ristool
+`sum_rate_bps_hz` is the mean over the scored steps: every step while the first `motion.decisions` decisions are
+in force (from k to (decisions + 1) k - 1, or to the end of the sequence), or `motion.samples` of them evenly
+spaced where there are more (only the decisions in force at a scored step are made, unless `motion.warm_start`
+chains them all). The span scored is the same number of decisions for a fast method as for a slow one, so that a
+fast one is not scored over a walk of seconds. `static_bps_hz` is decision 0 on step 0: what `ristool
 evaluate` without speed_m_s gives for the same config, to the bit (every decision is made with the generators a
 static evaluation uses: the method's seeded by `seed`, the estimation error's by seed + CSI_SEED_OFFSET + j).
 With `motion.warm_start`, decision j starts from decision j - 1's phases (`Method.warm_start`).
@@ -39,7 +41,8 @@ from ristool.channels.sequence import ChannelSequence, draw_sequence
 from ristool.config.schema import RootConfig
 from ristool.errors import RistoolError
 from ristool.io_atomic import npz_writer, text_writer
-from ristool.jobs.evaluate import (
+from ristool.jobs.run_folder import config_document, default_run_dir, write_run_folder
+from ristool.jobs.scoring import (
     CSI_SEED_OFFSET,
     Evaluation,
     achieved_sinr,
@@ -49,7 +52,6 @@ from ristool.jobs.evaluate import (
     solution_arrays,
     solve_slot,
 )
-from ristool.jobs.run_folder import config_document, default_run_dir, write_run_folder
 from ristool.methods import Solution
 from ristool.system_model import DTYPES, resolve_device, transmit_power
 from ristool.threads import one_thread
@@ -76,21 +78,23 @@ def lag_steps(latency_s: float, interval_s: float) -> int:
     return max(1, math.ceil(latency_s / interval_s - 1e-9))
 
 
-def schedule(latency_s: float, interval_s: float, steps: int, samples: int, warm_start: bool) -> Schedule:
-    """The scored steps (every one from the first landing k to the last, `samples` evenly spaced where there are
-    more) and the decisions they need (all of 0..max with a warm start, which chains them)."""
+def schedule(
+    latency_s: float, interval_s: float, steps: int, decisions: int, samples: int, warm_start: bool
+) -> Schedule:
+    """The scored steps (every one while `decisions` decisions are in force, from the first landing k to
+    (decisions + 1) k - 1 or the sequence's end, `samples` evenly spaced where there are more) and the decisions
+    they need (all of 0..max with a warm start, which chains them)."""
     k = lag_steps(latency_s, interval_s)
     if k >= steps:
         raise RistoolError(
             f"latency {latency_s * 1e3:.4g} ms: longer than the sequence ({(steps - 1) * interval_s * 1e3:.4g} ms,"
             " motion.duration_ms), so no decision lands; expected a shorter latency_ms or a longer motion.duration_ms"
         )
-    scored = np.arange(k, steps)
+    scored = np.arange(k, min(steps, (decisions + 1) * k))
     if len(scored) > samples:
-        scored = np.unique(np.round(np.linspace(k, steps - 1, samples)).astype(int))
+        scored = np.unique(np.round(np.linspace(scored[0], scored[-1], samples)).astype(int))
     needed = np.unique(scored // k - 1)
-    decisions = np.arange(needed.max() + 1) if warm_start else needed
-    return Schedule(k, scored, decisions)
+    return Schedule(k, scored, np.arange(needed.max() + 1) if warm_start else needed)
 
 
 def time_average(rate_t: np.ndarray) -> np.ndarray:
@@ -150,7 +154,8 @@ def evaluate_moving(cfg: RootConfig, overrides: list[str]) -> Evaluation:
     sequence = draw_sequence(cfg)
     measured = cfg.latency_ms is None
     latency_s = measured_latency_s(cfg, sequence, device) if cfg.latency_ms is None else cfg.latency_ms * 1e-3
-    plan = schedule(latency_s, sequence.interval_s, sequence.steps, cfg.motion.samples, cfg.motion.warm_start)
+    motion = cfg.motion
+    plan = schedule(latency_s, sequence.interval_s, sequence.steps, motion.decisions, motion.samples, motion.warm_start)
 
     solutions: dict[int, Solution] = {}
     previous: Solution | None = None

@@ -1,7 +1,7 @@
 """`ristool report`: the paper's claims against what the saved sweeps measured, and BENCHMARKS.md's targets
 against `make bench`'s numbers, as tables beside the figures, and optionally into the documents' generated blocks.
 
-Reads the aggregated tables of the Fig. 2, Fig. 3, sensitivity and size folders (results.parquet/csv, rewards.parquet/csv,
+Reads the aggregated tables of the Fig. 2, Fig. 3, sensitivity, size and motion folders (results.parquet/csv, rewards.parquet/csv,
 as `ristool plot` reads them) and `make bench`'s bench.csv; writes `<out>/claims.md` and `claims.csv`
 (`claims.claims`) and, where bench.csv is there, `<out>/bench.md` and `bench.csv`
 (`claims.bench_targets`), each atomically (`tables.write_table`). A folder without its table is "not
@@ -94,6 +94,7 @@ def report(
     documents: list[Path] | None = None,
     bench_csv: Path = DEFAULT_BENCH,
     size_dir: Path = Path("results/size"),
+    motion_dir: Path = Path("results/motion"),
 ) -> list[str]:
     """Write the claims (and, with bench.csv, the targets) into `out`, then fill `documents`' blocks. Returns the
     files written and the blocks filled ("document: NAME"), one line each."""
@@ -104,10 +105,11 @@ def report(
     fig3 = measured_table("fig3", fig3_dir)
     sensitivity = measured_table("sensitivity", sensitivity_dir)
     size_rows = measured_table("size", size_dir)
+    motion_rows = measured_table("motion", motion_dir)
     bench = bench_table(bench_csv)
     if bench is not None and (out / "bench.csv").resolve() == bench_csv.resolve():
         raise RistoolError(f"{bench_csv}: --out {out} would write the targets over make bench's table")
-    write_table(claims.claims(fig2, fig3, sensitivity, size_rows), out, "claims")
+    write_table(claims.claims(fig2, fig3, sensitivity, size_rows, motion_rows), out, "claims")
     if bench is not None:
         write_table(claims.bench_targets(bench), out, "bench")
     written = [str(out / f"{name}.{suffix}") for name in names for suffix in ("md", "csv")]

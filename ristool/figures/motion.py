@@ -1,0 +1,139 @@
+r"""Sum rate against user speed: what each method keeps when its decision lands after its latency on a moving
+channel (`ristool evaluate speed_m_s=V`, `jobs.moving`).
+
+Input: the rows of a sweep over `speed_m_s` (and methods, and settings), columns `COLUMNS`: one row per channel
+draw with its time-averaged `sum_rate_bps_hz`, the static rate of the same method on the same draw
+(`static_bps_hz`), its latency (`latency_ms`, `latency_measured`) and, where swept, `warm_start`. A setting is one
+(users K, distance, P_t) (`SETTING`): one panel each. Per setting, method and speed:
+
+    rate        mean sum rate over the draws (bit/s/Hz)
+    kept        rate / the same method's static rate on the same draws
+    of_optimum  rate / manifold's static rate on the same draws (the static optimum; NaN without manifold rows)
+    zf          ZF's rate at the same speed, which has no RIS (its own latency)
+
+and `falls_below_zf_m_s`: the lowest speed at which the method's rate is below ZF's, found on the swept speeds
+and interpolated linearly in log speed between the last speed above and the first below (NaN: never, up to the
+fastest swept).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+from matplotlib.figure import Figure
+
+from ristool.config.schema import METHODS
+
+COLUMNS = ("method", "speed_m_s", "sum_rate_bps_hz", "static_bps_hz", "latency_ms", "latency_measured", "users")
+SETTING = ("users", "distance_m", "pt_w")
+OPTIMUM = "manifold"  # the static optimum's method
+NO_RIS = "zf"
+LINEAR_BELOW_M_S = 0.1  # the speed axis is logarithmic above this, linear below (to show 0)
+
+
+def _label(method: str, warm: bool) -> str:
+    name = METHODS[method].label if method in METHODS else method
+    return f"{name}, warm" if warm else name
+
+
+def setting_label(users: int, distance_m: float, pt_w: float) -> str:
+    return f"K = {int(users)}, {distance_m:g} m, P_t = {pt_w:g} W"
+
+
+def _warm(table: pd.DataFrame) -> pd.Series:
+    if "warm_start" not in table.columns:
+        return pd.Series(False, index=table.index)
+    return table["warm_start"].astype(str).str.lower().isin(("true", "1", "1.0"))
+
+
+def crossing_m_s(speeds: np.ndarray, margin: np.ndarray) -> float:
+    """The lowest speed where `margin` (rate - ZF's) turns negative, interpolated in log speed (NaN: never)."""
+    for i, (speed, value) in enumerate(zip(speeds, margin, strict=True)):
+        if value >= 0:
+            continue
+        if i == 0 or speeds[i - 1] <= 0:
+            return float(speed)
+        previous, before = float(speeds[i - 1]), float(margin[i - 1])
+        share = before / (before - value)
+        return float(math.exp(math.log(previous) + share * (math.log(speed) - math.log(previous))))
+    return math.nan
+
+
+def motion_table(table: pd.DataFrame) -> pd.DataFrame:
+    """Per (setting, method, warm start, speed): rate, static, kept, of_optimum, zf, latency_ms (median),
+    latency (measured | set), draws, and per (setting, method, warm start) falls_below_zf_m_s (module docstring)."""
+    data = table.assign(warm_start=_warm(table))
+    for key in SETTING:
+        if key not in data.columns:
+            data[key] = np.nan
+    rows = []
+    for setting, part in data.groupby(list(SETTING), dropna=False):
+        optimum = part[part["method"] == OPTIMUM]["static_bps_hz"]
+        optimum_rate = float(optimum.mean()) if len(optimum) else math.nan
+        zf = part[(part["method"] == NO_RIS) & ~part["warm_start"]].groupby("speed_m_s")["sum_rate_bps_hz"].mean()
+        for (method, warm, speed), group in part.groupby(["method", "warm_start", "speed_m_s"]):
+            rate = float(group["sum_rate_bps_hz"].mean())
+            static = float(group["static_bps_hz"].mean())
+            measured = group["latency_measured"].astype(str).str.lower().isin(("true", "1", "1.0"))
+            rows.append(
+                {
+                    **dict(zip(SETTING, setting, strict=True)),
+                    "method": method,
+                    "warm_start": bool(warm),
+                    "speed_m_s": float(speed),
+                    "rate_bps_hz": rate,
+                    "static_bps_hz": static,
+                    "kept": rate / static if static > 0 else math.nan,
+                    "of_optimum": rate / optimum_rate if optimum_rate > 0 else math.nan,
+                    "zf_bps_hz": float(zf.get(speed, math.nan)),
+                    "latency_ms": float(group["latency_ms"].median()),
+                    "latency": "measured" if bool(measured.all()) else "set" if not bool(measured.any()) else "mixed",
+                    "draws": len(group),
+                }
+            )
+    out = pd.DataFrame(rows).sort_values([*SETTING, "method", "warm_start", "speed_m_s"], ignore_index=True)
+    below = []
+    for _, group in out.groupby([*SETTING, "method", "warm_start"], dropna=False, sort=False):
+        margin = (group["rate_bps_hz"] - group["zf_bps_hz"]).to_numpy()
+        known = ~np.isnan(margin)
+        below.append(pd.Series(crossing_m_s(group["speed_m_s"].to_numpy()[known], margin[known]), index=group.index))
+    out["falls_below_zf_m_s"] = pd.concat(below) if below else np.nan
+    return out
+
+
+def render(table: pd.DataFrame) -> tuple[Figure, pd.DataFrame]:
+    numbers = motion_table(table)
+    settings = list(numbers.groupby(list(SETTING), dropna=False, sort=False))
+    figure = Figure(figsize=(6.0 * len(settings), 4.6), layout="constrained")
+    axes = np.atleast_1d(figure.subplots(1, len(settings)))
+    for ax, (setting, part) in zip(axes, settings, strict=True):
+        for (method, warm), curve in part.groupby(["method", "warm_start"], sort=False):
+            latency = float(curve["latency_ms"].median())
+            how = curve["latency"].iloc[0]
+            ax.plot(
+                curve["speed_m_s"],
+                curve["rate_bps_hz"],
+                marker="o",
+                markersize=3,
+                linestyle="--" if warm else "-",
+                label=f"{_label(method, bool(warm))} ({latency:.3g} ms, {how})",
+            )
+        optimum = part[part["method"] == OPTIMUM]["static_bps_hz"]
+        if len(optimum):
+            ax.axhline(float(optimum.mean()), color="k", linestyle=":", linewidth=1, label="static optimum (manifold)")
+        ax.set_xscale("symlog", linthresh=LINEAR_BELOW_M_S)
+        ax.set_xlim(left=0)
+        ax.set_xlabel("user speed (m/s)")
+        ax.set_ylabel("sum rate (bit/s/Hz), decision after its latency")
+        ax.set_title(setting_label(*setting), fontsize=9)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+    draws = int(numbers["draws"].min())
+    figure.suptitle(
+        f"Sum rate against user speed at 0.12 THz: each decision in force from its latency until the next lands; "
+        f"means over {draws}+ draws",
+        fontsize=9,
+    )
+    return figure, numbers
