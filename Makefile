@@ -8,7 +8,7 @@ TORCH_VERSION := 2.13.0
 PROFILE ?= quick
 
 .DEFAULT_GOAL := help
-.PHONY: help install test test-all fuzz lint bench bench-quality bench-latency bench-scaling reproduce sensitivity size clean
+.PHONY: help install test test-all fuzz lint bench bench-quality bench-latency bench-scaling reproduce sensitivity size motion clean
 
 help: ## list the targets
 	@grep -hE '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-14s %s\n", $$1, $$2}'
@@ -142,6 +142,35 @@ SIZE_MANIFOLD := method=manifold method.restarts=1 method.phase_steps=1 method.p
 size: $(STAMP) ## the reach-versus-surface-size sweeps into results/size, then ristool plot size (about 50 min)
 	@set -e; $(SIZE) $(SIZE_NEAR) method=zf hop=0; $(SIZE) $(SIZE_NEAR) $(SIZE_MANIFOLD) hop=1,2; \
 	$(SIZE) distance=80,100,130,160,200 $(SIZE_MANIFOLD) hop=2; $(BIN)/ristool plot size
+
+# Users who move (docs/model.md, "Users who move"): sum rate against user speed at the Fig. 3 setting (20 W) and at
+# Fig. 2's two hops at 10 m, each decision in force from its latency, measured here, until the next lands; two
+# decisions scored per draw over a sequence long enough for the slowest method. The unfolded policy (L4 on Fig. 3,
+# L8 on Fig. 2) and Table I's agent (frozen: one actor pass a decision) are trained first, once (resume=true);
+# es runs 2,000 reward evaluations a decision. Cold decisions at every speed, warm ones (each from the last) for
+# manifold, es and the policy.
+MOTION_SWEEP := $(BIN)/ristool sweep profile=quick profile.realizations=16 motion.duration_ms=20000 motion.decisions=2 \
+	speed_m_s=0,0.1,0.3,1,3 output_dir=results/motion
+MOTION_MODELS := results/models/motion
+MOTION_POLICY_RUN := profile.episodes=1 profile.steps_per_episode=150 profile.checkpoint_every=150 method.validation_draws=16
+MOTION_TABLE1_RUN := profile.episodes=4 profile.steps_per_episode=150 profile.checkpoint_every=150 method.reference=null
+motion: $(STAMP) ## sum rate against user speed, each decision after its measured latency: results/motion, then ristool plot motion (about 8 min)
+	@set -e; for setting in fig3 fig2; do \
+		if [ $$setting = fig3 ]; then S="system=fig3 pt=20"; L=4; else S="hop=2 distance=10"; L=8; fi; \
+		M=$(MOTION_MODELS)/$$setting; \
+		$(BIN)/ristool train method=unfolded $$S method.layers=$$L $(MOTION_POLICY_RUN) resume=true output_dir=$$M/unfolded; \
+		$(BIN)/ristool train method=ddpg $$S $(MOTION_TABLE1_RUN) resume=true output_dir=$$M/table1; \
+		POLICY="method=unfolded method.layers=$$L method.checkpoint=$$M/unfolded/checkpoint.pt method.reference=null"; \
+		for warm in false true; do \
+			W=motion.warm_start=$$warm; \
+			if [ $$warm = false ]; then $(MOTION_SWEEP) $$S method=zf $$W; fi; \
+			$(MOTION_SWEEP) $$S method=manifold $$W; \
+			$(MOTION_SWEEP) $$S method=es method.evaluations=2000 method.reference=null $$W; \
+			$(MOTION_SWEEP) $$S $$POLICY $$W; \
+		done; \
+		$(MOTION_SWEEP) $$S method=ddpg method.checkpoint=$$M/table1/checkpoint.pt method.online=false \
+			method.steps_per_episode=1; \
+	done; $(BIN)/ristool plot motion
 
 clean: ## remove .venv, caches and everything under results/ except its README
 	rm -rf $(VENV) .pytest_cache .ruff_cache .mypy_cache .hypothesis *.egg-info

@@ -94,6 +94,25 @@ def test_a_moving_user_walks_at_its_speed_and_its_los_channel_follows_each_eleme
     assert not np.allclose(step_set.W, sequence.at(0).W, atol=1e-3 * np.abs(step_set.W).max())
 
 
+def test_a_moving_user_keeps_its_drawn_gain_unless_told_to_carry_it_along():
+    """Pure plane-wave LOS, every entry of power beta: held (the default), |W|^2 is step 0's beta at every step,
+    though the user walked 1.5 cm (its centre distance changed); with motion.hold_gain=false it is the beta of
+    the moved distance, which the gains in the extras then say."""
+    keys = [*SMALL, "channel=los", "channel.k_factor_db=null", "speed_m_s=3", "precision=complex128"]
+    held, carried = (draw_sequence(load_config([*keys, f"motion.hold_gain={v}"])) for v in ("true", "false"))
+    n = held.steps - 1
+    drawn = held.at(0).extras["gain_W"]
+    np.testing.assert_allclose(
+        np.abs(held.at(n).W) ** 2, np.broadcast_to(drawn[..., None], held.at(n).W.shape), rtol=1e-9
+    )
+    moved = carried.at(n)
+    assert not np.allclose(moved.extras["gain_W"], drawn, rtol=1e-4, atol=0)
+    np.testing.assert_allclose(
+        np.abs(moved.W) ** 2, np.broadcast_to(moved.extras["gain_W"][..., None], moved.W.shape), rtol=1e-9
+    )
+    np.testing.assert_allclose(np.angle(held.at(n).W), np.angle(moved.W), atol=1e-9)
+
+
 def test_the_schedule_lands_each_decision_after_its_latency_and_refuses_one_past_the_sequence():
     plan = schedule(0.35e-3, 1e-4, 51, 20, 64, warm_start=False)
     assert plan.lag == 4  # ceil(0.35 / 0.1): it lands on the fourth frame

@@ -4,8 +4,10 @@ What moves and what stays (docs/model.md, "Users who move"):
     - user k walks at speed v along a direction psi_k ~ U[0, 2 pi) in the horizontal plane, drawn per realization:
       p_k(t) = p_k + v t (cos psi_k, sin psi_k, 0);
     - the links that end at a user (W, every G_i) are re-evaluated at p_k(t): the LOS ray's direction, length and
-      phase (plane or spherical wave), every NLOS ray's path through its fixed scattering point, and the
-      large-scale gain at the new distance;
+      phase (plane or spherical wave), every NLOS ray's path through its fixed scattering point; each link's
+      large-scale gain beta (path loss, absorption, clutter) is held at its drawn value (`motion.hold_gain`, the
+      default: the setting's distance, which a slow method's walk of metres would otherwise leave), the link
+      rescaled by sqrt(beta_0 / beta(t)), or follows the user (hold_gain=false);
     - their CN(0, 1) scatter (Rayleigh's whole channel, the Rician scatter) follows Clarke's model from its drawn
       value, each entry on its own (`motion.continued_fading`), with f_D = v / lambda;
     - the BS, the RISs and the links between them (H_i) stand still.
@@ -50,6 +52,7 @@ class ChannelSequence:
     directions: np.ndarray  # [R, K, 3] unit vectors
     fading: list[ClarkeProcess | None]  # per user link (`SystemDraw.user_links`): its scatter's process
     doppler_hz: float
+    hold_gain: bool = True
 
     @property
     def static(self) -> ChannelSet:
@@ -81,6 +84,13 @@ class ChannelSequence:
             self.draw.user_links, moved, self.draw.propagation, self.draw.clutter_db_per_m, randomness
         )
         static = self.static
+        if self.hold_gain:
+            W = W * held_scale(static.extras["gain_W"], gains["gain_W"])
+            G = [
+                g if g is None else g * held_scale(static.extras[f"gain_G{i}"], gains[f"gain_G{i}"])
+                for i, g in enumerate(G, 1)
+            ]
+            gains = {name: static.extras[name] for name in gains}
         dtype = static.W.dtype
         extras = {**static.extras, "user_positions_m": moved.centres_m, **gains}
         return replace(
@@ -89,6 +99,12 @@ class ChannelSequence:
             G=[None if g is None else g.astype(dtype) for g in G],
             extras=extras,
         )
+
+
+def held_scale(drawn: np.ndarray, moved: np.ndarray) -> np.ndarray:
+    """sqrt(beta_0 / beta(t)) [R, K, 1] per user link (1 where a RIS serves no user: both gains 0)."""
+    ratio = np.divide(drawn, moved, out=np.ones_like(drawn, dtype=float), where=moved > 0)
+    return np.sqrt(ratio)[..., None]
 
 
 def draw_sequence(cfg: RootConfig, realizations: int | None = None) -> ChannelSequence:
@@ -117,4 +133,5 @@ def draw_sequence(cfg: RootConfig, realizations: int | None = None) -> ChannelSe
         directions=directions,
         fading=fading,
         doppler_hz=doppler_hz,
+        hold_gain=motion.hold_gain,
     )

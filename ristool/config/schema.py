@@ -478,6 +478,11 @@ class MotionConfig:
         64, "frames scored per realization, evenly spaced over the scored span (all, where fewer)", COUNT
     )
     paths: int = key(32, "plane waves per fading entry in the sum of sinusoids (Clarke's model)", COUNT)
+    hold_gain: bool = key(
+        True,
+        "each user link keeps its drawn large-scale gain (the setting's distance) while its phases and fading move;"
+        " false: the gain too follows the user",
+    )
     warm_start: bool = key(False, "each decision starts from the previous one's phases (manifold, es, unfolded)")
 
 

@@ -137,3 +137,29 @@ def render(table: pd.DataFrame) -> tuple[Figure, pd.DataFrame]:
         fontsize=9,
     )
     return figure, numbers
+
+
+WALKING_M_S = 1.0  # the speed whose shares `speed_table` gives
+
+
+def speed_table(numbers: pd.DataFrame) -> pd.DataFrame:
+    """The figure's numbers (`motion_table`) one row per (setting, method, warm start): its latency, its rate
+    (bit/s/Hz) at each speed swept, its share of its static rate and of the static optimum at `WALKING_M_S`, and
+    the speed where it falls below ZF (empty: never, up to the fastest swept)."""
+    rows = []
+    for key, group in numbers.groupby([*SETTING, "method", "warm_start"], sort=False, dropna=False):
+        users, distance_m, pt_w, method, warm = key
+        group = group.set_index("speed_m_s")
+        walking = group.loc[WALKING_M_S] if WALKING_M_S in group.index else None
+        below = float(group["falls_below_zf_m_s"].iloc[0])
+        row = {
+            "setting": setting_label(users, distance_m, pt_w),
+            "method": _label(method, bool(warm)),
+            "latency (ms)": f"{group['latency_ms'].median():.3g} ({group['latency'].iloc[0]})",
+            **{f"{speed:g} m/s": f"{rate:.3f}" for speed, rate in group["rate_bps_hz"].items()},
+            f"kept at {WALKING_M_S:g} m/s": "" if walking is None else f"{walking['kept']:.3f}",
+            f"of optimum at {WALKING_M_S:g} m/s": "" if walking is None else f"{walking['of_optimum']:.3f}",
+            "below ZF from (m/s)": "" if not math.isfinite(below) else f"{below:.3g}",
+        }
+        rows.append(row)
+    return pd.DataFrame(rows)

@@ -198,7 +198,8 @@ def evaluate(cfg: RootConfig, overrides: list[str]) -> Evaluation:
 
 
 def decision_times(metrics: pd.DataFrame) -> dict[str, float]:
-    """A method that times each decision (`decision_s`, method=unfolded): the median and the longest, in ms."""
+    """A method that times each decision (`decision_s`: method=unfolded, a frozen DDPG policy): the median and the
+    longest, in ms."""
     if "decision_s" not in metrics.columns:
         return {}
     seconds = metrics["decision_s"]

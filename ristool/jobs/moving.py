@@ -47,10 +47,11 @@ from ristool.jobs.scoring import (
     Evaluation,
     achieved_sinr,
     modulus_errors,
+    quantised,
     rates_bps_hz,
     setting_columns,
     solution_arrays,
-    solve_slot,
+    solve,
 )
 from ristool.methods import Solution
 from ristool.system_model import DTYPES, resolve_device, transmit_power
@@ -108,13 +109,18 @@ def _device_channels(cfg: RootConfig, channel_set: ChannelSet, device: torch.dev
     return Channels.from_set(channel_set, device, DTYPES[cfg.precision.value])
 
 
-def decide(cfg: RootConfig, channels: Channels, decision: int, start: Solution | None = None) -> Solution:
-    """Decision `decision` on `channels` (the true ones of its step): the method on their estimate, with the
-    generators of a static evaluation (`decision` 0's are a static evaluation's own)."""
-    csi = torch.Generator().manual_seed(cfg.seed + CSI_SEED_OFFSET + decision)
-    known = estimated_channels(channels, cfg.csi_error, csi)
-    generator = torch.Generator().manual_seed(cfg.seed)
-    return solve_slot(cfg, channels, known, generator, start).solution
+def known_channels(cfg: RootConfig, channels: Channels, decision: int) -> Channels:
+    """What decision `decision` is made on: the estimate of `channels` (the true ones of its step), its error
+    from a generator seeded seed + CSI_SEED_OFFSET + `decision` (decision 0's is a static evaluation's)."""
+    return estimated_channels(
+        channels, cfg.csi_error, torch.Generator().manual_seed(cfg.seed + CSI_SEED_OFFSET + decision)
+    )
+
+
+def decide(cfg: RootConfig, known: Channels, start: Solution | None = None) -> Solution:
+    """One decision on `known`: the method (from `start` where warm) and the phase quantisation, with the
+    method's generator seeded as a static evaluation's."""
+    return quantised(cfg, known, solve(cfg, known, torch.Generator().manual_seed(cfg.seed), start))
 
 
 def _sync(device: torch.device) -> None:
@@ -123,18 +129,23 @@ def _sync(device: torch.device) -> None:
 
 
 def measured_latency_s(cfg: RootConfig, sequence: ChannelSequence, device: torch.device) -> float:
-    """The method's median decision time (s) on single channels: realizations 0..TIMED_DECISIONS-1 of step 0, each
-    decided alone on one thread after one untimed decision; with `motion.warm_start`, each timed decision is a
-    warm one on the channel one cold latency later, from the cold decision's phases."""
+    """The method's median decision time (s) on single channels, from the channel it knows to F and every phase:
+    realizations 0..TIMED_DECISIONS-1 of step 0, each decided alone on one thread after one untimed decision;
+    with `motion.warm_start`, each timed decision is a warm one on the channel one cold latency later, from the
+    cold decision. A method that times its own decision (`decision_s`, method=unfolded, whose solver also
+    repeats its first decision and computes the untrained policy's rate for metrics.csv) gives that time."""
     static = _device_channels(cfg, sequence.static, device)
     count = min(TIMED_DECISIONS, static.shape[0])
 
     def timed(channels: Channels, start: Solution | None = None) -> tuple[float, Solution]:
+        known = known_channels(cfg, channels, 0)
         _sync(device)
         begin = time.perf_counter()
-        solution = decide(cfg, channels, 0, start)
+        solution = decide(cfg, known, start)
         _sync(device)
-        return time.perf_counter() - begin, solution
+        seconds = time.perf_counter() - begin
+        own = solution.extras.get("decision_s")
+        return (float(np.median(own)) if own is not None else seconds), solution
 
     with one_thread():
         timed(static.realization(0))
@@ -160,9 +171,12 @@ def evaluate_moving(cfg: RootConfig, overrides: list[str]) -> Evaluation:
     solutions: dict[int, Solution] = {}
     previous: Solution | None = None
     for j in plan.decisions:
-        channels = _device_channels(cfg, sequence.at(int(j) * plan.lag), device)
-        start = previous if cfg.motion.warm_start else None
-        previous = solutions[int(j)] = decide(cfg, channels, int(j), start)
+        if sequence.speed_m_s == 0 and not motion.warm_start and j > 0 and cfg.csi_error == 0:
+            solutions[int(j)] = solutions[0]  # the same channel, estimate and generator: the same decision
+            continue
+        known = known_channels(cfg, _device_channels(cfg, sequence.at(int(j) * plan.lag), device), int(j))
+        start = previous if motion.warm_start else None
+        previous = solutions[int(j)] = decide(cfg, known, start)
     static_solution = solutions[0]  # scored step k is decision 0's: there is always one
     static_channels = _device_channels(cfg, sequence.static, device)
     K = static_channels.shape[1]

@@ -4,12 +4,13 @@ against `make bench`'s numbers, as tables beside the figures, and optionally int
 Reads the aggregated tables of the Fig. 2, Fig. 3, sensitivity, size and motion folders (results.parquet/csv, rewards.parquet/csv,
 as `ristool plot` reads them) and `make bench`'s bench.csv; writes `<out>/claims.md` and `claims.csv`
 (`claims.claims`) and, where bench.csv is there, `<out>/bench.md` and `bench.csv`
-(`claims.bench_targets`), each atomically (`tables.write_table`). A folder without its table is "not
+(`claims.bench_targets`), and where the motion folder holds a table, `<out>/motion.md` and `motion.csv` (the speed
+figure's numbers, `figures.motion.speed_table`), each atomically (`tables.write_table`). A folder without its table is "not
 measured"; a table that is there but unreadable, without its columns or rows, or with a non-numeric column is a
-one-line `RistoolError` naming the file, before anything is written. `documents`: their blocks `report/claims`
-and `report/bench` are filled from those files (`tables.fill_blocks`), the rest of each document left as it is.
+one-line `RistoolError` naming the file, before anything is written. `documents`: their blocks `report/claims`,
+`report/bench` and `report/motion` are filled from those files (`tables.fill_blocks`), the rest of each document left as it is.
 Each document must hold a block that this run fills, closed: one with none (no `report/` block at all, or only
-`report/bench` while bench.csv is not there) or with a begin marker but no end marker is a one-line
+`report/bench` while bench.csv is not there, or only `report/motion` without the motion table) or with a begin marker but no end marker is a one-line
 `RistoolError` naming it, found before anything is written.
 """
 
@@ -21,11 +22,12 @@ import pandas as pd
 
 from ristool import claims
 from ristool.errors import RistoolError
+from ristool.figures import motion
 from ristool.jobs.plot import FIGURES, figure_table, table_path
 from ristool.tables import block_names, fill_blocks, marker, read_table, write_table
 
 FAMILY = "report"
-BLOCKS = ("claims", "bench")
+BLOCKS = ("claims", "bench", "motion")
 DEFAULT_BENCH = Path("results") / "bench" / "bench.csv"
 COMPANIONS = ("quality.csv", "latency.csv")
 """Tables of the same columns that the other bench targets write beside bench.csv (`make bench-quality`, `make
@@ -68,8 +70,8 @@ def bench_table(path: Path) -> pd.DataFrame | None:
 
 def check_documents(documents: list[Path], names: list[str], bench_csv: Path) -> None:
     """Refuse, with a one-line `RistoolError` naming the document, one that is not there, one with a block not
-    closed, and one that holds none of the blocks `names` this run fills (`names`: claims, and bench where
-    `bench_csv` is there)."""
+    closed, and one that holds none of the blocks `names` this run fills (`names`: claims, bench where
+    `bench_csv` is there, motion where the motion folder holds its table)."""
     for document in documents:
         if not document.is_file():
             raise RistoolError(f"{document}: no such document to update (--update)")
@@ -81,8 +83,12 @@ def check_documents(documents: list[Path], names: list[str], bench_csv: Path) ->
                 f"'{begin}' and '{end}')"
             )
         if not set(present) & set(names):
+            needs = {
+                "bench": f"{bench_csv} (make bench's table)",
+                "motion": "the motion folder's results (make motion)",
+            }
             raise RistoolError(
-                f"{document}: its block {FAMILY}/bench needs {bench_csv} (make bench's table), which is not there"
+                f"{document}: its block {FAMILY}/{present[0]} needs {needs[present[0]]}, which is not there"
             )
 
 
@@ -99,7 +105,11 @@ def report(
     """Write the claims (and, with bench.csv, the targets) into `out`, then fill `documents`' blocks. Returns the
     files written and the blocks filled ("document: NAME"), one line each."""
     documents = documents or []
-    names = ["claims"] + (["bench"] if bench_csv.is_file() else [])
+    names = (
+        ["claims"]
+        + (["bench"] if bench_csv.is_file() else [])
+        + (["motion"] if table_path(motion_dir, "results") else [])
+    )
     check_documents(documents, names, bench_csv)
     fig2 = measured_table("fig2", fig2_dir)
     fig3 = measured_table("fig3", fig3_dir)
@@ -112,5 +122,7 @@ def report(
     write_table(claims.claims(fig2, fig3, sensitivity, size_rows, motion_rows), out, "claims")
     if bench is not None:
         write_table(claims.bench_targets(bench), out, "bench")
+    if motion_rows is not None:
+        write_table(motion.speed_table(motion.motion_table(motion_rows)), out, "motion")
     written = [str(out / f"{name}.{suffix}") for name in names for suffix in ("md", "csv")]
     return written + fill_blocks(documents, FAMILY, out, tuple(names))

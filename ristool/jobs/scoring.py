@@ -106,16 +106,26 @@ def solve_slot(
 ) -> SlotResult:
     """The configured method (and phase quantisation) on one slot's users; `start`: the previous decision a
     warm-starting method (`Method.warm_start`) starts from."""
-    solver = get_method(cfg.method.name)
-    solution = (
-        solver(cfg.method, known, generator) if start is None else solver(cfg.method, known, generator, start=start)
-    )
+    solution = solve(cfg, known, generator, start)
     continuous = None
-    ris = cfg.ris
-    if ris.phase_bits is not None:
+    if cfg.ris.phase_bits is not None:
         continuous = torch.log2(1.0 + achieved_sinr(true, solution)).sum(-1)
-        solution = apply_phase_bits(solution, known, ris.phase_bits, ris.local_search, ris.local_search_sweeps)
+    solution = quantised(cfg, known, solution)
     return SlotResult(solution, achieved_sinr(true, solution), continuous)
+
+
+def solve(cfg: RootConfig, known: Channels, generator: torch.Generator, start: Solution | None = None) -> Solution:
+    """The configured method on the channels it knows, from `start` where given (`Method.warm_start`)."""
+    solver = get_method(cfg.method.name)
+    return solver(cfg.method, known, generator) if start is None else solver(cfg.method, known, generator, start=start)
+
+
+def quantised(cfg: RootConfig, known: Channels, solution: Solution) -> Solution:
+    """`solution` with its phases on `ris.phase_bits` bits (and the local search), or as it is without."""
+    ris = cfg.ris
+    if ris.phase_bits is None:
+        return solution
+    return apply_phase_bits(solution, known, ris.phase_bits, ris.local_search, ris.local_search_sweeps)
 
 
 def solution_arrays(solution: Solution, method: str, rate: np.ndarray) -> dict[str, np.ndarray]:

@@ -8,11 +8,13 @@ realization is played, one after another, by an agent of its own. The best actio
 solution (`methods.learning`), with T + 1 reward evaluations (the initial action's and one per step).
 `method.checkpoint=PATH` starts the agent's networks from a trained run (loaded with weights_only=True; a
 checkpoint of another configuration is refused); `method.online=false` then plays that policy frozen: no
-exploration noise, no updates.
+exploration noise, no updates, and `decision_s` times the episodes' play (the batch's time over R), not the
+building of the agent and the reading of its checkpoint.
 """
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import numpy as np
@@ -35,4 +37,8 @@ def solve_ddpg(cfg: DdpgConfig, channels: Channels, generator: torch.Generator) 
     learner = DdpgLearner(cfg, channels, cfg.steps_per_episode, generator, online=cfg.online)
     if cfg.checkpoint:
         learner.start_from(Path(cfg.checkpoint))
-    return learned_solution(learner, channels, cfg.steps_per_episode)
+    began = time.perf_counter()
+    solution = learned_solution(learner, channels, cfg.steps_per_episode)
+    if not cfg.online:  # a deployed policy's decision: its episode played, without building or loading the agent
+        solution.extras["decision_s"] = np.full(R, (time.perf_counter() - began) / R)
+    return solution

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import astuple, dataclass
+from dataclasses import astuple, dataclass, replace
 from pathlib import Path
 from typing import Protocol
 
@@ -130,7 +130,10 @@ class DdpgLearner:
         self.evaluations_per_step = copies
         self.layout = make_env(cfg, channels).layout
         parallel = channels.shape[0] * copies
-        self.agent = DdpgAgent(cfg, self.layout, steps, parallel, channels.W.device, generator)
+        # a frozen policy stores no transition: the smallest buffer (the default one, of one slot per step, would
+        # hold 100,000 channel features at one step an episode: 15 GB on Fig. 2's two hops)
+        agent_cfg = cfg if online else replace(cfg, buffer_size=cfg.batch_size)
+        self.agent = DdpgAgent(agent_cfg, self.layout, steps, parallel, channels.W.device, generator)
         self.episodes: Episodes | None = None
 
     def load(self, state: dict, path: Path) -> None:
