@@ -108,8 +108,9 @@ reproduce: $(STAMP) ## both figures from nothing (PROFILE=quick|paper): sweeps i
 		output_dir=results/fig3; stage fig3_es; \
 	$(SWEEP) job=train method=unfolded system=fig3 pt=5,20,30 seed=$(FIG3_SEEDS) $(POLICY_RUN) \
 		output_dir=results/fig3; stage fig3_unfolded; \
+	$(MOTION_COLD); stage motion; \
 	$(BIN)/ristool plot fig2; $(BIN)/ristool plot fig3; \
-	$(BIN)/ristool plot fig3 --x evaluations --out results/figures/evaluations; stage plots
+	$(BIN)/ristool plot fig3 --x evaluations --out results/figures/evaluations; $(BIN)/ristool plot motion; stage plots
 	@$(BIN)/ristool report --update REPRODUCTION.md
 	@echo "make reproduce, wall time by stage (s):"; \
 	awk -F, 'NR > 1 { printf "  %-16s %6d\n", $$1, $$2; total += $$2 } END { printf "  %-16s %6d\n", "total", total }' $(TIMES); \
@@ -143,34 +144,39 @@ size: $(STAMP) ## the reach-versus-surface-size sweeps into results/size, then r
 	@set -e; $(SIZE) $(SIZE_NEAR) method=zf hop=0; $(SIZE) $(SIZE_NEAR) $(SIZE_MANIFOLD) hop=1,2; \
 	$(SIZE) distance=80,100,130,160,200 $(SIZE_MANIFOLD) hop=2; $(BIN)/ristool plot size
 
-# Users who move (docs/model.md, "Users who move"): sum rate against user speed at the Fig. 3 setting (20 W) and at
-# Fig. 2's two hops at 10 m, each decision in force from its latency, measured here, until the next lands; two
-# decisions scored per draw over a sequence long enough for the slowest method. The unfolded policy (L4 on Fig. 3,
-# L8 on Fig. 2) and Table I's agent (frozen: one actor pass a decision) are trained first, once (resume=true);
-# es runs 2,000 reward evaluations a decision. Cold decisions at every speed, warm ones (each from the last) for
-# manifold, es and the policy.
-MOTION_SWEEP := $(BIN)/ristool sweep profile=quick profile.realizations=16 motion.duration_ms=20000 motion.decisions=2 \
+# Users who move (docs/model.md, "Users who move"): sum rate against user speed at the Fig. 3 setting (5 W) and at
+# Fig. 2's two hops (10 W), both at 10 m, each decision in force from its latency, measured here, until the next
+# lands; two decisions scored per draw, over a sequence long enough for the slowest method. The unfolded policy
+# (L4 on Fig. 3, L8 on Fig. 2) and Table I's agent (frozen: one actor pass a decision) are trained first, once
+# (resume=true); es runs 2,000 reward evaluations a decision. The fast methods run one job at a time, so that
+# their measured latency is a quiet core's. make reproduce runs the cold decisions; make motion adds the warm ones
+# (each from the last: manifold, es, the policy).
+MOTION_SWEEP := $(BIN)/ristool sweep profile=quick profile.realizations=8 motion.duration_ms=20000 motion.decisions=2 \
 	speed_m_s=0,0.1,0.3,1,3 output_dir=results/motion
+MOTION_BOTH := system=fig2,fig3 hop=2 distance=10
+MOTION_ES := method=es method.evaluations=2000 method.reference=null
 MOTION_MODELS := results/models/motion
 MOTION_POLICY_RUN := profile.episodes=1 profile.steps_per_episode=150 profile.checkpoint_every=150 method.validation_draws=16
 MOTION_TABLE1_RUN := profile.episodes=4 profile.steps_per_episode=150 profile.checkpoint_every=150 method.reference=null
-motion: $(STAMP) ## sum rate against user speed, each decision after its measured latency: results/motion, then ristool plot motion (about 8 min)
-	@set -e; for setting in fig3 fig2; do \
-		if [ $$setting = fig3 ]; then S="system=fig3 pt=20"; L=4; else S="hop=2 distance=10"; L=8; fi; \
-		M=$(MOTION_MODELS)/$$setting; \
+# per setting $$s: its policy's layers, its models' folder, its overrides, its trained policy's keys
+MOTION_EACH = for s in fig3 fig2; do \
+	if [ $$s = fig3 ]; then L=4; else L=8; fi; M=$(MOTION_MODELS)/$$s; S="system=$$s hop=2 distance=10"; \
+	POLICY="method=unfolded method.layers=$$L method.checkpoint=$$M/unfolded/checkpoint.pt method.reference=null";
+MOTION_COLD = $(MOTION_SWEEP) $(MOTION_BOTH) method=zf,manifold; $(MOTION_SWEEP) $(MOTION_BOTH) $(MOTION_ES); \
+	$(MOTION_EACH) \
 		$(BIN)/ristool train method=unfolded $$S method.layers=$$L $(MOTION_POLICY_RUN) resume=true output_dir=$$M/unfolded; \
 		$(BIN)/ristool train method=ddpg $$S $(MOTION_TABLE1_RUN) resume=true output_dir=$$M/table1; \
-		POLICY="method=unfolded method.layers=$$L method.checkpoint=$$M/unfolded/checkpoint.pt method.reference=null"; \
-		for warm in false true; do \
-			W=motion.warm_start=$$warm; \
-			if [ $$warm = false ]; then $(MOTION_SWEEP) $$S method=zf $$W; fi; \
-			$(MOTION_SWEEP) $$S method=manifold $$W; \
-			$(MOTION_SWEEP) $$S method=es method.evaluations=2000 method.reference=null $$W; \
-			$(MOTION_SWEEP) $$S $$POLICY $$W; \
-		done; \
+		$(MOTION_SWEEP) $$S $$POLICY launcher.n_jobs=1; \
 		$(MOTION_SWEEP) $$S method=ddpg method.checkpoint=$$M/table1/checkpoint.pt method.online=false \
-			method.steps_per_episode=1; \
-	done; $(BIN)/ristool plot motion
+			method.steps_per_episode=1 launcher.n_jobs=1; \
+	done
+MOTION_WARM = $(MOTION_SWEEP) $(MOTION_BOTH) method=manifold motion.warm_start=true; \
+	$(MOTION_SWEEP) $(MOTION_BOTH) $(MOTION_ES) motion.warm_start=true; \
+	$(MOTION_EACH) $(MOTION_SWEEP) $$S $$POLICY motion.warm_start=true launcher.n_jobs=1; done
+motion: $(STAMP) ## sum rate against user speed, each decision after its measured latency, cold and warm: results/motion, ristool plot motion, the latency a moving user needs (about 8 min)
+	@set -e; $(MOTION_COLD); $(MOTION_WARM); $(BIN)/ristool plot motion; \
+	$(BIN)/python -m ristool.bench motion; $(BIN)/python -m ristool.bench motion --assemble docs/model.md; \
+	$(BIN)/ristool report --update docs/model.md
 
 clean: ## remove .venv, caches and everything under results/ except its README
 	rm -rf $(VENV) .pytest_cache .ruff_cache .mypy_cache .hypothesis *.egg-info

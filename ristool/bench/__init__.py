@@ -10,6 +10,8 @@ one module per family, each run one way:
     diagnose    why Table I's agent stalls (docs/ablation.md "Diagnosis")
     ao-quality  AO against an independent yardstick, and its cost (BENCHMARKS.md)
     latency     a decision's time against its quality, every method; the unfolded policy's generalisation
+    scaling     time and memory against the surface size N (BENCHMARKS.md, docs/model.md)
+    motion      how short a decision's latency must be for a moving user (docs/model.md, "Users who move")
 
 Each family writes its tables through `ristool.tables` (CSV and markdown side by side) and fills the documents'
 generated blocks from them (`--assemble`); `timing` holds what they time with. Every learner runs through the

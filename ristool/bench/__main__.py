@@ -204,6 +204,24 @@ def scaling(
     print(markdown(family.run_large_n(out) if large_n else family.run("scaling", out, draws)))
 
 
+@app.command()
+def motion(
+    out: Annotated[Path, typer.Option()] = Path("results/bench"),
+    policy: Annotated[Path, typer.Option(help="the trained policy (make motion trains it)")] = Path(
+        "results/models/motion/fig3/unfolded/checkpoint.pt"
+    ),
+    assemble: Annotated[Path | None, typer.Option(help="fill this document's block motion/latency instead")] = None,
+) -> None:
+    """How short a decision's latency must be for a moving user: the policy and ZF at set latencies, 0.3-3 m/s."""
+    from ristool.bench import motion as family
+    from ristool.tables import markdown
+
+    if assemble:
+        print("\n".join(family.assemble(out, assemble)) or f"{assemble} has no block motion/latency")
+        return
+    print(markdown(family.run(out, policy)))
+
+
 def main() -> None:
     from ristool.errors import RistoolError
 

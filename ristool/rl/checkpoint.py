@@ -8,6 +8,7 @@ A checkpoint is one torch file written atomically (`io_atomic.atomic_write`) and
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, fields
 from pathlib import Path
@@ -98,6 +99,26 @@ def load_checkpoint(path: Path) -> dict:
         raise RistoolError(
             f"checkpoint {path}: unreadable ({type(error).__name__}: {' '.join(str(error).split())[:120]})"
         ) from None
+
+
+def trained_networks(path: Path) -> dict:
+    """A trained run's checkpoint as `method.checkpoint` uses it, read once per process and version of the file
+    (its path, size and modification time), without the agent's replay buffer: a frozen policy deciding channel
+    after channel (a moving evaluation) reads it once. Shared: its users copy from it (`load_state_dict`)."""
+    resolved = Path(path).resolve()
+    if not resolved.is_file():
+        return load_checkpoint(path)  # its one-line error
+    stat = resolved.stat()
+    return _trained_networks(str(resolved), stat.st_mtime_ns, stat.st_size)
+
+
+@functools.lru_cache(maxsize=8)
+def _trained_networks(path: str, modified_ns: int, size: int) -> dict:
+    state = load_checkpoint(Path(path))
+    agent = state.get("agent")
+    if isinstance(agent, dict):
+        state = {**state, "agent": {key: value for key, value in agent.items() if key != "buffer"}}
+    return state
 
 
 def check_compatible(state: dict, layout: Layout, cfg: DdpgConfig, path: Path) -> None:

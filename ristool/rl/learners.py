@@ -33,7 +33,7 @@ from ristool.channels.draw import episode_channels
 from ristool.config.schema import DdpgConfig, EsConfig, RootConfig, UnfoldedConfig
 from ristool.errors import RistoolError
 from ristool.rl.agent import DdpgAgent
-from ristool.rl.checkpoint import TrainingState, check_compatible, checkpoint_payload, load_checkpoint
+from ristool.rl.checkpoint import TrainingState, check_compatible, checkpoint_payload, trained_networks
 from ristool.rl.env import make_env
 from ristool.rl.population import START_CANDIDATES, PopulationSearch
 from ristool.rl.rollout import Episodes, begin_episodes, rollout_step
@@ -142,7 +142,7 @@ class DdpgLearner:
 
     def start_from(self, path: Path) -> None:
         """The networks of a trained run's checkpoint (`method.checkpoint`), refused if made for another setup."""
-        state = load_checkpoint(path)
+        state = trained_networks(path)
         check_compatible(state, self.layout, self.cfg, path)
         self.agent.load_networks(state["agent"])
 
