@@ -206,7 +206,7 @@ def scaling(
 
 @app.command()
 def motion(
-    out: Annotated[Path, typer.Option()] = Path("results/bench"),
+    out: Annotated[Path, typer.Option()] = Path("results/bench/motion"),
     policy: Annotated[Path, typer.Option(help="the trained policy (make motion trains it)")] = Path(
         "results/models/motion/fig3/unfolded/checkpoint.pt"
     ),

@@ -4,8 +4,10 @@ On the Fig. 3 setting (two hops, 10 m, 5 W), the trained policy of `make motion`
 a set latency (`latency_ms`, the same on every machine) on 8 draws, at 0.3, 1 and 3 m/s, on frames of 0.05 ms
 (finer than the default 0.1 ms, so that the shortest latencies are resolved); four decisions scored per draw.
 Each row: the share of the method's own static rate it keeps (`kept`), and the policy's rate over manifold's
-static rate on the same draws (`of_optimum`). Writes results/bench/motion_latency.csv and .md; `--assemble
+static rate on the same draws (`of_optimum`). `--assemble
 DOCUMENT` fills its block `motion/latency`.
+
+Writes results/bench/motion/latency.csv and .md.
 """
 
 from __future__ import annotations
@@ -27,35 +29,40 @@ POLICY = Path("results/models/motion/fig3/unfolded/checkpoint.pt")
 FAMILY, PART = "motion", "latency"
 
 
+def kept(metrics: pd.DataFrame) -> float:
+    """A moving evaluation's mean rate over its static one (the summary's `kept`)."""
+    return float(metrics["sum_rate_bps_hz"].mean() / metrics["static_bps_hz"].mean())
+
+
 def run(out: Path, policy: Path = POLICY) -> pd.DataFrame:
-    """The table (module docstring), written row by row to `out`/motion_latency.csv and .md."""
+    """The table (module docstring), written row by row to `out`/latency.csv and .md."""
     if not policy.is_file():
         raise RistoolError(f"{policy}: no trained policy; run make motion first (it trains it)")
     runs = out / "runs"
-    optimum = api.evaluate(*SETTING, "method=manifold", output_dir=str(runs / "manifold")).summary
+    optimum = api.evaluate(*SETTING, "method=manifold", output_dir=str(runs / "manifold")).metrics["sum_rate_bps_hz"]
     keys = [*SETTING, *MOTION]
     trained = ["method=unfolded", "method.layers=4", f"method.checkpoint={policy}", "method.reference=null"]
-    rows = Rows(out, "motion_latency")
+    rows = Rows(out, PART)
     for speed in SPEEDS_M_S:
         for latency in LATENCIES_MS:
             moving = [f"speed_m_s={speed:g}", f"latency_ms={latency:g}"]
             name = f"{speed:g}_{latency:g}"
-            held = api.evaluate(*keys, *trained, *moving, output_dir=str(runs / f"policy_{name}")).summary
-            zf = api.evaluate(*keys, "method=zf", *moving, output_dir=str(runs / f"zf_{name}")).summary
+            held = api.evaluate(*keys, *trained, *moving, output_dir=str(runs / f"policy_{name}")).metrics
+            zf = api.evaluate(*keys, "method=zf", *moving, output_dir=str(runs / f"zf_{name}")).metrics
             k = lag_steps(latency * 1e-3, 0.05e-3)
             rows.append(
                 {
                     "speed (m/s)": f"{speed:g}",
                     "latency (ms)": f"{latency:g}",
                     "channel age (ms)": f"{k * 0.05:.2f}-{2 * k * 0.05 - 0.05:.2f}",
-                    "policy: kept": f"{held['kept']:.3f}",
-                    "policy: of optimum": f"{float(held['sum_rate_bps_hz']) / float(optimum['sum_rate_bps_hz']):.3f}",
-                    "ZF: kept": f"{zf['kept']:.3f}",
+                    "policy: kept": f"{kept(held):.3f}",
+                    "policy: of optimum": f"{held['sum_rate_bps_hz'].mean() / optimum.mean():.3f}",
+                    "ZF: kept": f"{kept(zf):.3f}",
                 }
             )
     return pd.DataFrame(list(rows))
 
 
 def assemble(out: Path, document: Path) -> list[str]:
-    """Fill `document`'s block motion/latency from `out`/motion_latency.md."""
+    """Fill `document`'s block motion/latency from `out`/latency.md."""
     return fill_blocks([document], FAMILY, out, (PART,))

@@ -95,10 +95,15 @@ def motion_table(table: pd.DataFrame) -> pd.DataFrame:
             )
     out = pd.DataFrame(rows).sort_values([*SETTING, "method", "warm_start", "speed_m_s"], ignore_index=True)
     below = []
-    for _, group in out.groupby([*SETTING, "method", "warm_start"], dropna=False, sort=False):
+    for key, group in out.groupby([*SETTING, "method", "warm_start"], dropna=False, sort=False):
         margin = (group["rate_bps_hz"] - group["zf_bps_hz"]).to_numpy()
         known = ~np.isnan(margin)
-        below.append(pd.Series(crossing_m_s(group["speed_m_s"].to_numpy()[known], margin[known]), index=group.index))
+        speed = (
+            math.nan
+            if key[len(SETTING)] == NO_RIS
+            else crossing_m_s(group["speed_m_s"].to_numpy()[known], margin[known])
+        )
+        below.append(pd.Series(speed, index=group.index))
     out["falls_below_zf_m_s"] = pd.concat(below) if below else np.nan
     return out
 
@@ -124,6 +129,7 @@ def render(table: pd.DataFrame) -> tuple[Figure, pd.DataFrame]:
         if len(optimum):
             ax.axhline(float(optimum.mean()), color="k", linestyle=":", linewidth=1, label="static optimum (manifold)")
         ax.set_xscale("symlog", linthresh=LINEAR_BELOW_M_S)
+        ax.set_yscale("log")
         ax.set_xlim(left=0)
         ax.set_xlabel("user speed (m/s)")
         ax.set_ylabel("sum rate (bit/s/Hz), decision after its latency")
