@@ -52,7 +52,7 @@ class ChannelSequence:
     directions: np.ndarray  # [R, K, 3] unit vectors
     fading: list[ClarkeProcess | None]  # per user link (`SystemDraw.user_links`): its scatter's process
     doppler_hz: float
-    hold_gain: bool = True
+    hold_gain: bool
 
     @property
     def static(self) -> ChannelSet:

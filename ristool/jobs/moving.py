@@ -17,7 +17,7 @@ chains them all). The span scored is the same number of decisions for a fast met
 fast one is not scored over a walk of seconds. `static_bps_hz` is decision 0 on step 0: what `ristool
 evaluate` without speed_m_s gives for the same config, to the bit (every decision is made with the generators a
 static evaluation uses: the method's seeded by `seed`, the estimation error's by seed + CSI_SEED_OFFSET + j).
-With `motion.warm_start`, decision j starts from decision j - 1's phases (`Method.warm_start`).
+With `motion.warm_start`, decision j starts from decision j - 1 (`Method.warm_start`).
 
 Writes config.yaml, metrics.csv (one row per realization) and solution.npz: decision 0's F and phases, the rate
 of every scored step `rates_bps_hz` [R, S], `scored_steps` [S], `decision_steps` [J] and `interval_s`.
@@ -54,6 +54,7 @@ from ristool.jobs.scoring import (
     solve,
 )
 from ristool.methods import Solution
+from ristool.methods.base import fraction_of
 from ristool.system_model import DTYPES, resolve_device, transmit_power
 from ristool.threads import one_thread
 
@@ -234,7 +235,7 @@ def evaluate_moving(cfg: RootConfig, overrides: list[str]) -> Evaluation:
         "sum_rate_bps_hz": float(rate.mean()),
         "sum_rate_std": float(rate.std(ddof=0)),
         "static_bps_hz": float(static_rate.mean()),
-        "kept": float(rate.mean() / static_rate.mean()) if static_rate.mean() > 0 else math.nan,
+        "kept": fraction_of(float(rate.mean()), float(static_rate.mean())),
         "throughput_gbps": float(metrics["throughput_bps"].mean() / 1e9),
         "max_power_over_pt": float(power_w.max() / static_set.pt_w),
         "max_modulus_error": modulus,
