@@ -85,11 +85,12 @@ endif
 SWEEP = $(BIN)/ristool sweep profile=$(PROFILE)
 TIMES := results/reproduce_times.csv
 TIMED = start=$$SECONDS; set -e; stage() { echo "$$1,$$((SECONDS - start))" >> $(TIMES); start=$$SECONDS; }
-POLICY = results/models/unfolded_hop
+POLICY := results/models/unfolded_hop
 # the policy of hop count $(1) (its layers $(2)): trained over Fig. 2's distances, then swept over them; its
 # fraction is read against manifold's rows on the same draws, so it solves no yardstick of its own
-FIG2_POLICY = $(BIN)/ristool train profile=$(PROFILE) method=unfolded hop=$(1) method.layers=$(2) $(POLICY_DISTANCES) \
-	$(POLICY_RUN) resume=true output_dir=$(POLICY)$(1); \
+FIG2_POLICY_TRAIN = $(BIN)/ristool train profile=$(PROFILE) method=unfolded hop=$(1) method.layers=$(2) \
+	$(POLICY_DISTANCES) $(POLICY_RUN) resume=true output_dir=$(POLICY)$(1)
+FIG2_POLICY = $(call FIG2_POLICY_TRAIN,$(1),$(2)); \
 	$(SWEEP) method=unfolded hop=$(1) method.layers=$(2) method.checkpoint=$(POLICY)$(1)/checkpoint.pt \
 	method.reference=null distance=1:20 output_dir=results/fig2
 
@@ -146,37 +147,37 @@ size: $(STAMP) ## the reach-versus-surface-size sweeps into results/size, then r
 
 # Users who move (docs/model.md, "Users who move"): sum rate against user speed at the Fig. 3 setting (5 W) and at
 # Fig. 2's two hops (10 W), both at 10 m, each decision in force from its latency, measured here, until the next
-# lands; two decisions scored per draw, over a sequence long enough for the slowest method. The unfolded policy
-# (L4 on Fig. 3, L8 on Fig. 2) and Table I's agent (frozen: one actor pass a decision) are trained first, once
-# (resume=true); es runs 2,000 reward evaluations a decision. The fast methods run one job at a time, so that
-# their measured latency is a quiet core's. make reproduce runs the cold decisions; make motion adds the warm ones
-# (each from the last: manifold, es, the policy).
+# lands; 8 draws, two decisions scored per draw, over a sequence long enough for the slowest method. The policies
+# are trained first, once (resume=true): on Fig. 3 with 4 layers, on Fig. 2 the two-hop model of make reproduce's
+# Fig. 2 (8 layers, over 2-20 m; make reproduce has trained it by then); so is Table I's agent, 150 steps, used
+# frozen (one actor pass a decision), its checkpoint found by the setting's name. es runs 2,000 reward evaluations a decision. make reproduce runs the cold
+# decisions; make motion adds the warm ones (each from the last: manifold, es, the policy).
 MOTION_SWEEP := $(BIN)/ristool sweep profile=quick profile.realizations=8 motion.duration_ms=20000 motion.decisions=2 \
 	speed_m_s=0,0.1,0.3,1,3 output_dir=results/motion
 MOTION_BOTH := system=fig2,fig3 hop=2 distance=10
 MOTION_ES := method=es method.evaluations=2000 method.reference=null
 MOTION_MODELS := results/models/motion
-MOTION_POLICY_RUN := profile.episodes=1 profile.steps_per_episode=150 profile.checkpoint_every=150 method.validation_draws=16
-MOTION_TABLE1_RUN := profile.episodes=4 profile.steps_per_episode=150 profile.checkpoint_every=150 method.reference=null
-# per setting $$s: its policy's layers, its models' folder, its overrides, its trained policy's keys
-MOTION_EACH = for s in fig3 fig2; do \
-	if [ $$s = fig3 ]; then L=4; else L=8; fi; M=$(MOTION_MODELS)/$$s; S="system=$$s hop=2 distance=10"; \
-	POLICY="method=unfolded method.layers=$$L method.checkpoint=$$M/unfolded/checkpoint.pt method.reference=null";
+MOTION_FIG3_POLICY := method=unfolded method.layers=4 method.checkpoint=$(MOTION_MODELS)/fig3/checkpoint.pt method.reference=null
+MOTION_FIG2_POLICY := method=unfolded method.layers=$(POLICY_LAYERS_HOP2) method.checkpoint=$(POLICY)2/checkpoint.pt \
+	method.reference=null
+MOTION_TABLE1 := method=ddpg method.checkpoint='$(MOTION_MODELS)/table1_$${system.name}/checkpoint.pt' \
+	method.online=false method.steps_per_episode=1
+MOTION_TRAIN := $(BIN)/ristool train profile=quick resume=true hop=2 distance=10
 MOTION_COLD = $(MOTION_SWEEP) $(MOTION_BOTH) method=zf,manifold; $(MOTION_SWEEP) $(MOTION_BOTH) $(MOTION_ES); \
-	$(MOTION_EACH) \
-		$(BIN)/ristool train method=unfolded $$S method.layers=$$L $(MOTION_POLICY_RUN) resume=true output_dir=$$M/unfolded; \
-		$(BIN)/ristool train method=ddpg $$S $(MOTION_TABLE1_RUN) resume=true output_dir=$$M/table1; \
-		$(MOTION_SWEEP) $$S $$POLICY launcher.n_jobs=1; \
-		$(MOTION_SWEEP) $$S method=ddpg method.checkpoint=$$M/table1/checkpoint.pt method.online=false \
-			method.steps_per_episode=1 launcher.n_jobs=1; \
-	done
+	$(MOTION_TRAIN) system=fig3 method=unfolded method.layers=4 $(POLICY_RUN) method.reference=null \
+		output_dir=$(MOTION_MODELS)/fig3; \
+	for s in fig3 fig2; do $(MOTION_TRAIN) system=$$s method=ddpg profile.episodes=1 profile.steps_per_episode=150 \
+		profile.checkpoint_every=150 method.reference=null output_dir=$(MOTION_MODELS)/table1_$$s; done; \
+	$(MOTION_SWEEP) system=fig3 hop=2 distance=10 $(MOTION_FIG3_POLICY); \
+	$(MOTION_SWEEP) system=fig2 hop=2 distance=10 $(MOTION_FIG2_POLICY); $(MOTION_SWEEP) $(MOTION_BOTH) $(MOTION_TABLE1)
 MOTION_WARM = $(MOTION_SWEEP) $(MOTION_BOTH) method=manifold motion.warm_start=true; \
 	$(MOTION_SWEEP) $(MOTION_BOTH) $(MOTION_ES) motion.warm_start=true; \
-	$(MOTION_EACH) $(MOTION_SWEEP) $$S $$POLICY motion.warm_start=true launcher.n_jobs=1; done
+	$(MOTION_SWEEP) system=fig3 hop=2 distance=10 $(MOTION_FIG3_POLICY) motion.warm_start=true; \
+	$(MOTION_SWEEP) system=fig2 hop=2 distance=10 $(MOTION_FIG2_POLICY) motion.warm_start=true
 motion: $(STAMP) ## sum rate against user speed, each decision after its measured latency, cold and warm: results/motion, ristool plot motion, the latency a moving user needs (about 8 min)
-	@set -e; $(MOTION_COLD); $(MOTION_WARM); $(BIN)/ristool plot motion; \
-	$(BIN)/python -m ristool.bench motion; $(BIN)/python -m ristool.bench motion --assemble docs/model.md; \
-	$(BIN)/ristool report --update docs/model.md
+	@set -e; $(call FIG2_POLICY_TRAIN,2,$(POLICY_LAYERS_HOP2)); $(MOTION_COLD); $(MOTION_WARM); $(BIN)/ristool plot motion; \
+	$(BIN)/python -m ristool.bench motion --policy $(MOTION_MODELS)/fig3/checkpoint.pt; \
+	$(BIN)/python -m ristool.bench motion --assemble docs/model.md; $(BIN)/ristool report --update docs/model.md
 
 clean: ## remove .venv, caches and everything under results/ except its README
 	rm -rf $(VENV) .pytest_cache .ruff_cache .mypy_cache .hypothesis *.egg-info

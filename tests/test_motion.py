@@ -169,6 +169,9 @@ def test_a_measured_latency_is_the_methods_own_and_the_run_folder_keeps_every_sc
     assert solution["rates_bps_hz"].shape == (6, len(solution["scored_steps"])) and len(solution["scored_steps"]) <= 10
     np.testing.assert_allclose(solution["rates_bps_hz"].mean(-1), metrics["sum_rate_bps_hz"], rtol=1e-12)
     assert (tmp_path / "m" / "config.yaml").read_text().count("speed_m_s: 1.0") == 1
+    # a cold decision is timed on the static draw, the same at every speed: measured once in a process
+    faster = api.evaluate(*SMALL, "speed_m_s=3", "motion.samples=10", output_dir=str(tmp_path / "f"))
+    assert faster.summary["latency_ms"] == result.summary["latency_ms"]
 
 
 def _optimum(channels: Channels):

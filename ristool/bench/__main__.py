@@ -208,7 +208,7 @@ def scaling(
 def motion(
     out: Annotated[Path, typer.Option()] = Path("results/bench/motion"),
     policy: Annotated[Path, typer.Option(help="the trained policy (make motion trains it)")] = Path(
-        "results/models/motion/fig3/unfolded/checkpoint.pt"
+        "results/models/motion/fig3/checkpoint.pt"
     ),
     assemble: Annotated[Path | None, typer.Option(help="fill this document's block motion/latency instead")] = None,
 ) -> None:

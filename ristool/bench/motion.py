@@ -25,7 +25,7 @@ SETTING = ["system=fig3", "hop=2", "distance=10", "profile.realizations=8"]
 MOTION = ["motion.interval_ms=0.05", "motion.decisions=4"]
 SPEEDS_M_S = (0.3, 1.0, 3.0)
 LATENCIES_MS = (0.05, 0.1, 0.2, 0.3, 0.5, 0.85)
-POLICY = Path("results/models/motion/fig3/unfolded/checkpoint.pt")
+POLICY = Path("results/models/motion/fig3/checkpoint.pt")
 FAMILY, PART = "motion", "latency"
 
 

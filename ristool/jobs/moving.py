@@ -9,7 +9,7 @@ j k and lands k steps later, where it stays in force until the next one lands,
 
 The latency is `latency_ms` (the same on every machine) or, where that is null, the method's median decision time
 measured on this machine (`measured_latency_s`: one channel, one thread, warm, from the channel to F and every
-phase). The rate of step n is the sum rate of decision j(n) on the true channel of step n; a realization's
+phase; once per process for the same decisions, `process_latency_s`). The rate of step n is the sum rate of decision j(n) on the true channel of step n; a realization's
 `sum_rate_bps_hz` is the mean over the scored steps: every step while the first `motion.decisions` decisions are
 in force (from k to (decisions + 1) k - 1, or to the end of the sequence), or `motion.samples` of them evenly
 spaced where there are more (only the decisions in force at a scored step are made, unless `motion.warm_start`
@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 import statistics
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -38,6 +38,7 @@ import torch
 from ristool.channels.channel_set import Channels, ChannelSet
 from ristool.channels.csi import estimated_channels
 from ristool.channels.sequence import ChannelSequence, draw_sequence
+from ristool.config.compose import to_yaml
 from ristool.config.schema import RootConfig
 from ristool.errors import RistoolError
 from ristool.io_atomic import npz_writer, text_writer
@@ -60,6 +61,8 @@ from ristool.threads import one_thread
 
 TIMED_DECISIONS = 3
 """Realizations whose single-channel decisions `measured_latency_s` times (after one untimed, warm-up decision)."""
+
+_MEASURED_S: dict[str, float] = {}  # measured latencies of this process, by `latency_key`
 
 
 @dataclass(frozen=True)
@@ -160,12 +163,28 @@ def measured_latency_s(cfg: RootConfig, sequence: ChannelSequence, device: torch
     return statistics.median(warm)
 
 
+def latency_key(cfg: RootConfig) -> str:
+    """What a measured latency depends on: the whole config but the run folder and, for cold decisions, the speed
+    (they are timed on the static draw, the same at every speed)."""
+    speed = cfg.speed_m_s if cfg.motion.warm_start else 0.0
+    return to_yaml(replace(cfg, output_dir=None, speed_m_s=speed))
+
+
+def process_latency_s(cfg: RootConfig, sequence: ChannelSequence, device: torch.device) -> float:
+    """`measured_latency_s`, measured once per process and `latency_key`: a sweep's jobs at several speeds, run
+    one after another in one worker, share one measurement of the same decisions."""
+    key = latency_key(cfg)
+    if key not in _MEASURED_S:
+        _MEASURED_S[key] = measured_latency_s(cfg, sequence, device)
+    return _MEASURED_S[key]
+
+
 def evaluate_moving(cfg: RootConfig, overrides: list[str]) -> Evaluation:
     """The configured method on the moving sequence of every realization (module docstring)."""
     device = resolve_device(cfg.device.value)
     sequence = draw_sequence(cfg)
     measured = cfg.latency_ms is None
-    latency_s = measured_latency_s(cfg, sequence, device) if cfg.latency_ms is None else cfg.latency_ms * 1e-3
+    latency_s = process_latency_s(cfg, sequence, device) if cfg.latency_ms is None else cfg.latency_ms * 1e-3
     motion = cfg.motion
     plan = schedule(latency_s, sequence.interval_s, sequence.steps, motion.decisions, motion.samples, motion.warm_start)
 
