@@ -221,6 +221,17 @@ def wavefront_claims(size_rows: pd.DataFrame | None) -> list[Row]:
     return rows
 
 
+def zf_crossing_text(method: str, below_m_s: float) -> str:
+    """Where `method` falls below ZF, as claim 8 says it."""
+    if method == motion.NO_RIS:
+        return "the yardstick of the crossing"
+    if not math.isfinite(below_m_s):
+        return "never below ZF up to the fastest speed swept"
+    if below_m_s == 0:
+        return "below ZF even standing still"
+    return f"below ZF from {number(below_m_s)} m/s"
+
+
 def motion_claims(motion_rows: pd.DataFrame | None) -> list[Row]:
     """Claim 8: per setting, each method's share of its static rate at walking speed and the speed where it falls
     below ZF; the best method at walking speed against the static optimum."""
@@ -238,12 +249,7 @@ def motion_claims(motion_rows: pd.DataFrame | None) -> list[Row]:
         where = motion.setting_label(*setting)
         for method in _in_order(part["method"]):
             r = part[part["method"] == method].iloc[0]
-            below = r["falls_below_zf_m_s"]
-            crossing = (
-                "never below ZF up to the fastest speed swept"
-                if not math.isfinite(below)
-                else (f"below ZF from {number(float(below))} m/s")
-            )
+            crossing = zf_crossing_text(method, float(r["falls_below_zf_m_s"]))
             measured = f"keeps {number(float(r['kept']))} of its static rate ({r['latency_ms']:.3g} ms, {r['latency']}); {crossing}"
             rows.append(_row(8, f"{claim}, {where}, {method}", paper, measured, how, "n/a"))
         if not part["of_optimum"].notna().any():
