@@ -32,8 +32,9 @@ The numbers:
    spherical over the plane reach and throughput at 10 m and 20 m over the swept surface sizes
    (`size.spherical_over_plane`); the plane-wave reading holds where every ratio is within `sensitivity.TOLERANCE`.
 8. Users who move (beyond the paper): per setting and method, the share of its static rate it keeps at
-   `WALKING_M_S` and the speed at which it falls below ZF without RIS (`motion.motion_table`); and whether the best
-   method at walking speed keeps `KEPT_TARGET` of the static optimum (manifold's static rate on the same draws).
+   `motion.WALKING_M_S` and the speed at which it falls below ZF without RIS (`motion.motion_table`); and
+   whether the best method at walking speed keeps `KEPT_TARGET` of the static optimum (manifold's static rate on
+   the same draws).
 """
 
 from __future__ import annotations
@@ -54,7 +55,6 @@ NOT_MEASURED = "not measured"
 A_LITTLE = 1.10  # "AO a little better than the single-hop learner": AO / learner within [1, A_LITTLE]
 NEARLY_ALL = 0.9  # "two hops best over nearly all of 1-20 m": a share of the distances of at least this
 PAPER_DISTANCES_M = (1.0, 20.0)  # the paper's distance axis (m)
-WALKING_M_S = 1.0  # claim 8's speed
 KEPT_TARGET = 0.90  # claim 8: the best method keeps this share of the static optimum at walking speed
 
 Row = dict[str, str]
@@ -235,14 +235,14 @@ def zf_crossing_text(method: str, below_m_s: float) -> str:
 def motion_claims(motion_rows: pd.DataFrame | None) -> list[Row]:
     """Claim 8: per setting, each method's share of its static rate at walking speed and the speed where it falls
     below ZF; the best method at walking speed against the static optimum."""
-    claim = f"users walking at {WALKING_M_S:g} m/s, each decision after its latency"
+    claim = f"users walking at {motion.WALKING_M_S:g} m/s, each decision after its latency"
     paper = "not studied (every decision scored on its own channel)"
     if motion_rows is None:
         return [_absent(8, claim, paper, "motion table")]
     numbers = motion.motion_table(motion_rows)
-    walking = numbers[np.isclose(numbers["speed_m_s"], WALKING_M_S) & ~numbers["warm_start"]]
+    walking = numbers[np.isclose(numbers["speed_m_s"], motion.WALKING_M_S) & ~numbers["warm_start"]]
     if walking.empty:
-        return [_absent(8, claim, paper, f"rows at speed_m_s={WALKING_M_S:g} in the motion table")]
+        return [_absent(8, claim, paper, f"rows at speed_m_s={motion.WALKING_M_S:g} in the motion table")]
     rows = []
     how = "mean rate at the speed / the same method's static rate, same draws; ZF crossing interpolated in log speed"
     for setting, part in walking.groupby(list(motion.SETTING), dropna=False, sort=False):
@@ -259,7 +259,7 @@ def motion_claims(motion_rows: pd.DataFrame | None) -> list[Row]:
         measured = (
             f"{best['method']}: {number(share)} of the static optimum ({best['latency_ms']:.3g} ms, {best['latency']})"
         )
-        target = f"best method keeps >= {KEPT_TARGET:g} of the static optimum at {WALKING_M_S:g} m/s, {where}"
+        target = f"best method keeps >= {KEPT_TARGET:g} of the static optimum at {motion.WALKING_M_S:g} m/s, {where}"
         rows.append(
             _row(
                 8,

@@ -96,8 +96,8 @@ class Method:
     default first), so that its options are typed, ranged and explained like ristool's own.
     solver: the import path of `solve(cfg, channels, generator) -> Solution` ("package.module.function"), imported
     only when the method runs (`methods.base.get_method`), so that naming the solvers imports nothing.
-    warm_start: whether the solver also takes `start=` (a previous decision's phases, thetas[i] [R, N_i]) to start
-    from, which a moving evaluation with `motion.warm_start` passes.
+    warm_start: whether the solver also takes `start=` (a previous decision, a `Solution`) to start from, which a
+    moving evaluation with `motion.warm_start` passes.
     A package adds a method by declaring one of these as an entry point of the group `ristool.methods`
     (`config.plugins`)."""
 

@@ -483,7 +483,7 @@ class MotionConfig:
         "each user link keeps its drawn large-scale gain (the setting's distance) while its phases and fading move;"
         " false: the gain too follows the user",
     )
-    warm_start: bool = key(False, "each decision starts from the previous one's phases (manifold, es, unfolded)")
+    warm_start: bool = key(False, "each decision starts from the previous one (manifold, es, unfolded)")
 
 
 @dataclass

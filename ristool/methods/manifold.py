@@ -26,7 +26,8 @@ the principal eigenvector of the homogenised total channel gain sum_k ||h_k||^2 
     Psi = (D^H D) ⊙ conj(U U^H),   b_n = sum_k conj(D_kn) (c U^H)_kn,   P = [[Psi, b], [b^H, 0]]
 
 (`ristool.beamforming.spectral`: the rank-one counterpart of Wu & Zhang's SDR, exact for one user up to the
-relaxation gap), or from a previous decision's phases (`start=`, a moving evaluation's warm start). Restart 1 starts from the phases `method=random` draws with the same seed, later restarts from
+relaxation gap), or from a previous decision's phases (`start=`, a moving evaluation's warm start). Restart 1
+starts from the phases `method=random` draws with the same seed, later restarts from
 further random draws. The best of every restart's final point (with its WMMSE or a ZF water-filling precoder) and
 of the random start with ZF water-filling is returned, so the result is never below `method=random`.
 """
