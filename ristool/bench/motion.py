@@ -22,7 +22,8 @@ from ristool.jobs.moving import lag_steps
 from ristool.tables import Rows, fill_blocks
 
 SETTING = ["system=fig3", "hop=2", "distance=10", "profile.realizations=8"]
-MOTION = ["motion.interval_ms=0.05", "motion.decisions=4"]
+FRAME_MS = 0.05
+MOTION = [f"motion.interval_ms={FRAME_MS:g}", "motion.decisions=4"]
 SPEEDS_M_S = (0.3, 1.0, 3.0)
 LATENCIES_MS = (0.05, 0.1, 0.2, 0.3, 0.5, 0.85)
 POLICY = Path("results/models/motion/fig3/checkpoint.pt")
@@ -49,12 +50,12 @@ def run(out: Path, policy: Path = POLICY) -> pd.DataFrame:
             name = f"{speed:g}_{latency:g}"
             held = api.evaluate(*keys, *trained, *moving, output_dir=str(runs / f"policy_{name}")).metrics
             zf = api.evaluate(*keys, "method=zf", *moving, output_dir=str(runs / f"zf_{name}")).metrics
-            k = lag_steps(latency * 1e-3, 0.05e-3)
+            k = lag_steps(latency * 1e-3, FRAME_MS * 1e-3)
             rows.append(
                 {
                     "speed (m/s)": f"{speed:g}",
                     "latency (ms)": f"{latency:g}",
-                    "channel age (ms)": f"{k * 0.05:.2f}-{2 * k * 0.05 - 0.05:.2f}",
+                    "channel age (ms)": f"{k * FRAME_MS:.2f}-{(2 * k - 1) * FRAME_MS:.2f}",
                     "policy: kept": f"{kept(held):.3f}",
                     "policy: of optimum": f"{held['sum_rate_bps_hz'].mean() / optimum.mean():.3f}",
                     "ZF: kept": f"{kept(zf):.3f}",

@@ -269,9 +269,12 @@ def user_channels(
         moved = None if randomness is None else randomness[i]
         chosen = link.randomness if moved is None else moved
         h, beta = link_channel(link.tx, users, propagation, chosen, clutter_db_per_m, link.extra_loss_db)
-        served = np.ones(users.centres_m.shape[1], dtype=bool) if link.served is None else link.served
-        links.append(h[:, :, 0, :] * served[None, :, None])
-        gains[f"gain_{name}"] = beta * served[None, :]
+        if link.served is None:
+            links.append(h[:, :, 0, :])
+            gains[f"gain_{name}"] = beta
+            continue
+        links.append(h[:, :, 0, :] * link.served[None, :, None])
+        gains[f"gain_{name}"] = beta * link.served[None, :]
     W = links[0]
     assert W is not None
     return W, links[1:], gains

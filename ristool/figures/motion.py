@@ -42,10 +42,15 @@ def setting_label(users: int, distance_m: float, pt_w: float) -> str:
     return f"K = {int(users)}, {distance_m:g} m, P_t = {pt_w:g} W"
 
 
+def _truthy(values: pd.Series) -> pd.Series:
+    """A boolean column as a results table holds it (bool, or its text after a CSV round trip)."""
+    return values.astype(str).str.lower().isin(("true", "1", "1.0"))
+
+
 def _warm(table: pd.DataFrame) -> pd.Series:
     if "warm_start" not in table.columns:
         return pd.Series(False, index=table.index)
-    return table["warm_start"].astype(str).str.lower().isin(("true", "1", "1.0"))
+    return _truthy(table["warm_start"])
 
 
 def crossing_m_s(speeds: np.ndarray, margin: np.ndarray) -> float:
@@ -76,7 +81,7 @@ def motion_table(table: pd.DataFrame) -> pd.DataFrame:
         for (method, warm, speed), group in part.groupby(["method", "warm_start", "speed_m_s"]):
             rate = float(group["sum_rate_bps_hz"].mean())
             static = float(group["static_bps_hz"].mean())
-            measured = group["latency_measured"].astype(str).str.lower().isin(("true", "1", "1.0"))
+            measured = _truthy(group["latency_measured"])
             rows.append(
                 {
                     **dict(zip(SETTING, setting, strict=True)),

@@ -188,17 +188,18 @@ def evaluate_moving(cfg: RootConfig, overrides: list[str]) -> Evaluation:
     motion = cfg.motion
     plan = schedule(latency_s, sequence.interval_s, sequence.steps, motion.decisions, motion.samples, motion.warm_start)
 
+    static_channels = _device_channels(cfg, sequence.static, device)
     solutions: dict[int, Solution] = {}
     previous: Solution | None = None
     for j in plan.decisions:
         if sequence.speed_m_s == 0 and not motion.warm_start and j > 0 and cfg.csi_error == 0:
             solutions[int(j)] = solutions[0]  # the same channel, estimate and generator: the same decision
             continue
-        known = known_channels(cfg, _device_channels(cfg, sequence.at(int(j) * plan.lag), device), int(j))
+        step = int(j) * plan.lag
+        channels = static_channels if step == 0 else _device_channels(cfg, sequence.at(step), device)
         start = previous if motion.warm_start else None
-        previous = solutions[int(j)] = decide(cfg, known, start)
+        previous = solutions[int(j)] = decide(cfg, known_channels(cfg, channels, int(j)), start)
     static_solution = solutions[0]  # scored step k is decision 0's: there is always one
-    static_channels = _device_channels(cfg, sequence.static, device)
     K = static_channels.shape[1]
     share = torch.ones(K)
     static_rate = rates_bps_hz(achieved_sinr(static_channels, static_solution), share)
