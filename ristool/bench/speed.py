@@ -1,7 +1,7 @@
 """`make bench` (`python -m ristool.bench speed`): speed of ristool's batched paths on this machine, written to
 results/bench/bench.csv.
 
-Rows: benchmark, size, metric, value, unit (interface.md). Each timing is the best of a few repeats after a
+Rows: benchmark, size, metric, value, unit (BENCHMARKS.md). Each timing is the best of a few repeats after a
 warm-up, so start-up and one-time compilation are excluded; the machine's measured complex matrix-multiply
 throughput is recorded too, so that the other figures can be read as a share of what the machine can do.
 

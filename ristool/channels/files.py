@@ -1,4 +1,4 @@
-"""Channel files: `channels.npz` (and MATLAB `.mat` with the same names), as interface.md specifies.
+"""Channel files: `channels.npz` (and MATLAB `.mat` with the same names), as README.md ("Channel files") specifies.
 
 Keys (R realizations, M antennas, K users, I RISs with N_1..N_I elements), complex arrays:
     W [R, K, M]; H1 [R, N_1, M]; Hi [R, N_i, N_(i-1)], i = 2..I; Gi [R, K, N_i] (absent: RIS i reaches no user)
