@@ -41,7 +41,7 @@ lint: $(STAMP) ## ruff and mypy
 bench: $(STAMP) ## speed of the batched paths (about 5 min on 2 cores): prints a table, writes results/bench/bench.csv
 	$(BIN)/python -m ristool.bench speed
 
-bench-quality: $(STAMP) ## the learners' time to 0.90 / 0.95 of manifold at the long budgets (about 14 min): results/bench/quality.csv
+bench-quality: $(STAMP) ## the learners' time to 0.90 / 0.95 of manifold at the long budgets (about 13 min): results/bench/quality.csv
 	$(BIN)/python -m ristool.bench quality
 
 bench-latency: $(STAMP) ## every method's decision time against its quality, the unfolded policy trained and tested (about 40 min)

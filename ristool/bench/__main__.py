@@ -36,7 +36,7 @@ def quality(
         "results/bench/quality.csv"
     ),
 ) -> None:
-    """The learners' time to 0.90 and 0.95 of manifold at the long budgets (`make bench-quality`, about 35 min)."""
+    """The learners' time to 0.90 and 0.95 of manifold at the long budgets (`make bench-quality`, about 13 min)."""
     from ristool.bench import speed as family
 
     family.run_quality(out)
