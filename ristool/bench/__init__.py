@@ -1,9 +1,10 @@
 """ristool's measurements: how fast the batched paths are, and how good the learners and classical methods are,
-one module per family, each run one way:
+one module per family (quality shares speed's), each run one way:
 
     python -m ristool.bench FAMILY [options]        (`python -m ristool.bench --help` lists them)
 
     speed       `make bench`: sum-rate evaluation, the methods, the DDPG step, memory (BENCHMARKS.md)
+    quality     `make bench-quality`: the learners' time to 0.90 and 0.95 of manifold at the long budgets
     ddpg        the DDPG ablation, its stages declared once (docs/ablation.md)
     learners    the learners at equal reward evaluations (docs/ablation.md, BENCHMARKS.md)
     sb3         Stable-Baselines3's TD3 on the gymnasium environment, beside ristool's agents
