@@ -56,6 +56,7 @@ A_LITTLE = 1.10  # "AO a little better than the single-hop learner": AO / learne
 NEARLY_ALL = 0.9  # "two hops best over nearly all of 1-20 m": a share of the distances of at least this
 PAPER_DISTANCES_M = (1.0, 20.0)  # the paper's distance axis (m)
 KEPT_TARGET = 0.90  # claim 8: the best method keeps this share of the static optimum at walking speed
+WITHIN = f"±{100 * sensitivity.TOLERANCE:g} %"  # the tolerance as the table's how column writes it: ±10 %
 
 Row = dict[str, str]
 
@@ -148,7 +149,7 @@ def range_claims(fig2: pd.DataFrame | None) -> list[Row]:
                 rows.append(_absent(1, claim, f"about {target:g}", f"{name} rows in the Fig. 2 table"))
                 continue
             measured, holds = reach_ratio(two, base, target)
-            how_ratio = "ratio of the reaches; holds: within ±10 % (>, <: a bound)"
+            how_ratio = f"ratio of the reaches; holds: within {WITHIN} (>, <: a bound)"
             rows.append(_row(1, claim, f"about {target:g}", measured, how_ratio, holds))
     return rows
 
@@ -170,7 +171,7 @@ def regime_claims(table: pd.DataFrame | None) -> list[Row]:
         return f"{r['knob']}={r['value']}: {number(r['two_hop_over_zf'])}, {number(r['two_hop_over_one_hop'])}"
 
     regime = numbers[numbers["paper_regime"].astype(bool)]
-    how = "manifold's reaches per knob value; both within ±10 %, none beyond the grid"
+    how = f"manifold's reaches per knob value; both within {WITHIN}, none beyond the grid"
     if regime.empty:
         deviations = [(numbers[key] / target - 1).abs() for key, target in sensitivity.PAPER.items()]
         off = pd.concat(deviations, axis=1).max(axis=1)
@@ -200,7 +201,7 @@ def wavefront_claims(size_rows: pd.DataFrame | None) -> list[Row]:
     if ratios.empty:
         return [_absent(7, claim, paper, "plane and spherical rows in the size table")]
     columns = {"reach": "reach_ratio", **{f"{d:g} m": f"at_{d:g}m_ratio" for d in size.AT_M}}
-    how = "spherical / plane per N (reach, throughput at 10 and 20 m); holds: every ratio within ±10 %"
+    how = f"spherical / plane per N (reach, throughput at 10 and 20 m); holds: every ratio within {WITHIN}"
     rows = []
     for scheme, group in ratios.groupby("scheme", sort=False):
         group = group.set_index("elements").sort_index()
