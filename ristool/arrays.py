@@ -3,7 +3,7 @@
 The decision path of a trained policy runs on numpy arrays for one channel at a time (a small numpy operation
 costs about a microsecond, a torch one several), and on torch tensors for training (autograd) and for batches
 (CPU or GPU). The functions that serve both (`system_model.cascade`, `beamforming.wmmse.regularised_wmmse_step`,
-`beamforming.unfolded`) use the operators and methods the two libraries share (`@`, `*`, `.conj()`,
+`beamforming.unfolded_layers`) use the operators and methods the two libraries share (`@`, `*`, `.conj()`,
 `.swapaxes`, `.sum(axis)`, `abs`) and these helpers for the rest.
 """
 

@@ -15,7 +15,7 @@ from ristool.channels.channel_set import Channels
 from ristool.config.compose import load_config
 from ristool.jobs.evaluate import evaluate
 from ristool.methods import get_method
-from ristool.methods.alternating import elementwise_phases, weighted_mse_quadratic
+from ristool.methods.ao import elementwise_phases, weighted_mse_quadratic
 from ristool.system_model import affine_channel, effective_channel, sum_rate, transmit_power
 
 

@@ -14,7 +14,7 @@ LAYERS: list[set[str]] = [
     {"config"},
     {"physics"},
     {"system_model"},
-    {"channels", "scheduling"},
+    {"channels", "user_slots"},
     {"beamforming"},
     {"rl"},
     {"methods"},

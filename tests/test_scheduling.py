@@ -8,7 +8,7 @@ import torch
 from typer.testing import CliRunner
 
 from ristool.cli import app
-from ristool.scheduling import user_slots
+from ristool.user_slots import user_slots
 
 runner = CliRunner()
 

@@ -8,7 +8,7 @@ import torch
 from conftest import cn, random_channels
 
 from ristool.beamforming.precoding import rzf_precoder, waterfilling, zf_directions, zf_precoder
-from ristool.methods.random_phase import random_phases
+from ristool.methods.random import random_phases
 from ristool.system_model import effective_channel, effective_channels_of_actions, sinr, sum_rate, transmit_power
 
 

@@ -15,14 +15,14 @@ import torch
 from conftest import random_channels
 from typer.testing import CliRunner
 
-import ristool.rl.unfolded as unfolded_rl
-from ristool.beamforming.unfolded import decide, neutral, start_phases
+import ristool.rl.unfolded_training as unfolded_rl
+from ristool.beamforming.unfolded_layers import decide, neutral, start_phases
 from ristool.beamforming.wmmse import regularised_wmmse_step
 from ristool.channels.channel_set import Channels
 from ristool.cli import app
 from ristool.config.compose import load_config
 from ristool.methods.unfolded import parameters, solve_unfolded
-from ristool.rl.unfolded import training_pool, validation_draws
+from ristool.rl.unfolded_training import training_pool, validation_draws
 from ristool.system_model import cascade, phase_gradients
 
 runner = CliRunner()

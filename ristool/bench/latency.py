@@ -49,7 +49,7 @@ import pandas as pd
 import torch
 
 from ristool import api
-from ristool.beamforming.unfolded import decide
+from ristool.beamforming.unfolded_layers import decide
 from ristool.bench.timing import best_time, channels_for, one_thread
 from ristool.channels.channel_set import Channels
 from ristool.config.compose import load_config
@@ -61,7 +61,7 @@ from ristool.physics.link_budget import coherence_time_s
 from ristool.rl.checkpoint import TrainingState
 from ristool.rl.learners import DdpgLearner, PopulationLearner
 from ristool.rl.loop import run_episode
-from ristool.rl.unfolded import read_parameters
+from ristool.rl.unfolded_training import read_parameters
 from ristool.system_model import effective_channel, sum_rate
 from ristool.tables import Rows, fill_blocks, read_table, write_table
 

@@ -21,7 +21,7 @@ Parts (`--part`), each writing `<part>.csv` and `<part>.md` under `--out`:
               DDPG: the critic's dQ/dphi at the policy's action) and the true dr/dphi at the end
 
 A channel's learner runs through the shared loop (`rl.loop`, as `ristool train` steps it) or, for fig2,
-`rl.population` batched over the draws (as `ristool evaluate` runs it). One process on one thread (`timing.one_thread`).
+`rl.es_search` batched over the draws (as `ristool evaluate` runs it). One process on one thread (`timing.one_thread`).
 
     python -m ristool.bench learners --part ablation --out results/learners
     python -m ristool.bench learners --out results/learners --assemble docs/ablation.md --assemble BENCHMARKS.md
@@ -44,7 +44,7 @@ from ristool.config.compose import load_config
 from ristool.methods.base import get_method, reference_rate, reference_sum_rates
 from ristool.rl.learners import DdpgLearner, Learner, PopulationLearner, make_learner
 from ristool.rl.loop import run_episode
-from ristool.rl.population import PopulationSearch, action_precoder, angles_to_thetas
+from ristool.rl.es_search import PopulationSearch, action_precoder, angles_to_thetas
 from ristool.system_model import DTYPES, effective_channel, sum_rate
 from ristool.tables import Rows, fill_blocks, write_table
 

@@ -78,7 +78,7 @@ def methods_table() -> str:
 
 def method_modules() -> str:
     """The module of `methods/` that solves each method, the methods one module serves together:
-    "`zf` (`zero_forcing.py`), ..., `ddpg` and `ddpg_hybrid` (`ddpg.py`), ..."."""
+    "`zf` (`zf.py`), ..., `ddpg` and `ddpg_hybrid` (`ddpg.py`), ..."."""
     modules: dict[str, list[str]] = {}
     for name, method in s.BUILTIN_METHODS.items():
         modules.setdefault(method.solver.rsplit(".", 2)[-2], []).append(f"`{name}`")

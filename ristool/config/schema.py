@@ -408,7 +408,7 @@ class EsConfig:
 class UnfoldedConfig:
     """The unfolded policy: a fixed count of WMMSE and phase-alignment layers whose per-layer parameters are
     learned over freshly drawn channels by the sum rate's gradient; one decision is one pass, no search
-    (`beamforming.unfolded`, `rl.unfolded`; docs/model.md, "The unfolded policy")."""
+    (`beamforming.unfolded_layers`, `rl.unfolded_training`; docs/model.md, "The unfolded policy")."""
 
     name: str = key("unfolded", "the option's name")
     layers: int = key(4, "L, WMMSE + phase-alignment layers of a decision", COUNT)
@@ -536,10 +536,10 @@ class RootConfig:
 
 
 BUILTIN_METHODS: dict[str, Method] = {
-    "zf": Method(ZfConfig, "ristool.methods.zero_forcing.solve_zf", "ZF on the direct channel, no RIS", "ZF, no RIS"),
-    "random": Method(RandomConfig, "ristool.methods.random_phase.solve_random", "random phases, then ZF", "random RIS"),
+    "zf": Method(ZfConfig, "ristool.methods.zf.solve_zf", "ZF on the direct channel, no RIS", "ZF, no RIS"),
+    "random": Method(RandomConfig, "ristool.methods.random.solve_random", "random phases, then ZF", "random RIS"),
     "ao": Method(
-        AoConfig, "ristool.methods.alternating.solve_ao", "SDR + alternating optimisation, one hop", "AO (Wu & Zhang)"
+        AoConfig, "ristool.methods.ao.solve_ao", "SDR + alternating optimisation, one hop", "AO (Wu & Zhang)"
     ),
     "manifold": Method(
         ManifoldConfig,
@@ -554,7 +554,7 @@ BUILTIN_METHODS: dict[str, Method] = {
     ),
     "es": Method(
         EsConfig,
-        "ristool.methods.population.solve_es",
+        "ristool.methods.es.solve_es",
         "evolution strategies on the phases, from rewards",
         "ES",
         warm_start=True,

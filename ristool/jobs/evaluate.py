@@ -4,7 +4,7 @@ Writes `config.yaml`, `metrics.csv` (one row per realization) and `solution.npz`
 to the run folder, and returns the per-realization table and its summary. An iterative method's objective trace
 (sum rate in bit/s/Hz after each outer iteration, padded with its last value) is `history` [R, T] in
 `solution.npz` ([R, S, T] with S slots), and its iteration count the `iterations` column of `metrics.csv`. With more users than antennas and
-`system.scheduling=round_robin`, the users are served in slots (`ristool.scheduling`); theta_i is then
+`system.scheduling=round_robin`, the users are served in slots (`ristool.user_slots`); theta_i is then
 [R, S, N_i] and `slot` [K] says which slot serves each user.
 """
 
@@ -36,7 +36,7 @@ from ristool.jobs.scoring import (
 )
 from ristool.methods import Solution
 from ristool.methods.base import fraction_of, reference_sum_rates
-from ristool.scheduling import user_slots, users_of
+from ristool.user_slots import user_slots, users_of
 from ristool.system_model import DTYPES, resolve_device, transmit_power
 
 

@@ -17,7 +17,7 @@ One outer iteration:
 `method.phase_step=aligned` turns each element a share a <= 1 of its way to alignment with its gradient instead,
     phi_n = arg(g_n conj(theta_in)),   theta_in <- theta_in exp(j a phi_n)
 (a direction of ascent: the slope is sum_n |g_n| phi_n sin(phi_n) >= 0), with the same backtracking: the step of
-`beamforming.unfolded.align` (a = 1) made monotone. Each element moves by its own angle rather than in proportion
+`beamforming.unfolded_layers.align` (a = 1) made monotone. Each element moves by its own angle rather than in proportion
 to |g_n|, which preconditions the many weak elements of a large surface (docs/model.md, "Large surfaces").
 
 Batched over realizations x restarts, on the CPU or a GPU. Restart 0 starts from spectral phases: RIS by RIS,
@@ -42,7 +42,7 @@ from ristool.beamforming.wmmse import wmmse
 from ristool.channels.channel_set import Channels
 from ristool.config.schema import ManifoldConfig
 from ristool.methods.base import Solution
-from ristool.methods.random_phase import random_phases
+from ristool.methods.random import random_phases
 from ristool.system_model import affine_channel, effective_channel, ris_linear_form, sum_rate
 
 ARMIJO = 1e-4

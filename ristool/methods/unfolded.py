@@ -1,4 +1,4 @@
-"""`method=unfolded`: the unfolded policy's decisions (`beamforming.unfolded.decide`), with the coefficients a
+"""`method=unfolded`: the unfolded policy's decisions (`beamforming.unfolded_layers.decide`), with the coefficients a
 training run learned (`method.checkpoint=PATH`, from `ristool train method=unfolded`) or untrained (none given:
 the plain algorithm).
 
@@ -6,7 +6,7 @@ On the CPU every realization is decided on its own, as a receiver meets it: one 
 and every RIS's phases out, timed (`decision_s` in metrics.csv; the first decision is repeated once, untimed,
 so that every time is warm). On a GPU the R realizations are decided in one batch (`decision_s` is then the
 batch's time over R). A checkpoint is read once per process: a second solve with the same file (same path,
-size and modification time) takes the parameters from memory (`rl.unfolded.read_parameters`).
+size and modification time) takes the parameters from memory (`rl.unfolded_training.read_parameters`).
 `initial_bps_hz` is the untrained policy's rate on the same draw (learning off), so a summary's
 `sum_rate_over_initial` is the learning's share; `evaluations` is 0 (a decision evaluates no reward).
 """
@@ -18,12 +18,12 @@ import time
 import numpy as np
 import torch
 
-from ristool.beamforming.unfolded import Decision, decide, neutral
+from ristool.beamforming.unfolded_layers import Decision, decide, neutral
 from ristool.channels.channel_set import Channels
 from ristool.config.schema import UnfoldedConfig
 from ristool.errors import RistoolError
 from ristool.methods.base import Solution
-from ristool.rl.unfolded import Parameters, read_parameters
+from ristool.rl.unfolded_training import Parameters, read_parameters
 from ristool.system_model import effective_channel, sum_rate
 
 

@@ -4,9 +4,9 @@ reads its checkpoint.
 
     DdpgLearner        Algorithm 1 (method=ddpg, ddpg_hybrid): one `rl.rollout.rollout_step` a step,
                        one reward evaluation a step per episode (and one for the episode's initial action)
-    PopulationLearner  method=es (`rl.population`): one ES step a step, P + 1 reward evaluations
+    PopulationLearner  method=es (`rl.es_search`): one ES step a step, P + 1 reward evaluations
                        (and one per starting candidate)
-    PolicyLearner      method=unfolded (`rl.unfolded`): one Adam step a step on the sum rate's gradient over a
+    PolicyLearner      method=unfolded (`rl.unfolded_training`): one Adam step a step on the sum rate's gradient over a
                        minibatch of the episode's pool (B rates evaluated), every `validate_every` steps its
                        fraction of the reference on held-out draws
 
@@ -35,10 +35,10 @@ from ristool.errors import RistoolError
 from ristool.rl.agent import DdpgAgent
 from ristool.rl.checkpoint import TrainingState, check_compatible, checkpoint_payload, trained_networks
 from ristool.rl.env import make_env
-from ristool.rl.population import START_CANDIDATES, PopulationSearch
+from ristool.rl.es_search import START_CANDIDATES, PopulationSearch
 from ristool.rl.rollout import Episodes, begin_episodes, rollout_step
 from ristool.rl.spaces import Layout
-from ristool.rl.unfolded import UnfoldedPolicy, policy_loss, training_pool, validation_draws
+from ristool.rl.unfolded_training import UnfoldedPolicy, policy_loss, training_pool, validation_draws
 
 
 class Learner(Protocol):
@@ -86,7 +86,7 @@ def training_data(
     cfg: RootConfig, device: torch.device, yardstick: Callable[[Channels], torch.Tensor] | None
 ) -> TrainingData:
     """Algorithm 1's agents and es play one fresh draw an episode (`episode_channels`); the unfolded policy an
-    episode's pool of fresh draws (`rl.unfolded.training_pool`), validated on its held-out draws with
+    episode's pool of fresh draws (`rl.unfolded_training.training_pool`), validated on its held-out draws with
     `yardstick`'s rates on them (None: no reference)."""
     if isinstance(cfg.method, UnfoldedConfig):
         held_out = validation_draws(cfg, device)
@@ -199,7 +199,7 @@ class DdpgLearner:
 
 
 class PopulationLearner:
-    """method=es on P = R episodes side by side (`rl.population.PopulationSearch`)."""
+    """method=es on P = R episodes side by side (`rl.es_search.PopulationSearch`)."""
 
     evaluations_per_step: int
 
@@ -262,7 +262,7 @@ class PopulationLearner:
 
 
 class PolicyLearner:
-    """method=unfolded trained over pools of fresh draws: each step one Adam step on `rl.unfolded.policy_loss`
+    """method=unfolded trained over pools of fresh draws: each step one Adam step on `rl.unfolded_training.policy_loss`
     over a minibatch of `batch_size` draws of the episode's pool (sampled with the learner's generator), its
     reward the minibatch's mean sum rate; before the first step (the neutral coefficients), every `validate_every`
     steps of the run and at each episode's last, the policy's rates on the held-out draws. The policy's coefficients hold for every system size (they act per
@@ -352,7 +352,7 @@ class PolicyLearner:
         return self.validated
 
     def coefficients(self) -> torch.Tensor:
-        """The learned coefficients [L + 1, 4, 2] (`beamforming.unfolded.PARAMETERS`)."""
+        """The learned coefficients [L + 1, 4, 2] (`beamforming.unfolded_layers.PARAMETERS`)."""
         return self.policy.coefficients.detach().cpu()
 
     def payload(self, run: TrainingState) -> dict:

@@ -24,11 +24,11 @@ import torch
 
 from ristool.beamforming.precoding import best_closed_form_precoder, closed_form_precoder, rzf_precoder
 from ristool.beamforming.spectral import spectral_phases
-from ristool.beamforming.unfolded import decide, neutral
+from ristool.beamforming.unfolded_layers import decide, neutral
 from ristool.beamforming.wmmse import wmmse
 from ristool.channels.channel_set import Channels
 from ristool.config.schema import EsConfig, UnfoldedConfig
-from ristool.rl.unfolded import Parameters, read_parameters
+from ristool.rl.unfolded_training import Parameters, read_parameters
 from ristool.system_model import effective_channels_of_actions, sum_rate
 
 

@@ -54,7 +54,7 @@ from ristool.channels.channel_set import Channels
 from ristool.config.schema import AoConfig
 from ristool.errors import RistoolError
 from ristool.methods.base import Solution
-from ristool.methods.random_phase import random_phases
+from ristool.methods.random import random_phases
 from ristool.methods.sdr import MAX_ITERS, gaussian_randomization, solve_sdr
 from ristool.system_model import affine_channel, sum_rate
 

@@ -1,4 +1,4 @@
-r"""The unfolded policy (`method=unfolded`): the per-layer coefficients of `beamforming.unfolded.decide`, learned
+r"""The unfolded policy (`method=unfolded`): the per-layer coefficients of `beamforming.unfolded_layers.decide`, learned
 over freshly drawn channels by the sum rate's gradient (unsupervised, as Jiang, Cheng and Yu, JSAC 2021, train
 their network), and the channels it trains and is validated on.
 
@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from ristool.beamforming.unfolded import PARAMETERS, Decision, decide, neutral
+from ristool.beamforming.unfolded_layers import PARAMETERS, Decision, decide, neutral
 from ristool.channels.channel_set import Channels
 from ristool.channels.draw import draw_channels
 from ristool.config.schema import RootConfig, UnfoldedConfig
@@ -40,7 +40,7 @@ VALIDATION_STREAM = 2  # the last word of the validation draws'
 
 
 class UnfoldedPolicy(torch.nn.Module):
-    """The learned coefficients [L + 1, 4, 2] (`beamforming.unfolded.PARAMETERS`), neutral at the start: the
+    """The learned coefficients [L + 1, 4, 2] (`beamforming.unfolded_layers.PARAMETERS`), neutral at the start: the
     untrained policy is the plain algorithm."""
 
     def __init__(self, layers: int, start_sweeps: int) -> None:

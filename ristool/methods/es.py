@@ -1,4 +1,4 @@
-"""`method=es`: the reward-only population learner (`rl.population`) on channel realizations, online.
+"""`method=es`: the reward-only population learner (`rl.es_search`) on channel realizations, online.
 
 The R realizations are searched together (`rl.learners.PopulationLearner` in the shared loop), each with its own
 phases and Adam moments, for `method.evaluations` reward evaluations each (the start's included; P + 1 per step):

@@ -1,6 +1,6 @@
 r"""The unfolded ascent: a fixed number of WMMSE and phase-alignment steps, with per-layer parameters, that maps
 a channel to F and every RIS's phases. `method=unfolded` runs it with parameters learned over many channels
-(`rl.unfolded`); with its neutral parameters it is the plain algorithm ("untrained"). numpy arrays (one channel,
+(`rl.unfolded_training`); with its neutral parameters it is the plain algorithm ("untrained"). numpy arrays (one channel,
 the low-latency path) or torch tensors (batches, training through autograd); docs/model.md, "The unfolded
 policy".
 
