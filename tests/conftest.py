@@ -14,8 +14,14 @@ two workers) each worker runs torch on one thread unless RISTOOL_TEST_THREADS sa
 from __future__ import annotations
 
 import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
 import torch
 from hypothesis import HealthCheck, settings
@@ -74,6 +80,36 @@ def random_channels(
         G.append(torch.as_tensor(cn(rng, R, K, n)) if present else None)
         previous = n
     return Channels(torch.as_tensor(cn(rng, R, K, M)), H, G, pt_w=1.0, noise_w=1e-2, bandwidth_hz=1e9)
+
+
+def train_killed_and_resumed(args: list[str], out: Path, kill_at_rows: tuple[int, ...]) -> pd.DataFrame:
+    """`ristool train ARGS output_dir=OUT` killed with SIGKILL soon after each count of kill_at_rows rows of
+    rewards.csv is on disk, and resumed each time (resume=true once a checkpoint is there); the last resume runs
+    in this process, to the end: only the runs to kill need processes of their own. Every run must have been
+    killed before it finished. Returns the rewards.csv the runs leave."""
+    from typer.testing import CliRunner
+
+    from ristool.cli import app
+
+    command = [sys.executable, "-m", "ristool", "train", *args, f"output_dir={out}"]
+    kills = 0
+    for target_rows in kill_at_rows:
+        resume = ["resume=true"] if (out / "checkpoint.pt").exists() else []
+        proc = subprocess.Popen([*command, *resume], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        deadline = time.monotonic() + 120
+        while proc.poll() is None and time.monotonic() < deadline:
+            rewards = out / "rewards.csv"
+            if rewards.exists() and len(rewards.read_text().splitlines()) - 1 >= target_rows:
+                break
+            time.sleep(0.01)
+        if proc.poll() is None:
+            os.kill(proc.pid, signal.SIGKILL)
+            kills += 1
+        proc.wait()
+    final = CliRunner().invoke(app, ["train", *args, f"output_dir={out}", "resume=true"])
+    assert final.exit_code == 0, final.output
+    assert kills == len(kill_at_rows)
+    return pd.read_csv(out / "rewards.csv")
 
 
 def pytest_collection_modifyitems(config, items):

@@ -9,7 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import torch
-from conftest import random_channels
+from conftest import random_channels, train_killed_and_resumed
 from typer.testing import CliRunner
 
 from ristool.beamforming.precoding import closed_form_precoder
@@ -103,12 +103,6 @@ def test_an_odd_population_is_refused_by_name():
 
 
 def test_train_rows_count_the_evaluations_and_a_killed_run_resumes_to_the_same_curve(tmp_path):
-    import os
-    import signal
-    import subprocess
-    import sys
-    import time
-
     args = [*SMALL, "profile.episodes=2", "profile.steps_per_episode=40", "profile.checkpoint_every=7"]
     reference_dir = tmp_path / "reference"
     result = runner.invoke(app, ["train", *args, f"output_dir={reference_dir}"])
@@ -119,27 +113,7 @@ def test_train_rows_count_the_evaluations_and_a_killed_run_resumes_to_the_same_c
     assert list(first) == [2 + population + 1] * 2  # the two starting candidates, then one step
     assert np.all(np.diff(reference["evaluations"][reference["episode"] == 0]) == population + 1)
 
-    out = tmp_path / "killed"
-    command = [sys.executable, "-m", "ristool", "train", *args, f"output_dir={out}"]
-    kills = 0
-    for target_rows in (14, 49):
-        resume = ["resume=true"] if (out / "checkpoint.pt").exists() else []
-        proc = subprocess.Popen([*command, *resume], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        deadline = time.monotonic() + 120
-        while proc.poll() is None and time.monotonic() < deadline:
-            rewards = out / "rewards.csv"
-            if rewards.exists() and len(rewards.read_text().splitlines()) - 1 >= target_rows:
-                break
-            time.sleep(0.01)
-        if proc.poll() is None:
-            os.kill(proc.pid, signal.SIGKILL)
-            kills += 1
-        proc.wait()
-    # the last resume runs here: only the runs to kill need processes of their own
-    final = runner.invoke(app, ["train", *args, f"output_dir={out}", "resume=true"])
-    assert final.exit_code == 0, final.output
-    curve = pd.read_csv(out / "rewards.csv")
-    assert kills == 2
+    curve = train_killed_and_resumed(args, tmp_path / "killed", kill_at_rows=(14, 49))
     assert list(curve["step"]) == list(range(80))
     np.testing.assert_allclose(curve["reward"].to_numpy(), reference["reward"].to_numpy(), rtol=1e-6)
     assert list(curve["evaluations"]) == list(reference["evaluations"])

@@ -8,6 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import torch
+from conftest import train_killed_and_resumed
 from gymnasium.utils.env_checker import check_env
 from hypothesis import given
 from hypothesis import strategies as st
@@ -213,37 +214,12 @@ def test_evaluate_ddpg_writes_feasible_solutions_and_loads_checkpoints(tmp_path,
 
 def test_resume_after_sigkill_gives_the_uninterrupted_curve(tmp_path):
     """Kill `ristool train` with SIGKILL at several moments, resume each time; the curve equals one uninterrupted run."""
-    import os
-    import signal
-    import subprocess
-    import sys
-    import time
-
     args = [*TRAIN, "profile.checkpoint_every=7"]  # two episodes of 40 steps
     _, reference = run_train(tmp_path, "reference", "profile.checkpoint_every=7")
     out = tmp_path / "killed"
-    command = [sys.executable, "-m", "ristool", "train", *args, f"output_dir={out}"]
-    kills = 0
     # kill soon after these many rows are on disk (checkpoints every 7 steps): a fresh run in episode 0, then the
     # resumed run after it crossed into episode 1; the last run resumes in the middle of episode 1
-    for target_rows in (14, 49):
-        resume = ["resume=true"] if (out / "checkpoint.pt").exists() else []
-        proc = subprocess.Popen([*command, *resume], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        deadline = time.monotonic() + 120
-        while proc.poll() is None and time.monotonic() < deadline:
-            rewards = out / "rewards.csv"
-            if rewards.exists() and len(rewards.read_text().splitlines()) - 1 >= target_rows:
-                break
-            time.sleep(0.02)
-        if proc.poll() is None:
-            os.kill(proc.pid, signal.SIGKILL)
-            kills += 1
-        proc.wait()
-    # the last resume runs here: only the runs to kill need processes of their own
-    final = runner.invoke(app, ["train", *args, f"output_dir={out}", "resume=true"])
-    assert final.exit_code == 0, final.output
-    curve = pd.read_csv(out / "rewards.csv")
-    assert kills == 2
+    curve = train_killed_and_resumed(args, out, kill_at_rows=(14, 49))
     assert list(curve["step"]) == list(range(80))
     np.testing.assert_allclose(curve["reward"].to_numpy(), reference["reward"].to_numpy(), rtol=1e-5, atol=1e-7)
     leftovers = [p.name for p in out.iterdir() if p.name.startswith(".")]
