@@ -27,8 +27,9 @@ from ristool.channels.files import load_channels, save_channels
 from ristool.config.compose import load_config
 from ristool.config.schema import RootConfig
 from ristool.errors import RistoolError
+from ristool.evaluation.scoring import solution_metrics
+from ristool.jobs.evaluate import Evaluation
 from ristool.jobs.generate import Generation
-from ristool.jobs.scoring import Evaluation, solution_metrics
 from ristool.jobs.train import Training
 from ristool.methods.base import Solution
 from ristool.sweeps.driver import SweepResult

@@ -11,11 +11,11 @@ import pandas as pd
 import pytest
 import torch
 
-from ristool.bench import timing
+from ristool import timing
 from ristool.bench.speed import bench_method, sum_rate_grid
-from ristool.bench.timing import best_time
 from ristool.errors import RistoolError
 from ristool.system_model import resolve_device
+from ristool.timing import best_time
 
 SMALL = ["antennas=4", "users=2", "elements=8", "profile.realizations=4", "device=cpu"]
 

@@ -10,7 +10,7 @@ import ristool
 
 # From the bottom up; a module's layer is that of its package (or of the module itself, at the top level).
 LAYERS: list[set[str]] = [
-    {"errors", "io_atomic", "tables", "arrays", "threads", "__init__"},
+    {"errors", "io_atomic", "tables", "arrays", "timing", "__init__"},
     {"config"},
     {"physics"},
     {"system_model"},
@@ -18,6 +18,7 @@ LAYERS: list[set[str]] = [
     {"beamforming"},
     {"rl"},
     {"methods"},
+    {"evaluation"},
     {"figures", "claims", "terminal"},
     {"jobs"},
     {"sweeps"},

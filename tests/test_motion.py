@@ -1,4 +1,4 @@
-"""Users who move (`speed_m_s`): the moving channel's statistics and geometry, the latency schedule, the moving
+"""Users who move (`speed_m_s`): the moving channel's statistics and geometry, the decisions' timeline, the moving
 evaluation against the static one, the warm starts and the channel file's time axis."""
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from ristool.channels.sequence import draw_sequence
 from ristool.config.compose import load_config
 from ristool.config.schema import METHODS
 from ristool.errors import RistoolError
-from ristool.jobs.moving import schedule
+from ristool.evaluation.timeline import timeline
 from ristool.methods import get_method
 from ristool.system_model import effective_channel, sum_rate
 
@@ -113,23 +113,23 @@ def test_a_moving_user_keeps_its_drawn_gain_unless_told_to_carry_it_along():
     np.testing.assert_allclose(np.angle(held.at(n).W), np.angle(moved.W), atol=1e-9)
 
 
-def test_the_schedule_lands_each_decision_after_its_latency_and_refuses_one_past_the_sequence():
-    plan = schedule(0.35e-3, 1e-4, 51, 20, 64, warm_start=False)
+def test_the_timeline_lands_each_decision_after_its_latency_and_refuses_one_past_the_sequence():
+    plan = timeline(0.35e-3, 1e-4, 51, 20, 64, warm_start=False)
     assert plan.lag == 4  # ceil(0.35 / 0.1): it lands on the fourth frame
     assert plan.scored[0] == 4 and plan.scored[-1] == 50 and len(plan.scored) == 47
     for step in plan.scored:
         j = plan.in_force(int(step))
         assert plan.lag <= step - j * plan.lag < 2 * plan.lag  # the channel it was made on is k to 2k - 1 old
-    capped = schedule(0.35e-3, 1e-4, 51, 4, 64, warm_start=False)  # 4 decisions in force: steps 4..19
+    capped = timeline(0.35e-3, 1e-4, 51, 4, 64, warm_start=False)  # 4 decisions in force: steps 4..19
     assert list(capped.scored) == list(range(4, 20)) and list(capped.decisions) == [0, 1, 2, 3]
-    assert schedule(0.0, 1e-4, 51, 4, 64, False).lag == 1  # no latency still waits for the next frame
-    assert schedule(0.3e-3, 1e-4, 51, 4, 64, False).lag == 3  # 0.3 / 0.1 is 3, not 4, despite rounding
-    sparse = schedule(0.05, 1e-4, 2001, 3, 8, warm_start=False)  # k = 500: steps 500..1999, 8 of them
+    assert timeline(0.0, 1e-4, 51, 4, 64, False).lag == 1  # no latency still waits for the next frame
+    assert timeline(0.3e-3, 1e-4, 51, 4, 64, False).lag == 3  # 0.3 / 0.1 is 3, not 4, despite rounding
+    sparse = timeline(0.05, 1e-4, 2001, 3, 8, warm_start=False)  # k = 500: steps 500..1999, 8 of them
     assert len(sparse.scored) == 8 and sparse.scored[-1] == 1999 and list(sparse.decisions) == [0, 1, 2]
-    chained = schedule(0.1e-3, 1e-4, 51, 100, 4, warm_start=True)
+    chained = timeline(0.1e-3, 1e-4, 51, 100, 4, warm_start=True)
     assert list(chained.decisions) == list(range(50))  # scored steps 1, 17, 34, 50: every decision up to 49
     with pytest.raises(RistoolError, match="longer than the sequence"):
-        schedule(5.1e-3, 1e-4, 51, 4, 64, False)
+        timeline(5.1e-3, 1e-4, 51, 4, 64, False)
 
 
 @pytest.mark.parametrize("method", ["zf", "manifold", "unfolded"])

@@ -206,10 +206,12 @@ def test_training_writes_the_validation_fraction_and_beats_the_untrained_layers(
     assert (rewards["evaluations"] == 16 * (rewards["episode_step"] + 1)).all()
     cfg = load_config([*TRAIN, f"method.checkpoint={trained / 'checkpoint.pt'}"]).method
     held_out = validation_draws(load_config(TRAIN, job="train"), torch.device("cpu"))
-    from ristool.methods.unfolded import decide_all, decision_rates
+    from ristool.methods.unfolded import decide_all
 
-    learned = decision_rates(held_out, decide_all(held_out, parameters(cfg))).mean()
-    plain = decision_rates(held_out, decide_all(held_out, parameters(load_config(TRAIN).method))).mean()
+    learned_decision = decide_all(held_out, parameters(cfg))
+    plain_decision = decide_all(held_out, parameters(load_config(TRAIN).method))
+    learned = held_out.sum_rates(learned_decision.F, learned_decision.thetas).mean()
+    plain = held_out.sum_rates(plain_decision.F, plain_decision.thetas).mean()
     assert float(learned) > 1.005 * float(plain), (float(learned), float(plain))
     # the curve starts at the untrained layers' rate on the held-out draws and ends at the trained policy's
     assert rewards["validation_bps_hz"].iloc[0] == pytest.approx(float(plain), rel=1e-5)
@@ -293,10 +295,11 @@ def test_a_checkpoint_of_another_depth_or_learner_is_refused_in_one_line(trained
 def test_es_started_from_the_policy_starts_where_the_policy_decides(trained, small_draws):
     ch = small_draws
     cfg = load_config([*TRAIN, f"method.checkpoint={trained / 'checkpoint.pt'}"]).method
-    from ristool.methods.unfolded import decide_all, decision_rates
+    from ristool.methods.unfolded import decide_all
     from ristool.rl.learners import PopulationLearner
 
-    policy = decision_rates(ch, decide_all(ch, parameters(cfg)))
+    decision = decide_all(ch, parameters(cfg))
+    policy = ch.sum_rates(decision.F, decision.thetas)
     es = load_config(
         [*SMALL, "method=es", "method.start=unfolded", f"method.start_checkpoint={trained / 'checkpoint.pt'}"]
     )

@@ -57,7 +57,7 @@ def ddpg(
 ) -> None:
     """The DDPG ablation: each variant as a fraction of manifold on the same channel (docs/ablation.md)."""
     from ristool.bench import ddpg as family
-    from ristool.bench.timing import one_thread
+    from ristool.timing import one_thread
 
     if assemble is not None:
         print("\n".join(family.assemble(out, assemble)) or "no table of --out has a block there")

@@ -29,12 +29,13 @@ import torch
 
 from ristool.beamforming.precoding import waterfilling, zf_precoder
 from ristool.beamforming.wmmse import wmmse
-from ristool.bench.timing import channels_for, on_one_thread
+from ristool.bench.timing import channels_for
 from ristool.channels.channel_set import Channels
 from ristool.config.compose import load_config
 from ristool.methods import get_method
 from ristool.system_model import affine_channel, effective_channel, sum_rate
 from ristool.tables import write_table
+from ristool.timing import on_one_thread
 
 DIRECT_SCALE = 0.3
 CASES = [

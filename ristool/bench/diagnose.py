@@ -20,7 +20,6 @@ import copy
 
 import torch
 
-from ristool.bench.timing import on_one_thread
 from ristool.channels.channel_set import Channels
 from ristool.channels.draw import episode_channels
 from ristool.config.compose import load_config
@@ -32,6 +31,7 @@ from ristool.rl.learners import DdpgLearner
 from ristool.rl.loop import run_episode
 from ristool.rl.rollout import Episodes, begin_episodes
 from ristool.rl.spaces import project
+from ristool.timing import on_one_thread
 
 
 def play(learner: DdpgLearner, channels: Channels, steps: int) -> tuple[torch.Tensor, Episodes]:

@@ -50,13 +50,13 @@ import torch
 
 from ristool import api
 from ristool.beamforming.unfolded_layers import decide
-from ristool.bench.timing import best_time, channels_for, one_thread
+from ristool.bench.timing import channels_for
 from ristool.channels.channel_set import Channels
 from ristool.config.compose import load_config
 from ristool.config.schema import DdpgConfig
 from ristool.io_atomic import atomic_write_text
 from ristool.methods.base import Solution, get_method, reference_sum_rates
-from ristool.methods.unfolded import decide_all, decision_rates, parameters
+from ristool.methods.unfolded import decide_all, parameters
 from ristool.physics.link_budget import coherence_time_s
 from ristool.rl.checkpoint import TrainingState
 from ristool.rl.learners import DdpgLearner, PopulationLearner
@@ -64,6 +64,7 @@ from ristool.rl.loop import run_episode
 from ristool.rl.unfolded_training import read_parameters
 from ristool.system_model import effective_channel, sum_rate
 from ristool.tables import Rows, fill_blocks, read_table, write_table
+from ristool.timing import best_time, one_thread
 
 FIGURE = Path("docs") / "latency.png"
 """Where the figure BENCHMARKS.md shows goes (beside `<out>/latency.png`)."""
@@ -469,8 +470,9 @@ def part_policy(rows: Rows, out: Path) -> pd.DataFrame:
             reference = yardstick(channels)
             given = [*overrides, "method=unfolded", f"method.layers={model.layers}"]
             cfg = load_config(given).method
-            untrained = decision_rates(channels, decide_all(channels, parameters(cfg))).double() / reference
-            learned = decision_rates(channels, decide_all(channels, trained)).double() / reference
+            plain, taught = decide_all(channels, parameters(cfg)), decide_all(channels, trained)
+            untrained = channels.sum_rates(plain.F, plain.thetas).double() / reference
+            learned = channels.sum_rates(taught.F, taught.thetas).double() / reference
             row = {
                 "model": name,
                 "test": test,

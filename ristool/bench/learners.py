@@ -37,16 +37,16 @@ import numpy as np
 import pandas as pd
 import torch
 
-from ristool.bench.timing import on_one_thread
 from ristool.channels.channel_set import Channels
 from ristool.channels.draw import episode_channels, prepare_channels
 from ristool.config.compose import load_config
 from ristool.methods.base import get_method, reference_rate, reference_sum_rates
+from ristool.rl.es_search import PopulationSearch, action_precoder, angles_to_thetas
 from ristool.rl.learners import DdpgLearner, Learner, PopulationLearner, make_learner
 from ristool.rl.loop import run_episode
-from ristool.rl.es_search import PopulationSearch, action_precoder, angles_to_thetas
 from ristool.system_model import DTYPES, effective_channel, sum_rate
 from ristool.tables import Rows, fill_blocks, write_table
+from ristool.timing import on_one_thread
 
 SETTINGS: dict[str, list[str]] = {
     "fig3 20 W seed 5": ["system=fig3", "pt=20", "seed=5"],

@@ -18,7 +18,7 @@ import pandas as pd
 
 from ristool import api
 from ristool.errors import RistoolError
-from ristool.jobs.moving import lag_steps
+from ristool.evaluation.timeline import lag_steps
 from ristool.tables import Rows, fill_blocks
 
 SETTING = ["system=fig3", "hop=2", "distance=10", "profile.realizations=8"]

@@ -20,13 +20,13 @@ import pandas as pd
 import torch
 
 from ristool.bench.ddpg import Run, run_variant
-from ristool.bench.timing import on_one_thread
 from ristool.channels.draw import episode_channels
 from ristool.config.compose import load_config
 from ristool.errors import RistoolError
 from ristool.methods.base import reference_rate
 from ristool.rl.env import RisBeamformingEnv
 from ristool.tables import write_table
+from ristool.timing import on_one_thread
 
 
 def td3_row(system: str, pt_w: float, seed: int, steps: int) -> dict[str, object]:

@@ -186,7 +186,7 @@ def decide_each(
     import time
 
     from ristool import api
-    from ristool.jobs.scoring import solution_metrics
+    from ristool.evaluation.scoring import solution_metrics
     from ristool.methods import get_method
 
     cfg = api.config(*overrides)
@@ -209,8 +209,8 @@ def run_large_n(out: Path, draws: int = 4, es_draws: int = 2) -> pd.DataFrame:
     and es at its default 20,000 evaluations at N = 1,024 from each start against manifold (large-N): the rows
     docs/model.md's "Large surfaces" and BENCHMARKS.md quote. One thread, in this process."""
     from ristool import api
-    from ristool.bench.timing import one_thread
     from ristool.system_model import DTYPES
+    from ristool.timing import one_thread
 
     rows = Rows(out, "large_n")
     with one_thread():

@@ -20,13 +20,14 @@ from pathlib import Path
 import pandas as pd
 import torch
 
-from ristool.bench.timing import best_time, channels_for, one_thread
+from ristool.bench.timing import channels_for
 from ristool.config.compose import load_config
 from ristool.io_atomic import atomic_write_text
 from ristool.methods import get_method
 from ristool.rl.learners import DdpgLearner, make_learner
 from ristool.rl.loop import Step, run_episode
 from ristool.system_model import DTYPES, effective_channel, resolve_device, sum_rate
+from ristool.timing import best_time, one_thread
 
 Row = dict[str, object]
 

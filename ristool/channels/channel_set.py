@@ -17,6 +17,8 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 import torch
 
+from ristool.system_model import effective_channel, sinr
+
 
 @dataclass
 class ChannelSet:
@@ -83,6 +85,17 @@ class Channels:
         """(R, K, M)."""
         R, K, M = self.W.shape
         return int(R), int(K), int(M)
+
+    def sinrs(self, F: torch.Tensor, thetas: list[torch.Tensor]) -> torch.Tensor:
+        """rho [R, K]: each user's SINR under the precoder F [R, M, K] and the phases thetas[i] [R, N_i] (none for a
+        method without RIS) on these channels, through h = W + sum_i G_i diag(theta_i) H_i ... H_1
+        (`system_model.effective_channel`). The one place a decision's channel and SINR are formed for scoring."""
+        return sinr(effective_channel(self.W, self.H, self.G, thetas), F, self.noise_w)
+
+    def sum_rates(self, F: torch.Tensor, thetas: list[torch.Tensor]) -> torch.Tensor:
+        """C [R] = sum_k log2(1 + rho_k) (bit/s/Hz) of F and thetas on these channels (`sinrs`), in their
+        precision: the rate of a solution, a policy's decision or a learner's action, wherever it is asked."""
+        return torch.log2(1.0 + self.sinrs(F, thetas)).sum(-1)
 
     def map(self, link: Callable[[torch.Tensor], torch.Tensor]) -> Channels:
         """The same system with `link` applied to every link tensor, in the order W, H_1..H_I, the present G_i."""

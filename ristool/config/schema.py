@@ -538,9 +538,7 @@ class RootConfig:
 BUILTIN_METHODS: dict[str, Method] = {
     "zf": Method(ZfConfig, "ristool.methods.zf.solve_zf", "ZF on the direct channel, no RIS", "ZF, no RIS"),
     "random": Method(RandomConfig, "ristool.methods.random.solve_random", "random phases, then ZF", "random RIS"),
-    "ao": Method(
-        AoConfig, "ristool.methods.ao.solve_ao", "SDR + alternating optimisation, one hop", "AO (Wu & Zhang)"
-    ),
+    "ao": Method(AoConfig, "ristool.methods.ao.solve_ao", "SDR + alternating optimisation, one hop", "AO (Wu & Zhang)"),
     "manifold": Method(
         ManifoldConfig,
         "ristool.methods.manifold.solve_manifold",

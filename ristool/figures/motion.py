@@ -1,5 +1,5 @@
 r"""Sum rate against user speed: what each method keeps when its decision lands after its latency on a moving
-channel (`ristool evaluate speed_m_s=V`, `jobs.moving`).
+channel (`ristool evaluate speed_m_s=V`, `evaluation.moving`).
 
 Input: the rows of a sweep over `speed_m_s` (and methods, and settings), columns `COLUMNS`: one row per channel
 draw with its time-averaged `sum_rate_bps_hz`, the static rate of the same method on the same draw

@@ -13,17 +13,20 @@ import torch
 from ristool.channels.channel_set import Channels
 from ristool.config.schema import METHODS, RootConfig
 from ristool.errors import RistoolError
-from ristool.system_model import effective_channel, sum_rate
 
 
 @dataclass
 class Solution:
-    """One solution per realization.
+    """A method's output: its decision (F, thetas) on each realization, with what evaluate records beside it.
 
     F: [R, M, K] complex precoder, tr(F F^H) <= P_t; thetas[i]: [R, N_i] complex, |theta| = 1, for the
     RISs the method used (an empty list for a method without RIS; then h = W).
     history: [R, T] objective (sum rate, bit/s/Hz) after each outer iteration, for iterative methods.
     extras: per-realization columns [R] for metrics.csv (an SDR bound, iteration counts).
+
+    The pair alone is `beamforming.unfolded_layers.Decision`, generic over numpy and torch because the policy
+    decides one channel in numpy: two containers, since a decision made below `methods/` has no history or
+    columns to carry.
     """
 
     F: torch.Tensor
@@ -34,6 +37,27 @@ class Solution:
     @property
     def hop(self) -> int:
         return len(self.thetas)
+
+    @classmethod
+    def concatenate(cls, parts: list[Solution]) -> Solution:
+        """The realizations of `parts` one after another; histories padded with their last value to the longest
+        (and dropped unless every part has one), extras concatenated."""
+        if len(parts) == 1:
+            return parts[0]
+        histories = [s.history for s in parts if s.history is not None]
+        history = torch.cat(padded_histories(histories)) if len(histories) == len(parts) else None
+        return cls(
+            F=torch.cat([s.F for s in parts]),
+            thetas=[torch.cat([s.thetas[i] for s in parts]) for i in range(parts[0].hop)],
+            history=history,
+            extras={key: np.concatenate([np.asarray(s.extras[key]) for s in parts]) for key in parts[0].extras},
+        )
+
+
+def padded_histories(histories: list[torch.Tensor]) -> list[torch.Tensor]:
+    """Objective traces [..., T_j], each padded with its last value to the longest T."""
+    length = max(h.shape[-1] for h in histories)
+    return [torch.cat([h, h[..., -1:].expand(*h.shape[:-1], length - h.shape[-1])], -1) for h in histories]
 
 
 Solver = Callable[..., Solution]
@@ -78,5 +102,4 @@ def reference_sum_rates(name: str, channels: Channels, generator: torch.Generato
     """Sum rates [R] (bit/s/Hz) of method `name` with its default settings on `channels`: the yardstick
     (`method.reference`) that a learner's rows and summaries are set against."""
     solution = get_method(name)(METHODS[name].schema(), channels, generator)
-    h = effective_channel(channels.W, channels.H, channels.G, solution.thetas)
-    return sum_rate(h, solution.F, channels.noise_w)
+    return channels.sum_rates(solution.F, solution.thetas)

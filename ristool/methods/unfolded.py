@@ -13,8 +13,6 @@ size and modification time) takes the parameters from memory (`rl.unfolded_train
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import torch
 
@@ -24,7 +22,7 @@ from ristool.config.schema import UnfoldedConfig
 from ristool.errors import RistoolError
 from ristool.methods.base import Solution
 from ristool.rl.unfolded_training import Parameters, read_parameters
-from ristool.system_model import effective_channel, sum_rate
+from ristool.timing import time_each, timed
 
 
 def parameters(cfg: UnfoldedConfig) -> Parameters:
@@ -41,11 +39,11 @@ def parameters(cfg: UnfoldedConfig) -> Parameters:
     return trained
 
 
-def decide_each(
+def decide_singly(
     channels: Channels, parameters: Parameters, start: list[torch.Tensor] | None = None
 ) -> tuple[Decision[torch.Tensor], np.ndarray]:
-    """Every realization decided on its own from its numpy arrays (CPU), each decision timed, from `start`'s
-    phases where given: (the decisions stacked as tensors, seconds [R])."""
+    """Every realization decided on its own from its numpy arrays (CPU), each decision timed alone after a warm
+    one (`timing.time_each`), from `start`'s phases where given: (the decisions stacked as tensors, seconds [R])."""
     W, H, G = (
         channels.W.numpy(),
         [h.numpy() for h in channels.H],
@@ -59,15 +57,10 @@ def decide_each(
         initial_r = None if initial is None else [t[r] for t in initial]
         return decide(W[r], [h[r] for h in H], G_r, channels.pt_w, channels.noise_w, c, sweeps, initial_r)
 
-    one(0)  # warm
-    decisions, seconds = [], []
-    for r in range(W.shape[0]):
-        began = time.perf_counter()
-        decisions.append(one(r))
-        seconds.append(time.perf_counter() - began)
+    decisions, seconds = time_each(one, W.shape[0])
     F = torch.from_numpy(np.stack([d.F for d in decisions]))
     thetas = [torch.from_numpy(np.stack([d.thetas[i] for d in decisions])) for i in range(len(H))]
-    return Decision(F, thetas), np.asarray(seconds)
+    return Decision(F, thetas), seconds
 
 
 def decide_all(
@@ -86,21 +79,9 @@ def decide_batch(
 ) -> tuple[Decision[torch.Tensor], np.ndarray]:
     """The R realizations in one batch (a GPU's way), timed after a warm-up batch: (the decision, the batch's
     seconds over R [R])."""
-    device = channels.W.device
     decide_all(channels, parameters, start)
-    if device.type == "cuda":
-        torch.cuda.synchronize(device)
-    began = time.perf_counter()
-    decision = decide_all(channels, parameters, start)
-    if device.type == "cuda":
-        torch.cuda.synchronize(device)
-    return decision, np.full(channels.shape[0], (time.perf_counter() - began) / channels.shape[0])
-
-
-def decision_rates(channels: Channels, decision: Decision[torch.Tensor]) -> torch.Tensor:
-    """C [R] (bit/s/Hz) of `decision` on `channels`."""
-    h = effective_channel(channels.W, channels.H, channels.G, decision.thetas)
-    return sum_rate(h, decision.F, channels.noise_w)
+    decision, seconds = timed(lambda: decide_all(channels, parameters, start), channels.W.device)
+    return decision, np.full(channels.shape[0], seconds / channels.shape[0])
 
 
 def solve_unfolded(
@@ -110,15 +91,16 @@ def solve_unfolded(
     theta = 1 (a warm start)."""
     chosen = parameters(cfg)
     initial = None if start is None else start.thetas
-    run = decide_each if channels.W.device.type == "cpu" else decide_batch
+    run = decide_singly if channels.W.device.type == "cpu" else decide_batch
     decision, seconds = run(channels, chosen, initial)
     F = decision.F.to(channels.W.device)
     thetas = [t.to(channels.W.device) for t in decision.thetas]
     if cfg.checkpoint:
         untrained = Parameters(neutral(cfg.layers), cfg.start_sweeps)
-        initial_rate = decision_rates(channels, decide_all(channels, untrained, initial))
+        untrained_decision = decide_all(channels, untrained, initial)
+        initial_rate = channels.sum_rates(untrained_decision.F, untrained_decision.thetas)
     else:
-        initial_rate = decision_rates(channels, Decision(F, thetas))
+        initial_rate = channels.sum_rates(F, thetas)
     R = channels.shape[0]
     extras = {
         "decision_s": seconds,

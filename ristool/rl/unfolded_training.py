@@ -33,7 +33,7 @@ from ristool.channels.draw import draw_channels
 from ristool.config.schema import RootConfig, UnfoldedConfig
 from ristool.errors import RistoolError
 from ristool.rl.checkpoint import load_checkpoint
-from ristool.system_model import DTYPES, effective_channel, sum_rate
+from ristool.system_model import DTYPES
 
 TRAINING_STREAM = 1  # the last word of a training pool's seed sequence
 VALIDATION_STREAM = 2  # the last word of the validation draws'
@@ -60,8 +60,7 @@ class UnfoldedPolicy(torch.nn.Module):
     def sum_rates(self, channels: Channels) -> torch.Tensor:
         """C [R] (bit/s/Hz) of the policy's decision on each realization."""
         decision = self.decide(channels)
-        h = effective_channel(channels.W, channels.H, channels.G, decision.thetas)
-        return sum_rate(h, decision.F, channels.noise_w)
+        return channels.sum_rates(decision.F, decision.thetas)
 
 
 @dataclass(frozen=True)
