@@ -111,6 +111,23 @@ def test_a_corrupted_job_record_or_table_is_named(tmp_path):
     assert str(metrics) in " ".join(again.output.split()) and "corrupted" in again.output
 
 
+@pytest.mark.parametrize("method", ["unfolded", "ddpg"])
+def test_a_file_that_is_not_a_checkpoint_is_named_in_ristools_words(tmp_path, method):
+    archive = tmp_path / "SOMEFILE.npz"
+    np.savez(archive, W=np.ones((2, 2)))  # a zip, but not torch's: torch's own words were about its records
+    text = tmp_path / "passwd"
+    text.write_text("root:x:0:0:root:/root:/bin/bash\n")  # torch's words were an unpickler's IndexError
+    for path in (archive, text):
+        args = ["evaluate", *TINY, f"method={method}", f"method.checkpoint={path}", f"output_dir={tmp_path / 'x'}"]
+        result = runner.invoke(app, args)
+        assert result.exit_code == 2
+        assert result.output.strip() == (  # one line, naming the file and what was expected
+            f"error: checkpoint {path}: not a ristool checkpoint (expected the checkpoint.pt a `ristool train` run "
+            "writes); torch could not read it"
+        )
+        assert not (tmp_path / "x").exists()
+
+
 def test_hydra_instantiation_targets_are_refused(tmp_path):
     for override in ("+method._target_=os.system", "method._target_=builtins.eval", "+_target_=os.system"):
         result = runner.invoke(app, ["evaluate", *TINY, override, f"output_dir={tmp_path / 'x'}"])

@@ -195,7 +195,7 @@ def test_train_refuses_bad_runs(tmp_path, trained):
     (tmp_path / "bad").mkdir()
     (tmp_path / "bad" / "checkpoint.pt").write_bytes(b"garbage")
     broken = runner.invoke(app, ["train", *TRAIN, f"output_dir={tmp_path / 'bad'}", "resume=true"])
-    assert broken.exit_code == 2 and "unreadable" in broken.output
+    assert broken.exit_code == 2 and "not a ristool checkpoint" in broken.output
 
 
 def test_evaluate_ddpg_writes_feasible_solutions_and_loads_checkpoints(tmp_path, trained):

@@ -92,13 +92,23 @@ def checkpoint_payload(agent_state: dict, learner: str, layout: Layout, run: Tra
     return {"agent": agent_state, "learner": learner, "layout": layout.describe(), **made_for, **run.payload()}
 
 
+NOT_A_CHECKPOINT = "not a ristool checkpoint (expected the checkpoint.pt a `ristool train` run writes)"
+
+
 def load_checkpoint(path: Path) -> dict:
+    """The checkpoint at `path`; anything else (missing, a folder, a truncated or foreign file: an .npz, a text
+    file, a torch file of another program) is refused in one line that names the file and what was expected,
+    not in torch's words."""
+    path = Path(path)
+    if not path.is_file():
+        raise RistoolError(f"checkpoint {path}: {'not a file' if path.exists() else 'no such file'}")
     try:
-        return torch.load(path, map_location="cpu", weights_only=True)
-    except Exception as error:  # a truncated or foreign file
-        raise RistoolError(
-            f"checkpoint {path}: unreadable ({type(error).__name__}: {' '.join(str(error).split())[:120]})"
-        ) from None
+        state = torch.load(path, map_location="cpu", weights_only=True)
+    except Exception:  # a truncated or foreign file: torch's reason (a zip record, an unpickler's index) says nothing
+        raise RistoolError(f"checkpoint {path}: {NOT_A_CHECKPOINT}; torch could not read it") from None
+    if not isinstance(state, dict) or "agent" not in state:
+        raise RistoolError(f"checkpoint {path}: {NOT_A_CHECKPOINT}; it holds no learner's state")
+    return state
 
 
 def trained_networks(path: Path) -> dict:
