@@ -18,7 +18,7 @@ from ristool.cli import app
 from ristool.config.compose import load_config
 from ristool.errors import RistoolError
 from ristool.methods import get_method
-from ristool.rl.population import PopulationSearch, action_rates
+from ristool.rl.es_search import PopulationSearch, action_rates
 from ristool.system_model import effective_channel, sum_rate, transmit_power
 
 runner = CliRunner()
