@@ -60,7 +60,7 @@ bench-scaling: $(STAMP) ## every method's time and peak memory per realization a
 # then deciding every draw, and Fig. 3 as one episode per seed and learner (a curve is one run's steps): 600 steps
 # for the DDPG agents, 600 ES steps (19,802 evaluations, about Table I's 20,000 steps) for es, 150 steps for the
 # policy, so that everything takes under 15 minutes on 2 cores, install included; paper runs them whole (the
-# policy, which the paper does not have, 5 episodes of 2,000 steps). The Fig. 2 learner sweeps solve no yardstick
+# policy, which the paper does not have, 5 episodes of 2,000 steps). The Fig. 2 learner sweeps solve no reference
 # of their own: the claims read them against manifold's rows on the same draws.
 POLICY_DISTANCES := 'method.train_distances_m=[2,4,6,8,10,12,14,16,18,20]'
 POLICY_LAYERS_HOP1 := 6
@@ -87,7 +87,7 @@ TIMES := results/reproduce_times.csv
 TIMED = start=$$SECONDS; set -e; stage() { echo "$$1,$$((SECONDS - start))" >> $(TIMES); start=$$SECONDS; }
 POLICY := results/models/unfolded_hop
 # the policy of hop count $(1) (its layers $(2)): trained over Fig. 2's distances, then swept over them; its
-# fraction is read against manifold's rows on the same draws, so it solves no yardstick of its own
+# fraction is read against manifold's rows on the same draws, so it solves no reference of its own
 FIG2_POLICY_TRAIN = $(BIN)/ristool train profile=$(PROFILE) method=unfolded hop=$(1) method.layers=$(2) \
 	$(POLICY_DISTANCES) $(POLICY_RUN) resume=true output_dir=$(POLICY)$(1)
 FIG2_POLICY = $(call FIG2_POLICY_TRAIN,$(1),$(2)); \

@@ -225,7 +225,7 @@ def wavefront_claims(size_rows: pd.DataFrame | None) -> list[Row]:
 def zf_crossing_text(method: str, below_m_s: float) -> str:
     """Where `method` falls below ZF, as claim 8 says it."""
     if method == motion.NO_RIS:
-        return "the yardstick of the crossing"
+        return "what the crossing is measured against"
     if not math.isfinite(below_m_s):
         return "never below ZF up to the fastest speed swept"
     if below_m_s == 0:

@@ -68,6 +68,21 @@ def test_no_import_runs_up_the_layers():
     assert not upward, "\n".join(upward)
 
 
+def test_only_the_command_line_the_api_and_the_sweeps_import_the_jobs():
+    """jobs/ composes a config, calls the library and writes files; what computes (solving, scoring, timing a
+    decision, the moving evaluation's timeline) lives below it in evaluation/, so nothing else needs a job."""
+    allowed = {"jobs", "cli", "api", "sweeps", "__main__"}
+    found = []
+    for path in sorted(SOURCE.rglob("*.py")):
+        here = path.relative_to(SOURCE).parts[0].removesuffix(".py")
+        found += [
+            f"{path.relative_to(SOURCE.parent)}:{line} imports {name}"
+            for line, name in imports(path)
+            if unit_of(name) == "jobs" and here not in allowed
+        ]
+    assert not found, "\n".join(found)
+
+
 def test_no_import_loop_inside_a_package():
     """Within a package the imports form no cycle (methods/base.py once imported every solver, which import it)."""
     graph: dict[str, set[str]] = {}

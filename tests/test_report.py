@@ -433,7 +433,7 @@ def test_the_report_says_what_each_method_keeps_at_walking_speed_and_where_it_fa
     manifold = eight.loc[f"users walking at 1 m/s, each decision after its latency, {where}, manifold"]["measured"]
     assert "below ZF from 0.100 m/s" in manifold
     zf = eight.loc[f"users walking at 1 m/s, each decision after its latency, {where}, zf"]["measured"]
-    assert "the yardstick of the crossing" in zf
+    assert "what the crossing is measured against" in zf
     target = eight.loc[f"best method keeps >= 0.9 of the static optimum at 1 m/s, {where}"]
     assert target["measured"].startswith("unfolded: 0.300 of the static optimum") and target["holds"] == "no"
 

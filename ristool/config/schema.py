@@ -428,7 +428,7 @@ class UnfoldedConfig:
     )
     train_pt_w: list[float] | None = key(None, "train: the pool spreads over these P_t (W); None: the config's `pt`")
     reference: str | None = key(
-        "manifold", "train: the yardstick of the validation fraction; evaluate: of every draw; None: off"
+        "manifold", "train: the reference of the validation fraction; evaluate: of every draw; None: off"
     )
 
 

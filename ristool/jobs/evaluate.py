@@ -78,7 +78,6 @@ def evaluate(cfg: RootConfig, overrides: list[str]) -> Evaluation:
         arrays["slot"] = np.zeros(channels.shape[1], dtype=np.int64)
         for i, users in enumerate(slots):
             arrays["slot"][users.numpy()] = i
-    run_dir = write(cfg, overrides, device, metrics, arrays)
     modulus_error = float(modulus_errors(solution.thetas).max(initial=0.0))
     summary = {
         "method": cfg.method.name,
@@ -88,8 +87,9 @@ def evaluate(cfg: RootConfig, overrides: list[str]) -> Evaluation:
         **rate_summary(metrics, channels.pt_w, modulus_error),
         **decision_ms(metrics),
         **learner_references(cfg, metrics, len(slots)),
-        "run_dir": str(run_dir),
     }
+    run_dir = write(cfg, overrides, device, metrics, arrays)
+    summary["run_dir"] = str(run_dir)
     return Evaluation(run_dir=run_dir, metrics=metrics, summary=summary, channels=channels, solution=solution)
 
 
@@ -97,7 +97,6 @@ def moving(cfg: RootConfig, overrides: list[str], device: torch.device) -> Evalu
     """The moving evaluation (`evaluation.moving`) written and summed up: the share of its static rate it keeps."""
     score = evaluate_moving(cfg, device)
     metrics = score.metrics
-    run_dir = write(cfg, overrides, device, metrics, score.arrays)
     rate, static_rate = float(metrics["sum_rate_bps_hz"].mean()), float(metrics["static_bps_hz"].mean())
     summary = {
         "method": cfg.method.name,
@@ -113,6 +112,7 @@ def moving(cfg: RootConfig, overrides: list[str], device: torch.device) -> Evalu
             score.modulus_error,
             {"static_bps_hz": static_rate, "kept": fraction_of(rate, static_rate)},
         ),
-        "run_dir": str(run_dir),
     }
+    run_dir = write(cfg, overrides, device, metrics, score.arrays)
+    summary["run_dir"] = str(run_dir)
     return Evaluation(run_dir, metrics, summary, score.static_channels, score.static_solution)

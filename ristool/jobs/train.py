@@ -126,7 +126,7 @@ class RewardLog:
         self.references: dict[int, float] = {}  # per episode, computed once
 
     def add(self, step: Step) -> None:
-        if step.episode not in self.references:  # the episode's yardsticks, read once
+        if step.episode not in self.references:  # the episode's reference, read once
             own = self.learner.validation().reference_bps_hz  # a validated learner's, on its held-out draws
             reference = own if math.isfinite(own) else reference_rate(self.cfg, step.channels, step.episode)
             self.references[step.episode] = reference
@@ -232,7 +232,7 @@ def tensorboard_writer(cfg: RootConfig, run_dir: Path) -> Any:
     return SummaryWriter(log_dir=str(run_dir / "tb"))
 
 
-def held_out_yardstick(cfg: RootConfig) -> Callable[[Channels], torch.Tensor] | None:
+def held_out_reference(cfg: RootConfig) -> Callable[[Channels], torch.Tensor] | None:
     """`method.reference`'s sum rates on a learner's held-out draws (its default settings, a generator of its own
     seeded seed + REFERENCE_SEED_OFFSET); None without a reference."""
     name = cfg.method.reference
@@ -299,7 +299,7 @@ def open_run(
     for stale in run_dir.glob(".*.tmp") if run_dir.is_dir() else []:
         stale.unlink(missing_ok=True)  # a temporary file of a write that a kill interrupted
     generator = torch.Generator().manual_seed(cfg.seed)
-    data = training_data(cfg, device, held_out_yardstick(cfg))
+    data = training_data(cfg, device, held_out_reference(cfg))
     steps = cfg.profile.steps_per_episode
     learner = make_learner(cfg.method, episode_channels(cfg, 0, device), steps, generator, data.held_out)
     if not resume:

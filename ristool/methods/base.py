@@ -79,10 +79,10 @@ def get_method(name: str) -> Solver:
         ) from None
 
 
-def fraction_of(value: float, yardstick: float) -> float:
-    """value / yardstick, the way a learner's rate is judged against a yardstick's; NaN where the yardstick is not
-    a positive number (a rate that underflowed to 0, or none measured)."""
-    return value / yardstick if yardstick > 0 else math.nan
+def fraction_of(value: float, reference: float) -> float:
+    """value / reference, the way a learner's rate is judged against its reference's; NaN where the reference is
+    not a positive number (a rate that underflowed to 0, or none measured)."""
+    return value / reference if reference > 0 else math.nan
 
 
 REFERENCE_SEED_OFFSET = 104_729  # a training episode's reference method's generator: seed + this + episode
@@ -99,7 +99,7 @@ def reference_rate(cfg: RootConfig, channels: Channels, episode: int) -> float:
 
 
 def reference_sum_rates(name: str, channels: Channels, generator: torch.Generator) -> torch.Tensor:
-    """Sum rates [R] (bit/s/Hz) of method `name` with its default settings on `channels`: the yardstick
+    """Sum rates [R] (bit/s/Hz) of method `name` with its default settings on `channels`: the reference
     (`method.reference`) that a learner's rows and summaries are set against."""
     solution = get_method(name)(METHODS[name].schema(), channels, generator)
     return channels.sum_rates(solution.F, solution.thetas)

@@ -26,7 +26,7 @@ from ristool.rl.spaces import Layout
 class TrainingState:
     """Where a training run stands: the episode and its step, the rows of rewards.csv a checkpoint covers, the
     running reward sum and best of the episode, and the episode's current action [1, D_a], buffer slot [1] and
-    initial action's rate [1] (None between episodes); the latest episode's yardsticks (bit/s/Hz: its initial
+    initial action's rate [1] (None between episodes); the latest episode's references (bit/s/Hz: its initial
     action's rate and the reference method's, NaN if none), which a summary of a finished run still reports.
 
     A checkpoint holds it as one record (`payload`, read back by `from_payload`), field by field."""

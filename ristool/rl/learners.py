@@ -83,14 +83,14 @@ class TrainingData:
 
 
 def training_data(
-    cfg: RootConfig, device: torch.device, yardstick: Callable[[Channels], torch.Tensor] | None
+    cfg: RootConfig, device: torch.device, reference_rates: Callable[[Channels], torch.Tensor] | None
 ) -> TrainingData:
     """Algorithm 1's agents and es play one fresh draw an episode (`episode_channels`); the unfolded policy an
     episode's pool of fresh draws (`rl.unfolded_training.training_pool`), validated on its held-out draws with
-    `yardstick`'s rates on them (None: no reference)."""
+    `reference_rates` on them (None: no reference)."""
     if isinstance(cfg.method, UnfoldedConfig):
         held_out = validation_draws(cfg, device)
-        reference = yardstick(held_out) if yardstick is not None else None
+        reference = reference_rates(held_out) if reference_rates is not None else None
         return TrainingData(lambda e: training_pool(cfg, e, device), HeldOut(held_out, reference))
     return TrainingData(lambda e: episode_channels(cfg, e, device))
 
