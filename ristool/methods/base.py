@@ -25,8 +25,8 @@ class Solution:
     extras: per-realization columns [R] for metrics.csv (an SDR bound, iteration counts).
 
     The pair alone is `beamforming.unfolded_layers.Decision`, generic over numpy and torch because the policy
-    decides one channel in numpy: two containers, since a decision made below `methods/` has no history or
-    columns to carry.
+    decides one channel in numpy, and what a learner's `solution()` returns: two containers, since a decision made
+    below `methods/` has no history or columns to carry.
     """
 
     F: torch.Tensor

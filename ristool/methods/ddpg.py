@@ -14,7 +14,6 @@ building of the agent and the reading of its checkpoint.
 
 from __future__ import annotations
 
-import time
 from pathlib import Path
 
 import numpy as np
@@ -25,20 +24,17 @@ from ristool.config.schema import DdpgConfig
 from ristool.methods.base import Solution
 from ristool.methods.learning import learned_solution
 from ristool.rl.learners import DdpgLearner
+from ristool.timing import timed
 
 
 def solve_ddpg(cfg: DdpgConfig, channels: Channels, generator: torch.Generator) -> Solution:
     R = channels.shape[0]
     if cfg.fresh_per_episode and R > 1:  # one channel = one problem: an agent of its own per realization
-        parts = [solve_ddpg(cfg, channels.realization(r), generator) for r in range(R)]
-        thetas = [torch.cat([p.thetas[i] for p in parts]) for i in range(len(parts[0].thetas))]
-        extras = {key: np.concatenate([p.extras[key] for p in parts]) for key in parts[0].extras}
-        return Solution(F=torch.cat([p.F for p in parts]), thetas=thetas, extras=extras)
+        return Solution.concatenate([solve_ddpg(cfg, channels.realization(r), generator) for r in range(R)])
     learner = DdpgLearner(cfg, channels, cfg.steps_per_episode, generator, online=cfg.online)
     if cfg.checkpoint:
         learner.start_from(Path(cfg.checkpoint))
-    began = time.perf_counter()
-    solution = learned_solution(learner, channels, cfg.steps_per_episode)
+    solution, seconds = timed(lambda: learned_solution(learner, channels, cfg.steps_per_episode), channels.W.device)
     if not cfg.online:  # a deployed policy's decision: its episode played, without building or loading the agent
-        solution.extras["decision_s"] = np.full(R, (time.perf_counter() - began) / R)
+        solution.extras["decision_s"] = np.full(R, seconds / R)
     return solution

@@ -15,10 +15,10 @@ from ristool.rl.loop import evaluations_after, play
 def learned_solution(learner: Learner, channels: Channels, steps: int) -> Solution:
     """Play `steps` steps of `learner` on `channels` and return its best action as the solution."""
     play(learner, channels, steps)
-    F, thetas = learner.solution()
+    best = learner.solution()
     R = channels.shape[0]
     extras = {
         "evaluations": np.full(R, float(evaluations_after(learner, steps))),
         "initial_bps_hz": learner.initial_rate().double().cpu().numpy(),
     }
-    return Solution(F=F, thetas=thetas, extras=extras)
+    return Solution(F=best.F, thetas=best.thetas, extras=extras)

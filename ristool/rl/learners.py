@@ -28,6 +28,7 @@ from typing import Protocol
 
 import torch
 
+from ristool.beamforming.unfolded_layers import Decision
 from ristool.channels.channel_set import Channels
 from ristool.channels.draw import episode_channels
 from ristool.config.schema import DdpgConfig, EsConfig, RootConfig, UnfoldedConfig
@@ -52,7 +53,7 @@ class Learner(Protocol):
     def payload(self, run: TrainingState) -> dict: ...
     def best_rate(self) -> float: ...  # the best sum rate among the episode's evaluated actions so far
     def initial_rate(self) -> torch.Tensor: ...  # [P] the rate of each episode's start (learning off)
-    def solution(self) -> tuple[torch.Tensor, list[torch.Tensor]]: ...  # the best action: (F [P, M, K], thetas)
+    def solution(self) -> Decision[torch.Tensor]: ...  # the best action: F [P, M, K] and thetas
     def validation(self) -> Validated: ...  # the latest measure on held-out draws (NaN where none is taken)
 
 
@@ -184,10 +185,10 @@ class DdpgLearner:
         assert self.episodes is not None
         return self.episodes.initial_rate
 
-    def solution(self) -> tuple[torch.Tensor, list[torch.Tensor]]:
+    def solution(self) -> Decision[torch.Tensor]:
         assert self.episodes is not None
         F, thetas, _ = self.episodes.env.solution(self.best_action)
-        return F, thetas
+        return Decision(F, thetas)
 
     def payload(self, run: TrainingState) -> dict:
         return checkpoint_payload(
@@ -247,9 +248,9 @@ class PopulationLearner:
     def initial_rate(self) -> torch.Tensor:
         return self._search().initial_rate
 
-    def solution(self) -> tuple[torch.Tensor, list[torch.Tensor]]:
+    def solution(self) -> Decision[torch.Tensor]:
         F, thetas = self._search().solution()
-        return F.detach(), [t.detach() for t in thetas]
+        return Decision(F.detach(), [t.detach() for t in thetas])
 
     def payload(self, run: TrainingState) -> dict:
         search = self.search.state_dict() if self.search is not None and run.episode_step > 0 else None
@@ -341,12 +342,11 @@ class PolicyLearner:
     def initial_rate(self) -> torch.Tensor:
         return self.initial
 
-    def solution(self) -> tuple[torch.Tensor, list[torch.Tensor]]:
+    def solution(self) -> Decision[torch.Tensor]:
         """The policy's decision on every draw of the episode's pool."""
         assert self.pool is not None, "no episode begun"
         with torch.no_grad():
-            decision = self.policy.decide(self.pool)
-        return decision.F, decision.thetas
+            return self.policy.decide(self.pool)
 
     def validation(self) -> Validated:
         return self.validated
