@@ -40,13 +40,12 @@ The numbers:
 from __future__ import annotations
 
 import math
-import operator
 from collections.abc import Iterable
-from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 
+from ristool import benchmarks
 from ristool.config.schema import LEARNERS, METHODS
 from ristool.figures import motion, rewards, sensitivity, size, throughput
 
@@ -447,66 +446,9 @@ def claims(
     return table.sort_values("#", key=lambda s: s.astype(int), kind="stable").reset_index(drop=True)
 
 
-# --- BENCHMARKS.md's targets, from make bench's bench.csv ----------------------------------------------------------
+# --- BENCHMARKS.md's targets (declared in `benchmarks`), from make bench's bench.csv ----------------------------
 
-BENCH_COLUMNS = ("benchmark", "size", "metric", "value", "unit")
 TARGET_COLUMNS = ("benchmark", "size", "measured", "target", "met?")
-COMPARE = {"<": operator.lt, "≤": operator.le, "≥": operator.ge}
-LINEAR_SIZES = ("hop2_n128_k8", "hop2_n512_k8")  # the sum-rate cost's range of "linear in the cascade"
-LINEAR_SLACK = 1.25  # "linear": the cost per realization and unit of the cascade grows at most this much over it
-
-
-@dataclass(frozen=True)
-class Target:
-    """One row of BENCHMARKS.md's targets: bench.csv's value of (benchmark, size, metric), in `unit`, meets it when
-    `value <compare> bound`; `also`: (metric, unit) of a second value of the row, shown after the first."""
-
-    label: str
-    benchmark: str
-    size: str
-    metric: str
-    unit: str
-    compare: str
-    bound: float
-    target: str
-    size_label: str | None = None  # the size as the table shows it; None: `size`
-    also: tuple[str, str] | None = None
-
-
-TARGETS = (
-    Target(
-        "ddpg_step (1 env step + 1 minibatch update, widths 256/256)",
-        "ddpg_step", "fig3", "steps_per_s", "steps/s", "≥", 100.0, "≥ 100 steps/s",
-    ),
-    Target("ddpg_step", "ddpg_step", "fig2", "steps_per_s", "steps/s", "≥", 20.0, "≥ 20 steps/s", "fig2 (K = 32)"),
-    Target(
-        "ddpg_memory (full replay buffer of 100,000)",
-        "ddpg_memory", "fig2", "peak_rss_mib", "MiB peak RSS", "<", 2e9 / 2**20, "< 2 GB", "fig2 (K = 32)",
-    ),
-    Target("`make reproduce`, quick profile", "reproduce", "quick", "total_wall_s", "s", "<", 900.0, "< 15 min", ""),
-    Target(
-        "es: 0.95 of manifold on one Fig. 3 channel",
-        "es_to_quality", "fig3", "seconds_to_0.95_of_manifold", "s", "≤", 5.0, "≤ 5 s on one core",
-        also=("evaluations_to_0.95_of_manifold", "reward evaluations"),
-    ),
-    Target("manifold", "manifold", "fig3", "s_per_realization", "s per realization", "<", 0.5, "< 0.5 s"),
-    Target("ao (to convergence)", "ao", "hop1_n128_k8", "s_per_realization", "s per realization", "<", 20.0, "< 20 s"),
-    Target(
-        "unfolded policy: one decision at >= 0.95 of manifold (median, one thread)",
-        "unfolded_policy", "fig3_20w", "decision_ms_median", "ms", "≤", 1.0, "≤ 1 ms", "fig3, 20 W",
-        also=("fraction_mean", "of manifold"),
-    ),
-    Target(
-        "unfolded policy: one decision at >= 0.95 of manifold (median, one thread)",
-        "unfolded_policy", "fig2_hop2_10m", "decision_ms_median", "ms", "≤", 2.0, "≤ 2 ms", "fig2, 2 hops, 10 m",
-        also=("fraction_mean", "of manifold"),
-    ),
-    Target(
-        "unfolded policy: decisions batched (2 cores)",
-        "unfolded_policy", "fig3_20w", "batched_decisions_per_s", "decisions/s", "≥", 10_000.0, "≥ 10,000/s",
-        "fig3, 20 W",
-    ),
-)  # fmt: skip
 
 
 def _metric(bench: pd.DataFrame, benchmark: str, size: str, metric: str) -> float:
@@ -515,26 +457,28 @@ def _metric(bench: pd.DataFrame, benchmark: str, size: str, metric: str) -> floa
     return float(rows["value"].iloc[-1]) if len(rows) else math.nan
 
 
-def _target_row(t: Target, bench: pd.DataFrame) -> tuple[str, ...]:
+def _target_row(t: benchmarks.Target, bench: pd.DataFrame) -> tuple[str, ...]:
     value, size = _metric(bench, t.benchmark, t.size, t.metric), t.size if t.size_label is None else t.size_label
     if not math.isfinite(value):
         return t.label, size, NOT_MEASURED, t.target, NOT_MEASURED
     measured = f"{number(value)} {t.unit}"
     if t.also is not None and math.isfinite(extra := _metric(bench, t.benchmark, t.size, t.also[0])):
         measured += f", {number(extra)} {t.also[1]}"
-    return t.label, size, measured, t.target, _yes(COMPARE[t.compare](value, t.bound))
+    return t.label, size, measured, t.target, _yes(t.met(value))
 
 
 def bench_targets(bench: pd.DataFrame) -> pd.DataFrame:
-    """BENCHMARKS.md's targets (`TARGET_COLUMNS`) from `make bench`'s rows (`BENCH_COLUMNS`): each target's
-    measured value and whether it is met, "not measured" where bench.csv lacks it. The sum-rate cost is linear
-    when its cost per realization and cascade unit (ns) grows at most `LINEAR_SLACK` times over `LINEAR_SIZES`."""
-    rows = [_target_row(t, bench) for t in TARGETS]
-    first, last = (_metric(bench, "sum_rate", size, "ns_per_cascade_element") for size in LINEAR_SIZES)
-    target = f"linear in Σ_i N_i N_(i−1) (cost per unit within {LINEAR_SLACK:g}x)"
-    cost = ["sum_rate cost", f"{LINEAR_SIZES[0]} → {LINEAR_SIZES[1]}", NOT_MEASURED, target, NOT_MEASURED]
+    """BENCHMARKS.md's targets (`TARGET_COLUMNS`) from `make bench`'s rows (`benchmarks.BENCH_COLUMNS`): each
+    target's measured value and whether it is met, "not measured" where bench.csv lacks it. The sum-rate cost is
+    linear when its cost per realization and cascade unit (ns) grows at most `benchmarks.LINEAR_SLACK` times over
+    `benchmarks.LINEAR_SIZES`."""
+    rows = [_target_row(t, bench) for t in benchmarks.TARGETS]
+    sizes, slack = benchmarks.LINEAR_SIZES, benchmarks.LINEAR_SLACK
+    first, last = (_metric(bench, "sum_rate", size, "ns_per_cascade_element") for size in sizes)
+    target = f"linear in Σ_i N_i N_(i−1) (cost per unit within {slack:g}x)"
+    cost = ["sum_rate cost", f"{sizes[0]} → {sizes[1]}", NOT_MEASURED, target, NOT_MEASURED]
     if math.isfinite(first) and math.isfinite(last):
         cost[2] = f"{number(first)} → {number(last)} ns per realization and unit of Σ N_i N_(i−1)"
-        cost[4] = _yes(last <= LINEAR_SLACK * first)
+        cost[4] = _yes(last <= slack * first)
     rows.insert(3, tuple(cost))
     return pd.DataFrame(rows, columns=list(TARGET_COLUMNS))

@@ -19,7 +19,7 @@ LAYERS: list[set[str]] = [
     {"rl"},
     {"methods"},
     {"evaluation"},
-    {"figures", "claims", "terminal"},
+    {"figures", "claims", "benchmarks", "terminal"},
     {"jobs"},
     {"sweeps"},
     {"api", "bench", "cli"},

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from ristool import claims
+from ristool import benchmarks, claims
 from ristool.errors import RistoolError
 from ristool.figures import motion
 from ristool.jobs.plot import FIGURES, figure_table, table_path
@@ -28,10 +28,7 @@ from ristool.tables import block_names, fill_blocks, marker, read_table, write_t
 
 FAMILY = "report"
 BLOCKS = ("claims", "bench", "motion")
-DEFAULT_BENCH = Path("results") / "bench" / "bench.csv"
-COMPANIONS = ("quality.csv", "latency.csv")
-"""Tables of the same columns that the other bench targets write beside bench.csv (`make bench-quality`, `make
-bench-latency`); their rows follow bench.csv's, so that a row they share (a longer budget) is theirs."""
+DEFAULT_BENCH = benchmarks.BENCH_CSV
 
 
 def _numeric(table: pd.DataFrame, columns: tuple[str, ...], path: Path, skip: tuple[str, ...] = ()) -> pd.DataFrame:
@@ -52,16 +49,16 @@ def measured_table(figure: str, folder: Path) -> pd.DataFrame | None:
 
 
 def bench_table(path: Path) -> pd.DataFrame | None:
-    """`make bench`'s rows (`claims.BENCH_COLUMNS`) from `path` and from the `COMPANIONS` beside it that are
-    there, None where `path` is not there."""
+    """`make bench`'s rows (`benchmarks.BENCH_COLUMNS`) from `path` and from the `benchmarks.COMPANIONS` beside it
+    that are there, None where `path` is not there."""
     if not path.is_file():
         return None
     tables = []
-    for part in [path, *(path.with_name(name) for name in COMPANIONS)]:
+    for part in [path, *(path.with_name(name) for name in benchmarks.COMPANIONS)]:
         if part != path and not part.is_file():
             continue
         table = read_table(part)
-        missing = [c for c in claims.BENCH_COLUMNS if c not in table.columns]
+        missing = [c for c in benchmarks.BENCH_COLUMNS if c not in table.columns]
         if missing:
             raise RistoolError(f"{part}: lacks the columns {', '.join(missing)}; is it a bench table (make bench)?")
         tables.append(_numeric(table, ("value",), part))
