@@ -9,12 +9,15 @@ one module per family (quality shares speed's), each run one way:
     learners    the learners at equal reward evaluations (docs/ablation.md, BENCHMARKS.md)
     sb3         Stable-Baselines3's TD3 on the gymnasium environment, beside ristool's agents
     diagnose    why Table I's agent stalls (docs/ablation.md "Diagnosis")
-    ao-quality  AO against an independent yardstick, and its cost (BENCHMARKS.md)
+    ao-quality  AO against an independent reference, and its cost (BENCHMARKS.md)
     latency     a decision's time against its quality, every method; the unfolded policy's generalisation
     scaling     time and memory against the surface size N (BENCHMARKS.md, docs/model.md)
     motion      how short a decision's latency must be for a moving user (docs/model.md, "Users who move")
 
-Each family writes its tables through `ristool.tables` (CSV and markdown side by side) and fills the documents'
-generated blocks from them (`--assemble`); `timing` holds what they time with. Every learner runs through the
-shared episode loop (`rl.loop`), as `ristool train` and `ristool evaluate` run it.
+Each family declares its cases, writes its tables through `ristool.tables` (CSV and markdown side by side) under
+its `--out`, and fills the documents' generated blocks from them (`--assemble`); nothing is written elsewhere but
+the copies a command is asked for. A family's figures are drawn by `ristool.figures`, bench.csv's contract is
+`ristool.benchmarks`, its times are taken by `ristool.timing` and the decision timer (`evaluation.timer`), and
+`bench.timing` holds what the families share. Every learner runs through the shared episode loop (`rl.loop`), as
+`ristool train` and `ristool evaluate` run it.
 """

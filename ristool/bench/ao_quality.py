@@ -1,4 +1,4 @@
-r"""AO's quality against an independent yardstick, and its time per realization (`python -m ristool.bench
+r"""AO's quality against an independent reference, and its time per realization (`python -m ristool.bench
 ao-quality`).
 
 Cases (single hop, one realization each):
@@ -6,7 +6,7 @@ Cases (single hop, one realization each):
                  (0.3 of one cascaded element's scale), M = 8, P_t = 1 W, sigma^2 = 1 W;
   fig3_kK_dD     `system=fig3 hop=1` (THz path gains, N = 64, P_t = 5 W) with `users=K`, users at D m.
 
-Yardstick (independent of `method=ao`): the better, per realization, of
+The reference (independent of `method=ao`; the tables' "yardstick" columns): the better, per realization, of
   - `method=manifold` with `restarts` restarts (spectral, random, further random), and
   - best-of-S-random-starts element-wise coordinate ascent written here: each sweep sets every theta_n in turn
     to the best of L phases on a grid for the true sum rate sum_k log2(1 + rho_k) with F fixed; F then takes
@@ -20,22 +20,23 @@ Writes results/ao_quality/ao_quality.csv (one row per case and realization) and 
 
 from __future__ import annotations
 
-import time
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import torch
 
-from ristool.beamforming.precoding import waterfilling, zf_precoder
+from ristool.beamforming.precoding import keep_better_precoder, waterfilling, zf_precoder
 from ristool.beamforming.wmmse import wmmse
 from ristool.bench.timing import channels_for
 from ristool.channels.channel_set import Channels
 from ristool.config.compose import load_config
 from ristool.methods import get_method
-from ristool.system_model import affine_channel, effective_channel, sum_rate
+from ristool.methods.base import Solution
+from ristool.system_model import affine_channel, sum_rate
 from ristool.tables import write_table
-from ristool.timing import on_one_thread
+from ristool.timing import on_one_thread, timed
 
 DIRECT_SCALE = 0.3
 CASES = [
@@ -84,17 +85,9 @@ def case_channels(name: str, draws: int) -> Channels:
     return fig3_case(3, draws, K, float(parts["d"]))
 
 
-def rates_of(channels: Channels, solution) -> np.ndarray:
-    h = effective_channel(channels.W, channels.H, channels.G, solution.thetas)
-    return sum_rate(h, solution.F, channels.noise_w).numpy()
-
-
-def best_precoder(h: torch.Tensor, F: torch.Tensor, pt_w: float, noise_w: float) -> torch.Tensor:
-    if h.shape[-2] > h.shape[-1]:
-        return F
-    F_zf = zf_precoder(h, pt_w, noise_w)
-    better = (sum_rate(h, F_zf, noise_w) > sum_rate(h, F, noise_w))[:, None, None]
-    return torch.where(better, F_zf, F)
+def rates_of(channels: Channels, solution: Solution) -> np.ndarray:
+    """The sum rates [R] of `solution` on `channels` (`Channels.sum_rates`), as numpy."""
+    return channels.sum_rates(solution.F, solution.thetas).numpy()
 
 
 def zf_rate(h: torch.Tensor, pt_w: float, noise_w: float) -> torch.Tensor:
@@ -112,7 +105,8 @@ def coordinate_ascent(channels: Channels, starts: int, sweeps: int, grid: int, s
     """Best sum rate [R] of element-wise coordinate ascent from `starts` random phase vectors each.
 
     The objective is a function of theta alone, C(theta) = sum rate of ZF water-filling on h(theta): each sweep
-    sets every theta_n in turn to the best of `grid` phases; then F = the better of WMMSE (from ZF) and ZF."""
+    sets every theta_n in turn to the best of `grid` phases; then F = the better of WMMSE (from ZF) and ZF
+    (`keep_better_precoder`: ZF water-filling, since coordinate ascent's ZF needs K <= M)."""
     R, K, M = channels.shape
     G = channels.G[0]
     assert G is not None, "RIS 1 reaches the users"
@@ -138,17 +132,17 @@ def coordinate_ascent(channels: Channels, starts: int, sweeps: int, grid: int, s
             break
         previous = rate
     F_zf = zf_precoder(h, pt_w, noise_w)
-    F = best_precoder(h, wmmse(h, F_zf, pt_w, noise_w, 100), pt_w, noise_w)
+    F = keep_better_precoder(h, wmmse(h, F_zf, pt_w, noise_w, 100), pt_w, noise_w)
     return sum_rate(h, F, noise_w).reshape(R, starts).amax(-1).numpy()
 
 
-def solve(method: str, channels: Channels, overrides: list[str], seed: int = 0):
+def solve(method: str, channels: Channels, overrides: list[str], seed: int = 0) -> Solution:
     cfg = load_config([f"method={method}", *overrides]).method
     return get_method(method)(cfg, channels, torch.Generator().manual_seed(seed))
 
 
-def yardstick(channels: Channels, restarts: int, starts: int) -> tuple[np.ndarray, np.ndarray]:
-    """(manifold with restarts, coordinate ascent) sum rates [R] each."""
+def reference(channels: Channels, restarts: int, starts: int) -> tuple[np.ndarray, np.ndarray]:
+    """The reference's two parts: (manifold with restarts, coordinate ascent) sum rates [R] each."""
     manifold = rates_of(
         channels, solve("manifold", channels, [f"method.restarts={restarts}", "method.max_iterations=400"], seed=12345)
     )
@@ -158,15 +152,14 @@ def yardstick(channels: Channels, restarts: int, starts: int) -> tuple[np.ndarra
 
 def run_case(name: str, draws: int, ao_overrides: list[str], restarts: int, starts: int) -> pd.DataFrame:
     channels = case_channels(name, draws)
-    manifold, ascent = yardstick(channels, restarts, starts)
+    manifold, ascent = reference(channels, restarts, starts)
     best = np.maximum(manifold, ascent)
     rows = []
     for r in range(channels.shape[0]):
         one = channels.realization(r)
-        start = time.perf_counter()
-        solution = solve("ao", one, ao_overrides, seed=r)
-        seconds = time.perf_counter() - start
+        solution, seconds = timed(partial(solve, "ao", one, ao_overrides, seed=r))
         ao = float(rates_of(one, solution)[0])
+        assert solution.history is not None, "AO records its alternations"
         rows.append(
             {
                 "case": name,
@@ -193,16 +186,14 @@ def fig2_cost(distances_m: list[float], draws: int) -> pd.DataFrame:
         channels = channels_for(
             ["hop=1", f"distance={distance_m}", f"profile.realizations={draws}"], torch.device("cpu")
         )
-        start = time.perf_counter()
-        solution = solve("ao", channels, [])
-        seconds = (time.perf_counter() - start) / draws
+        solution, seconds = timed(partial(solve, "ao", channels, []))
         manifold = rates_of(channels, solve("manifold", channels, []))
         ao = rates_of(channels, solution)
         rows.append(
             {
                 "distance_m": distance_m,
                 "draws": draws,
-                "ao_s_per_realization": seconds,
+                "ao_s_per_realization": seconds / draws,
                 "alternations": float(solution.extras["iterations"].mean()),
                 "ao_bps_hz": ao.mean(),
                 "manifold_bps_hz": manifold.mean(),
@@ -215,7 +206,7 @@ def fig2_cost(distances_m: list[float], draws: int) -> pd.DataFrame:
 
 @on_one_thread
 def run(cases: list[str], ao_overrides: list[str], restarts: int, starts: int, out: Path) -> pd.DataFrame:
-    """Every case (NAME:DRAWS) against the yardstick: `out/ao_quality.csv` (one row per case and draw) and
+    """Every case (NAME:DRAWS) against the reference: `out/ao_quality.csv` (one row per case and draw) and
     `out/ao_summary.csv` / `.md` (the means), on one thread."""
     tables = []
     for item in cases:

@@ -44,7 +44,8 @@ from ristool.methods.base import get_method, reference_rate, reference_sum_rates
 from ristool.rl.es_search import PopulationSearch, action_precoder, angles_to_thetas
 from ristool.rl.learners import DdpgLearner, Learner, PopulationLearner, make_learner
 from ristool.rl.loop import run_episode
-from ristool.system_model import DTYPES, effective_channel, sum_rate
+from ristool.rl.spaces import action_to_solution, solution_to_action
+from ristool.system_model import DTYPES, effective_channel
 from ristool.tables import Rows, fill_blocks, write_table
 from ristool.timing import on_one_thread
 
@@ -140,8 +141,7 @@ def ascent_cosine(learner: Learner, channels: Channels, repeats: int = 8) -> tup
         search = learner.search
         assert search is not None
         angles = search.angles.detach().clone().requires_grad_(True)
-        h = effective_channel(channels.W, channels.H, channels.G, angles_to_thetas(angles, elements, channels.W.dtype))
-        sum_rate(h, search.F.detach(), channels.noise_w).sum().backward()
+        channels.sum_rates(search.F.detach(), angles_to_thetas(angles, elements, channels.W.dtype)).sum().backward()
         probe = torch.Generator().manual_seed(12345)
         true = angles.grad
         assert true is not None
@@ -152,12 +152,14 @@ def ascent_cosine(learner: Learner, channels: Channels, repeats: int = 8) -> tup
     agent, episodes = learner.agent, learner.episodes
     previous, features = episodes.previous[:1], episodes.features[:1]
     action = agent.act(previous, features, explore=False).detach()
-    blocks = action.split([2 * n for n in elements], -1)  # [Re theta_i, Im theta_i] per RIS
-    angles = torch.cat([torch.atan2(b[:, n:], b[:, :n]) for b, n in zip(blocks, elements, strict=True)], -1)
-    angles = angles.requires_grad_(True)
+    _, thetas = action_to_solution(action, agent.layout, channels.pt_w, action.dtype.to_complex())
+    angles = torch.cat([torch.atan2(t.imag, t.real) for t in thetas], -1).requires_grad_(True)
 
     def as_action(phi: torch.Tensor) -> torch.Tensor:
-        return torch.cat([torch.cat([p.cos(), p.sin()], -1) for p in phi.split(elements, -1)], -1)
+        """The phases-only action of the angles phi (`rl.spaces`' layout)."""
+        return solution_to_action(
+            None, [torch.complex(p.cos(), p.sin()) for p in phi.split(elements, -1)], channels.pt_w
+        )
 
     true = torch.autograd.grad(episodes.env.rate(as_action(angles)).sum(), angles)[0]
     agent.critics[0].eval()
@@ -186,8 +188,8 @@ def part_ceiling(rows: Rows, draws: int = 16) -> pd.DataFrame:
         cfg = load_config(["system=fig3", "pt=20", "seed=6", f"channel={model}", f"profile.realizations={draws}"])
         channels = Channels.from_set(prepare_channels(cfg), CPU, DTYPES[cfg.precision.value])
         manifold = get_method("manifold")(load_config(["method=manifold"]).method, channels, torch.Generator())
-        h = effective_channel(channels.W, channels.H, channels.G, manifold.thetas)
-        reference = sum_rate(h, manifold.F, channels.noise_w).double()
+        h = effective_channel(channels.W, channels.H, channels.G, manifold.thetas)  # what each F is chosen for
+        reference = channels.sum_rates(manifold.F, manifold.thetas).double()
         es = load_config(["method=es"]).method
         choices = [
             ("zf (ZF + water-filling)", "zf", 0, None),
@@ -205,7 +207,7 @@ def part_ceiling(rows: Rows, draws: int = 16) -> pd.DataFrame:
                 for _ in range(chain):
                     F = action_precoder(h, F, channels.pt_w, channels.noise_w, precoder, steps, es.refresh)
                 per_action_ms = (time.perf_counter() - started) * 1e3 / (draws * chain)
-            fraction = sum_rate(h, F, channels.noise_w).double() / reference
+            fraction = channels.sum_rates(F, manifold.thetas).double() / reference
             rows.append(
                 {
                     "channel": model,
@@ -241,7 +243,7 @@ def part_fig2(rows: Rows, draws: int) -> pd.DataFrame:
             generator = torch.Generator().manual_seed(cfg.seed)
             reference = reference_sum_rates("manifold", channels, torch.Generator().manual_seed(cfg.seed)).double()
             zf = get_method("zf")(load_config(["method=zf"]).method, channels, generator)
-            zf_rate = sum_rate(effective_channel(channels.W, [], [], []), zf.F, channels.noise_w).double()
+            zf_rate = channels.sum_rates(zf.F, zf.thetas).double()  # no RIS: thetas = [], h = W
             start = time.perf_counter()
             search = PopulationSearch.begin(cfg.method, channels)
             row: dict[str, object] = {"hop": hop, "distance_m": distance, "draws": draws}

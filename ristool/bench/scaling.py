@@ -12,7 +12,6 @@ longer dominate; the arithmetic of one outer iteration of manifold is about the 
 
 from __future__ import annotations
 
-import functools
 import json
 import os
 import subprocess
@@ -54,11 +53,6 @@ CASES = (
     Case("unfolded (untrained, 4 layers)", ("method=unfolded", "method.layers=4", "method.reference=null")),
 )
 ELEMENTS = (64, 128, 256, 512, 1024, 2048, 4096)
-
-
-def _realization(r: int, x: torch.Tensor) -> torch.Tensor:
-    """Realization r of a channel array [R, ...], kept as a batch of one: [1, ...]."""
-    return x[r : r + 1]
 
 
 def measure(overrides: list[str], elements: int, draws: int) -> dict[str, float]:
@@ -180,28 +174,27 @@ ES_STARTS = ("best", "unfolded")
 def decide_each(
     overrides: list[str], channels: Channels, warm: bool = True
 ) -> tuple[list[float], list[float], list[float]]:
-    """The configured method on each realization alone (one thread), realization r from the generator seeded r:
-    the wall time, the sum rate and the outer iterations (NaN where the method counts none) of each. `warm`:
-    realization 0 is decided once more first, untimed."""
-    import time
-
+    """The configured method on each realization alone, realization r from the generator seeded r, timed by
+    `timing.time_each` (the solver's wall time; `warm`: after one untimed decision on realization 0): the
+    seconds, the sum rate (as evaluate scores it) and the outer iterations (NaN where the method counts none) of
+    each."""
     from ristool import api
     from ristool.evaluation.scoring import solution_metrics
     from ristool.methods import get_method
+    from ristool.timing import time_each
 
     cfg = api.config(*overrides)
     solve = get_method(cfg.method.name)
-    times, rates, iterations = [], [], []
-    for r in range(channels.shape[0]):
-        one = channels.map(functools.partial(_realization, r))
-        if warm and r == 0:
-            solve(cfg.method, one, torch.Generator().manual_seed(r))
-        start = time.perf_counter()
-        solution = solve(cfg.method, one, torch.Generator().manual_seed(r))
-        times.append(time.perf_counter() - start)
-        rates.append(float(solution_metrics(one, solution)["sum_rate_bps_hz"].iloc[0]))
-        iterations.append(float(np.asarray(solution.extras.get("iterations", np.nan)).reshape(-1)[0]))
-    return times, rates, iterations
+    solutions, seconds = time_each(
+        lambda r: solve(cfg.method, channels.realization(r), torch.Generator().manual_seed(r)),
+        channels.shape[0],
+        warm=warm,
+    )
+    rates = [
+        float(solution_metrics(channels.realization(r), s)["sum_rate_bps_hz"].iloc[0]) for r, s in enumerate(solutions)
+    ]
+    iterations = [float(np.asarray(s.extras.get("iterations", np.nan)).reshape(-1)[0]) for s in solutions]
+    return seconds.tolist(), rates, iterations
 
 
 def run_large_n(out: Path, draws: int = 4, es_draws: int = 2) -> pd.DataFrame:
@@ -242,12 +235,12 @@ def run_large_n(out: Path, draws: int = 4, es_draws: int = 2) -> pd.DataFrame:
         base = [*system, "elements=1024"]
         drawn = api.draw(*base, profile__realizations=es_draws)
         channels = Channels.from_set(drawn, torch.device("cpu"), DTYPES[api.config(*base).precision.value])
-        yardstick = np.array(decide_each(["method=manifold", *base, *LARGE_N], channels)[1])
+        reference = np.array(decide_each(["method=manifold", *base, *LARGE_N], channels)[1])
         for start in ES_STARTS:
             times, rates, _ = decide_each(
                 ["method=es", *base, f"method.start={start}", "method.reference=null"], channels
             )
-            share = np.array(rates) / yardstick
+            share = np.array(rates) / reference
             rows.append(
                 {
                     "setting": setting,
