@@ -13,6 +13,7 @@ import torch
 
 from ristool import timing
 from ristool.bench.speed import bench_method, sum_rate_grid
+from ristool.benchmarks import BENCH_COLUMNS
 from ristool.errors import RistoolError
 from ristool.system_model import resolve_device
 from ristool.timing import best_time
@@ -22,7 +23,7 @@ SMALL = ["antennas=4", "users=2", "elements=8", "profile.realizations=4", "devic
 
 def check_rows(rows):
     for row in rows:
-        assert set(row) == {"benchmark", "size", "metric", "value", "unit"}
+        assert tuple(row) == BENCH_COLUMNS
         assert math.isfinite(row["value"]) and row["value"] > 0
 
 
@@ -66,15 +67,19 @@ def test_cuda_without_a_gpu_is_a_clear_error():
 def test_sum_rate_grid_rows_and_the_scaling_figure(tmp_path):
     import pandas as pd
 
-    from ristool.bench.speed import bench_sum_rate_grid, cascade_size, reproduce_rows, scaling_figure
+    from ristool.bench.speed import bench_sum_rate_grid, cascade_size, reproduce_rows
+    from ristool.bench.timing import write_png
+    from ristool.figures import sum_rate_scaling
 
     assert cascade_size([64, 64], 8) == 64 * 8 + 64 * 64
     rows = bench_sum_rate_grid(1, 16, 4, 8, torch.device("cpu")) + bench_sum_rate_grid(2, 32, 4, 8, torch.device("cpu"))
     check_rows(rows)
     table = pd.DataFrame(rows)
     assert set(table["metric"]) == {"realizations_per_s", "cascade_size", "ns_per_cascade_element", "gflops"}
-    scaling_figure(table, tmp_path / "scaling.png")
+    figure, numbers = sum_rate_scaling.render(table)
+    write_png(figure, tmp_path / "scaling.png", None)
     assert (tmp_path / "scaling.png").stat().st_size > 5000
+    assert list(numbers["size"]) == ["hop1_n16_k4", "hop2_n32_k4"]  # by the cascade, smallest first
     (tmp_path / "times.csv").write_text("stage,wall_s\nfig2_zf,12\nplots,5\n")
     stages = {r["metric"]: r["value"] for r in reproduce_rows(tmp_path / "times.csv")}
     assert stages == {"fig2_zf_wall_s": 12.0, "plots_wall_s": 5.0, "total_wall_s": 17.0}
@@ -161,18 +166,39 @@ def test_the_policys_benchmark_rows_are_the_fastest_trained_depth_that_meets_the
     assert {row["metric"]: row["value"] for row in policy_rows(short)}["layers"] == 6  # then the best mean
 
 
-def test_the_latency_figure_is_written_with_every_group(tmp_path):
-    from ristool.bench.latency import latency_figure
+def test_the_latency_figure_is_drawn_with_every_group(tmp_path):
+    from ristool.bench.timing import write_png
+    from ristool.figures import latency
 
-    latency_figure(latency_table(), tmp_path / "latency.png")
+    figure, numbers = latency.render(latency_table())
+    write_png(figure, tmp_path / "latency.png")
     assert (tmp_path / "latency.png").stat().st_size > 10_000
+    groups = dict(zip(numbers["method"], numbers["group"], strict=True))
+    assert (
+        groups["unfolded L4 trained"] == "unfolded, trained"
+        and groups["unfolded L4 untrained"] == "unfolded, untrained"
+    )
+    assert groups["manifold, 5 iterations"] == "manifold cut at 1-50 iterations"
+
+
+def test_the_policys_targets_name_the_rows_the_latency_family_writes():
+    from ristool import benchmarks
+    from ristool.bench.latency import SETTINGS, policy_rows
+
+    written = {(r["size"], r["metric"]) for r in policy_rows(latency_table().assign(setting="fig2 2 hops 10 m"))}
+    written |= {(r["size"], r["metric"]) for r in policy_rows(latency_table())}
+    targets = [t for t in benchmarks.TARGETS if t.benchmark == benchmarks.POLICY]
+    assert targets and set(benchmarks.POLICY_SIZES) <= set(SETTINGS)
+    for target in targets:
+        assert (target.size, target.metric) in written
+        assert target.also is None or (target.size, target.also[0]) in written
 
 
 def test_interleaved_timing_keeps_each_calls_best_round(monkeypatch):
     from ristool.bench import latency
 
     clock = [0.0]
-    monkeypatch.setattr(latency.time, "perf_counter", lambda: clock[0])
+    monkeypatch.setattr(timing.time, "perf_counter", lambda: clock[0])
 
     def call(costs):
         spent = iter(costs)
@@ -205,8 +231,33 @@ def test_the_training_curve_reads_the_running_minibatch_rate_and_the_held_out_fr
     # the last 50 steps' rewards 2.70 ... 3.19, mean 2.945, over the reference 4
     assert curve["minibatch"].iloc[-1] == pytest.approx(2.945 / 4.0)
     assert curve["validation"].iloc[0] == 0.9 and curve["validation"].iloc[-1] == 0.95
-    latency.training_figure({name: curve, "another": curve}, [tmp_path / "training.png"])
+    from ristool.bench.timing import write_png
+    from ristool.figures import policy_training
+
+    figure, numbers = policy_training.render(latency.curves_table({name: curve, "another": curve}), latency.WINDOW)
+    write_png(figure, tmp_path / "training.png")
     assert (tmp_path / "training.png").stat().st_size > 10_000
+    assert list(numbers["model"]) == [name, "another"] and list(numbers["steps"]) == [120, 120]
+
+
+def test_the_training_part_writes_outside_out_only_the_copy_asked_for(tmp_path, monkeypatch):
+    from ristool.bench import latency
+
+    name = "fig3 20 W L4"
+    folder = latency.model_folder(name, tmp_path / "out")
+    folder.mkdir(parents=True)
+    steps = np.arange(400)
+    rewards = {"step": steps, "reward": 3.0, "reference_bps_hz": 4.0, "validation_over_reference": 0.9}
+    pd.DataFrame(rewards).to_csv(folder / "rewards.csv", index=False)
+    monkeypatch.setattr(latency, "train_model", lambda *_: None)
+    monkeypatch.setattr(latency, "TRAINING_MODELS", (name,))
+    monkeypatch.chdir(tmp_path)
+    before = set(tmp_path.rglob("*"))
+    latency.run("training", tmp_path / "out")
+    assert {p for p in set(tmp_path.rglob("*")) - before if not p.is_relative_to(tmp_path / "out")} == set()
+    assert (tmp_path / "out" / "policy_training.png").is_file() and (tmp_path / "out" / "training.csv").is_file()
+    latency.run("training", tmp_path / "out", latency.Copies(training_figure=tmp_path / "docs" / "training.png"))
+    assert (tmp_path / "docs" / "training.png").read_bytes() == (tmp_path / "out" / "policy_training.png").read_bytes()
 
 
 def test_the_scaling_exponent_and_summary_read_the_rows_as_their_docstrings_say():

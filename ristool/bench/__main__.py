@@ -150,13 +150,13 @@ def diagnose(
 def ao_quality(
     cases: Annotated[str, typer.Option(help="NAME:DRAWS, comma-separated")] = "",
     ao: Annotated[str, typer.Option(help="overrides of method=ao, space-separated")] = "",
-    restarts: Annotated[int, typer.Option(help="the yardstick's manifold restarts")] = 16,
-    starts: Annotated[int, typer.Option(help="the yardstick's coordinate-ascent starts")] = 16,
+    restarts: Annotated[int, typer.Option(help="the reference's manifold restarts")] = 16,
+    starts: Annotated[int, typer.Option(help="the reference's coordinate-ascent starts")] = 16,
     fig2: Annotated[str, typer.Option(help="distances (m), comma-separated: time the Fig. 2 AO stage instead")] = "",
     fig2_draws: Annotated[int, typer.Option(help="draws per distance of --fig2")] = 2,
     out: Annotated[Path, typer.Option()] = Path("results/ao_quality"),
 ) -> None:
-    """AO against an independent yardstick (manifold with restarts, coordinate ascent), and its cost (BENCHMARKS.md)."""
+    """AO against an independent reference (manifold with restarts, coordinate ascent), and its cost (BENCHMARKS.md)."""
     from ristool.bench import ao_quality as family
     from ristool.tables import markdown
 
@@ -171,9 +171,17 @@ def ao_quality(
 def latency(
     part: Annotated[str, typer.Option(help="latency, policy, warm or training")] = "",
     out: Annotated[Path, typer.Option()] = Path("results/latency"),
+    figure: Annotated[Path | None, typer.Option(help="--part latency: latency.png's copy here too")] = None,
+    training_figure: Annotated[
+        Path | None, typer.Option(help="--part training: policy_training.png's copy here too")
+    ] = None,
+    bench_csv: Annotated[
+        Path | None, typer.Option(help="--part latency: the policy's rows in bench.csv's columns")
+    ] = None,
     assemble: Annotated[list[Path] | None, typer.Option(help="fill these documents' blocks from --out instead")] = None,
 ) -> None:
-    """A decision's time against its quality; the unfolded policy's generalisation, training curves, es from it."""
+    """A decision's time against its quality; the unfolded policy's generalisation, training curves, es from it.
+    Nothing is written outside --out but the copies asked for."""
     from ristool.bench import latency as family
     from ristool.tables import markdown
 
@@ -182,7 +190,7 @@ def latency(
         return
     if part not in family.PARTS:
         raise typer.BadParameter(f"--part {part!r}: expected one of {', '.join(family.PARTS)}")
-    print(markdown(family.run(part, out)))
+    print(markdown(family.run(part, out, family.Copies(figure, training_figure, bench_csv))))
 
 
 @app.command()

@@ -12,8 +12,9 @@ Parts (`--part`), each writing `<part>.csv` and `<part>.md` under `--out` as its
               The classical front is manifold cut at 1-50 iterations; the learners are es at budgets, Table I's
               agent trained over many episodes and used frozen (one actor pass), and the unfolded policy
               untrained and trained (on the setting, `ristool train`) at each depth. Also latency.png: quality
-              against latency with the coherence times marked, and BENCH_CSV: "the policy" of each setting
-              (the fastest trained depth at 0.95 of manifold, worst draw 0.90) for BENCHMARKS.md's targets.
+              against latency with the coherence times marked (`figures.latency`; a copy at `--figure`), and
+              at `--bench-csv` "the policy" of each setting (the fastest trained depth at 0.95 of manifold,
+              worst draw 0.90) in bench.csv's columns, for BENCHMARKS.md's targets (`benchmarks`).
     policy    the unfolded policy trained once per model of `MODELS` (a setting, or one model across the Fig. 2
               distances, across P_t, on another channel model) and tested on unseen draws at each test point:
               mean and worst fraction, beside the same layers untrained
@@ -21,16 +22,18 @@ Parts (`--part`), each writing `<part>.csv` and `<part>.md` under `--out` as its
               evaluations each needs to reach 0.99 of manifold on the same draws
     training  the training curves of `TRAINING_MODELS` (from their rewards.csv): the minibatch's rate against
               the held-out fraction of manifold, from the untrained layers' (step 0) on; and policy_training.png
+              (`figures.policy_training`; a copy at `--training-figure`)
 
-Times are `time.perf_counter` around the solver on one realization (for method=unfolded its own per-decision
-time, `decision_s`, which leaves out the untrained comparison the solver also computes; for Table I's frozen
-agent its networks are loaded once and each decision is its start plus one actor pass). Decisions under FAST_S
+Times are the decision timer's (`evaluation.timer`): the solver on one realization, one thread, warm (for
+method=unfolded its own per-decision time, `decision_s`, which leaves out the untrained comparison the solver
+also computes; for Table I's frozen agent its networks are loaded once and each decision is its start plus one
+actor pass). Decisions under FAST_S
 are timed again REPEATS times, round-robin over every such method and draw (`interleaved_times`), and the
 best of each draw's kept: this shared machine has slow spells of seconds that would otherwise fall on one
 method's draws and not another's. The trained models go to
 `<out>/models/NAME` and are reused when they are there (a finished training run is resumed as finished).
 
-    python -m ristool.bench latency --part latency --out results/latency
+    python -m ristool.bench latency --part latency --out results/latency [--figure docs/latency.png]
     python -m ristool.bench latency --out results/latency --assemble BENCHMARKS.md --assemble docs/ablation.md
 """
 
@@ -39,7 +42,6 @@ from __future__ import annotations
 import math
 import re
 import statistics
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -50,31 +52,39 @@ import torch
 
 from ristool import api
 from ristool.beamforming.unfolded_layers import decide
-from ristool.bench.timing import channels_for
+from ristool.bench.timing import channels_for, write_png
+from ristool.benchmarks import POLICY, POLICY_QUALITY, POLICY_SIZES, POLICY_UNITS, row, write_rows
 from ristool.channels.channel_set import Channels
 from ristool.config.compose import load_config
 from ristool.config.schema import DdpgConfig
-from ristool.io_atomic import atomic_write_text
+from ristool.evaluation.timer import time_decisions, time_method
+from ristool.figures import latency as latency_figure
+from ristool.figures import policy_training
 from ristool.methods.base import Solution, get_method, reference_sum_rates
 from ristool.methods.unfolded import decide_all, parameters
-from ristool.physics.link_budget import coherence_time_s
 from ristool.rl.checkpoint import TrainingState
 from ristool.rl.learners import DdpgLearner, PopulationLearner
 from ristool.rl.loop import run_episode
 from ristool.rl.unfolded_training import read_parameters
-from ristool.system_model import effective_channel, sum_rate
 from ristool.tables import Rows, fill_blocks, read_table, write_table
-from ristool.timing import best_time, one_thread
+from ristool.timing import best_time, one_thread, timed
 
-FIGURE = Path("docs") / "latency.png"
-"""Where the figure BENCHMARKS.md shows goes (beside `<out>/latency.png`)."""
-BENCH_CSV = Path("results") / "bench" / "latency.csv"
-"""The policy's rows in bench.csv's columns, which `ristool report` reads beside bench.csv (`jobs.report`)."""
+
+@dataclass(frozen=True)
+class Copies:
+    """Where the family writes beyond `--out`, each None: not written. `figure`: latency.png's copy (BENCHMARKS.md
+    shows docs/latency.png); `training_figure`: policy_training.png's; `bench_csv`: the policy's rows in bench.csv's
+    columns, which `ristool report` reads beside bench.csv (`benchmarks.COMPANIONS`)."""
+
+    figure: Path | None = None
+    training_figure: Path | None = None
+    bench_csv: Path | None = None
+
+
 TEST_SEED = 100  # the seed of every test draw: `ristool evaluate`'s stream, which no training pool shares
 CPU = torch.device("cpu")
 REPEATS, FAST_S = 7, 0.05  # decisions faster than FAST_S are timed again, REPEATS times round-robin, the best kept
 BATCH_REPEAT_S = 2.0  # batched calls faster than this are timed REPEATS times more, the best kept
-SPEEDS_M_S = (1.0, 3.0)  # the walking users whose coherence times the figure marks
 
 SETTINGS: dict[str, tuple[list[str], int]] = {
     "fig3 20 W": (["system=fig3", "pt=20"], 16),
@@ -164,14 +174,9 @@ def test_draws(overrides: list[str], draws: int) -> Channels:
     return channels_for([*overrides, f"seed={TEST_SEED}", f"profile.realizations={draws}"], CPU)
 
 
-def yardstick(channels: Channels) -> torch.Tensor:
-    """manifold's sum rates [R] (its defaults) on `channels`."""
+def reference_rates(channels: Channels) -> torch.Tensor:
+    """The reference's sum rates [R] on `channels`: manifold with its defaults (`methods.base.reference_sum_rates`)."""
     return reference_sum_rates("manifold", channels, torch.Generator().manual_seed(TEST_SEED)).double()
-
-
-def rates(channels: Channels, solution: Solution) -> torch.Tensor:
-    h = effective_channel(channels.W, channels.H, channels.G, solution.thetas)
-    return sum_rate(h, solution.F, channels.noise_w).double()
 
 
 @dataclass(frozen=True)
@@ -190,7 +195,7 @@ ENTRIES: list[Entry] = [
     Entry("zf (no RIS)", ["method=zf"], batch=256),
     Entry("random phases", ["method=random"], batch=256),
     *[Entry(f"manifold, {n} iterations", [*MANIFOLD_CUT, f"method.max_iterations={n}"]) for n in (1, 2, 5, 10, 20, 50)],
-    Entry("manifold (its defaults: the yardstick)", ["method=manifold"], batch=16),
+    Entry("manifold (its defaults: the yardstick)", ["method=manifold"], batch=16),  # the label the tables show
     *[Entry(f"es, {n} evaluations", ["method=es", f"method.evaluations={n}"], batch=16) for n in (500, 2000, 20000)],
     Entry(
         "ddpg (Table I) trained, frozen: one pass",
@@ -231,10 +236,10 @@ def policy_model(setting: str, layers: int) -> str | None:
     return name if name in MODELS else None
 
 
-def frozen_agent_times(cfg: DdpgConfig, channels: Channels) -> tuple[Solution, np.ndarray]:
-    """Table I's agent used frozen, its networks loaded once (as a deployed agent holds them): per draw, the
-    episode's start (the initial action, evaluated), one actor pass and its action evaluated, the better of the
-    two as F and the phases; (the solutions, the seconds of each)."""
+def frozen_agent(cfg: DdpgConfig, channels: Channels) -> Callable[[int], Solution]:
+    """Table I's agent used frozen, its networks loaded once (as a deployed agent holds them): a decision on draw r
+    is the episode's start (the initial action, evaluated), one actor pass and its action evaluated, the better of
+    the two as F and the phases."""
     assert cfg.checkpoint is not None
     learner = DdpgLearner(cfg, channels.realization(0), 1, torch.Generator().manual_seed(TEST_SEED), online=False)
     learner.start_from(Path(cfg.checkpoint))
@@ -242,47 +247,22 @@ def frozen_agent_times(cfg: DdpgConfig, channels: Channels) -> tuple[Solution, n
     def decide(r: int) -> Solution:
         learner.begin_episode(channels.realization(r), TrainingState())
         learner.step(TrainingState())
-        F, thetas = learner.solution()
-        return Solution(F=F, thetas=thetas)
+        best = learner.solution()
+        return Solution(F=best.F, thetas=best.thetas)
 
-    decide(0)  # warm
-    parts, seconds = [], []
-    for r in range(channels.shape[0]):
-        start = time.perf_counter()
-        parts.append(decide(r))
-        seconds.append(time.perf_counter() - start)
-    return stacked(parts), np.asarray(seconds)
+    return decide
 
 
-def stacked(parts: list[Solution]) -> Solution:
-    """One solution of the realizations of `parts`, one after another."""
-    F = torch.cat([p.F for p in parts])
-    thetas = [torch.cat([p.thetas[i] for p in parts]) for i in range(len(parts[0].thetas))]
-    return Solution(F=F, thetas=thetas)
-
-
-def decision_times(entry: Entry, overrides: list[str], channels: Channels) -> tuple[Solution, np.ndarray]:
-    """The solution on every draw, each decided alone (one realization a call, after one warm-up call), and the
-    seconds of each decision (method=unfolded: its own `decision_s`; Table I's frozen agent: `frozen_agent_times`)."""
+def decided(entry: Entry, overrides: list[str], channels: Channels) -> tuple[Solution, np.ndarray]:
+    """The solution on every draw, each decided alone by the decision timer (`evaluation.timer`: one thread, after
+    one warm-up decision; draw r from a generator seeded TEST_SEED + r), and the seconds of each decision
+    (method=unfolded: its own `decision_s`; Table I's frozen agent: `frozen_agent`'s)."""
     cfg = load_config(overrides).method
     if entry.model == "table1":
-        return frozen_agent_times(cfg, channels)
-    solver = get_method(cfg.name)
-    R = channels.shape[0]
-
-    def decide(r: int) -> tuple[Solution, float]:
-        start = time.perf_counter()
-        solution = solver(cfg, channels.realization(r), torch.Generator().manual_seed(TEST_SEED + r))
-        seconds = time.perf_counter() - start
-        return solution, float(solution.extras["decision_s"][0]) if "decision_s" in solution.extras else seconds
-
-    decide(0)  # warm
-    parts, seconds = [], []
-    for r in range(R):
-        solution, took = decide(r)
-        seconds.append(took)
-        parts.append(solution)
-    return stacked(parts), np.asarray(seconds)
+        solutions, seconds = time_decisions(frozen_agent(cfg, channels), channels.shape[0])
+    else:
+        solutions, seconds = time_method(cfg, channels, lambda r: TEST_SEED + r)
+    return Solution.concatenate(solutions), seconds
 
 
 def batched_rate(entry: Entry, overrides: list[str]) -> float:
@@ -301,9 +281,7 @@ def batched_rate(entry: Entry, overrides: list[str]) -> float:
             return solver(cfg, channels, torch.Generator().manual_seed(TEST_SEED))
 
     call()
-    start = time.perf_counter()
-    call()
-    seconds = time.perf_counter() - start
+    _, seconds = timed(call)
     if seconds < BATCH_REPEAT_S:  # a slow spell of the shared machine would otherwise decide the row
         seconds = min(seconds, best_time(call, repeats=REPEATS))
     return entry.batch / seconds
@@ -329,16 +307,14 @@ def interleaved_times(calls: dict[str, list[Callable[[], object]]]) -> dict[str,
     for _ in range(REPEATS):
         for name, draws in calls.items():
             for r, call in enumerate(draws):
-                start = time.perf_counter()
-                call()
-                best[name][r] = min(best[name][r], time.perf_counter() - start)
+                best[name][r] = min(best[name][r], timed(call)[1])
     return best
 
 
-def part_latency(rows: Rows, out: Path) -> pd.DataFrame:
+def part_latency(rows: Rows, out: Path, copies: Copies) -> pd.DataFrame:
     for setting, (overrides, draws) in SETTINGS.items():
         channels = test_draws(overrides, draws)
-        reference = yardstick(channels)
+        reference = reference_rates(channels)
         measured: list[tuple[Entry, list[str], np.ndarray, np.ndarray]] = []  # entry, overrides, fractions, seconds
         for entry in ENTRIES:
             extra = list(entry.overrides)
@@ -350,9 +326,9 @@ def part_latency(rows: Rows, out: Path) -> pd.DataFrame:
                     continue
                 extra.append(f"method.checkpoint={train_model(name, out)}")
             given = [*overrides, *extra]
-            with one_thread():
-                solution, seconds = decision_times(entry, given, channels)
-            measured.append((entry, given, (rates(channels, solution) / reference).numpy(), seconds))
+            solution, seconds = decided(entry, given, channels)
+            share = channels.sum_rates(solution.F, solution.thetas).double() / reference
+            measured.append((entry, given, share.numpy(), seconds))
         fast = {
             e.label: [one_decision(g, channels, r) for r in range(draws)]
             for e, g, _, t in measured
@@ -377,27 +353,23 @@ def part_latency(rows: Rows, out: Path) -> pd.DataFrame:
             rows.append(row)
             print(row, flush=True)
     table = pd.DataFrame(rows)
-    latency_figure(table, out / "latency.png")
-    latency_figure(table, FIGURE)
-    bench = pd.DataFrame(policy_rows(table), columns=["benchmark", "size", "metric", "value", "unit"])
-    atomic_write_text(BENCH_CSV, bench.to_csv(index=False))
+    write_png(latency_figure.render(table)[0], out / "latency.png", copies.figure)
+    if copies.bench_csv is not None:
+        write_rows(policy_rows(table), copies.bench_csv)
     return table
 
 
-BENCH_SIZES = {"fig3 20 W": "fig3_20w", "fig2 2 hops 10 m": "fig2_hop2_10m"}  # the bench.csv size of each setting
-QUALITY = (0.95, 0.90)  # the policy's targets: the mean and the worst draw's fraction of manifold
-
-
 def policy_rows(table: pd.DataFrame) -> list[dict[str, object]]:
-    """bench.csv rows (`claims.BENCH_COLUMNS`) of "the policy" per setting: the fastest trained unfolded entry whose
-    mean and worst fractions meet QUALITY, or, where none does, the best one by its mean; `ristool report` sets them
-    against BENCHMARKS.md's targets."""
+    """bench.csv rows (`benchmarks.POLICY`) of "the policy" per setting: the fastest trained unfolded entry whose
+    mean and worst fractions meet POLICY_QUALITY, or, where none does, the best one by its mean; `ristool report`
+    sets them against BENCHMARKS.md's targets."""
     rows: list[dict[str, object]] = []
-    for setting, size in BENCH_SIZES.items():
+    for setting, size in POLICY_SIZES.items():
         trained = table[(table["setting"] == setting) & table["method"].str.match(r"unfolded L\d+ trained")]
         if trained.empty:
             continue
-        good = trained[(trained["fraction mean"] >= QUALITY[0]) & (trained["fraction worst"] >= QUALITY[1])]
+        mean, worst = POLICY_QUALITY
+        good = trained[(trained["fraction mean"] >= mean) & (trained["fraction worst"] >= worst)]
         best = (
             good.loc[good["decision ms median"].idxmin()]
             if len(good)
@@ -405,69 +377,24 @@ def policy_rows(table: pd.DataFrame) -> list[dict[str, object]]:
         )
         layers = int(str(best["method"]).split()[1][1:])
         values = {
-            "layers": (layers, "layers"),
-            "decision_ms_median": (best["decision ms median"], "ms"),
-            "decision_ms_worst": (best["decision ms worst"], "ms"),
-            "fraction_mean": (best["fraction mean"], "of manifold"),
-            "fraction_worst": (best["fraction worst"], "of manifold"),
-            "batched_decisions_per_s": (best["batched decisions/s"], "1/s"),
+            "layers": layers,
+            "decision_ms_median": best["decision ms median"],
+            "decision_ms_worst": best["decision ms worst"],
+            "fraction_mean": best["fraction mean"],
+            "fraction_worst": best["fraction worst"],
+            "batched_decisions_per_s": best["batched decisions/s"],
         }
-        for metric, (value, unit) in values.items():
-            rows.append(
-                {"benchmark": "unfolded_policy", "size": size, "metric": metric, "value": float(value), "unit": unit}
-            )
+        rows += [row(POLICY, size, metric, float(value), POLICY_UNITS[metric]) for metric, value in values.items()]
     return rows
 
 
-def latency_figure(table: pd.DataFrame, path: Path) -> None:
-    """Quality (mean fraction of manifold, worst draw as the bar's foot) against one decision's median time (log
-    axis), one panel per setting, the coherence times at SPEEDS_M_S marked."""
-    from matplotlib.figure import Figure
-
-    from ristool.io_atomic import atomic_write
-
-    settings = list(dict.fromkeys(table["setting"]))
-    figure = Figure(figsize=(6.0 * len(settings), 4.6), layout="constrained")
-    axes = figure.subplots(1, len(settings), squeeze=False)[0]
-    frequency_hz = load_config([]).system.frequency_hz
-    groups: dict[str, Callable[[str], bool]] = {
-        "manifold cut at 1-50 iterations": lambda m: m.startswith("manifold,"),
-        "unfolded, untrained": lambda m: m.startswith("unfolded") and m.endswith("untrained"),
-        "unfolded, trained": lambda m: m.startswith("unfolded") and m.endswith(" trained"),
-        "es at 500 / 2,000 / 20,000 evaluations": lambda m: m.startswith("es,"),
-    }
-    for ax, setting in zip(axes, settings, strict=True):
-        rows = table[table["setting"] == setting]
-        placed = pd.Series(False, index=rows.index)
-        for (label, member), marker in zip(groups.items(), ("o-", "s-", "D-", "^-"), strict=True):
-            chosen = rows[rows["method"].map(member)].sort_values("decision ms median")
-            placed |= rows["method"].map(member)
-            x, y = chosen["decision ms median"], chosen["fraction mean"]
-            ax.semilogx(x, y, marker, label=label, markersize=4)
-            ax.vlines(x, chosen["fraction worst"], y, alpha=0.3, color=ax.lines[-1].get_color())
-        for _, row in rows[~placed].iterrows():
-            ax.semilogx(row["decision ms median"], row["fraction mean"], "k*", markersize=7)
-            ax.annotate(row["method"], (row["decision ms median"], row["fraction mean"]), fontsize=6)
-        for speed in SPEEDS_M_S:
-            t_ms = coherence_time_s(frequency_hz, speed) * 1e3
-            ax.axvline(t_ms, color="0.4", linestyle="--", linewidth=0.8)
-            ax.annotate(f"coherence time, {speed:g} m/s", (t_ms, 0.05), rotation=90, fontsize=7, color="0.3")
-        ax.set_ylim(0.0, 1.05)
-        ax.set_xlabel("one decision (ms, one thread, median over the draws)")
-        ax.set_ylabel("sum rate / manifold's (mean; bar: down to the worst draw)")
-        ax.set_title(f"{setting}: {int(rows['draws'].iloc[0])} unseen draws", fontsize=9)
-        ax.grid(True, alpha=0.3, which="both")
-        ax.legend(fontsize=7, loc="lower right")
-    atomic_write(path, lambda f: figure.savefig(f, format="png", dpi=130))
-
-
-def part_policy(rows: Rows, out: Path) -> pd.DataFrame:
+def part_policy(rows: Rows, out: Path, copies: Copies) -> pd.DataFrame:
     for name, model in MODELS.items():
         checkpoint = train_model(name, out)
         trained = read_parameters(checkpoint)
         for test, (overrides, draws) in model.tests.items():
             channels = test_draws(overrides, draws)
-            reference = yardstick(channels)
+            reference = reference_rates(channels)
             given = [*overrides, "method=unfolded", f"method.layers={model.layers}"]
             cfg = load_config(given).method
             plain, taught = decide_all(channels, parameters(cfg)), decide_all(channels, trained)
@@ -512,10 +439,10 @@ def evaluations_to(learner: PopulationLearner, channels: Channels, reference: to
     return needed
 
 
-def part_warm(rows: Rows, out: Path) -> pd.DataFrame:
+def part_warm(rows: Rows, out: Path, copies: Copies) -> pd.DataFrame:
     for setting, (overrides, draws) in SETTINGS.items():
         channels = test_draws(overrides, draws)
-        reference = yardstick(channels)
+        reference = reference_rates(channels)
         checkpoint = train_model(WARM_MODELS[setting], out)
         for start, extra in (
             ("its own (best of ones, spectral)", []),
@@ -545,7 +472,6 @@ def part_warm(rows: Rows, out: Path) -> pd.DataFrame:
 
 TRAINING_MODELS = ("fig3 20 W L4", "fig3 5 W L4", "fig2 2 hops 10 m L8", "fig2 1 hop 2-20 m L6", "fig3 los L4")
 """The models whose training curves the `training` part tabulates and draws."""
-TRAINING_FIGURE = Path("docs") / "policy_training.png"
 WINDOW = 50  # steps: the training curve's running mean
 
 
@@ -565,28 +491,12 @@ def training_curve(name: str, out: Path) -> pd.DataFrame:
     )
 
 
-def training_figure(curves: dict[str, pd.DataFrame], paths: list[Path]) -> None:
-    """One panel per model: the running mean of the minibatch's rate against the validation fraction, drawn once
-    and written to each of `paths`."""
-    from matplotlib.figure import Figure
-
-    from ristool.io_atomic import atomic_write
-
-    figure = Figure(figsize=(3.4 * len(curves), 3.4), layout="constrained")
-    axes = figure.subplots(1, len(curves), squeeze=False, sharey=True)[0]
-    for ax, (name, curve) in zip(axes, curves.items(), strict=True):
-        ax.plot(curve["step"], curve["minibatch"], label=f"minibatch (mean of {WINDOW} steps)", linewidth=0.9)
-        ax.step(curve["step"], curve["validation"], where="post", label="held-out draws")
-        ax.set_title(name, fontsize=8)
-        ax.set_xlabel("training step")
-        ax.grid(True, alpha=0.3)
-    axes[0].set_ylabel("sum rate / manifold's on the held-out draws")
-    axes[0].legend(fontsize=7, loc="lower right")
-    for path in paths:
-        atomic_write(path, lambda f: figure.savefig(f, format="png", dpi=130))
+def curves_table(curves: dict[str, pd.DataFrame]) -> pd.DataFrame:
+    """The training curves as one table (`figures.policy_training.COLUMNS`), model by model."""
+    return pd.concat([curve.assign(model=name) for name, curve in curves.items()], ignore_index=True)
 
 
-def part_training(rows: Rows, out: Path) -> pd.DataFrame:
+def part_training(rows: Rows, out: Path, copies: Copies) -> pd.DataFrame:
     curves = {name: training_curve(name, out) for name in TRAINING_MODELS}
     for name, curve in curves.items():
         last = int(curve["step"].iloc[-1])
@@ -600,7 +510,8 @@ def part_training(rows: Rows, out: Path) -> pd.DataFrame:
             }
             rows.append(row)
             print(row, flush=True)
-    training_figure(curves, [out / "policy_training.png", TRAINING_FIGURE])
+    figure, _ = policy_training.render(curves_table(curves), WINDOW)
+    write_png(figure, out / "policy_training.png", copies.training_figure)
     return pd.DataFrame(rows)
 
 
@@ -608,10 +519,11 @@ PARTS = ("latency", "policy", "warm", "training")
 RUNNERS = {"latency": part_latency, "policy": part_policy, "warm": part_warm, "training": part_training}
 
 
-def run(part: str, out: Path) -> pd.DataFrame:
-    """One part's table, written to `out/<part>.csv` and `.md` as its rows come."""
+def run(part: str, out: Path, copies: Copies | None = None) -> pd.DataFrame:
+    """One part's table, written to `out/<part>.csv` and `.md` as its rows come; `copies`: what it writes beyond
+    `out` (none unless given)."""
     rows = Rows(out, part)
-    table = RUNNERS[part](rows, out)
+    table = RUNNERS[part](rows, out, copies or Copies())
     write_table(table, out, part)
     return table
 

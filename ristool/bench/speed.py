@@ -1,9 +1,10 @@
 """`make bench` (`python -m ristool.bench speed`): speed of ristool's batched paths on this machine, written to
 results/bench/bench.csv.
 
-Rows: benchmark, size, metric, value, unit (BENCHMARKS.md). Each timing is the best of a few repeats after a
-warm-up, so start-up and one-time compilation are excluded; the machine's measured complex matrix-multiply
-throughput is recorded too, so that the other figures can be read as a share of what the machine can do.
+Rows: `benchmarks.BENCH_COLUMNS` (benchmark, size, metric, value, unit; BENCHMARKS.md). Each timing is the best
+of a few repeats after a warm-up, so start-up and one-time compilation are excluded; the machine's measured
+complex matrix-multiply throughput is recorded too, so that the other figures can be read as a share of what the
+machine can do. Beside the table: sum_rate_scaling.png (`figures.sum_rate_scaling`).
 
     python -m ristool.bench speed [--quick] [--device cpu|cuda] [--out results/bench/bench.csv]
 """
@@ -20,16 +21,15 @@ from pathlib import Path
 import pandas as pd
 import torch
 
-from ristool.bench.timing import channels_for
+from ristool.bench.timing import channels_for, write_png
+from ristool.benchmarks import Row, row, write_rows
 from ristool.config.compose import load_config
-from ristool.io_atomic import atomic_write_text
+from ristool.figures import sum_rate_scaling
 from ristool.methods import get_method
 from ristool.rl.learners import DdpgLearner, make_learner
 from ristool.rl.loop import Step, run_episode
 from ristool.system_model import DTYPES, effective_channel, resolve_device, sum_rate
 from ristool.timing import best_time, one_thread
-
-Row = dict[str, object]
 
 
 def matmul_gflops(device: torch.device) -> float:
@@ -77,22 +77,10 @@ def bench_sum_rate_grid(hop: int, n: int, k: int, m: int, device: torch.device) 
     complex_macs = (size_term - elements[0] * m) * m + sum(k * e * m for e in elements) + k * m * k
     size = f"hop{hop}_n{n}_k{k}"
     return [
-        {"benchmark": "sum_rate", "size": size, "metric": "realizations_per_s", "value": R / seconds, "unit": "1/s"},
-        {"benchmark": "sum_rate", "size": size, "metric": "cascade_size", "value": float(size_term), "unit": "1"},
-        {
-            "benchmark": "sum_rate",
-            "size": size,
-            "metric": "ns_per_cascade_element",
-            "value": seconds / R / size_term * 1e9,
-            "unit": "ns",
-        },
-        {
-            "benchmark": "sum_rate",
-            "size": size,
-            "metric": "gflops",
-            "value": 8 * complex_macs * R / seconds / 1e9,
-            "unit": "GFLOP/s",
-        },
+        row("sum_rate", size, "realizations_per_s", R / seconds, "1/s"),
+        row("sum_rate", size, "cascade_size", float(size_term), "1"),
+        row("sum_rate", size, "ns_per_cascade_element", seconds / R / size_term * 1e9, "ns"),
+        row("sum_rate", size, "gflops", 8 * complex_macs * R / seconds / 1e9, "GFLOP/s"),
     ]
 
 
@@ -101,43 +89,9 @@ def reproduce_rows(path: Path = Path("results/reproduce_times.csv")) -> list[Row
     if not path.is_file():
         return []
     times = pd.read_csv(path)
-    rows: list[Row] = [
-        {"benchmark": "reproduce", "size": "quick", "metric": f"{stage}_wall_s", "value": float(t), "unit": "s"}
-        for stage, t in zip(times["stage"], times["wall_s"], strict=True)
-    ]
-    rows.append(
-        {
-            "benchmark": "reproduce",
-            "size": "quick",
-            "metric": "total_wall_s",
-            "value": float(times["wall_s"].sum()),
-            "unit": "s",
-        }
-    )
-    return rows
-
-
-def scaling_figure(table: pd.DataFrame, path: Path) -> None:
-    """results/bench/sum_rate_scaling.png: seconds per realization against sum_i N_i N_(i-1), log-log."""
-    from matplotlib.figure import Figure
-
-    from ristool.io_atomic import atomic_write
-
-    rows = table[table["benchmark"] == "sum_rate"].pivot_table(index="size", columns="metric", values="value")
-    rows = rows.dropna(subset=["cascade_size"]).sort_values("cascade_size")
-    figure = Figure(figsize=(6, 4), layout="constrained")
-    ax = figure.add_subplot()
-    x, y = rows["cascade_size"], 1 / rows["realizations_per_s"]
-    ax.loglog(x, y, "o")
-    for name, xi, yi in zip(rows.index, x, y, strict=True):
-        ax.annotate(name, (xi, yi), fontsize=6, xytext=(3, 3), textcoords="offset points")
-    reference = y.iloc[-1] / x.iloc[-1]
-    ax.loglog(x, reference * x, "--", color="0.5", label="linear in Σ N_i N_(i-1)")
-    ax.set_xlabel("Σ_i N_i N_(i-1) (N_0 = M)")
-    ax.set_ylabel("seconds per realization")
-    ax.set_title("Sum-rate evaluation cost (batched)", fontsize=9)
-    ax.legend(fontsize=8)
-    atomic_write(path, lambda f: figure.savefig(f, format="png", dpi=130))
+    stages = zip(times["stage"], times["wall_s"], strict=True)
+    rows = [row("reproduce", "quick", f"{stage}_wall_s", float(t), "s") for stage, t in stages]
+    return [*rows, row("reproduce", "quick", "total_wall_s", float(times["wall_s"].sum()), "s")]
 
 
 def bench_method(name: str, size: str, overrides: list[str], device: torch.device, repeats: int) -> list[Row]:
@@ -148,8 +102,8 @@ def bench_method(name: str, size: str, overrides: list[str], device: torch.devic
     R = channels.shape[0]
     seconds = best_time(lambda: solver(cfg, channels, torch.Generator().manual_seed(0)), repeats, device)
     return [
-        {"benchmark": name, "size": size, "metric": "s_per_realization", "value": seconds / R, "unit": "s"},
-        {"benchmark": name, "size": size, "metric": "realizations_per_s", "value": R / seconds, "unit": "1/s"},
+        row(name, size, "s_per_realization", seconds / R, "s"),
+        row(name, size, "realizations_per_s", R / seconds, "1/s"),
     ]
 
 
@@ -175,7 +129,7 @@ def bench_ddpg_step(size: str, overrides: list[str], device: torch.device, steps
     run(20)
     seconds = best_time(lambda: run(steps), 1, device)
     name = "ddpg_step" if method == "ddpg" else f"{method}_step"
-    return {"benchmark": name, "size": size, "metric": "steps_per_s", "value": steps / seconds, "unit": "1/s"}
+    return row(name, size, "steps_per_s", steps / seconds, "1/s")
 
 
 def ddpg_step_flops(overrides: list[str]) -> float:
@@ -214,7 +168,7 @@ def bench_ddpg_memory(size: str, overrides: list[str]) -> Row:
     """Peak resident memory (MiB) of a DDPG process at `size` with a full replay buffer of the paper's 100,000."""
     with ProcessPoolExecutor(max_workers=1, mp_context=get_context("spawn")) as pool:
         peak = pool.submit(ddpg_memory_probe, overrides).result()
-    return {"benchmark": "ddpg_memory", "size": size, "metric": "peak_rss_mib", "value": peak, "unit": "MiB"}
+    return row("ddpg_memory", size, "peak_rss_mib", peak, "MiB")
 
 
 SPEED_BUDGETS = {"es": 20_000, "ddpg_hybrid": 2_000}
@@ -237,27 +191,17 @@ def time_to_quality_rows(budgets: dict[str, int]) -> list[Row]:
                 traced = trace_learner([*SETTINGS[setting], f"method={method}"], budget, (), (0.90, 0.95))
                 benchmark = f"{method}_to_quality"
                 unit = "evaluations" if method == "es" else "steps"
-                rows.append({"benchmark": benchmark, "size": size, "metric": "budget", "value": budget, "unit": unit})
+                rows.append(row(benchmark, size, "budget", budget, unit))
                 for target in ("0.90", "0.95"):
                     for what, unit in (("evaluations", "evaluations"), ("seconds", "s")):
-                        rows.append(
-                            {
-                                "benchmark": benchmark,
-                                "size": size,
-                                "metric": f"{what}_to_{target}_of_manifold",
-                                "value": traced[f"{what} to {target}"],
-                                "unit": unit,
-                            }
-                        )
+                        value = traced[f"{what} to {target}"]
+                        rows.append(row(benchmark, size, f"{what}_to_{target}_of_manifold", value, unit))
     return rows
 
 
 def run_quality(out: Path) -> None:
     """`make bench-quality`: the time-to-quality rows at QUALITY_BUDGETS, written to `out` and printed."""
-    table = pd.DataFrame(
-        time_to_quality_rows(QUALITY_BUDGETS), columns=["benchmark", "size", "metric", "value", "unit"]
-    )
-    atomic_write_text(out, table.to_csv(index=False))
+    table = write_rows(time_to_quality_rows(QUALITY_BUDGETS), out)
     print(table.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
     print(f"written to {out}")
 
@@ -275,28 +219,12 @@ def sum_rate_grid(quick: bool) -> list[tuple[int, int, int]]:
 
 
 def run_benchmarks(device: torch.device, quick: bool) -> list[Row]:
-    rows: list[Row] = [
-        {
-            "benchmark": "matmul_c64",
-            "size": "64x128x128",
-            "metric": "gflops",
-            "value": matmul_gflops(device),
-            "unit": "GFLOP/s",
-        }
-    ]
+    rows = [row("matmul_c64", "64x128x128", "gflops", matmul_gflops(device), "GFLOP/s")]
     batch = 8 if quick else 32
     common = [f"device={device.type}", f"profile.realizations={batch}"]
     fig3 = ["system=fig3", *common]
     fig2 = ["system=fig2", *common]
-    rows.append(
-        {
-            "benchmark": "memory_copy",
-            "size": "64MiB",
-            "metric": "gb_per_s",
-            "value": memory_gb_s(device),
-            "unit": "GB/s",
-        }
-    )
+    rows.append(row("memory_copy", "64MiB", "gb_per_s", memory_gb_s(device), "GB/s"))
     for hop, n, k in sum_rate_grid(quick):
         rows += bench_sum_rate_grid(hop, n, k, 8, device)
     repeats = 1 if quick else 2
@@ -316,7 +244,7 @@ def run_benchmarks(device: torch.device, quick: bool) -> list[Row]:
     for size, overrides in (("fig3", fig3), ("fig2", fig2_ddpg)):
         step = bench_ddpg_step(size, overrides, device, steps=100 if quick else 300)
         share = ddpg_step_flops(overrides) * float(step["value"]) / (gflops * 1e9)  # type: ignore[arg-type]
-        rows += [step, {"benchmark": "ddpg_step", "size": size, "metric": "matmul_share", "value": share, "unit": "1"}]
+        rows += [step, row("ddpg_step", size, "matmul_share", share, "1")]
     rows.append(bench_ddpg_step("fig3", fig3, device, steps=100 if quick else 300, method="ddpg_hybrid"))
     rows.append(bench_ddpg_memory("fig2", ["system=fig2", "users=32", "profile=paper", "device=cpu"]))
     rows += time_to_quality_rows({m: b // 10 for m, b in SPEED_BUDGETS.items()} if quick else SPEED_BUDGETS)
@@ -329,9 +257,8 @@ def run_benchmarks(device: torch.device, quick: bool) -> list[Row]:
 def run(device_name: str, quick: bool, out: Path) -> None:
     """Every row on `device_name`, written to `out` (and the scaling figure beside it), then printed."""
     device = resolve_device(device_name)
-    table = pd.DataFrame(run_benchmarks(device, quick), columns=["benchmark", "size", "metric", "value", "unit"])
-    atomic_write_text(out, table.to_csv(index=False))
-    scaling_figure(table, out.with_name("sum_rate_scaling.png"))
+    table = write_rows(run_benchmarks(device, quick), out)
+    write_png(sum_rate_scaling.render(table)[0], out.with_name("sum_rate_scaling.png"))
     cpu = platform.processor() or platform.machine()
     print(f"device {device} ({cpu}, {torch.get_num_threads()} threads), torch {torch.__version__}")
     print(table.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
