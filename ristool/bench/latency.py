@@ -151,22 +151,26 @@ def model_folder(name: str, out: Path) -> Path:
     return out / "models" / re.sub(r"[^A-Za-z0-9._-]+", "_", name)
 
 
-def train_model(name: str, out: Path) -> Path:
-    """`MODELS[name]` trained by `ristool train method=unfolded` into `model_folder` (resumed where a run is
-    there, so a finished one is taken as it is); its checkpoint."""
-    model = MODELS[name]
-    folder = model_folder(name, out)
+def trained(folder: Path, overrides: list[str], episodes: int, steps: int, *extra: str) -> Path:
+    """`ristool train` of `overrides` for `episodes` episodes of `steps` steps (then `extra`) into `folder`,
+    resumed where a run is there, so that a finished one is taken as it is; its checkpoint."""
     api.train(
-        "method=unfolded",
-        *model.overrides,
-        f"method.layers={model.layers}",
-        f"profile.episodes={model.episodes}",
-        f"profile.steps_per_episode={model.steps}",
-        f"profile.checkpoint_every={model.steps}",
+        *overrides,
+        f"profile.episodes={episodes}",
+        f"profile.steps_per_episode={steps}",
+        f"profile.checkpoint_every={steps}",
+        *extra,
         "resume=true",
         f"output_dir={folder}",
     )
     return folder / "checkpoint.pt"
+
+
+def train_model(name: str, out: Path) -> Path:
+    """`MODELS[name]` trained by `ristool train method=unfolded` into `model_folder` (`trained`); its checkpoint."""
+    model = MODELS[name]
+    given = ["method=unfolded", *model.overrides, f"method.layers={model.layers}"]
+    return trained(model_folder(name, out), given, model.episodes, model.steps)
 
 
 def test_draws(overrides: list[str], draws: int) -> Channels:
@@ -217,17 +221,7 @@ def table1_checkpoint(setting: str, out: Path) -> Path:
     """Table I's agent trained on `setting` over 10 episodes of 300 steps (fresh channels each), its checkpoint."""
     overrides, _ = SETTINGS[setting]
     folder = model_folder(f"table1 {setting}", out)
-    api.train(
-        "method=ddpg",
-        *overrides,
-        "profile.episodes=10",
-        "profile.steps_per_episode=300",
-        "profile.checkpoint_every=300",
-        "method.reference=null",
-        "resume=true",
-        f"output_dir={folder}",
-    )
-    return folder / "checkpoint.pt"
+    return trained(folder, ["method=ddpg", *overrides], 10, 300, "method.reference=null")
 
 
 def policy_model(setting: str, layers: int) -> str | None:

@@ -53,6 +53,7 @@ CASES = (
     Case("unfolded (untrained, 4 layers)", ("method=unfolded", "method.layers=4", "method.reference=null")),
 )
 ELEMENTS = (64, 128, 256, 512, 1024, 2048, 4096)
+Decided = tuple[list[float], list[float], list[float]]  # `decide_each`'s seconds, sum rates and iterations
 
 
 def measure(overrides: list[str], elements: int, draws: int) -> dict[str, float]:
@@ -171,9 +172,7 @@ MANIFOLD_SETTINGS = {
 ES_STARTS = ("best", "unfolded")
 
 
-def decide_each(
-    overrides: list[str], channels: Channels, warm: bool = True
-) -> tuple[list[float], list[float], list[float]]:
+def decide_each(overrides: list[str], channels: Channels, warm: bool = True) -> Decided:
     """The configured method on each realization alone, realization r from the generator seeded r, timed by
     `timing.time_each` (the solver's wall time; `warm`: after one untimed decision on realization 0): the
     seconds, the sum rate (as evaluate scores it) and the outer iterations (NaN where the method counts none) of
@@ -197,62 +196,60 @@ def decide_each(
     return seconds.tolist(), rates, iterations
 
 
+def drawn(overrides: list[str], draws: int) -> Channels:
+    """`draws` realizations of `overrides` (`api.draw`), on the CPU in the config's precision."""
+    from ristool import api
+    from ristool.system_model import DTYPES
+
+    channel_set = api.draw(*overrides, profile__realizations=draws)
+    return Channels.from_set(channel_set, torch.device("cpu"), DTYPES[api.config(*overrides).precision.value])
+
+
 def run_large_n(out: Path, draws: int = 4, es_draws: int = 2) -> pd.DataFrame:
     """Manifold's settings against its defaults on the same `draws` draws (time, iterations, rate / defaults'),
     and es at its default 20,000 evaluations at N = 1,024 from each start against manifold (large-N): the rows
     docs/model.md's "Large surfaces" and BENCHMARKS.md quote. One thread, in this process."""
-    from ristool import api
-    from ristool.system_model import DTYPES
     from ristool.timing import one_thread
 
     rows = Rows(out, "large_n")
+
+    def row(setting: str, elements: int, method: str, decided: Decided, reference: np.ndarray, iterations: str) -> None:
+        """One row: `decided`'s times, and its rates against the reference's on the same draws."""
+        times, rates, _ = decided
+        share = np.array(rates) / reference
+        rows.append(
+            {
+                "setting": setting,
+                "N": elements,
+                "method": method,
+                "median s": round(float(np.median(times)), 2),
+                "worst s": round(max(times), 2),
+                "iterations": iterations,
+                "rate / defaults, mean": round(float(share.mean()), 4),
+                "rate / defaults, min": round(float(share.min()), 4),
+            }
+        )
+
     with one_thread():
         for setting, system, sizes in LARGE_N_CASES:
             for elements in sizes:
                 base = [*system, f"elements={elements}"]
-                drawn = api.draw(*base, profile__realizations=draws)
-                channels = Channels.from_set(drawn, torch.device("cpu"), DTYPES[api.config(*base).precision.value])
+                channels = drawn(base, draws)
                 results = {
                     name: decide_each(["method=manifold", *base, *extra], channels)
                     for name, extra in MANIFOLD_SETTINGS.items()
                 }
                 defaults = np.array(results["defaults"][1])
-                for name, (times, rates, iterations) in results.items():
-                    share = np.array(rates) / defaults
-                    rows.append(
-                        {
-                            "setting": setting,
-                            "N": elements,
-                            "method": f"manifold ({name})",
-                            "median s": round(float(np.median(times)), 2),
-                            "worst s": round(max(times), 2),
-                            "iterations": f"{min(iterations):.0f}-{max(iterations):.0f}",
-                            "rate / defaults, mean": round(float(share.mean()), 4),
-                            "rate / defaults, min": round(float(share.min()), 4),
-                        }
-                    )
+                for name, result in results.items():
+                    counted = f"{min(result[2]):.0f}-{max(result[2]):.0f}"
+                    row(setting, elements, f"manifold ({name})", result, defaults, counted)
         setting, system, _ = LARGE_N_CASES[0]
         base = [*system, "elements=1024"]
-        drawn = api.draw(*base, profile__realizations=es_draws)
-        channels = Channels.from_set(drawn, torch.device("cpu"), DTYPES[api.config(*base).precision.value])
+        channels = drawn(base, es_draws)
         reference = np.array(decide_each(["method=manifold", *base, *LARGE_N], channels)[1])
         for start in ES_STARTS:
-            times, rates, _ = decide_each(
-                ["method=es", *base, f"method.start={start}", "method.reference=null"], channels
-            )
-            share = np.array(rates) / reference
-            rows.append(
-                {
-                    "setting": setting,
-                    "N": 1024,
-                    "method": f"es (20,000 evaluations, start={start}) / manifold (large-N)",
-                    "median s": round(float(np.median(times)), 2),
-                    "worst s": round(max(times), 2),
-                    "iterations": "-",
-                    "rate / defaults, mean": round(float(share.mean()), 4),
-                    "rate / defaults, min": round(float(share.min()), 4),
-                }
-            )
+            result = decide_each(["method=es", *base, f"method.start={start}", "method.reference=null"], channels)
+            row(setting, 1024, f"es (20,000 evaluations, start={start}) / manifold (large-N)", result, reference, "-")
     table = pd.DataFrame(list(rows))
     write_table(table, out, "large_n")
     return table
