@@ -57,16 +57,18 @@ def write_table(table: pd.DataFrame, out: Path, name: str) -> None:
 
 class Rows(list):
     """A table's rows, written (`write_table`) after every row, so that a run stopped early leaves the rows it
-    finished."""
+    finished; with `show`, each row printed as it comes too."""
 
-    def __init__(self, out: Path | None = None, name: str = "") -> None:
+    def __init__(self, out: Path | None = None, name: str = "", show: bool = False) -> None:
         super().__init__()
-        self.out, self.name = out, name
+        self.out, self.name, self.show = out, name, show
 
     def append(self, row: object) -> None:
         super().append(row)
         if self.out is not None:
             write_table(pd.DataFrame(list(self)), self.out, self.name)
+        if self.show:
+            print(row, flush=True)
 
 
 def marker(name: str) -> tuple[str, str]:

@@ -339,3 +339,36 @@ def test_resuming_a_finished_run_reports_the_same_summary(tmp_path):
     again = train(load_config([*overrides, "resume=true"], job="train"), overrides).summary
     assert 0 < float(first["final_over_initial"]) < 10 and 0 < float(first["final_over_reference"]) < 10
     assert again == first
+
+
+def test_the_diagnosis_probes_pair_each_ris_element_as_the_output_layer_does():
+    """On a chain of two RISs of unequal size, `tangent` leaves no component of a gradient along F' or along any
+    element's unit theta (reading the phases as two rows (Re | Im) of all RISs pairs Re theta_1 with Re theta_2
+    instead), keeps what is tangent as it is, and `saturation` reads each RIS's pairs (not N_1-sized blocks)."""
+    from ristool.rl.agent import DdpgAgent
+    from ristool.rl.diagnostics import raw_action, saturation, tangent
+
+    layout = Layout(antennas=2, users=2, elements=(3, 5), links=("W", "H1", "H2", "G2"), channel_dim=0)
+    generator = torch.Generator().manual_seed(0)
+    a = project(torch.randn(1, layout.action_dim, generator=generator, dtype=torch.float64), layout)[0]
+    g = torch.randn(layout.action_dim, generator=generator, dtype=torch.float64)
+    t = tangent(g, a, layout)
+    P = layout.precoder_dim
+    assert float(t[:P] @ a[:P]) == pytest.approx(0.0, abs=1e-12)
+    _, moved = action_to_solution(t[None], layout, 1.0, torch.complex128)
+    _, unit = action_to_solution(a[None], layout, 1.0, torch.complex128)
+    for m, u in zip(moved, unit, strict=True):
+        np.testing.assert_allclose((m * u.conj()).real.numpy(), 0.0, atol=1e-12)
+    torch.testing.assert_close(tangent(t, a, layout), t)
+    assert float(g @ t) == pytest.approx(float(t @ t))  # an orthogonal projection
+
+    cfg = load_config(["method=ddpg"]).method
+    agent = DdpgAgent(cfg, layout, 10, 1, torch.device("cpu"), torch.Generator().manual_seed(1))
+    previous = project(torch.randn(4, layout.action_dim, generator=generator), layout)
+    features = torch.zeros(4, 0)
+    raw = raw_action(agent, previous, features)
+    pairs = [raw[:, P : P + 6].reshape(4, 2, 3), raw[:, P + 6 :].reshape(4, 2, 5)]
+    modulus = torch.cat([p.norm(dim=1) for p in pairs], -1).mean()
+    assert saturation(agent, previous, features) == pytest.approx(
+        (float(raw[:, :P].norm(dim=-1).mean()), float(modulus))
+    )

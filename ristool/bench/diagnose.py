@@ -26,7 +26,14 @@ from ristool.config.compose import load_config
 from ristool.methods.base import reference_rate
 from ristool.rl.agent import DdpgAgent
 from ristool.rl.buffer import ReplayBuffer
-from ristool.rl.env import BatchedEnv, make_env
+from ristool.rl.diagnostics import (
+    channel_sensitivity,
+    critic_alignment,
+    dead_fraction,
+    previous_sensitivity,
+    saturation,
+)
+from ristool.rl.env import make_env
 from ristool.rl.learners import DdpgLearner
 from ristool.rl.loop import run_episode
 from ristool.rl.rollout import Episodes, begin_episodes
@@ -41,66 +48,6 @@ def play(learner: DdpgLearner, channels: Channels, steps: int) -> tuple[torch.Te
         rewards[step.episode_step] = step.reward[0]
     assert learner.episodes is not None
     return rewards, learner.episodes
-
-
-def raw_output(agent: DdpgAgent, previous: torch.Tensor, features: torch.Tensor) -> torch.Tensor:
-    agent.actor.eval()
-    with torch.no_grad():
-        return agent.actor.body(agent.actor.inp(previous, features, torch.zeros(len(previous), dtype=torch.long)))
-
-
-def saturation(agent: DdpgAgent, previous: torch.Tensor, features: torch.Tensor) -> tuple[float, float]:
-    raw = raw_output(agent, previous, features)
-    L = agent.layout
-    f = raw[:, : L.precoder_dim]
-    pairs = raw[:, L.precoder_dim :].reshape(len(raw), -1, 2, L.elements[0]) if L.elements else raw[:, :0]
-    return float(f.norm(dim=-1).mean()), float(pairs.norm(dim=2).mean())
-
-
-def dead_fraction(agent: DdpgAgent, previous: torch.Tensor, features: torch.Tensor) -> list[float]:
-    agent.actor.eval()
-    out = []
-    with torch.no_grad():
-        x = agent.actor.inp(previous, features, torch.zeros(len(previous), dtype=torch.long))
-        for layer in agent.actor.body:
-            x = layer(x)
-            if isinstance(layer, torch.nn.ReLU):
-                out.append(float((x.amax(0) <= 0).float().mean()))
-    return out
-
-
-def tangent(g: torch.Tensor, a: torch.Tensor, agent: DdpgAgent) -> torch.Tensor:
-    """Remove the components of g [D_a] that the projection discards (radial on F and on each RIS pair)."""
-    L = agent.layout
-    g, a = g.clone(), a.clone()
-    P = L.precoder_dim
-    if P:
-        f = a[:P] / a[:P].norm()
-        g[:P] -= (g[:P] @ f) * f
-    n = sum(L.elements)
-    gp, ap = g[P:].reshape(2, n), a[P:].reshape(2, n)
-    g[P:] = (gp - (gp * ap).sum(0, keepdim=True) * ap).reshape(-1)
-    return g
-
-
-def critic_alignment(agent: DdpgAgent, env: BatchedEnv, episodes: Episodes) -> float:
-    a = agent.act(episodes.previous, episodes.features, explore=False).detach().requires_grad_(True)
-    (true_gradient,) = torch.autograd.grad(env.rate(a).sum(), a)
-    true = tangent(true_gradient[0], a[0].detach(), agent)
-    a2 = a.detach().clone().requires_grad_(True)
-    agent.critics[0].eval()
-    q = agent.critics[0](episodes.previous, episodes.features, torch.zeros(1, dtype=torch.long), a2).sum()
-    (learnt_gradient,) = torch.autograd.grad(q, a2)
-    learnt = tangent(learnt_gradient[0], a2[0].detach(), agent)
-    return float(torch.nn.functional.cosine_similarity(true, learnt, dim=0))
-
-
-def previous_sensitivity(agent: DdpgAgent, episodes, generator: torch.Generator) -> float:
-    prev = episodes.previous
-    other = project(prev + 0.3 * torch.randn(prev.shape, generator=generator), agent.layout)
-    a = agent.act(prev, episodes.features, explore=False)
-    b = agent.act(other, episodes.features, explore=False)
-    return float((b - a).norm() / (other - prev).norm())
 
 
 @on_one_thread
@@ -124,10 +71,7 @@ def run(pt_w: float, seed: int, steps: int, later_steps: int, overrides: list[st
     print(f"critic: cos(dQ/da, dr/da) at the policy's action {critic_alignment(agent, env0, ep0):+.3f}")
     print(f"previous: ||d mu|| / ||d s_a|| = {previous_sensitivity(agent, ep0, generator):.4f}")
     f1 = env1.features.float()
-    with torch.no_grad():
-        a0 = agent.act(ep0.previous, ep0.features, explore=False)
-        a1 = agent.act(ep0.previous, f1, explore=False)
-    print(f"channel: ||mu(s_a, c_1) - mu(s_a, c_0)|| / ||mu(s_a, c_0)|| = {float((a1 - a0).norm() / a0.norm()):.4f}")
+    print(f"channel: ||mu(s_a, c_1) - mu(s_a, c_0)|| / ||mu(s_a, c_0)|| = {channel_sensitivity(agent, ep0, f1):.4f}")
     batch = ep0.previous + 0.1 * torch.randn((64, ep0.previous.shape[1]), generator=generator)
     print(
         f"dead ReLUs (episode 1 states): {[round(x, 3) for x in dead_fraction(agent, project(batch, agent.layout), f1)]}"

@@ -33,7 +33,6 @@ import math
 import time
 from pathlib import Path
 
-import numpy as np
 import pandas as pd
 import torch
 
@@ -41,10 +40,10 @@ from ristool.channels.channel_set import Channels
 from ristool.channels.draw import episode_channels, prepare_channels
 from ristool.config.compose import load_config
 from ristool.methods.base import get_method, reference_rate, reference_sum_rates
-from ristool.rl.es_search import PopulationSearch, action_precoder, angles_to_thetas
-from ristool.rl.learners import DdpgLearner, Learner, PopulationLearner, make_learner
+from ristool.rl.diagnostics import ascent_cosine
+from ristool.rl.es_search import PopulationSearch, action_precoder
+from ristool.rl.learners import DdpgLearner, Learner, make_learner
 from ristool.rl.loop import run_episode
-from ristool.rl.spaces import action_to_solution, solution_to_action
 from ristool.system_model import DTYPES, effective_channel
 from ristool.tables import Rows, fill_blocks, write_table
 from ristool.timing import on_one_thread
@@ -126,56 +125,11 @@ def trace_learner(
     return {"off": row.pop("off", math.nan), **row}
 
 
-def _cosine(a: torch.Tensor, b: torch.Tensor) -> float:
-    return float(torch.nn.functional.cosine_similarity(a.double().reshape(-1), b.double().reshape(-1), dim=0))
-
-
-def ascent_cosine(learner: Learner, channels: Channels, repeats: int = 8) -> tuple[float, float]:
-    """Mean cosine, in the space of the RIS angles phi, between the direction the learner ascends and the true
-    gradient dr/dphi of the sum rate with F held at the current phases' F (ES) or given by its closed form (DDPG):
-    for ES its gradient estimate (one step's P perturbations; `repeats` draws), for DDPG the critic's dQ/dphi at
-    the noise-free action mu(s) (a phases-only agent, method=ddpg_hybrid). Also the norm of that direction (0: the
-    critic's action gradient has vanished)."""
-    elements = [h.shape[1] for h in channels.H]
-    if isinstance(learner, PopulationLearner):
-        search = learner.search
-        assert search is not None
-        angles = search.angles.detach().clone().requires_grad_(True)
-        channels.sum_rates(search.F.detach(), angles_to_thetas(angles, elements, channels.W.dtype)).sum().backward()
-        probe = torch.Generator().manual_seed(12345)
-        true = angles.grad
-        assert true is not None
-        estimates = [search.evaluate_population(probe)[0] for _ in range(repeats)]
-        norms = [float(g.norm()) for g in estimates]
-        return float(np.mean([_cosine(g, true) for g in estimates])), float(np.mean(norms))
-    assert isinstance(learner, DdpgLearner) and learner.episodes is not None
-    agent, episodes = learner.agent, learner.episodes
-    previous, features = episodes.previous[:1], episodes.features[:1]
-    action = agent.act(previous, features, explore=False).detach()
-    _, thetas = action_to_solution(action, agent.layout, channels.pt_w, action.dtype.to_complex())
-    angles = torch.cat([torch.atan2(t.imag, t.real) for t in thetas], -1).requires_grad_(True)
-
-    def as_action(phi: torch.Tensor) -> torch.Tensor:
-        """The phases-only action of the angles phi (`rl.spaces`' layout)."""
-        return solution_to_action(
-            None, [torch.complex(p.cos(), p.sin()) for p in phi.split(elements, -1)], channels.pt_w
-        )
-
-    true = torch.autograd.grad(episodes.env.rate(as_action(angles)).sum(), angles)[0]
-    agent.critics[0].eval()
-    slots = torch.zeros(1, dtype=torch.long)
-    q = agent.critics[0](previous, features, slots, as_action(angles)).sum()
-    learnt = torch.autograd.grad(q, angles)[0]
-    agent.critics[0].train()
-    return _cosine(learnt, true), float(learnt.norm())
-
-
 def part_ablation(rows: Rows) -> pd.DataFrame:
     for variant, extra in VARIANTS.items():
         for setting, overrides in SETTINGS.items():
             row = trace_learner([*overrides, "method=es", *extra], 20_000, (5_000, 20_000))
             rows.append({"variant": variant, "setting": setting, **row})
-            print(variant, setting, {k: round(v, 3) for k, v in row.items() if isinstance(v, float)}, flush=True)
     return pd.DataFrame(rows)
 
 
@@ -217,7 +171,6 @@ def part_ceiling(rows: Rows, draws: int = 16) -> pd.DataFrame:
                     "ms per action": per_action_ms,
                 }
             )
-            print(rows[-1], flush=True)
     return pd.DataFrame(rows)
 
 
@@ -228,7 +181,6 @@ def part_fig3(rows: Rows) -> pd.DataFrame:
         for seed in (0, 1, 2):
             row = trace_learner([*overrides, f"seed={seed}", "method=es"], 20_000, (5_000, 20_000), (0.90, 0.95))
             rows.append({"setting": name, "seed": seed, **row})
-            print(name, seed, {k: round(v, 3) for k, v in row.items() if isinstance(v, float)}, flush=True)
     return pd.DataFrame(rows)
 
 
@@ -262,7 +214,6 @@ def part_fig2(rows: Rows, draws: int) -> pd.DataFrame:
                 row[f"below zf @{mark}"] = int((search.best_rate.double() < zf_rate).sum())
             row["wall_s"] = time.perf_counter() - start
             rows.append(row)
-            print(row, flush=True)
     return pd.DataFrame(rows)
 
 
@@ -271,7 +222,6 @@ def part_quality(rows: Rows) -> pd.DataFrame:
         for method, budget in (("es", 200_000), ("ddpg_hybrid", 5_000)):
             row = trace_learner([*SETTINGS[setting], f"method={method}"], budget, (), (0.90, 0.95))
             rows.append({"learner": method, "setting": setting, "budget": budget, **row})
-            print(method, setting, row, flush=True)
     return pd.DataFrame(rows)
 
 
@@ -291,7 +241,6 @@ def part_equal(rows: Rows) -> pd.DataFrame:
                 if mark > steps_budget:
                     row[f"@{mark}"] = math.nan
             rows.append({"learner": name, "setting": setting, **row})
-            print(name, setting, row, flush=True)
     return pd.DataFrame(rows)
 
 
@@ -320,7 +269,7 @@ def assemble(out: Path, documents: list[Path]) -> list[str]:
 @on_one_thread
 def run(part: str, out: Path, draws: int = 8) -> pd.DataFrame:
     """One part's table, written to `out/<part>.csv` and `.md` as its rows come (one thread)."""
-    rows = Rows(out, part)
+    rows = Rows(out, part, show=True)
     trace_learner([*SETTINGS["fig3 20 W seed 5"], "method=es"], 500, ())  # warm-up: the first calls' set-up untimed
     table = {
         "ablation": part_ablation,
