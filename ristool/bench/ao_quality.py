@@ -8,9 +8,8 @@ Cases (single hop, one realization each):
 
 The reference (independent of `method=ao`; the tables' "yardstick" columns): the better, per realization, of
   - `method=manifold` with `restarts` restarts (spectral, random, further random), and
-  - best-of-S-random-starts element-wise coordinate ascent written here: each sweep sets every theta_n in turn
-    to the best of L phases on a grid for the true sum rate sum_k log2(1 + rho_k) with F fixed; F then takes
-    WMMSE steps; at the end the better of WMMSE and ZF water-filling.
+  - best-of-S-random-starts element-wise coordinate ascent (`beamforming.coordinate_ascent`, S = `starts`, 30
+    sweeps, a grid of 32 phases).
 
 Writes results/ao_quality/ao_quality.csv (one row per case and realization) and ao_quality.md (the means).
 
@@ -27,14 +26,12 @@ import numpy as np
 import pandas as pd
 import torch
 
-from ristool.beamforming.precoding import keep_better_precoder, waterfilling, zf_precoder
-from ristool.beamforming.wmmse import wmmse
+from ristool.beamforming.coordinate_ascent import coordinate_ascent
 from ristool.bench.timing import channels_for
 from ristool.channels.channel_set import Channels
 from ristool.config.compose import load_config
 from ristool.methods import get_method
 from ristool.methods.base import Solution
-from ristool.system_model import affine_channel, sum_rate
 from ristool.tables import write_table
 from ristool.timing import on_one_thread, timed
 
@@ -88,52 +85,6 @@ def case_channels(name: str, draws: int) -> Channels:
 def rates_of(channels: Channels, solution: Solution) -> np.ndarray:
     """The sum rates [R] of `solution` on `channels` (`Channels.sum_rates`), as numpy."""
     return channels.sum_rates(solution.F, solution.thetas).numpy()
-
-
-def zf_rate(h: torch.Tensor, pt_w: float, noise_w: float) -> torch.Tensor:
-    """Sum rate [...] of ZF with water-filling on h [..., K, M] (K <= M): g_k = 1 / [(h h^H)^-1]_kk."""
-    shape = h.shape[:-2]
-    flat = h.reshape(-1, *h.shape[-2:])
-    scale = flat.abs().square().mean((-2, -1), keepdim=True).sqrt()
-    inverse = torch.linalg.inv((flat / scale) @ (flat / scale).mH)
-    gains = scale[..., 0].square() / torch.diagonal(inverse, dim1=-2, dim2=-1).real  # [B, K]
-    powers = waterfilling(gains, pt_w, noise_w)
-    return torch.log2(1 + powers * gains / noise_w).sum(-1).reshape(shape)
-
-
-def coordinate_ascent(channels: Channels, starts: int, sweeps: int, grid: int, seed: int) -> np.ndarray:
-    """Best sum rate [R] of element-wise coordinate ascent from `starts` random phase vectors each.
-
-    The objective is a function of theta alone, C(theta) = sum rate of ZF water-filling on h(theta): each sweep
-    sets every theta_n in turn to the best of `grid` phases; then F = the better of WMMSE (from ZF) and ZF
-    (`keep_better_precoder`: ZF water-filling, since coordinate ascent's ZF needs K <= M)."""
-    R, K, M = channels.shape
-    G = channels.G[0]
-    assert G is not None, "RIS 1 reaches the users"
-    c, D, U = (x.to(torch.complex128).repeat_interleave(starts, 0) for x in (channels.W, G, channels.H[0]))
-    N = U.shape[1]
-    g = torch.Generator().manual_seed(seed)
-    theta = torch.exp(2j * torch.pi * torch.rand(R * starts, N, generator=g, dtype=torch.float64))
-    phases = torch.exp(2j * torch.pi * torch.arange(grid, dtype=torch.float64) / grid)  # [L]
-    pt_w, noise_w = channels.pt_w, channels.noise_w
-    h = affine_channel(c, D, U, theta)
-    previous = zf_rate(h, pt_w, noise_w)
-    for _ in range(sweeps):
-        for n in range(N):
-            # h_k(theta_n = p) = h_k + (p - theta_n) D_kn U_n:   [B, L, K, M]
-            trial = h[:, None] + (phases[None, :] - theta[:, n, None])[..., None, None] * (
-                D[:, None, :, n, None] * U[:, None, None, n, :]
-            )
-            best = zf_rate(trial, pt_w, noise_w).argmax(-1)
-            theta[:, n] = phases[best]
-            h = trial[torch.arange(h.shape[0]), best]
-        rate = zf_rate(h, pt_w, noise_w)
-        if bool(((rate - previous) < 1e-7 * previous.abs()).all()):
-            break
-        previous = rate
-    F_zf = zf_precoder(h, pt_w, noise_w)
-    F = keep_better_precoder(h, wmmse(h, F_zf, pt_w, noise_w, 100), pt_w, noise_w)
-    return sum_rate(h, F, noise_w).reshape(R, starts).amax(-1).numpy()
 
 
 def solve(method: str, channels: Channels, overrides: list[str], seed: int = 0) -> Solution:
