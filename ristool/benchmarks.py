@@ -52,6 +52,35 @@ POLICY_UNITS = {
 }
 """The policy's metrics, each with its unit."""
 
+
+def policy_rows(table: pd.DataFrame) -> list[Row]:
+    """bench.csv rows (`POLICY`) of "the policy" per setting of `POLICY_SIZES` in a latency table (`python -m
+    ristool.bench latency --part latency`): the fastest trained unfolded entry whose mean and worst fractions meet
+    POLICY_QUALITY, or, where none does, the best one by its mean."""
+    rows: list[Row] = []
+    for setting, size in POLICY_SIZES.items():
+        trained = table[(table["setting"] == setting) & table["method"].str.match(r"unfolded L\d+ trained")]
+        if trained.empty:
+            continue
+        mean, worst = POLICY_QUALITY
+        good = trained[(trained["fraction mean"] >= mean) & (trained["fraction worst"] >= worst)]
+        best = (
+            good.loc[good["decision ms median"].idxmin()]
+            if len(good)
+            else trained.loc[trained["fraction mean"].idxmax()]
+        )
+        values = {
+            "layers": int(str(best["method"]).split()[1][1:]),
+            "decision_ms_median": best["decision ms median"],
+            "decision_ms_worst": best["decision ms worst"],
+            "fraction_mean": best["fraction mean"],
+            "fraction_worst": best["fraction worst"],
+            "batched_decisions_per_s": best["batched decisions/s"],
+        }
+        rows += [row(POLICY, size, metric, float(value), POLICY_UNITS[metric]) for metric, value in values.items()]
+    return rows
+
+
 COMPARE = {"<": operator.lt, "≤": operator.le, "≥": operator.ge}
 LINEAR_SIZES = ("hop2_n128_k8", "hop2_n512_k8")  # the sum-rate cost's range of "linear in the cascade"
 LINEAR_SLACK = 1.25  # "linear": the cost per realization and unit of the cascade grows at most this much over it

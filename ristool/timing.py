@@ -75,3 +75,14 @@ def best_time(run: Callable[[], object], repeats: int = 3, device: torch.device 
     """Best wall time of `repeats` calls after one warm-up call (seconds)."""
     timed(run, device)
     return min(timed(run, device)[1] for _ in range(repeats))
+
+
+def interleaved_best(calls: dict[str, list[Callable[[], object]]], repeats: int) -> dict[str, np.ndarray]:
+    """The best of `repeats` timings (`timed`) of each call, the repeats taken round-robin over every name and
+    call, so that a slow spell of a shared machine falls on all of them alike: {name: seconds per call}."""
+    best = {name: np.full(len(each), np.inf) for name, each in calls.items()}
+    for _ in range(repeats):
+        for name, each in calls.items():
+            for r, call in enumerate(each):
+                best[name][r] = min(best[name][r], timed(call)[1])
+    return best

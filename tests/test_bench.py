@@ -87,9 +87,12 @@ def test_sum_rate_grid_rows_and_the_scaling_figure(tmp_path):
 
 
 def test_the_counted_flops_of_a_ddpg_step_grow_affinely_with_the_minibatch():
-    from ristool.bench.speed import ddpg_step_flops
+    from ristool.bench.speed import ddpg_episode
+    from ristool.rl.diagnostics import step_flops
 
-    flops = [ddpg_step_flops([*SMALL, f"method.batch_size={b}", f"method.warmup={b}"]) for b in (8, 16, 24)]
+    cpu = torch.device("cpu")
+    small = [[*SMALL, f"method.batch_size={b}", f"method.warmup={b}"] for b in (8, 16, 24)]
+    flops = [step_flops(*ddpg_episode(overrides, cpu, 100)) for overrides in small]
     assert 0 < flops[0] < flops[1] < flops[2]
     assert flops[2] - flops[1] == pytest.approx(flops[1] - flops[0], rel=1e-9)  # every minibatch row costs the same
 
@@ -157,7 +160,7 @@ def latency_table() -> pd.DataFrame:
 
 
 def test_the_policys_benchmark_rows_are_the_fastest_trained_depth_that_meets_the_quality():
-    from ristool.bench.latency import policy_rows
+    from ristool.benchmarks import policy_rows
 
     rows = {row["metric"]: row["value"] for row in policy_rows(latency_table())}
     check_rows([r for r in policy_rows(latency_table())])
@@ -183,7 +186,8 @@ def test_the_latency_figure_is_drawn_with_every_group(tmp_path):
 
 def test_the_policys_targets_name_the_rows_the_latency_family_writes():
     from ristool import benchmarks
-    from ristool.bench.latency import SETTINGS, policy_rows
+    from ristool.bench.latency import SETTINGS
+    from ristool.benchmarks import policy_rows
 
     written = {(r["size"], r["metric"]) for r in policy_rows(latency_table().assign(setting="fig2 2 hops 10 m"))}
     written |= {(r["size"], r["metric"]) for r in policy_rows(latency_table())}
@@ -195,8 +199,6 @@ def test_the_policys_targets_name_the_rows_the_latency_family_writes():
 
 
 def test_interleaved_timing_keeps_each_calls_best_round(monkeypatch):
-    from ristool.bench import latency
-
     clock = [0.0]
     monkeypatch.setattr(timing.time, "perf_counter", lambda: clock[0])
 
@@ -204,8 +206,8 @@ def test_interleaved_timing_keeps_each_calls_best_round(monkeypatch):
         spent = iter(costs)
         return lambda: clock.__setitem__(0, clock[0] + next(spent))
 
-    monkeypatch.setattr(latency, "REPEATS", 3)
-    best = latency.interleaved_times({"a": [call([5.0, 1.0, 2.0])], "b": [call([3.0, 4.0, 0.5]), call([1, 1, 1])]})
+    calls = {"a": [call([5.0, 1.0, 2.0])], "b": [call([3.0, 4.0, 0.5]), call([1, 1, 1])]}
+    best = timing.interleaved_best(calls, repeats=3)
     assert list(best["a"]) == [1.0] and list(best["b"]) == [0.5, 1.0]
 
 
@@ -310,11 +312,12 @@ def test_the_scaling_exponent_and_summary_read_the_rows_as_their_docstrings_say(
 
 
 def test_a_scaling_point_is_measured_in_a_process_of_its_own():
-    from ristool.bench.scaling import Case, _child
+    from ristool.bench.scaling import MEASURE
+    from ristool.bench.timing import in_fresh_process
 
-    result = _child(Case("zf", ("method=zf",)), 16, 1)
+    result = in_fresh_process(MEASURE, ["method=zf"], 16, 1)
     assert isinstance(result, dict), result
     assert set(result) == {"draw_s", "time_s", "worst_s", "rate", "iterations", "peak_mb"}
     assert math.isnan(result.pop("iterations"))  # zf iterates nothing
     assert all(math.isfinite(v) and v > 0 for v in result.values())
-    assert isinstance(_child(Case("ao", ("method=ao", "hop=2")), 16, 1), str)  # AO refuses a chain: its line
+    assert isinstance(in_fresh_process(MEASURE, ["method=ao", "hop=2"], 16, 1), str)  # AO refuses a chain: its line

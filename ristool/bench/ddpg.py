@@ -29,6 +29,8 @@ import numpy as np
 import pandas as pd
 import torch
 
+from ristool import api
+from ristool.bench.timing import trained
 from ristool.channels.draw import episode_channels
 from ristool.config.compose import load_config
 from ristool.io_atomic import atomic_write_text
@@ -152,8 +154,6 @@ def ablation_table(rows: list[dict[str, object]]) -> pd.DataFrame:
 
 def evaluate_rates(overrides: list[str], out: Path) -> np.ndarray:
     """Per-realization sum rates [R] of `ristool evaluate` with `overrides` (its own code path, `api.evaluate`)."""
-    from ristool import api
-
     return api.evaluate(*overrides, output_dir=out, device="cpu").metrics["sum_rate_bps_hz"].to_numpy()
 
 
@@ -189,21 +189,16 @@ def fig2_rows(rows: Rows, hops: list[int], distances: list[float], realizations:
 def frozen_rows(rows: Rows, out: Path, steps: int) -> None:
     """Train each agent on episode 0's channel (Fig. 3, 30 W) for `steps` steps, then play its policy without
     learning on 8 unseen draws (seed 11): mean sum rate / manifold's there, beside the initial action's."""
-    from ristool import api
-
     unseen = ["system=fig3", "pt=30", "seed=11", "profile.realizations=8", "device=cpu"]
     reference = evaluate_rates([*unseen, "method=manifold"], out / "manifold").mean()
     off = ["method=ddpg_hybrid", "method.steps_per_episode=1", "method.noise_std=0.0"]
     rows.append({"policy on 8 unseen draws (Fig. 3, 30 W)": "initial action (theta = 1, hybrid's F)",
                  "/ manifold": float(evaluate_rates([*unseen, *off], out / "off").mean() / reference)})  # fmt: skip
     for label, method in (("Table I agent, frozen", "ddpg"), ("ddpg_hybrid agent, frozen", "ddpg_hybrid")):
-        trained = out / method / "train"
-        overrides = [f"method={method}", "system=fig3", "pt=30", "profile.episodes=1", "device=cpu",
-                     f"profile.steps_per_episode={steps}", f"profile.checkpoint_every={steps}", "method.reference=null",
-                     f"output_dir={trained}", f"resume={str((trained / 'checkpoint.pt').is_file()).lower()}"]  # fmt: skip
-        api.train(*overrides)
+        agent = [f"method={method}", "system=fig3", "pt=30", "device=cpu"]
+        checkpoint = trained(out / method / "train", agent, 1, steps, "method.reference=null")
         frozen = [f"method={method}", *unseen, "method.online=false", "method.steps_per_episode=1",
-                  f"method.checkpoint={trained / 'checkpoint.pt'}", f"output_dir={out / method / 'eval'}"]  # fmt: skip
+                  f"method.checkpoint={checkpoint}", f"output_dir={out / method / 'eval'}"]  # fmt: skip
         rate = api.evaluate(*frozen).metrics["sum_rate_bps_hz"].mean()
         rows.append({"policy on 8 unseen draws (Fig. 3, 30 W)": label, "/ manifold": float(rate / reference)})
 

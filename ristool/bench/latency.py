@@ -28,7 +28,7 @@ Times are the decision timer's (`evaluation.timer`): the solver on one realizati
 method=unfolded its own per-decision time, `decision_s`, which leaves out the untrained comparison the solver
 also computes; for Table I's frozen agent its networks are loaded once and each decision is its start plus one
 actor pass). Decisions under FAST_S
-are timed again REPEATS times, round-robin over every such method and draw (`interleaved_times`), and the
+are timed again REPEATS times, round-robin over every such method and draw (`timing.interleaved_best`), and the
 best of each draw's kept: this shared machine has slow spells of seconds that would otherwise fall on one
 method's draws and not another's. The trained models go to
 `<out>/models/NAME` and are reused when they are there (a finished training run is resumed as finished).
@@ -44,30 +44,28 @@ import re
 import statistics
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import torch
 
-from ristool import api
-from ristool.beamforming.unfolded_layers import decide
-from ristool.bench.timing import channels_for, write_png
-from ristool.benchmarks import POLICY, POLICY_QUALITY, POLICY_SIZES, POLICY_UNITS, row, write_rows
+from ristool.bench.timing import channels_for, trained, write_png
+from ristool.benchmarks import policy_rows, write_rows
 from ristool.channels.channel_set import Channels
 from ristool.config.compose import load_config
-from ristool.config.schema import DdpgConfig
 from ristool.evaluation.timer import time_decisions, time_method
 from ristool.figures import latency as latency_figure
 from ristool.figures import policy_training
 from ristool.methods.base import Solution, get_method, reference_sum_rates
-from ristool.methods.unfolded import decide_all, parameters
-from ristool.rl.checkpoint import TrainingState
-from ristool.rl.learners import DdpgLearner, PopulationLearner
+from ristool.methods.ddpg import frozen_decisions
+from ristool.methods.unfolded import decide_all, parameters, single_decisions
+from ristool.rl.learners import PopulationLearner
 from ristool.rl.loop import run_episode
 from ristool.rl.unfolded_training import read_parameters
 from ristool.tables import Rows, fill_blocks, read_table, write_table
-from ristool.timing import best_time, one_thread, timed
+from ristool.timing import best_time, interleaved_best, one_thread, timed
 
 
 @dataclass(frozen=True)
@@ -151,21 +149,6 @@ def model_folder(name: str, out: Path) -> Path:
     return out / "models" / re.sub(r"[^A-Za-z0-9._-]+", "_", name)
 
 
-def trained(folder: Path, overrides: list[str], episodes: int, steps: int, *extra: str) -> Path:
-    """`ristool train` of `overrides` for `episodes` episodes of `steps` steps (then `extra`) into `folder`,
-    resumed where a run is there, so that a finished one is taken as it is; its checkpoint."""
-    api.train(
-        *overrides,
-        f"profile.episodes={episodes}",
-        f"profile.steps_per_episode={steps}",
-        f"profile.checkpoint_every={steps}",
-        *extra,
-        "resume=true",
-        f"output_dir={folder}",
-    )
-    return folder / "checkpoint.pt"
-
-
 def train_model(name: str, out: Path) -> Path:
     """`MODELS[name]` trained by `ristool train method=unfolded` into `model_folder` (`trained`); its checkpoint."""
     model = MODELS[name]
@@ -230,30 +213,14 @@ def policy_model(setting: str, layers: int) -> str | None:
     return name if name in MODELS else None
 
 
-def frozen_agent(cfg: DdpgConfig, channels: Channels) -> Callable[[int], Solution]:
-    """Table I's agent used frozen, its networks loaded once (as a deployed agent holds them): a decision on draw r
-    is the episode's start (the initial action, evaluated), one actor pass and its action evaluated, the better of
-    the two as F and the phases."""
-    assert cfg.checkpoint is not None
-    learner = DdpgLearner(cfg, channels.realization(0), 1, torch.Generator().manual_seed(TEST_SEED), online=False)
-    learner.start_from(Path(cfg.checkpoint))
-
-    def decide(r: int) -> Solution:
-        learner.begin_episode(channels.realization(r), TrainingState())
-        learner.step(TrainingState())
-        best = learner.solution()
-        return Solution(F=best.F, thetas=best.thetas)
-
-    return decide
-
-
 def decided(entry: Entry, overrides: list[str], channels: Channels) -> tuple[Solution, np.ndarray]:
     """The solution on every draw, each decided alone by the decision timer (`evaluation.timer`: one thread, after
     one warm-up decision; draw r from a generator seeded TEST_SEED + r), and the seconds of each decision
-    (method=unfolded: its own `decision_s`; Table I's frozen agent: `frozen_agent`'s)."""
+    (method=unfolded: its own `decision_s`; Table I's frozen agent: `methods.ddpg.frozen_decisions`')."""
     cfg = load_config(overrides).method
     if entry.model == "table1":
-        solutions, seconds = time_decisions(frozen_agent(cfg, channels), channels.shape[0])
+        decide = frozen_decisions(cfg, channels, torch.Generator().manual_seed(TEST_SEED))
+        solutions, seconds = time_decisions(decide, channels.shape[0])
     else:
         solutions, seconds = time_method(cfg, channels, lambda r: TEST_SEED + r)
     return Solution.concatenate(solutions), seconds
@@ -286,23 +253,9 @@ def one_decision(overrides: list[str], channels: Channels, r: int) -> Callable[[
     `decision_s` times)."""
     cfg = load_config(overrides).method
     if cfg.name == "unfolded":
-        chosen = parameters(cfg)
-        W, H = channels.W[r].numpy(), [h[r].numpy() for h in channels.H]
-        G = [None if g is None else g[r].numpy() for g in channels.G]
-        return lambda: decide(W, H, G, channels.pt_w, channels.noise_w, chosen.coefficients, chosen.start_sweeps)
+        return partial(single_decisions(channels, parameters(cfg)), r)
     solver, one = get_method(cfg.name), channels.realization(r)
     return lambda: solver(cfg, one, torch.Generator().manual_seed(TEST_SEED + r))
-
-
-def interleaved_times(calls: dict[str, list[Callable[[], object]]]) -> dict[str, np.ndarray]:
-    """The best of REPEATS timings of each call, the repeats taken round-robin over every entry and draw, so that
-    a slow spell of the machine falls on all of them alike: {entry: seconds per draw}."""
-    best = {name: np.full(len(draws), np.inf) for name, draws in calls.items()}
-    for _ in range(REPEATS):
-        for name, draws in calls.items():
-            for r, call in enumerate(draws):
-                best[name][r] = min(best[name][r], timed(call)[1])
-    return best
 
 
 def part_latency(rows: Rows, out: Path, copies: Copies) -> pd.DataFrame:
@@ -331,7 +284,7 @@ def part_latency(rows: Rows, out: Path, copies: Copies) -> pd.DataFrame:
         with one_thread():
             for call in (c for calls in fast.values() for c in calls):
                 call()  # warm
-            retimed = interleaved_times(fast)
+            retimed = interleaved_best(fast, REPEATS)
         for entry, given, fractions, seconds in measured:
             seconds = retimed.get(entry.label, seconds)
             row = {
@@ -345,41 +298,11 @@ def part_latency(rows: Rows, out: Path, copies: Copies) -> pd.DataFrame:
                 "batched decisions/s": batched_rate(entry, given),
             }
             rows.append(row)
-            print(row, flush=True)
     table = pd.DataFrame(rows)
     write_png(latency_figure.render(table)[0], out / "latency.png", copies.figure)
     if copies.bench_csv is not None:
         write_rows(policy_rows(table), copies.bench_csv)
     return table
-
-
-def policy_rows(table: pd.DataFrame) -> list[dict[str, object]]:
-    """bench.csv rows (`benchmarks.POLICY`) of "the policy" per setting: the fastest trained unfolded entry whose
-    mean and worst fractions meet POLICY_QUALITY, or, where none does, the best one by its mean; `ristool report`
-    sets them against BENCHMARKS.md's targets."""
-    rows: list[dict[str, object]] = []
-    for setting, size in POLICY_SIZES.items():
-        trained = table[(table["setting"] == setting) & table["method"].str.match(r"unfolded L\d+ trained")]
-        if trained.empty:
-            continue
-        mean, worst = POLICY_QUALITY
-        good = trained[(trained["fraction mean"] >= mean) & (trained["fraction worst"] >= worst)]
-        best = (
-            good.loc[good["decision ms median"].idxmin()]
-            if len(good)
-            else trained.loc[trained["fraction mean"].idxmax()]
-        )
-        layers = int(str(best["method"]).split()[1][1:])
-        values = {
-            "layers": layers,
-            "decision_ms_median": best["decision ms median"],
-            "decision_ms_worst": best["decision ms worst"],
-            "fraction_mean": best["fraction mean"],
-            "fraction_worst": best["fraction worst"],
-            "batched_decisions_per_s": best["batched decisions/s"],
-        }
-        rows += [row(POLICY, size, metric, float(value), POLICY_UNITS[metric]) for metric, value in values.items()]
-    return rows
 
 
 def part_policy(rows: Rows, out: Path, copies: Copies) -> pd.DataFrame:
@@ -405,7 +328,6 @@ def part_policy(rows: Rows, out: Path, copies: Copies) -> pd.DataFrame:
                 "untrained worst": float(untrained.min()),
             }
             rows.append(row)
-            print(row, flush=True)
     return pd.DataFrame(rows)
 
 
@@ -460,7 +382,6 @@ def part_warm(rows: Rows, out: Path, copies: Copies) -> pd.DataFrame:
                 "draws not there": int(np.isnan(needed).sum()),
             }
             rows.append(row)
-            print(row, flush=True)
     return pd.DataFrame(rows)
 
 
@@ -503,7 +424,6 @@ def part_training(rows: Rows, out: Path, copies: Copies) -> pd.DataFrame:
                 "held-out fraction": float(at["validation"]),
             }
             rows.append(row)
-            print(row, flush=True)
     figure, _ = policy_training.render(curves_table(curves), WINDOW)
     write_png(figure, out / "policy_training.png", copies.training_figure)
     return pd.DataFrame(rows)
@@ -516,7 +436,7 @@ RUNNERS = {"latency": part_latency, "policy": part_policy, "warm": part_warm, "t
 def run(part: str, out: Path, copies: Copies | None = None) -> pd.DataFrame:
     """One part's table, written to `out/<part>.csv` and `.md` as its rows come; `copies`: what it writes beyond
     `out` (none unless given)."""
-    rows = Rows(out, part)
+    rows = Rows(out, part, show=True)
     table = RUNNERS[part](rows, out, copies or Copies())
     write_table(table, out, part)
     return table

@@ -12,10 +12,6 @@ longer dominate; the arithmetic of one outer iteration of manifold is about the 
 
 from __future__ import annotations
 
-import json
-import os
-import subprocess
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -23,8 +19,16 @@ import numpy as np
 import pandas as pd
 import torch
 
+from ristool import api
+from ristool.bench.timing import channels_for, in_fresh_process
 from ristool.channels.channel_set import Channels
+from ristool.config.compose import load_config
+from ristool.evaluation.scoring import solution_metrics
+from ristool.evaluation.timer import time_method
+from ristool.methods import get_method
+from ristool.system_model import DTYPES
 from ristool.tables import Rows, fill_blocks, write_table
+from ristool.timing import one_thread, timed
 
 PARTS = ("scaling", "large_n")
 SYSTEM = ("system=fig3", "pt=20", "hop=2")
@@ -54,6 +58,8 @@ CASES = (
 )
 ELEMENTS = (64, 128, 256, 512, 1024, 2048, 4096)
 Decided = tuple[list[float], list[float], list[float]]  # `decide_each`'s seconds, sum rates and iterations
+MEASURE = "ristool.bench.scaling:measure"  # run in a process of its own (`bench.timing.in_fresh_process`)
+CPU = torch.device("cpu")
 
 
 def measure(overrides: list[str], elements: int, draws: int) -> dict[str, float]:
@@ -61,51 +67,23 @@ def measure(overrides: list[str], elements: int, draws: int) -> dict[str, float]
     the median and worst decision time, the mean rate, the most outer iterations (NaN where the method counts
     none) and the process's peak memory."""
     import resource
-    import time
-
-    from ristool import api
-    from ristool.methods import get_method
-    from ristool.system_model import DTYPES
 
     torch.set_num_threads(1)
-    cfg = api.config(*SYSTEM, *overrides, f"elements={elements}", f"profile.realizations={draws}")
-    warm = api.config(*SYSTEM, *overrides, "elements=16", "profile.realizations=1")
-    device, dtype = torch.device("cpu"), DTYPES[cfg.precision.value]
-    small = Channels.from_set(api.draw(*SYSTEM, *overrides, "elements=16", profile__realizations=1), device, dtype)
-    get_method(cfg.method.name)(warm.method, small, torch.Generator().manual_seed(0))
-    start = time.perf_counter()
-    channel_set = api.draw(*SYSTEM, *overrides, f"elements={elements}", profile__realizations=draws)
-    draw_s = (time.perf_counter() - start) / draws
-    channels = Channels.from_set(channel_set, device, dtype)
-    times, rates, iterations = decide_each([*SYSTEM, *overrides, f"elements={elements}"], channels, warm=False)
-    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    given = [*SYSTEM, *overrides]
+    warm = load_config([*given, "elements=16", "profile.realizations=1"])
+    small = channels_for([*given, "elements=16", "profile.realizations=1"], CPU)
+    get_method(warm.method.name)(warm.method, small, torch.Generator().manual_seed(0))
+    channel_set, seconds = timed(lambda: api.draw(*given, f"elements={elements}", profile__realizations=draws))
+    channels = Channels.from_set(channel_set, CPU, DTYPES[warm.precision.value])
+    times, rates, iterations = decide_each([*given, f"elements={elements}"], channels, warm=False)
     return {
-        "draw_s": draw_s,
+        "draw_s": seconds / draws,
         "time_s": float(np.median(times)),
         "worst_s": max(times),
         "rate": float(np.mean(rates)),
         "iterations": float(np.max(iterations)),
-        "peak_mb": peak_mb,
+        "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
     }
-
-
-def _child(case: Case, elements: int, draws: int) -> dict[str, float] | str:
-    """`measure` in a fresh one-thread process; its result, or the last line of its error."""
-    env = dict(os.environ, OMP_NUM_THREADS="1", OPENBLAS_NUM_THREADS="1", MKL_NUM_THREADS="1")
-    code = (
-        "import json, sys; from ristool.bench.scaling import measure; "
-        "print(json.dumps(measure(json.loads(sys.argv[1]), int(sys.argv[2]), int(sys.argv[3]))))"
-    )
-    done = subprocess.run(
-        [sys.executable, "-c", code, json.dumps(list(case.overrides)), str(elements), str(draws)],
-        capture_output=True,
-        text=True,
-        env=env,
-        check=False,
-    )
-    if done.returncode != 0:
-        return (done.stderr.strip().splitlines() or ["failed"])[-1]
-    return json.loads(done.stdout.strip().splitlines()[-1])
 
 
 def exponent(elements: pd.Series, seconds: pd.Series) -> float:
@@ -118,17 +96,13 @@ def exponent(elements: pd.Series, seconds: pd.Series) -> float:
 
 def run(part: str, out: Path, draws: int = 2) -> pd.DataFrame:
     """The scaling table, its rows written to `out/scaling_rows.csv` as they come, then `out/scaling.md`."""
-    rows = Rows(out, "scaling_rows")
+    rows = Rows(out, "scaling_rows", show=True)
     for case in CASES:
         for elements in (n for n in ELEMENTS if n <= case.max_elements):
-            result = _child(case, elements, draws if elements < 4096 else 1)
+            result = in_fresh_process(MEASURE, list(case.overrides), elements, draws if elements < 4096 else 1)
             row: dict[str, object] = {"method": case.label, "elements": elements}
-            if isinstance(result, str):
-                row["error"] = result
-            else:
-                row.update(result)
+            row.update(result if isinstance(result, dict) else {"error": result})
             rows.append(row)
-            print(row, flush=True)
     table = summary(pd.DataFrame(list(rows)))
     write_table(table, out, part)
     return table
@@ -173,22 +147,11 @@ ES_STARTS = ("best", "unfolded")
 
 
 def decide_each(overrides: list[str], channels: Channels, warm: bool = True) -> Decided:
-    """The configured method on each realization alone, realization r from the generator seeded r, timed by
-    `timing.time_each` (the solver's wall time; `warm`: after one untimed decision on realization 0): the
+    """The configured method on each realization alone, realization r from the generator seeded r, timed by the
+    decision timer (`evaluation.timer.time_method`; `warm`: after one untimed decision on realization 0): the
     seconds, the sum rate (as evaluate scores it) and the outer iterations (NaN where the method counts none) of
     each."""
-    from ristool import api
-    from ristool.evaluation.scoring import solution_metrics
-    from ristool.methods import get_method
-    from ristool.timing import time_each
-
-    cfg = api.config(*overrides)
-    solve = get_method(cfg.method.name)
-    solutions, seconds = time_each(
-        lambda r: solve(cfg.method, channels.realization(r), torch.Generator().manual_seed(r)),
-        channels.shape[0],
-        warm=warm,
-    )
+    solutions, seconds = time_method(load_config(overrides).method, channels, lambda r: r, warm)
     rates = [
         float(solution_metrics(channels.realization(r), s)["sum_rate_bps_hz"].iloc[0]) for r, s in enumerate(solutions)
     ]
@@ -196,21 +159,10 @@ def decide_each(overrides: list[str], channels: Channels, warm: bool = True) -> 
     return seconds.tolist(), rates, iterations
 
 
-def drawn(overrides: list[str], draws: int) -> Channels:
-    """`draws` realizations of `overrides` (`api.draw`), on the CPU in the config's precision."""
-    from ristool import api
-    from ristool.system_model import DTYPES
-
-    channel_set = api.draw(*overrides, profile__realizations=draws)
-    return Channels.from_set(channel_set, torch.device("cpu"), DTYPES[api.config(*overrides).precision.value])
-
-
 def run_large_n(out: Path, draws: int = 4, es_draws: int = 2) -> pd.DataFrame:
     """Manifold's settings against its defaults on the same `draws` draws (time, iterations, rate / defaults'),
     and es at its default 20,000 evaluations at N = 1,024 from each start against manifold (large-N): the rows
     docs/model.md's "Large surfaces" and BENCHMARKS.md quote. One thread, in this process."""
-    from ristool.timing import one_thread
-
     rows = Rows(out, "large_n")
 
     def row(setting: str, elements: int, method: str, decided: Decided, reference: np.ndarray, iterations: str) -> None:
@@ -234,7 +186,7 @@ def run_large_n(out: Path, draws: int = 4, es_draws: int = 2) -> pd.DataFrame:
         for setting, system, sizes in LARGE_N_CASES:
             for elements in sizes:
                 base = [*system, f"elements={elements}"]
-                channels = drawn(base, draws)
+                channels = channels_for([*base, f"profile.realizations={draws}"], CPU)
                 results = {
                     name: decide_each(["method=manifold", *base, *extra], channels)
                     for name, extra in MANIFOLD_SETTINGS.items()
@@ -245,7 +197,7 @@ def run_large_n(out: Path, draws: int = 4, es_draws: int = 2) -> pd.DataFrame:
                     row(setting, elements, f"manifold ({name})", result, defaults, counted)
         setting, system, _ = LARGE_N_CASES[0]
         base = [*system, "elements=1024"]
-        channels = drawn(base, es_draws)
+        channels = channels_for([*base, f"profile.realizations={es_draws}"], CPU)
         reference = np.array(decide_each(["method=manifold", *base, *LARGE_N], channels)[1])
         for start in ES_STARTS:
             result = decide_each(["method=es", *base, f"method.start={start}", "method.reference=null"], channels)

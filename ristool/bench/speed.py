@@ -13,19 +13,19 @@ from __future__ import annotations
 
 import platform
 from collections.abc import Iterator
-from concurrent.futures import ProcessPoolExecutor
 from itertools import islice
-from multiprocessing import get_context
 from pathlib import Path
 
 import pandas as pd
 import torch
 
-from ristool.bench.timing import channels_for, write_png
+from ristool.bench.timing import channels_for, in_fresh_process, write_png
 from ristool.benchmarks import Row, row, write_rows
 from ristool.config.compose import load_config
+from ristool.errors import RistoolError
 from ristool.figures import sum_rate_scaling
 from ristool.methods import get_method
+from ristool.rl.diagnostics import full_buffer_peak_mib, step_flops
 from ristool.rl.learners import DdpgLearner, make_learner
 from ristool.rl.loop import Step, run_episode
 from ristool.system_model import DTYPES, effective_channel, resolve_device, sum_rate
@@ -132,42 +132,18 @@ def bench_ddpg_step(size: str, overrides: list[str], device: torch.device, steps
     return row(name, size, "steps_per_s", steps / seconds, "1/s")
 
 
-def ddpg_step_flops(overrides: list[str]) -> float:
-    """Flops of the agent's part of one step (the action, one minibatch update: forward and backward passes),
-    as torch's flop counter measures them (2 per multiply-add), on the CPU."""
-    from torch.utils.flop_counter import FlopCounterMode
-
-    learner, played = ddpg_episode(overrides, torch.device("cpu"), 100)
-    agent = learner.agent
-    while not agent.ready():
-        next(played)
-    episodes = learner.episodes
-    assert episodes is not None
-    with FlopCounterMode(display=False) as counter:
-        agent.act(episodes.previous, episodes.features, explore=True)
-        agent.update()
-    return float(counter.get_total_flops())
-
-
 def ddpg_memory_probe(overrides: list[str]) -> float:
-    """Peak resident memory (MiB) of this process after 30 steps of a DDPG agent whose replay buffer is full
-    (every page touched). Run in a fresh process (`bench_ddpg_memory`)."""
-    import resource
-
-    learner, played = ddpg_episode(overrides, torch.device("cpu"), load_config(overrides).profile.steps_per_episode)
-    buffer = learner.agent.buffer
-    for name in ("previous", "action", "reward", "slot", "features"):
-        getattr(buffer, name).fill_(1)
-    buffer.size = buffer.capacity
-    for _ in islice(played, 30):
-        pass
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    """Peak resident memory (MiB) of this process once a DDPG agent of `overrides` has played 30 steps with its
+    replay buffer full (`rl.diagnostics.full_buffer_peak_mib`); run in a fresh process (`bench_ddpg_memory`)."""
+    steps = load_config(overrides).profile.steps_per_episode
+    return full_buffer_peak_mib(*ddpg_episode(overrides, torch.device("cpu"), steps))
 
 
 def bench_ddpg_memory(size: str, overrides: list[str]) -> Row:
     """Peak resident memory (MiB) of a DDPG process at `size` with a full replay buffer of the paper's 100,000."""
-    with ProcessPoolExecutor(max_workers=1, mp_context=get_context("spawn")) as pool:
-        peak = pool.submit(ddpg_memory_probe, overrides).result()
+    peak = in_fresh_process("ristool.bench.speed:ddpg_memory_probe", overrides, one_thread=False)
+    if isinstance(peak, str):
+        raise RistoolError(f"the DDPG memory probe failed: {peak}")
     return row("ddpg_memory", size, "peak_rss_mib", peak, "MiB")
 
 
@@ -243,7 +219,8 @@ def run_benchmarks(device: torch.device, quick: bool) -> list[Row]:
     fig2_ddpg = [*fig2, "users=32"]  # the issue's Fig. 2 DDPG size: M 8, K 32, two hops of 128
     for size, overrides in (("fig3", fig3), ("fig2", fig2_ddpg)):
         step = bench_ddpg_step(size, overrides, device, steps=100 if quick else 300)
-        share = ddpg_step_flops(overrides) * float(step["value"]) / (gflops * 1e9)  # type: ignore[arg-type]
+        flops = step_flops(*ddpg_episode(overrides, torch.device("cpu"), 100))
+        share = flops * float(step["value"]) / (gflops * 1e9)  # type: ignore[arg-type]
         rows += [step, row("ddpg_step", size, "matmul_share", share, "1")]
     rows.append(bench_ddpg_step("fig3", fig3, device, steps=100 if quick else 300, method="ddpg_hybrid"))
     rows.append(bench_ddpg_memory("fig2", ["system=fig2", "users=32", "profile=paper", "device=cpu"]))

@@ -25,21 +25,23 @@ def decision_seconds(solution: Solution, wall_s: float) -> float:
 
 
 def time_decisions(
-    decide: Callable[[int], Solution], count: int, device: torch.device | None = None
+    decide: Callable[[int], Solution], count: int, device: torch.device | None = None, warm: bool = True
 ) -> tuple[list[Solution], np.ndarray]:
-    """decide(r) for r = 0..count-1 on one thread, each alone after one untimed decide(0): (the solutions, each
-    decision's seconds [count], `decision_seconds`)."""
+    """decide(r) for r = 0..count-1 on one thread, each alone after one untimed decide(0) (`warm`; the caller may
+    have warmed up otherwise): (the solutions, each decision's seconds [count], `decision_seconds`)."""
     with one_thread():
-        solutions, wall = time_each(decide, count, device)
+        solutions, wall = time_each(decide, count, device, warm)
     return solutions, np.asarray([decision_seconds(s, t) for s, t in zip(solutions, wall, strict=True)])
 
 
-def time_method(cfg: Any, channels: Channels, seed_of: Callable[[int], int]) -> tuple[list[Solution], np.ndarray]:
-    """The method of `cfg` (a method's config, `RootConfig.method`) on each realization of `channels` alone (`time_decisions`), realization r from a
-    generator seeded seed_of(r)."""
+def time_method(
+    cfg: Any, channels: Channels, seed_of: Callable[[int], int], warm: bool = True
+) -> tuple[list[Solution], np.ndarray]:
+    """The method of `cfg` (a method's config, `RootConfig.method`) on each realization of `channels` alone
+    (`time_decisions`), realization r from a generator seeded seed_of(r)."""
     solver = get_method(cfg.name)
 
     def decide(r: int) -> Solution:
         return solver(cfg, channels.realization(r), torch.Generator().manual_seed(seed_of(r)))
 
-    return time_decisions(decide, channels.shape[0], channels.W.device)
+    return time_decisions(decide, channels.shape[0], channels.W.device, warm)

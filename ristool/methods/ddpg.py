@@ -14,6 +14,7 @@ building of the agent and the reading of its checkpoint.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -23,6 +24,7 @@ from ristool.channels.channel_set import Channels
 from ristool.config.schema import DdpgConfig
 from ristool.methods.base import Solution
 from ristool.methods.learning import learned_solution
+from ristool.rl.checkpoint import TrainingState
 from ristool.rl.learners import DdpgLearner
 from ristool.timing import timed
 
@@ -38,3 +40,20 @@ def solve_ddpg(cfg: DdpgConfig, channels: Channels, generator: torch.Generator) 
     if not cfg.online:  # a deployed policy's decision: its episode played, without building or loading the agent
         solution.extras["decision_s"] = np.full(R, seconds / R)
     return solution
+
+
+def frozen_decisions(cfg: DdpgConfig, channels: Channels, generator: torch.Generator) -> Callable[[int], Solution]:
+    """decide(r): `cfg.checkpoint`'s policy used frozen on realization r, its networks loaded once (as a deployed
+    agent holds them): the episode's start (the initial action, evaluated), one actor pass and its action
+    evaluated, the better of the two as F and the phases."""
+    assert cfg.checkpoint is not None
+    learner = DdpgLearner(cfg, channels.realization(0), 1, generator, online=False)
+    learner.start_from(Path(cfg.checkpoint))
+
+    def decide(r: int) -> Solution:
+        learner.begin_episode(channels.realization(r), TrainingState())
+        learner.step(TrainingState())
+        best = learner.solution()
+        return Solution(F=best.F, thetas=best.thetas)
+
+    return decide

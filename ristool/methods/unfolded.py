@@ -13,6 +13,8 @@ size and modification time) takes the parameters from memory (`rl.unfolded_train
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import torch
 
@@ -39,11 +41,11 @@ def parameters(cfg: UnfoldedConfig) -> Parameters:
     return trained
 
 
-def decide_singly(
+def single_decisions(
     channels: Channels, parameters: Parameters, start: list[torch.Tensor] | None = None
-) -> tuple[Decision[torch.Tensor], np.ndarray]:
-    """Every realization decided on its own from its numpy arrays (CPU), each decision timed alone after a warm
-    one (`timing.time_each`), from `start`'s phases where given: (the decisions stacked as tensors, seconds [R])."""
+) -> Callable[[int], Decision[np.ndarray]]:
+    """decide(r): realization r decided on its own from its numpy arrays (CPU), from `start`'s phases where given;
+    the arrays are taken from the tensors once, before any decision."""
     W, H, G = (
         channels.W.numpy(),
         [h.numpy() for h in channels.H],
@@ -57,9 +59,17 @@ def decide_singly(
         initial_r = None if initial is None else [t[r] for t in initial]
         return decide(W[r], [h[r] for h in H], G_r, channels.pt_w, channels.noise_w, c, sweeps, initial_r)
 
-    decisions, seconds = time_each(one, W.shape[0])
+    return one
+
+
+def decide_singly(
+    channels: Channels, parameters: Parameters, start: list[torch.Tensor] | None = None
+) -> tuple[Decision[torch.Tensor], np.ndarray]:
+    """Every realization decided on its own (`single_decisions`), each decision timed alone after a warm one
+    (`timing.time_each`): (the decisions stacked as tensors, seconds [R])."""
+    decisions, seconds = time_each(single_decisions(channels, parameters, start), channels.shape[0])
     F = torch.from_numpy(np.stack([d.F for d in decisions]))
-    thetas = [torch.from_numpy(np.stack([d.thetas[i] for d in decisions])) for i in range(len(H))]
+    thetas = [torch.from_numpy(np.stack([d.thetas[i] for d in decisions])) for i in range(len(channels.H))]
     return Decision(F, thetas), seconds
 
 
