@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
 
@@ -14,6 +14,21 @@ app = typer.Typer(
     pretty_exceptions_enable=False,
     rich_markup_mode=None,
 )
+Documents = Annotated[list[Path] | None, typer.Option(help="fill these documents' blocks from --out instead")]
+
+
+def assembled(family: Any, out: Path, documents: list[Path] | None) -> bool:
+    """With `--assemble`: the documents' blocks filled from `out` (`family.assemble`), said; False without."""
+    if documents:
+        print("\n".join(family.assemble(out, documents)) or "no table of --out has a block there")
+    return bool(documents)
+
+
+def checked(part: str, parts: tuple[str, ...]) -> str:
+    """`part`, one of the family's `parts`, or a usage error naming them."""
+    if part not in parts:
+        raise typer.BadParameter(f"--part {part!r}: expected one of {', '.join(parts)}")
+    return part
 
 
 @app.command()
@@ -49,18 +64,17 @@ def ddpg(
     variants: Annotated[list[str] | None, typer.Option(help="a grid of your own instead: these variants")] = None,
     powers: Annotated[list[float] | None, typer.Option(help="the grid's P_t (W); default 5 and 30")] = None,
     seeds: Annotated[list[int] | None, typer.Option(help="the grid's seeds; default 0 and 1")] = None,
-    episodes: Annotated[int, typer.Option()] = 2,
-    steps: Annotated[int, typer.Option()] = 2000,
-    system: Annotated[str, typer.Option()] = "fig3",
-    out: Annotated[Path, typer.Option()] = Path("results/ablation"),
-    assemble: Annotated[Path | None, typer.Option(help="write the tables of --out into this document instead")] = None,
+    episodes: int = 2,
+    steps: int = 2000,
+    system: str = "fig3",
+    out: Path = Path("results/ablation"),
+    assemble: Documents = None,
 ) -> None:
     """The DDPG ablation: each variant as a fraction of manifold on the same channel (docs/ablation.md)."""
     from ristool.bench import ddpg as family
     from ristool.timing import one_thread
 
-    if assemble is not None:
-        print("\n".join(family.assemble(out, assemble)) or "no table of --out has a block there")
+    if assembled(family, out, assemble):
         return
     with one_thread():
         run_ddpg(stage, start, variants, powers, seeds, episodes, steps, system, out)
@@ -99,29 +113,25 @@ def run_ddpg(
 @app.command()
 def learners(
     part: Annotated[str, typer.Option(help="ablation, ceiling, fig3, fig2, quality or equal")] = "",
-    out: Annotated[Path, typer.Option()] = Path("results/learners"),
+    out: Path = Path("results/learners"),
     draws: Annotated[int, typer.Option(help="fig2: draws per point")] = 8,
-    assemble: Annotated[list[Path] | None, typer.Option(help="fill these documents' blocks from --out instead")] = None,
+    assemble: Documents = None,
 ) -> None:
     """The learners at equal reward evaluations, as fractions of manifold (docs/ablation.md, BENCHMARKS.md)."""
     from ristool.bench import learners as family
     from ristool.tables import markdown
 
-    if assemble:
-        print("\n".join(family.assemble(out, assemble)) or "no table of --out has a block there")
-        return
-    if part not in family.PARTS:
-        raise typer.BadParameter(f"--part {part!r}: expected one of {', '.join(family.PARTS)}")
-    print(markdown(family.run(part, out, draws)))
+    if not assembled(family, out, assemble):
+        print(markdown(family.run(checked(part, family.PARTS), out, draws)))
 
 
 @app.command()
 def sb3(
-    system: Annotated[str, typer.Option()] = "fig3",
+    system: str = "fig3",
     pt: Annotated[float, typer.Option(help="P_t (W)")] = 30.0,
-    seed: Annotated[int, typer.Option()] = 0,
-    steps: Annotated[int, typer.Option()] = 1000,
-    out: Annotated[Path, typer.Option()] = Path("results/bench"),
+    seed: int = 0,
+    steps: int = 1000,
+    out: Path = Path("results/bench"),
 ) -> None:
     """Stable-Baselines3's TD3 beside ristool's two agents, same channel and budget (needs the bench extra)."""
     from ristool.bench import sb3 as family
@@ -133,7 +143,7 @@ def sb3(
 @app.command()
 def diagnose(
     pt: Annotated[float, typer.Option(help="P_t (W)")] = 30.0,
-    seed: Annotated[int, typer.Option()] = 0,
+    seed: int = 0,
     steps: Annotated[int, typer.Option(help="steps of episode 0")] = 2000,
     later: Annotated[int, typer.Option(help="steps of episode 1, per carry-over case")] = 1000,
     overrides: Annotated[
@@ -154,7 +164,7 @@ def ao_quality(
     starts: Annotated[int, typer.Option(help="the reference's coordinate-ascent starts")] = 16,
     fig2: Annotated[str, typer.Option(help="distances (m), comma-separated: time the Fig. 2 AO stage instead")] = "",
     fig2_draws: Annotated[int, typer.Option(help="draws per distance of --fig2")] = 2,
-    out: Annotated[Path, typer.Option()] = Path("results/ao_quality"),
+    out: Path = Path("results/ao_quality"),
 ) -> None:
     """AO against an independent reference (manifold with restarts, coordinate ascent), and its cost (BENCHMARKS.md)."""
     from ristool.bench import ao_quality as family
@@ -170,7 +180,7 @@ def ao_quality(
 @app.command()
 def latency(
     part: Annotated[str, typer.Option(help="latency, policy, warm or training")] = "",
-    out: Annotated[Path, typer.Option()] = Path("results/latency"),
+    out: Path = Path("results/latency"),
     figure: Annotated[Path | None, typer.Option(help="--part latency: latency.png's copy here too")] = None,
     training_figure: Annotated[
         Path | None, typer.Option(help="--part training: policy_training.png's copy here too")
@@ -178,56 +188,49 @@ def latency(
     bench_csv: Annotated[
         Path | None, typer.Option(help="--part latency: the policy's rows in bench.csv's columns")
     ] = None,
-    assemble: Annotated[list[Path] | None, typer.Option(help="fill these documents' blocks from --out instead")] = None,
+    assemble: Documents = None,
 ) -> None:
     """A decision's time against its quality; the unfolded policy's generalisation, training curves, es from it.
     Nothing is written outside --out but the copies asked for."""
     from ristool.bench import latency as family
     from ristool.tables import markdown
 
-    if assemble:
-        print("\n".join(family.assemble(out, assemble)) or "no table of --out has a block there")
-        return
-    if part not in family.PARTS:
-        raise typer.BadParameter(f"--part {part!r}: expected one of {', '.join(family.PARTS)}")
-    print(markdown(family.run(part, out, family.Copies(figure, training_figure, bench_csv))))
+    if not assembled(family, out, assemble):
+        copies = family.Copies(figure, training_figure, bench_csv)
+        print(markdown(family.run(checked(part, family.PARTS), out, copies)))
 
 
 @app.command()
 def scaling(
-    out: Annotated[Path, typer.Option()] = Path("results/scaling"),
+    out: Path = Path("results/scaling"),
     draws: Annotated[int, typer.Option(help="realizations per point below N = 4,096 (one there)")] = 2,
     large_n: Annotated[
         bool, typer.Option("--large-n", help="manifold's settings against its defaults, es at N = 1,024, instead")
     ] = False,
-    assemble: Annotated[list[Path] | None, typer.Option(help="fill these documents' blocks from --out instead")] = None,
+    assemble: Documents = None,
 ) -> None:
     """Every method's time and peak memory per realization against N, one thread, with the fitted exponent."""
     from ristool.bench import scaling as family
     from ristool.tables import markdown
 
-    if assemble:
-        print("\n".join(family.assemble(out, assemble)) or "no table of --out has a block there")
-        return
-    print(markdown(family.run_large_n(out) if large_n else family.run("scaling", out, draws)))
+    if not assembled(family, out, assemble):
+        print(markdown(family.run_large_n(out) if large_n else family.run("scaling", out, draws)))
 
 
 @app.command()
 def motion(
-    out: Annotated[Path, typer.Option()] = Path("results/bench/motion"),
+    out: Path = Path("results/bench/motion"),
     policy: Annotated[Path, typer.Option(help="the trained policy (make motion trains it)")] = Path(
         "results/models/motion/fig3/checkpoint.pt"
     ),
-    assemble: Annotated[Path | None, typer.Option(help="fill this document's block motion/latency instead")] = None,
+    assemble: Documents = None,
 ) -> None:
     """How short a decision's latency must be for a moving user: the policy and ZF at set latencies, 0.3-3 m/s."""
     from ristool.bench import motion as family
     from ristool.tables import markdown
 
-    if assemble:
-        print("\n".join(family.assemble(out, assemble)) or f"{assemble} has no block motion/latency")
-        return
-    print(markdown(family.run(out, policy)))
+    if not assembled(family, out, assemble):
+        print(markdown(family.run(out, policy)))
 
 
 def main() -> None:

@@ -286,8 +286,8 @@ def run_stage(stage: Stage, out: Path) -> None:
     write_table(table, folder, TABLE)
 
 
-def assemble(out: Path, document: Path) -> list[str]:
-    """The `ddpg/ablation` block of `document`: each stage's table under its section title, in STAGES order."""
+def assemble(out: Path, documents: list[Path]) -> list[str]:
+    """The `ddpg/ablation` block of `documents`: each stage's table under its section title, in STAGES order."""
     sections: dict[str, list[str]] = {}
     for stage in STAGES:
         table = out / stage.folder / f"{TABLE}.md"
@@ -297,4 +297,4 @@ def assemble(out: Path, document: Path) -> list[str]:
         return []
     text = "\n".join(f"### {title}\n\n" + "\n".join(tables) for title, tables in sections.items())
     atomic_write_text(out / f"{TABLE}.md", text)
-    return fill_blocks([document], "ddpg", out, (TABLE,))
+    return fill_blocks(documents, "ddpg", out, (TABLE,))

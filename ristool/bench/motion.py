@@ -4,8 +4,7 @@ On the Fig. 3 setting (two hops, 10 m, 5 W), the trained policy of `make motion`
 a set latency (`latency_ms`, the same on every machine) on 8 draws, at 0.3, 1 and 3 m/s, on frames of 0.05 ms
 (finer than the default 0.1 ms, so that the shortest latencies are resolved); four decisions scored per draw.
 Each row: the share of the method's own static rate it keeps (`kept`), and the policy's rate over manifold's
-static rate on the same draws (`of_optimum`). `--assemble
-DOCUMENT` fills its block `motion/latency`.
+static rate on the same draws (`of_optimum`). `--assemble DOCUMENT` fills its block `motion/latency`.
 
 Writes results/bench/motion/latency.csv and .md.
 """
@@ -64,6 +63,6 @@ def run(out: Path, policy: Path = POLICY) -> pd.DataFrame:
     return pd.DataFrame(list(rows))
 
 
-def assemble(out: Path, document: Path) -> list[str]:
-    """Fill `document`'s block motion/latency from `out`/latency.md."""
-    return fill_blocks([document], FAMILY, out, (PART,))
+def assemble(out: Path, documents: list[Path]) -> list[str]:
+    """Fill the block motion/latency of `documents` from `out`/latency.md."""
+    return fill_blocks(documents, FAMILY, out, (PART,))
