@@ -27,11 +27,10 @@ Parts (`--part`), each writing `<part>.csv` and `<part>.md` under `--out` as its
 Times are the decision timer's (`evaluation.timer`): the solver on one realization, one thread, warm (for
 method=unfolded its own per-decision time, `decision_s`, which leaves out the untrained comparison the solver
 also computes; for Table I's frozen agent its networks are loaded once and each decision is its start plus one
-actor pass). Decisions under FAST_S
-are timed again REPEATS times, round-robin over every such method and draw (`timing.interleaved_best`), and the
-best of each draw's kept: this shared machine has slow spells of seconds that would otherwise fall on one
-method's draws and not another's. The trained models go to
-`<out>/models/NAME` and are reused when they are there (a finished training run is resumed as finished).
+actor pass). Decisions under FAST_S are timed again REPEATS times, round-robin over every such method and draw
+(`timing.interleaved_best`), and the best of each draw's kept: this shared machine has slow spells of seconds
+that would otherwise fall on one method's draws and not another's. The trained models go to `<out>/models/NAME`
+and are reused when they are there (a finished training run is resumed as finished, `bench.timing.trained`).
 
     python -m ristool.bench latency --part latency --out results/latency [--figure docs/latency.png]
     python -m ristool.bench latency --out results/latency --assemble BENCHMARKS.md --assemble docs/ablation.md

@@ -4,8 +4,8 @@ with the surface").
 
 Fig. 3's M = 8 and K = 4, two hops, 20 W, N = 64 ... 4,096 elements per RIS. Each (method, N) runs in a process
 of its own on one thread (torch and BLAS), so that its peak resident memory is its own: the channel is drawn
-(`draws` realizations), then decided one realization at a time, after one warm-up decision on a small surface.
-The exponent is the least-squares slope of log(time) against log(N) over N >= 256, where per-call overheads no
+(`draws` realizations), then decided one realization at a time, after one warm-up decision on a small surface,
+each timed by the decision timer (`evaluation.timer`: method=unfolded's own `decision_s`). The exponent is the least-squares slope of log(time) against log(N) over N >= 256, where per-call overheads no
 longer dominate; the arithmetic of one outer iteration of manifold is about the cascade's
 (sum_i N_i N_(i-1) M + K N_(i+1) N_i), so 2 where the RIS-RIS link is dense (Rayleigh), about 1 without it.
 """
