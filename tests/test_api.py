@@ -96,7 +96,7 @@ def test_an_evaluation_in_chunks_scores_every_realization_of_the_chunked_draw(tm
     import torch
 
     from ristool.channels.channel_set import Channels
-    from ristool.channels.draw import CHUNK_STREAM, draw_channels, realization_bytes
+    from ristool.channels.draw import draw_channels, realization_bytes
     from ristool.methods import get_method
     from ristool.system_model import DTYPES
 
@@ -110,7 +110,7 @@ def test_an_evaluation_in_chunks_scores_every_realization_of_the_chunked_draw(tm
     assert list(runs[0].metrics.realization) == [0, 1, 2, 3, 4]
     np.testing.assert_array_equal(runs[0].metrics.sum_rate_bps_hz, runs[1].metrics.sum_rate_bps_hz)
     torch.testing.assert_close(runs[0].solution.F, runs[1].solution.F, rtol=0, atol=0)
-    alone = draw_channels(cfg, 1, stream=(3, CHUNK_STREAM))
+    alone = draw_channels(cfg, 1, first=3)
     third = Channels.from_set(alone, torch.device("cpu"), DTYPES[cfg.precision.value])
     F = get_method("zf")(cfg.method, third, torch.Generator().manual_seed(0)).F
     torch.testing.assert_close(runs[0].solution.F[3:4], F, rtol=0, atol=0)

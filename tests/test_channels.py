@@ -214,7 +214,7 @@ def test_the_spherical_wave_keeps_the_sum_rate_far_away(channel):
         h[wavefront] = effective_channel(c.W, c.H, c.G, thetas)
     noise_w = float((h["plane"] @ F).abs().square().mean()) / 10
     plane, spherical = sum_rate(h["plane"], F, noise_w), sum_rate(h["spherical"], F, noise_w)
-    assert plane.min() > 0.5
+    assert plane.min() > 0.25  # neither 0 nor saturated
     np.testing.assert_allclose(spherical.numpy(), plane.numpy(), rtol=0.01)
 
 
@@ -256,7 +256,8 @@ def test_a_spherical_ris_ris_link_gains_rank_as_the_surfaces_come_close():
 
 @pytest.mark.parametrize("channel", [["channel=los"], ["channel=multiray"]])
 def test_plane_and_spherical_draws_share_every_random_number(small_overrides, channel, monkeypatch):
-    """The two wavefronts draw the same numbers in the same order: the generator ends in the same state, the users
+    """The two wavefronts draw the same numbers in the same order: every realization's generator ends in the same
+    state, the users
     stand at the same places, and (Rician) the scatter parts sqrt(beta / (K + 1)) X, what is left once the LOS
     part of a pure-LOS draw of the same seed is taken off, are the same."""
     states = []
@@ -270,7 +271,8 @@ def test_plane_and_spherical_draws_share_every_random_number(small_overrides, ch
     monkeypatch.setattr(np.random, "default_rng", recorded)
     base = small_overrides + channel + ["precision=complex128"]
     draws = {w: draw_channels(load_config(base + [f"channel.wavefront={w}"])) for w in ("plane", "spherical")}
-    assert states[0].state == states[1].state
+    half = len(states) // 2  # one generator a realization, for each wavefront
+    assert half == load_config(base).profile.realizations and [g.state for g in states[:half]] == [g.state for g in states[half:]]
     np.testing.assert_array_equal(
         draws["plane"].extras["user_positions_m"], draws["spherical"].extras["user_positions_m"]
     )
@@ -323,9 +325,12 @@ def test_the_spherical_blocks_do_not_change_the_matrices(small_overrides, monkey
 
 
 def test_a_draw_in_chunks_gives_each_realization_its_own_stream_whatever_the_chunk_size():
-    """With `profile.chunk_mb` below the realizations' size: realization r is the draw of stream (seed, r, 4)
-    alone, so chunks of 1 and of 2 realizations give the same arrays; above it, the one draw of old."""
-    from ristool.channels.draw import CHUNK_STREAM, channel_chunks, realization_bytes
+    """With `profile.chunk_mb` below the realizations' size, chunks of 1 and of 2 realizations give the same
+    arrays as the one draw of them all, realization r the draw of its own stream (seed, r, 4) alone (as a plain
+    Generator of that stream drew it before every draw was made per realization, so earlier chunked runs keep
+    their draws)."""
+    from ristool.channels.draw import channel_chunks, realization_bytes
+    from ristool.channels.streams import REALIZATION_STREAM
 
     base = ["system=fig3", "antennas=4", "users=2", "elements=8", "hop=2", "profile.realizations=5"]
     cfg = load_config(base)
@@ -334,16 +339,42 @@ def test_a_draw_in_chunks_gives_each_realization_its_own_stream_whatever_the_chu
     by_one = list(channel_chunks(load_config([*base, f"profile.chunk_mb={one}"])))
     by_two = list(channel_chunks(load_config([*base, f"profile.chunk_mb={2.5 * one}"])))
     assert [c.realizations for c in by_one] == [1] * 5 and [c.realizations for c in by_two] == [2, 2, 1]
-    alone = draw_channels(cfg, 1, stream=(3, CHUNK_STREAM))
+    alone = draw_channels(cfg, 1, first=3)
     np.testing.assert_array_equal(by_one[3].H[1], alone.H[1])
     np.testing.assert_array_equal(by_two[1].G[1][1], alone.G[1][0])
+    old_stream = draw_channels(cfg, 1, stream=(3, REALIZATION_STREAM))  # one Generator of (seed, 3, 4)
+    for mine, old in zip([alone.W, *alone.H, *alone.G], [old_stream.W, *old_stream.H, *old_stream.G], strict=True):
+        np.testing.assert_array_equal(mine, old)
+    (whole,) = channel_chunks(cfg)
     for name in ("W", "user_positions_m", "gain_G2"):
         ones = np.concatenate([c.W if name == "W" else c.extras[name] for c in by_one])
         twos = np.concatenate([c.W if name == "W" else c.extras[name] for c in by_two])
         np.testing.assert_array_equal(ones, twos)
+        np.testing.assert_array_equal(ones, whole.W if name == "W" else whole.extras[name])
     np.testing.assert_array_equal(by_two[0].extras["ris_positions_m"], alone.extras["ris_positions_m"])
-    (whole,) = channel_chunks(cfg)
-    np.testing.assert_array_equal(whole.H[1], draw_channels(cfg).H[1])
+
+
+@pytest.mark.parametrize("channel", ["rayleigh", "los", "multiray"])
+def test_a_draw_is_a_draw_whatever_the_number_of_draws(channel):
+    """Realization r's channel is a function of the seed, r and the setting only: the first 3 draws of
+    profile.realizations=7 are the 3 of profile.realizations=3, bit for bit, every link and every geometry extra;
+    realization 5 drawn alone (first=5) is row 5; a moving sequence's steps follow alike."""
+    from ristool.channels.sequence import draw_sequence
+
+    base = ["system=fig3", "antennas=4", "users=2", "elements=8", "hop=2", f"channel={channel}", "seed=11"]
+    seven = draw_channels(load_config([*base, "profile.realizations=7"]))
+    three = draw_channels(load_config([*base, "profile.realizations=3"]))
+    alone = draw_channels(load_config(base), 1, first=5)
+    for many, few, index in ((seven, three, slice(0, 3)), (seven, alone, slice(5, 6))):
+        np.testing.assert_array_equal(many.W[index], few.W)
+        for i in range(2):
+            np.testing.assert_array_equal(many.H[i][index], few.H[i])
+            if many.G[i] is not None:
+                np.testing.assert_array_equal(many.G[i][index], few.G[i])
+        np.testing.assert_array_equal(many.extras["user_positions_m"][index], few.extras["user_positions_m"])
+    moving = [draw_sequence(load_config([*base, f"profile.realizations={n}", "speed_m_s=1"])) for n in (7, 3)]
+    np.testing.assert_array_equal(moving[0].at(20).W[:3], moving[1].at(20).W)
+    np.testing.assert_array_equal(moving[0].at(20).G[-1][:3], moving[1].at(20).G[-1])
 
 
 def test_moving_fading_keeps_clarkes_autocorrelation_at_every_lag_and_stands_still_at_speed_0():

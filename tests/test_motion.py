@@ -144,7 +144,8 @@ def test_at_speed_0_the_moving_evaluation_equals_the_static_one_exactly(tmp_path
 
 def test_a_stale_decision_loses_rate_as_the_user_speeds_up(tmp_path):
     """ZF with a set latency of 0.5 ms on 16 draws: at 0.01 m/s (f_D = 4 Hz) it keeps nearly all of its static rate;
-    at 1 m/s the channel it was made on is 0.5-0.9 ms old, J0 <= 0.64: it keeps far less; at 3 m/s less again."""
+    at 1 m/s the channel it was made on is 0.5-0.9 ms old, J0 <= 0.64: it keeps far less, and at 3 m/s (J0 of the
+    same lags at most 0.06 in magnitude past the first zero) as little: both have lost the channel."""
     kept = {}
     for speed in (0.01, 1, 3):
         result = api.evaluate(
@@ -156,7 +157,7 @@ def test_a_stale_decision_loses_rate_as_the_user_speeds_up(tmp_path):
         )
         kept[speed] = result.summary["kept"]
         assert result.summary["latency"] == "set" and result.summary["latency_ms"] == 0.5
-    assert kept[0.01] > 0.99 and kept[1] < 0.8 * kept[0.01] and kept[3] < kept[1]
+    assert kept[0.01] > 0.99 and kept[1] < 0.8 * kept[0.01] and kept[3] < 0.8 * kept[0.01]
 
 
 def test_a_measured_latency_is_the_methods_own_and_the_run_folder_keeps_every_scored_rate(tmp_path):

@@ -39,6 +39,7 @@ from ristool.channels.geometry import (
     upa_offsets_m,
     user_positions_m,
 )
+from ristool.channels.streams import REALIZATION_STREAM, PerRealization, Rng
 from ristool.config.schema import LosConfig, MultirayConfig, RootConfig, Wavefront
 from ristool.physics.absorption import Atmosphere, absorption_coefficient_per_m
 from ristool.physics.link_budget import (
@@ -71,7 +72,7 @@ class Propagation:
         return wavelength_m(self.frequency_hz)
 
 
-def _cn(rng: np.random.Generator, shape: tuple[int, ...]) -> np.ndarray:
+def _cn(rng: Rng, shape: tuple[int, ...]) -> np.ndarray:
     """CN(0, 1) samples."""
     return (rng.standard_normal(shape) + 1j * rng.standard_normal(shape)) / math.sqrt(2.0)
 
@@ -137,7 +138,7 @@ class LinkRandomness:
     points_m: tuple[np.ndarray, ...] = ()
 
 
-def draw_link_randomness(tx: Node, rx: Node, model: object, rng: np.random.Generator) -> LinkRandomness:
+def draw_link_randomness(tx: Node, rx: Node, model: object, rng: Rng) -> LinkRandomness:
     """The random numbers of the link from `tx` to `rx` under `model`, drawn from `rng`."""
     shape = (
         *np.broadcast_shapes(tx.centres_m.shape, rx.centres_m.shape)[:-1],
@@ -280,20 +281,30 @@ def user_channels(
     return W, links[1:], gains
 
 
-def draw_channels(cfg: RootConfig, realizations: int | None = None, stream: tuple[int, ...] = ()) -> ChannelSet:
+def draw_channels(
+    cfg: RootConfig, realizations: int | None = None, stream: tuple[int, ...] = (), first: int = 0
+) -> ChannelSet:
     """R = `realizations` (default `cfg.profile.realizations`) channel draws of the configured system.
 
-    Reproducible: the draws depend only on `cfg`, `cfg.seed` and `stream` (e.g. an episode number, for one draw
-    per training episode), through one numpy Generator seeded by (seed, *stream).
+    Reproducible: without `stream`, realization r (r = first .. first + R - 1) comes from its own stream (seed, r,
+    REALIZATION_STREAM) (`channels.streams`), so that it is the same draw whatever R, chunking or launcher; with
+    `stream` (an episode number, for one draw per training episode; a training pool's words), all R come from one
+    numpy Generator seeded by (seed, *stream).
     """
-    return draw_system(cfg, realizations, stream).channel_set
+    return draw_system(cfg, realizations, stream, first).channel_set
 
 
-def draw_system(cfg: RootConfig, realizations: int | None = None, stream: tuple[int, ...] = ()) -> SystemDraw:
+def draw_system(
+    cfg: RootConfig, realizations: int | None = None, stream: tuple[int, ...] = (), first: int = 0
+) -> SystemDraw:
     """`draw_channels`'s draw, with the users' links as drawn (`SystemDraw`)."""
     s, sc = cfg.system, cfg.scenario
     R = cfg.profile.realizations if realizations is None else realizations
-    rng = np.random.default_rng((cfg.seed, *stream) if stream else cfg.seed)
+    rng: Rng = (
+        np.random.default_rng((cfg.seed, *stream))
+        if stream
+        else PerRealization.of(cfg.seed, first, R, REALIZATION_STREAM)
+    )
     lam = wavelength_m(s.frequency_hz)
     atmosphere = Atmosphere(**asdict(s.atmosphere))
     propagation = Propagation(s.frequency_hz, absorption_coefficient_per_m(s.frequency_hz, atmosphere), cfg.channel)
@@ -354,15 +365,6 @@ def draw_system(cfg: RootConfig, realizations: int | None = None, stream: tuple[
     return SystemDraw(channel_set, users, user_links, propagation, sc.user_clutter_db_per_m)
 
 
-CHUNK_STREAM = 4
-"""Realization r of a draw made in chunks comes from the stream (seed, r, CHUNK_STREAM): apart from a training
-episode's (seed, e) and the unfolded policy's (seed, e, j, 1) and (seed, 0, j, 2)."""
-
-PER_REALIZATION = ("user_positions_m", "gain_")
-"""The extras of `draw_channels` with one entry per realization (the names, or their prefix): the rest (the
-distance, the seed, the RISs' positions) are the system's."""
-
-
 def realization_bytes(cfg: RootConfig) -> int:
     """The bytes of one realization's channel entries as drawn, in complex128: K M + N_1 M + sum_i N_i N_(i-1)
     + K sum_i N_i."""
@@ -372,38 +374,17 @@ def realization_bytes(cfg: RootConfig) -> int:
     return 16 * entries
 
 
-def concatenate_draws(parts: list[ChannelSet]) -> ChannelSet:
-    """The realizations of `parts` (draws of one system) one after another."""
-    first = parts[0]
-    cat = np.concatenate
-    extras = {
-        key: cat([p.extras[key] for p in parts]) if key.startswith(PER_REALIZATION) else value
-        for key, value in first.extras.items()
-    }
-    return ChannelSet(
-        W=cat([p.W for p in parts]),
-        H=[cat([p.H[i] for p in parts]) for i in range(first.hop)],
-        G=[None if g is None else cat([p.G[i] for p in parts]) for i, g in enumerate(first.G)],
-        pt_w=first.pt_w,
-        noise_w=first.noise_w,
-        bandwidth_hz=first.bandwidth_hz,
-        extras=extras,
-    )
-
-
 def channel_chunks(cfg: RootConfig) -> Iterator[ChannelSet]:
     """The realizations a job runs on, as `prepare_channels` gives them, in chunks of at most
-    `profile.chunk_mb` of complex128 entries: one chunk (the draw of `draw_channels` itself) where they fit or
-    come from a file; else realization r from its own stream (seed, r, CHUNK_STREAM), so that the draws do not
-    depend on the chunk size, only on whether the job is chunked at all."""
+    `profile.chunk_mb` of complex128 entries: one chunk where they fit or come from a file; else consecutive
+    realizations, each from its own stream as always (`draw_channels`), so the chunk size changes no draw."""
     R = cfg.profile.realizations
     size = max(1, int(cfg.profile.chunk_mb * 2**20 // realization_bytes(cfg)))
     if cfg.channel_file or size >= R:
         yield prepare_channels(cfg)
         return
     for start in range(0, R, size):
-        stop = min(R, start + size)
-        yield concatenate_draws([draw_channels(cfg, 1, stream=(r, CHUNK_STREAM)) for r in range(start, stop)])
+        yield draw_channels(cfg, min(R, start + size) - start, first=start)
 
 
 def episode_channels(cfg: RootConfig, episode: int, device: torch.device) -> Channels:

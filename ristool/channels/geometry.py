@@ -18,6 +18,8 @@ import math
 
 import numpy as np
 
+from ristool.channels.streams import Rng
+
 
 def last_ris_x_m(where: str, distance_m: float, first_ris_x_m: float, fixed_x_m: float) -> float:
     """x_I of a chain of I >= 2: beside the users (`users`), `halfway` from RIS 1 to them, or `fixed`."""
@@ -38,7 +40,7 @@ def ris_positions_m(
 
 
 def user_positions_m(
-    realizations: int, users: int, distance_m: float, half_width_m: float, rng: np.random.Generator
+    realizations: int, users: int, distance_m: float, half_width_m: float, rng: Rng
 ) -> np.ndarray:
     """User positions [R, K, 3] on the arc of radius `distance_m` around the BS, |y| <= min(w, d / 2)."""
     width = min(half_width_m, distance_m / 2)

@@ -23,6 +23,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.special import j0
 
+from ristool.channels.streams import Rng
+
 PATHS = 32
 """S, plane waves per entry: the marginal's fourth moment E|x|^4 is 2 - 1/S (2 for CN(0, 1))."""
 
@@ -43,7 +45,7 @@ class ClarkeProcess:
 
     @classmethod
     def draw(
-        cls, rng: np.random.Generator, shape: tuple[int, ...], doppler_hz: float, paths: int = PATHS
+        cls, rng: Rng, shape: tuple[int, ...], doppler_hz: float, paths: int = PATHS
     ) -> ClarkeProcess:
         """The angles alpha, then the phases phi, from `rng`; `doppler_hz` = f_D = v / lambda >= 0."""
         if doppler_hz < 0:

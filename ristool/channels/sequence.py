@@ -14,7 +14,8 @@ What moves and what stays (docs/model.md, "Users who move"):
 
 Step 0 is the static draw itself (`draw_channels` with the same config, byte for byte), and at v = 0 every step
 is step 0. The motion's random numbers (directions, then each link's Clarke angles and phases, link by link)
-come from a generator of their own, (seed, MOTION_STREAM), so that they change nothing of the static draw.
+come from generators of their own, realization r's from (seed, r, MOTION_STREAM) (`channels.streams`), so that
+they change nothing of the static draw and a realization walks alike whatever the other realizations.
 A step's channels are computed when asked for (`at`), so a long sequence costs only the steps a job reads.
 """
 
@@ -28,13 +29,10 @@ import numpy as np
 from ristool.channels.channel_set import ChannelSet
 from ristool.channels.draw import LinkRandomness, Node, SystemDraw, draw_system, user_channels
 from ristool.channels.motion import ClarkeProcess, continued_fading
+from ristool.channels.streams import MOTION_STREAM, PerRealization
 from ristool.config.schema import RootConfig
 from ristool.errors import RistoolError
 from ristool.physics.link_budget import wavelength_m
-
-MOTION_STREAM = 5
-"""The motion's generator: (seed, MOTION_STREAM), apart from the static draw's (seed) and the chunks' (seed, r, 4)."""
-
 
 def sequence_steps(interval_ms: float, duration_ms: float) -> int:
     """T = floor(duration / dt) + 1 steps from t = 0 to the last step within `duration_ms`."""
@@ -109,13 +107,13 @@ def held_scale(drawn: np.ndarray, moved: np.ndarray) -> np.ndarray:
 
 def draw_sequence(cfg: RootConfig, realizations: int | None = None) -> ChannelSequence:
     """The moving sequence of the configured system (`cfg.speed_m_s`, `cfg.motion`): step 0 is `draw_channels`'s
-    draw with the same arguments; the motion from (seed, MOTION_STREAM)."""
+    draw with the same arguments; realization r's motion from (seed, r, MOTION_STREAM)."""
     if cfg.speed_m_s is None:
         raise RistoolError("speed_m_s: expected a speed in m/s for a moving sequence, got None")
     motion = cfg.motion
     draw = draw_system(cfg, realizations)
-    rng = np.random.default_rng((cfg.seed, MOTION_STREAM))
     R, K = draw.users.centres_m.shape[:2]
+    rng = PerRealization.of(cfg.seed, 0, R, MOTION_STREAM)
     psi = rng.uniform(0.0, 2.0 * math.pi, (R, K))
     directions = np.stack([np.cos(psi), np.sin(psi), np.zeros_like(psi)], axis=-1)
     doppler_hz = cfg.speed_m_s / wavelength_m(cfg.system.frequency_hz)
