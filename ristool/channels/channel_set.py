@@ -29,6 +29,7 @@ class ChannelSet:
     noise_w: float
     bandwidth_hz: float
     extras: dict[str, np.ndarray] = field(default_factory=dict)  # positions, gains, distance_m, seed
+    first: int = 0  # the number of the first realization in its evaluation (a chunk's start), for its streams
 
     @property
     def realizations(self) -> int:
@@ -61,6 +62,7 @@ class Channels:
     pt_w: float
     noise_w: float
     bandwidth_hz: float
+    first: int = 0  # realization 0's number in its evaluation: realization r's streams are those of first + r
 
     @classmethod
     def from_set(cls, channel_set: ChannelSet, device: torch.device, dtype: torch.dtype) -> Channels:
@@ -74,6 +76,7 @@ class Channels:
             pt_w=channel_set.pt_w,
             noise_w=channel_set.noise_w,
             bandwidth_hz=channel_set.bandwidth_hz,
+            first=channel_set.first,
         )
 
     @property
@@ -105,8 +108,13 @@ class Channels:
         return replace(self, W=W, H=H, G=G)
 
     def realization(self, r: int) -> Channels:
-        """Realization r alone, [1, ...] on every link."""
-        return self.map(lambda link: link[r : r + 1])
+        """Realization r alone, [1, ...] on every link (its number in the evaluation kept: `first`)."""
+        return replace(self.map(lambda link: link[r : r + 1]), first=self.first + r)
+
+    @property
+    def numbers(self) -> range:
+        """The realizations' numbers in their evaluation, first .. first + R - 1: what their streams are keyed by."""
+        return range(self.first, self.first + self.shape[0])
 
     def normalised(self) -> Channels:
         """The same system in units of the noise power and of P_t: W and every G_i times sqrt(P_t / sigma^2),

@@ -361,6 +361,7 @@ def draw_system(
         noise_w=noise_w,
         bandwidth_hz=s.bandwidth_hz,
         extras=extras,
+        first=first if not stream else 0,
     )
     return SystemDraw(channel_set, users, user_links, propagation, sc.user_clutter_db_per_m)
 

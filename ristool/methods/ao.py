@@ -53,7 +53,7 @@ from ristool.beamforming.wmmse import mmse_receivers, wmmse
 from ristool.channels.channel_set import Channels
 from ristool.config.schema import AoConfig
 from ristool.errors import RistoolError
-from ristool.methods.base import Solution
+from ristool.methods.base import Solution, realization_generators
 from ristool.methods.random import random_phases
 from ristool.methods.sdr import MAX_ITERS, gaussian_randomization, solve_sdr
 from ristool.system_model import affine_channel, sum_rate
@@ -241,7 +241,7 @@ def solve_ao(cfg: AoConfig, channels: Channels, generator: torch.Generator) -> S
         raise RistoolError("method=ao: RIS 1 reaches no user (G1 is absent), so there is nothing to optimise")
     R, K, M = channels.shape
     rng = np.random.default_rng(int(torch.randint(0, 2**31 - 1, (1,), generator=generator)))
-    start = random_phases(R, [channels.H[0].shape[1]], generator, channels.W)[0]
+    start = random_phases(realization_generators(generator, channels), [channels.H[0].shape[1]], channels.W)[0]
     dtype, device = channels.W.dtype, channels.W.device
     W, G, H = (x.to(torch.complex128).cpu() for x in (channels.W, channels.G[0], channels.H[0]))
     thetas: list[torch.Tensor] = []

@@ -60,6 +60,15 @@ def padded_histories(histories: list[torch.Tensor]) -> list[torch.Tensor]:
     return [torch.cat([h, h[..., -1:].expand(*h.shape[:-1], length - h.shape[-1])], -1) for h in histories]
 
 
+def realization_generators(generator: torch.Generator, channels: Channels) -> list[torch.Generator]:
+    """One torch generator a realization: realization n (its number in the evaluation, `Channels.numbers`) from
+    the seed sequence (the method's seed, n), so that what a method draws for it is the same whichever other
+    realizations it is solved among (alone, in a chunk, among 500)."""
+    seed = generator.initial_seed()
+    words = [np.random.SeedSequence((seed, n)).generate_state(2, np.uint32) for n in channels.numbers]
+    return [torch.Generator().manual_seed(int(w[0]) << 31 | int(w[1]) >> 1) for w in words]
+
+
 Solver = Callable[..., Solution]
 """solve(method_cfg, channels, generator) -> Solution; a method with `Method.warm_start` also takes start=Solution."""
 

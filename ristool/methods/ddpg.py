@@ -22,7 +22,7 @@ import torch
 
 from ristool.channels.channel_set import Channels
 from ristool.config.schema import DdpgConfig
-from ristool.methods.base import Solution
+from ristool.methods.base import Solution, realization_generators
 from ristool.methods.learning import learned_solution
 from ristool.rl.checkpoint import TrainingState
 from ristool.rl.learners import DdpgLearner
@@ -30,15 +30,23 @@ from ristool.timing import timed
 
 
 def solve_ddpg(cfg: DdpgConfig, channels: Channels, generator: torch.Generator) -> Solution:
-    R = channels.shape[0]
-    if cfg.fresh_per_episode and R > 1:  # one channel = one problem: an agent of its own per realization
-        return Solution.concatenate([solve_ddpg(cfg, channels.realization(r), generator) for r in range(R)])
+    """One agent over the R episodes side by side, or (`fresh_per_episode`) an agent of its own per realization,
+    realization r's from its own stream (`realization_generators`), so that its result is the same alone or among
+    others."""
+    if cfg.fresh_per_episode:  # one channel = one problem
+        generators = realization_generators(generator, channels)
+        return Solution.concatenate([play(cfg, channels.realization(r), g) for r, g in enumerate(generators)])
+    return play(cfg, channels, generator)
+
+
+def play(cfg: DdpgConfig, channels: Channels, generator: torch.Generator) -> Solution:
+    """The agent (trained from `method.checkpoint` where given) played over the episodes of `channels`."""
     learner = DdpgLearner(cfg, channels, cfg.steps_per_episode, generator, online=cfg.online)
     if cfg.checkpoint:
         learner.start_from(Path(cfg.checkpoint))
     solution, seconds = timed(lambda: learned_solution(learner, channels, cfg.steps_per_episode), channels.W.device)
     if not cfg.online:  # a deployed policy's decision: its episode played, without building or loading the agent
-        solution.extras["decision_s"] = np.full(R, seconds / R)
+        solution.extras["decision_s"] = np.full(channels.shape[0], seconds / channels.shape[0])
     return solution
 
 

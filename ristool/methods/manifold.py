@@ -41,7 +41,7 @@ from ristool.beamforming.spectral import spectral_phases
 from ristool.beamforming.wmmse import wmmse
 from ristool.channels.channel_set import Channels
 from ristool.config.schema import ManifoldConfig
-from ristool.methods.base import Solution
+from ristool.methods.base import Solution, realization_generators
 from ristool.methods.random import random_phases
 from ristool.system_model import affine_channel, effective_channel, ris_linear_form, sum_rate
 
@@ -108,6 +108,23 @@ def riemannian_ascent(
     return theta.detach(), step_size
 
 
+def _stopped_held(
+    active: torch.Tensor,
+    before: tuple[torch.Tensor, list[torch.Tensor], torch.Tensor],
+    after: tuple[torch.Tensor, list[torch.Tensor], torch.Tensor],
+) -> tuple[torch.Tensor, list[torch.Tensor], torch.Tensor]:
+    """(F, thetas, h) of an iteration, each row that had stopped (`active` [R S] false) held at its value before:
+    a realization and restart that has converged is left where it stopped, whatever the others in its batch do."""
+    F0, thetas0, h0 = before
+    F1, thetas1, h1 = after
+    on = active.to(F1.device)
+    return (
+        torch.where(on[:, None, None], F1, F0),
+        [torch.where(on[:, None], t1, t0) for t0, t1 in zip(thetas0, thetas1, strict=True)],
+        torch.where(on[:, None, None], h1, h0),
+    )
+
+
 def _repeat(channels: Channels, times: int) -> Channels:
     """The channels stacked `times` times along the realization axis (restart s of realization r at s R + r)."""
 
@@ -124,12 +141,12 @@ def solve_manifold(
     batch = _repeat(channels, S)
     pt_w, noise_w = channels.pt_w, channels.noise_w
     elements = [h.shape[1] for h in channels.H]
-    drawn = random_phases(R, elements, generator, channels.W)  # method=random's phases
+    generators = realization_generators(generator, channels)  # realization r's draws from its own stream
+    drawn = random_phases(generators, elements, channels.W)  # method=random's phases
     inits = [spectral_phases(channels, drawn) if start is None else [t.to(drawn[0]) for t in start.thetas]]
     if S > 1:
         inits.append(drawn)  # restart 1
-    if S > 2:
-        inits.append(random_phases(R * (S - 2), elements, generator, channels.W))
+    inits += [random_phases(generators, elements, channels.W) for _ in range(S - 2)]  # restarts 2..S-1
     thetas = [torch.cat([init[i] for init in inits]) for i in range(len(elements))]
 
     h = effective_channel(batch.W, batch.H, batch.G, thetas)
@@ -143,6 +160,7 @@ def solve_manifold(
     iterations = torch.zeros(R * S, dtype=torch.long)
     active = torch.ones(R * S, dtype=torch.bool, device=channels.W.device)
     for _ in range(cfg.max_iterations):
+        before = (F, list(thetas), h)
         F = wmmse(h, F, pt_w, noise_w, cfg.wmmse_steps)
         for i in range(len(elements)):
             c, D, U = ris_linear_form(batch.W, batch.H, batch.G, thetas, i, h)
@@ -150,7 +168,8 @@ def solve_manifold(
                 c, D, U, thetas[i], F, noise_w, cfg.phase_steps, steps[i], cfg.phase_step.value == "aligned"
             )
             h = affine_channel(c, D, U, thetas[i])
-        rate = sum_rate(h, F, noise_w)
+        F, thetas, h = _stopped_held(active, before, (F, thetas, h))
+        rate = torch.where(active, sum_rate(h, F, noise_w), history[-1])
         gain = rate - history[-1]
         history.append(rate)
         iterations += active.cpu().long()

@@ -1,0 +1,64 @@
+"""A draw is a draw: realization r's channel and every method's result on it are the same whether it is solved
+alone, among a few or among many, and whatever the chunk size: bit for bit on the CPU for zf, random, the policy
+and ddpg_hybrid; for manifold, whose random restarts and stopping are per realization too, to the rounding of
+torch's batched kernels (the backward pass of a batched complex product rounds differently at some batch sizes,
+which an ascent of tens of iterations carries into its last digits: up to 2e-5 of the rate measured). es and Table I's
+DDPG are the exceptions, said in docs/model.md ("Draws and their streams"): es draws its population for the batch
+from one stream, and Table I's agent learns from every realization's episode at once."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from ristool import api
+from ristool.channels.channel_set import Channels
+from ristool.channels.draw import draw_channels
+from ristool.config.compose import load_config
+from ristool.methods import get_method
+
+SMALL = ["system=fig3", "antennas=4", "users=2", "elements=8", "hop=2", "seed=3"]
+EXTRA = {"ddpg_hybrid": ["method.steps_per_episode=5"], "manifold": ["method.restarts=3"]}
+
+
+@pytest.mark.parametrize("method", ["zf", "random", "manifold", "unfolded", "ddpg_hybrid"])
+def test_a_realization_solved_alone_is_the_same_as_among_others(method):
+    """Realizations 0 and 3 of 5, each solved alone: the same F and phases as among the five (manifold: the same
+    sum rate to 1e-4 of itself)."""
+    cfg = load_config([*SMALL, f"method={method}", "profile.realizations=5", *EXTRA.get(method, [])])
+    channels = Channels.from_set(draw_channels(cfg), torch.device("cpu"), torch.complex64)
+    solve = get_method(method)
+    together = solve(cfg.method, channels, torch.Generator().manual_seed(cfg.seed))
+    for r in (0, 3):
+        one = channels.realization(r)
+        alone = solve(cfg.method, one, torch.Generator().manual_seed(cfg.seed))
+        if method == "manifold":
+            rate = one.sum_rates(together.F[r : r + 1], [t[r : r + 1] for t in together.thetas])
+            torch.testing.assert_close(one.sum_rates(alone.F, alone.thetas), rate, rtol=1e-4, atol=0)
+            continue
+        torch.testing.assert_close(alone.F, together.F[r : r + 1], rtol=0, atol=0)
+        for mine, theirs in zip(alone.thetas, together.thetas, strict=True):
+            torch.testing.assert_close(mine, theirs[r : r + 1], rtol=0, atol=0)
+
+
+def test_the_first_draws_of_an_evaluation_are_the_draws_of_a_smaller_one(tmp_path):
+    """random phases (with ZF) on profile.realizations=2 and on 5, unchunked and in chunks of one realization: the
+    rows of the first two draws are the same numbers, bit for bit; manifold's to 1e-4."""
+    from ristool.channels.draw import realization_bytes
+
+    one_mb = realization_bytes(load_config(SMALL)) / 2**20
+    sizes = {
+        "two": ["profile.realizations=2"],
+        "five": ["profile.realizations=5"],
+        "chunked": ["profile.realizations=5", f"profile.chunk_mb={one_mb}"],
+    }
+    for method in ("random", "manifold"):
+        runs = {
+            label: api.evaluate(f"method={method}", *SMALL, *extra, output_dir=str(tmp_path / f"{method}_{label}"))
+            for label, extra in sizes.items()
+        }
+        rates = {label: run.metrics["sum_rate_bps_hz"].to_numpy() for label, run in runs.items()}
+        tolerance = 0 if method == "random" else 1e-4
+        np.testing.assert_allclose(rates["two"], rates["five"][:2], rtol=tolerance, atol=0)
+        np.testing.assert_allclose(rates["five"], rates["chunked"], rtol=tolerance, atol=0)
