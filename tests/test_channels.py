@@ -272,7 +272,9 @@ def test_plane_and_spherical_draws_share_every_random_number(small_overrides, ch
     base = small_overrides + channel + ["precision=complex128"]
     draws = {w: draw_channels(load_config(base + [f"channel.wavefront={w}"])) for w in ("plane", "spherical")}
     half = len(states) // 2  # one generator a realization, for each wavefront
-    assert half == load_config(base).profile.realizations and [g.state for g in states[:half]] == [g.state for g in states[half:]]
+    assert half == load_config(base).profile.realizations and [g.state for g in states[:half]] == [
+        g.state for g in states[half:]
+    ]
     np.testing.assert_array_equal(
         draws["plane"].extras["user_positions_m"], draws["spherical"].extras["user_positions_m"]
     )

@@ -1,10 +1,10 @@
 """A draw is a draw: realization r's channel and every method's result on it are the same whether it is solved
-alone, among a few or among many, and whatever the chunk size: bit for bit on the CPU for zf, random, the policy
-and ddpg_hybrid; for manifold, whose random restarts and stopping are per realization too, to the rounding of
-torch's batched kernels (the backward pass of a batched complex product rounds differently at some batch sizes,
-which an ascent of tens of iterations carries into its last digits: up to 2e-5 of the rate measured). es and Table I's
-DDPG are the exceptions, said in docs/model.md ("Draws and their streams"): es draws its population for the batch
-from one stream, and Table I's agent learns from every realization's episode at once."""
+alone, among a few or among many, and whatever the chunk size: bit for bit on the CPU for zf, random, ao, the
+policy and ddpg_hybrid; for manifold and es, whose random restarts, perturbations and stopping are per realization
+too, to the rounding of torch's batched kernels (the backward pass of a batched complex product rounds
+differently at some batch sizes, which tens of iterations carry into the last digits: up to 2e-5 of the rate
+measured). Table I's DDPG is the exception, said in docs/model.md ("Draws and their streams"): its one agent
+learns from every realization's episode at once, as Algorithm 1 plays them."""
 
 from __future__ import annotations
 
@@ -19,21 +19,27 @@ from ristool.config.compose import load_config
 from ristool.methods import get_method
 
 SMALL = ["system=fig3", "antennas=4", "users=2", "elements=8", "hop=2", "seed=3"]
-EXTRA = {"ddpg_hybrid": ["method.steps_per_episode=5"], "manifold": ["method.restarts=3"]}
+EXTRA = {
+    "ddpg_hybrid": ["method.steps_per_episode=5"],
+    "manifold": ["method.restarts=3"],
+    "es": ["method.evaluations=300"],
+    "ao": ["method.max_iterations=3"],
+}
 
 
-@pytest.mark.parametrize("method", ["zf", "random", "manifold", "unfolded", "ddpg_hybrid"])
+@pytest.mark.parametrize("method", ["zf", "random", "manifold", "unfolded", "ddpg_hybrid", "es", "ao"])
 def test_a_realization_solved_alone_is_the_same_as_among_others(method):
     """Realizations 0 and 3 of 5, each solved alone: the same F and phases as among the five (manifold: the same
     sum rate to 1e-4 of itself)."""
-    cfg = load_config([*SMALL, f"method={method}", "profile.realizations=5", *EXTRA.get(method, [])])
+    hop = ["hop=1"] if method == "ao" else []
+    cfg = load_config([*SMALL, *hop, f"method={method}", "profile.realizations=5", *EXTRA.get(method, [])])
     channels = Channels.from_set(draw_channels(cfg), torch.device("cpu"), torch.complex64)
     solve = get_method(method)
     together = solve(cfg.method, channels, torch.Generator().manual_seed(cfg.seed))
     for r in (0, 3):
         one = channels.realization(r)
         alone = solve(cfg.method, one, torch.Generator().manual_seed(cfg.seed))
-        if method == "manifold":
+        if method in ("manifold", "es"):
             rate = one.sum_rates(together.F[r : r + 1], [t[r : r + 1] for t in together.thetas])
             torch.testing.assert_close(one.sum_rates(alone.F, alone.thetas), rate, rtol=1e-4, atol=0)
             continue

@@ -39,9 +39,7 @@ def ris_positions_m(
     return np.stack([x, y, np.zeros(hop)], axis=-1)
 
 
-def user_positions_m(
-    realizations: int, users: int, distance_m: float, half_width_m: float, rng: Rng
-) -> np.ndarray:
+def user_positions_m(realizations: int, users: int, distance_m: float, half_width_m: float, rng: Rng) -> np.ndarray:
     """User positions [R, K, 3] on the arc of radius `distance_m` around the BS, |y| <= min(w, d / 2)."""
     width = min(half_width_m, distance_m / 2)
     y = rng.uniform(-width, width, size=(realizations, users))

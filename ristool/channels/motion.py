@@ -44,9 +44,7 @@ class ClarkeProcess:
     start: np.ndarray
 
     @classmethod
-    def draw(
-        cls, rng: Rng, shape: tuple[int, ...], doppler_hz: float, paths: int = PATHS
-    ) -> ClarkeProcess:
+    def draw(cls, rng: Rng, shape: tuple[int, ...], doppler_hz: float, paths: int = PATHS) -> ClarkeProcess:
         """The angles alpha, then the phases phi, from `rng`; `doppler_hz` = f_D = v / lambda >= 0."""
         if doppler_hz < 0:
             raise ValueError(f"doppler_hz: expected a number >= 0, got {doppler_hz}")

@@ -34,6 +34,7 @@ from ristool.config.schema import RootConfig
 from ristool.errors import RistoolError
 from ristool.physics.link_budget import wavelength_m
 
+
 def sequence_steps(interval_ms: float, duration_ms: float) -> int:
     """T = floor(duration / dt) + 1 steps from t = 0 to the last step within `duration_ms`."""
     return int(math.floor(duration_ms / interval_ms + 1e-9)) + 1

@@ -34,8 +34,8 @@ The climb needs many cheap alternations, which the element-wise update gives. `s
 K > 1 (no relaxation bounds the sum rate).
 
 Everything runs on torch complex128 tensors, on the CPU. numpy only where the work needs it: the SDR and its
-Gaussian randomisation (`sdr.py`: cvxpy and SCS, and the np.random.Generator AO derives from the torch generator),
-and the loop of the element-wise update (`_elementwise_sweeps_numpy`): a sequential pass over N scalars, where
+Gaussian randomisation (`sdr.py`: cvxpy and SCS, with a np.random.Generator per realization from its own
+stream), and the loop of the element-wise update (`_elementwise_sweeps_numpy`): a sequential pass over N scalars, where
 one numpy operation costs about a tenth of a torch operation's dispatch (1.7 us against 9-25 us an element).
 """
 
@@ -240,8 +240,9 @@ def solve_ao(cfg: AoConfig, channels: Channels, generator: torch.Generator) -> S
     if channels.G[0] is None:
         raise RistoolError("method=ao: RIS 1 reaches no user (G1 is absent), so there is nothing to optimise")
     R, K, M = channels.shape
-    rng = np.random.default_rng(int(torch.randint(0, 2**31 - 1, (1,), generator=generator)))
-    start = random_phases(realization_generators(generator, channels), [channels.H[0].shape[1]], channels.W)[0]
+    generators = realization_generators(generator, channels)  # realization r's draws from its own stream
+    start = random_phases(generators, [channels.H[0].shape[1]], channels.W)[0]
+    rngs = [np.random.default_rng(int(torch.randint(0, 2**31 - 1, (1,), generator=g))) for g in generators]
     dtype, device = channels.W.dtype, channels.W.device
     W, G, H = (x.to(torch.complex128).cpu() for x in (channels.W, channels.G[0], channels.H[0]))
     thetas: list[torch.Tensor] = []
@@ -250,10 +251,10 @@ def solve_ao(cfg: AoConfig, channels: Channels, generator: torch.Generator) -> S
     histories: list[list[float]] = []
     for r in tqdm(range(R), desc="ao", unit="realization", leave=False, disable=None if R >= 4 else True):
         if K == 1:
-            theta, F, bound, history = _single_user(W[r], G[r], H[r], channels.pt_w, channels.noise_w, cfg, rng)
+            theta, F, bound, history = _single_user(W[r], G[r], H[r], channels.pt_w, channels.noise_w, cfg, rngs[r])
         else:
             theta, F, history = _multi_user(
-                W[r], G[r], H[r], start[r].to(torch.complex128).cpu(), channels.pt_w, channels.noise_w, cfg, rng
+                W[r], G[r], H[r], start[r].to(torch.complex128).cpu(), channels.pt_w, channels.noise_w, cfg, rngs[r]
             )
             bound = float("nan")
         thetas.append(theta)

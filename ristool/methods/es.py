@@ -2,8 +2,9 @@
 
 The R realizations are searched together (`rl.learners.PopulationLearner` in the shared loop), each with its own
 phases and Adam moments, for `method.evaluations` reward evaluations each (the start's included; P + 1 per step):
-every step evaluates R x (P + 1) actions in one batched call. The best action each realization evaluated is its
-solution (`methods.learning`).
+every step evaluates R x (P + 1) actions in one batched call, realization r's perturbations from its own stream
+(`realization_generators`), so that its search is the same among any others. The best action each realization
+evaluated is its solution (`methods.learning`).
 """
 
 from __future__ import annotations
@@ -12,7 +13,7 @@ import torch
 
 from ristool.channels.channel_set import Channels
 from ristool.config.schema import EsConfig
-from ristool.methods.base import Solution
+from ristool.methods.base import Solution, realization_generators
 from ristool.methods.learning import learned_solution
 from ristool.rl.learners import PopulationLearner
 
@@ -25,5 +26,6 @@ def es_steps(cfg: EsConfig, start_evaluations: int) -> int:
 def solve_es(cfg: EsConfig, channels: Channels, generator: torch.Generator, start: Solution | None = None) -> Solution:
     """The search from `cfg.start`'s candidates; `start` (a previous decision, a warm start): its phases are one
     more candidate, one more reward evaluation."""
-    learner = PopulationLearner(cfg, channels, generator, None if start is None else start.thetas)
+    start_thetas = None if start is None else start.thetas
+    learner = PopulationLearner(cfg, channels, generator, start_thetas, realization_generators(generator, channels))
     return learned_solution(learner, channels, es_steps(cfg, learner.start_evaluations))

@@ -14,9 +14,7 @@ from ristool.methods.base import Solution, realization_generators
 from ristool.system_model import effective_channel
 
 
-def random_phases(
-    generators: list[torch.Generator], elements: list[int], like: torch.Tensor
-) -> list[torch.Tensor]:
+def random_phases(generators: list[torch.Generator], elements: list[int], like: torch.Tensor) -> list[torch.Tensor]:
     """Unit-modulus phases [R, N_i] for each RIS, realization r's from generators[r] (RIS by RIS), drawn on the CPU
     (the same numbers on every device)."""
     angles = [[2.0 * math.pi * torch.rand(n, generator=g, dtype=torch.float64) for n in elements] for g in generators]

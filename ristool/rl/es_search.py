@@ -159,15 +159,20 @@ class PopulationSearch:
         )
 
     def evaluate_population(
-        self, generator: torch.Generator
+        self, generator: torch.Generator | list[torch.Generator]
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
         """The current phases and P antithetic perturbations, evaluated in one batched call: (the ES gradient
         estimate g [R, D], the candidates' angles [R, P + 1, D], rates [R, P + 1], F [R, P + 1, M, K]); the
-        current phases are candidate 0."""
+        current phases are candidate 0. The perturbations come from one generator for the batch, or from one a
+        realization (a list of R: `methods.base.realization_generators`)."""
         cfg = self.cfg
         R, D = self.angles.shape
         half = cfg.population // 2
-        eps = torch.randn((R, half, D), generator=generator, dtype=torch.float32).to(self.angles)
+        if isinstance(generator, torch.Generator):
+            eps = torch.randn((R, half, D), generator=generator, dtype=torch.float32)
+        else:
+            eps = torch.stack([torch.randn((half, D), generator=g, dtype=torch.float32) for g in generator])
+        eps = eps.to(self.angles)
         centre = self.angles.detach().unsqueeze(1)
         candidates = torch.cat([centre, centre + cfg.sigma_rad * eps, centre - cfg.sigma_rad * eps], 1)
         rates, F = action_rates(self.channels, candidates, self.F, cfg.precoder.value, cfg.wmmse_steps, cfg.refresh)
@@ -176,7 +181,7 @@ class PopulationSearch:
         gradient = ((z[:, :half] - z[:, half:]).unsqueeze(-1) * eps).sum(1) / (2 * half * cfg.sigma_rad)
         return gradient, candidates, rates, F
 
-    def step(self, generator: torch.Generator) -> torch.Tensor:
+    def step(self, generator: torch.Generator | list[torch.Generator]) -> torch.Tensor:
         """One ES step (P + 1 reward evaluations per episode); returns the rate [R] of the phases it started from."""
         gradient, candidates, rates, F = self.evaluate_population(generator)
         self.evaluations += candidates.shape[1]

@@ -205,9 +205,18 @@ class PopulationLearner:
     evaluations_per_step: int
 
     def __init__(
-        self, cfg: EsConfig, channels: Channels, generator: torch.Generator, start: list[torch.Tensor] | None = None
+        self,
+        cfg: EsConfig,
+        channels: Channels,
+        generator: torch.Generator,
+        start: list[torch.Tensor] | None = None,
+        per_realization: list[torch.Generator] | None = None,
     ) -> None:
+        """`per_realization`: one generator a realization for the population's draws (an evaluation's, so that a
+        realization's search is the same among any others), instead of `generator` (a training run's, whose
+        state its checkpoints carry)."""
         self.cfg, self.generator, self.start = cfg, generator, start
+        self.per_realization = per_realization
         self.layout = Layout.of(channels, phases_only=True, channel_state=False)
         self.start_evaluations = len(START_CANDIDATES[cfg.start.value]) + (start is not None)
         self.evaluations_per_step = cfg.population + 1
@@ -232,7 +241,7 @@ class PopulationLearner:
         run.initial_rate = self.search.initial_rate
 
     def step(self, run: TrainingState) -> tuple[torch.Tensor, torch.Tensor]:
-        reward = self._search().step(self.generator)
+        reward = self._search().step(self.generator if self.per_realization is None else self.per_realization)
         return reward, reward.new_zeros(2)
 
     def end_episode(self) -> None:
