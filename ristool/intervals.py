@@ -27,8 +27,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import stats
 
-LEVEL = 0.95
+LEVEL = 0.95  # the defaults of `ci.level` and `ci.resamples`
 RESAMPLES = 9_999
+RESAMPLING_STREAM = 6  # the resampling's generator: (seed, RESAMPLING_STREAM), apart from every draw's
 FEW_DRAWS = 32  # below this many draws an interval is stated beside its measured coverage (`mean_coverage`)
 
 
@@ -53,7 +54,17 @@ class Interval:
         """The draws that would bring the half-width to `width`, the spread shrinking as 1 / sqrt(n)."""
         if not (self.half_width > 0 and width > 0):
             return self.draws
-        return max(self.draws, math.ceil(self.draws * (self.half_width / width) ** 2))
+        return max(self.draws, math.ceil(self.draws * (self.half_width / width) ** 2 - 1e-9))
+
+
+def resampling_rng(seed: int) -> np.random.Generator:
+    """The bootstrap's generator for a run of seed `seed`: the same resamples, so the same interval, every run."""
+    return np.random.default_rng((seed, RESAMPLING_STREAM))
+
+
+def columns(name: str, interval: Interval) -> dict[str, float]:
+    """{name_ci_low, name_ci_high}: an interval as a summary's or a table's two columns."""
+    return {f"{name}_ci_low": interval.low, f"{name}_ci_high": interval.high}
 
 
 def _none(level: float, draws: int, method: str) -> Interval:
@@ -111,10 +122,32 @@ def _ratio_of_means(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
 
 
 def ratio_interval(
-    a: np.ndarray, b: np.ndarray, rng: np.random.Generator, level: float = LEVEL, resamples: int = RESAMPLES
+    a: np.ndarray,
+    b: np.ndarray,
+    rng: np.random.Generator,
+    level: float = LEVEL,
+    resamples: int = RESAMPLES,
+    paired: bool = True,
 ) -> Interval:
-    """The interval of mean(a) / mean(b), a and b [n] measured on the same draws (paired bootstrap)."""
-    return statistic_interval((a, b), _ratio_of_means, rng, level, resamples)
+    """The interval of mean(a) / mean(b): a and b [n] measured on the same draws, resampled together (`paired`),
+    or (paired=False, for draws that are not the same) each resampled on its own."""
+    if paired:
+        return statistic_interval((a, b), _ratio_of_means, rng, level, resamples)
+    a, b = (np.asarray(x, dtype=float).reshape(-1) for x in (a, b))
+    if min(len(a), len(b)) < 2 or not (np.isfinite(a).all() and np.isfinite(b).all()):
+        return _none(level, min(len(a), len(b)), "bootstrap")
+    result = stats.bootstrap(
+        (a, b),
+        _ratio_of_means,
+        paired=False,
+        vectorized=True,
+        n_resamples=resamples,
+        confidence_level=level,
+        method="percentile",
+        random_state=rng,
+    )
+    low, high = (float(v) for v in result.confidence_interval)
+    return Interval(low, high, level, min(len(a), len(b)), "bootstrap, unpaired, percentile")
 
 
 def mean_coverage(

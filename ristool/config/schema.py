@@ -487,6 +487,19 @@ class MotionConfig:
 
 
 @dataclass
+class CiConfig:
+    """The confidence intervals beside every mean ristool reports (`ristool.intervals`; docs/model.md,
+    "Intervals"): realizations are the resampled unit, the resampling seeded by `seed`."""
+
+    level: float = key(
+        0.95,
+        "the confidence level of every interval",
+        Interval(0, 1, open_low=True, open_high=True, what="a probability"),
+    )
+    resamples: int = key(9_999, "bootstrap resamples of a paired ratio or a reach", at_least(99, "resamples"))
+
+
+@dataclass
 class RootConfig:
     """The whole config. Top-level keys are the ones users override; the groups interpolate them."""
 
@@ -526,6 +539,7 @@ class RootConfig:
     )
     ris: RisConfig = key(factory=RisConfig, meaning="practical RIS phase control (quantised phases, local search)")
     motion: MotionConfig = key(factory=MotionConfig, meaning="the moving channel's time grid and scoring (speed_m_s)")
+    ci: CiConfig = key(factory=CiConfig, meaning="the confidence intervals beside every mean (level, resamples)")
     system: SystemConfig = key(factory=SystemConfig, meaning="the radio system: `system=<option>` of conf/system/")
     scenario: ScenarioConfig = key(
         factory=ScenarioConfig, meaning="the geometry: `scenario=<option>` of conf/scenario/"

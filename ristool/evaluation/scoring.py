@@ -8,6 +8,7 @@ import numpy as np
 import pandas as pd
 import torch
 
+from ristool import intervals
 from ristool.channels.channel_set import Channels, ChannelSet
 from ristool.config.schema import LEARNERS, RootConfig
 from ristool.methods import Solution
@@ -109,18 +110,19 @@ def learner_references(cfg: RootConfig, metrics: pd.DataFrame, slots: int) -> di
     """For a learner (`LEARNERS`), what it is judged by, part of every evaluation (the CLI's, a sweep's results
     table, a Python caller's): its mean sum rate as a fraction of its own start's (learning off, the
     `initial_bps_hz` column) and of the reference's on the same draws (`reference_column`; the names as in a train
-    summary), and the reward evaluations it spent per realization. Nothing for other methods or with user slots."""
+    summary), each with its paired interval (`paired_ratio`), and the reward evaluations it spent per realization.
+    Nothing for other methods or with user slots."""
     mcfg = cfg.method
     if mcfg.name not in LEARNERS or slots != 1:
         return {}
-    rate = float(metrics["sum_rate_bps_hz"].mean())
+    rate = metrics["sum_rate_bps_hz"].to_numpy()
     out: dict[str, object] = {}
     if {"evaluations", "initial_bps_hz"} <= set(metrics.columns):
         out["evaluations"] = int(metrics["evaluations"].max())
-        out["sum_rate_over_initial"] = fraction_of(rate, float(metrics["initial_bps_hz"].mean()))
+        out |= paired_ratio(cfg, "sum_rate_over_initial", rate, metrics["initial_bps_hz"].to_numpy())
     if mcfg.reference and "reference_bps_hz" in metrics.columns:
         out["reference"] = mcfg.reference
-        out["sum_rate_over_reference"] = fraction_of(rate, float(metrics["reference_bps_hz"].mean()))
+        out |= paired_ratio(cfg, "sum_rate_over_reference", rate, metrics["reference_bps_hz"].to_numpy())
     return out
 
 
@@ -134,19 +136,34 @@ def decision_ms(metrics: pd.DataFrame) -> dict[str, float]:
 
 
 def rate_summary(
-    metrics: pd.DataFrame, pt_w: float, modulus_error: float, between: dict[str, object] | None = None
+    cfg: RootConfig,
+    metrics: pd.DataFrame,
+    pt_w: float,
+    modulus_error: float,
+    between: dict[str, object] | None = None,
 ) -> dict[str, object]:
-    """The part of every evaluation's summary that scores it: the mean sum rate and its spread (then `between`),
-    the mean throughput in Gbit/s, the largest power over P_t and the largest modulus error."""
+    """The part of every evaluation's summary that scores it: the mean sum rate, its spread and its interval over
+    the realizations (`intervals.mean_interval` at `ci.level`; then `between`), the mean throughput in Gbit/s, the
+    largest power over P_t and the largest modulus error."""
     rate = metrics["sum_rate_bps_hz"]
     return {
         "sum_rate_bps_hz": float(rate.mean()),
         "sum_rate_std": float(rate.std(ddof=0)),
+        **intervals.columns("sum_rate", intervals.mean_interval(rate.to_numpy(), cfg.ci.level)),
         **(between or {}),
         "throughput_gbps": float(metrics["throughput_bps"].mean() / 1e9),
         "max_power_over_pt": float(metrics["power_w"].max() / pt_w),
         "max_modulus_error": modulus_error,
     }
+
+
+def paired_ratio(cfg: RootConfig, name: str, value: np.ndarray, reference: np.ndarray) -> dict[str, object]:
+    """{name: mean(value) / mean(reference), name_ci_low, name_ci_high}: the ratio of two rates [R] on the same
+    draws and its paired bootstrap interval (`ci.level`, `ci.resamples`, the resampling seeded by `seed`)."""
+    ci = cfg.ci
+    rng = intervals.resampling_rng(cfg.seed)
+    interval = intervals.ratio_interval(value, reference, rng, ci.level, ci.resamples)
+    return {name: fraction_of(float(np.mean(value)), float(np.mean(reference))), **intervals.columns(name, interval)}
 
 
 def solution_arrays(solution: Solution, method: str, rate: np.ndarray) -> dict[str, np.ndarray]:

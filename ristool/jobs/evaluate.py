@@ -26,6 +26,7 @@ from ristool.evaluation.scoring import (
     decision_ms,
     learner_references,
     modulus_errors,
+    paired_ratio,
     rate_summary,
     solution_arrays,
 )
@@ -33,7 +34,6 @@ from ristool.evaluation.solving import CSI_SEED_OFFSET, evaluate_part
 from ristool.io_atomic import npz_writer, text_writer
 from ristool.jobs.run_folder import config_document, default_run_dir, write_run_folder
 from ristool.methods import Solution
-from ristool.methods.base import fraction_of
 from ristool.system_model import resolve_device
 
 
@@ -84,7 +84,7 @@ def evaluate(cfg: RootConfig, overrides: list[str]) -> Evaluation:
         "hop": solution.hop,
         "slots": len(slots),
         "realizations": len(metrics),
-        **rate_summary(metrics, channels.pt_w, modulus_error),
+        **rate_summary(cfg, metrics, channels.pt_w, modulus_error),
         **decision_ms(metrics),
         **learner_references(cfg, metrics, len(slots)),
     }
@@ -97,7 +97,7 @@ def moving(cfg: RootConfig, overrides: list[str], device: torch.device) -> Evalu
     """The moving evaluation (`evaluation.moving`) written and summed up: the share of its static rate it keeps."""
     score = evaluate_moving(cfg, device)
     metrics = score.metrics
-    rate, static_rate = float(metrics["sum_rate_bps_hz"].mean()), float(metrics["static_bps_hz"].mean())
+    static_rate = float(metrics["static_bps_hz"].mean())
     summary = {
         "method": cfg.method.name,
         "hop": score.static_solution.hop,
@@ -107,10 +107,14 @@ def moving(cfg: RootConfig, overrides: list[str], device: torch.device) -> Evalu
         "latency": "measured" if score.measured else "set",
         "decisions": len(score.plan.decisions),
         **rate_summary(
+            cfg,
             metrics,
             score.static_channels.pt_w,
             score.modulus_error,
-            {"static_bps_hz": static_rate, "kept": fraction_of(rate, static_rate)},
+            {
+                "static_bps_hz": static_rate,
+                **paired_ratio(cfg, "kept", metrics["sum_rate_bps_hz"].to_numpy(), metrics["static_bps_hz"].to_numpy()),
+            },
         ),
     }
     run_dir = write(cfg, overrides, device, metrics, score.arrays)

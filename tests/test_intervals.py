@@ -1,0 +1,79 @@
+"""The intervals are right: on synthetic draws of known mean, the 95 % interval holds the truth in 93-97 % of 2,000
+repetitions at 32 and 64 draws (normal and skewed); a ratio on the same draws is narrower paired than unpaired
+when the draws are positively correlated; the number of draws a width needs; an evaluation's summary carries
+them. Every draw seeded."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from ristool import api
+from ristool.intervals import Interval, mean_coverage, mean_interval, ratio_interval
+
+SKEWED_SHAPE = 4.0  # gamma of shape 4: skewness 1, about a sum rate's over draws at one distance
+
+
+@pytest.mark.parametrize("draws", [32, 64])
+@pytest.mark.parametrize("law", ["normal", "skewed"])
+def test_the_95_percent_interval_of_a_mean_holds_the_truth_in_93_to_97_percent_of_repetitions(draws, law):
+    rng = np.random.default_rng(draws + (law == "skewed"))
+    hits = 0
+    for _ in range(2_000):
+        x = rng.normal(1.0, 0.3, draws) if law == "normal" else rng.gamma(SKEWED_SHAPE, 1 / SKEWED_SHAPE, draws)
+        hits += mean_interval(x).contains(1.0)
+    assert 0.93 <= hits / 2_000 <= 0.97, hits / 2_000
+
+
+def test_the_coverage_stated_beside_a_small_sample_is_measured_and_t_beats_the_bootstrap_at_8_draws():
+    """At 8 draws the t interval keeps about 0.95 on normal draws and 0.94 on the skewed ones (what the report
+    states beside a row of fewer than 32), where the percentile bootstrap of the same draws keeps under 0.92."""
+    from scipy import stats
+
+    coverage = mean_coverage(8, np.random.default_rng(8))
+    assert 0.93 <= coverage["normal"] <= 0.97 and 0.92 <= coverage["skewed"] <= 0.97, coverage
+    rng = np.random.default_rng(9)
+    hits = 0
+    for _ in range(300):
+        x = rng.normal(1.0, 0.3, 8)
+        ci = stats.bootstrap((x,), np.mean, n_resamples=999, method="percentile", random_state=rng).confidence_interval
+        hits += ci.low <= 1.0 <= ci.high
+    assert hits / 300 < 0.92
+
+
+def test_a_paired_ratio_is_narrower_than_an_unpaired_one_on_positively_correlated_draws():
+    rng = np.random.default_rng(3)
+    common = rng.gamma(4.0, 0.25, 32)  # the channel's own spread, shared by both methods on a draw
+    a, b = common * 0.95 + rng.normal(0, 0.01, 32), common + rng.normal(0, 0.01, 32)
+    paired = ratio_interval(a, b, np.random.default_rng(0), resamples=1_999)
+    unpaired = ratio_interval(a, b, np.random.default_rng(0), resamples=1_999, paired=False)
+    assert paired.contains(float(a.mean() / b.mean())) and unpaired.contains(float(a.mean() / b.mean()))
+    assert paired.half_width < 0.25 * unpaired.half_width, (paired, unpaired)
+
+
+def test_a_paired_ratio_interval_holds_the_true_ratio():
+    """200 repetitions of 32 paired draws whose true ratio is 0.9: the paired BCa interval holds it in 0.90-0.99."""
+    rng = np.random.default_rng(4)
+    hits = 0
+    for _ in range(200):
+        common = rng.gamma(4.0, 0.25, 32)
+        a, b = 0.9 * common * rng.lognormal(0, 0.05, 32), common
+        # the true ratio of the means: E[a] / E[b] = 0.9 E[lognormal] = 0.9 exp(0.05^2 / 2)
+        hits += ratio_interval(a, b, rng, resamples=999).contains(0.9 * np.exp(0.05**2 / 2))
+    assert 0.90 <= hits / 200 <= 0.99, hits / 200
+
+
+def test_the_draws_a_width_needs_grow_as_the_square_of_the_half_width():
+    interval = Interval(0.9, 1.1, 0.95, 16, "t")
+    assert interval.draws_for(0.05) == 64 and interval.draws_for(0.2) == 16
+    assert np.isnan(mean_interval(np.array([1.0])).low)
+
+
+def test_an_evaluation_summary_carries_its_intervals_seeded(tmp_path):
+    keys = ["method=es", "system=fig3", "antennas=4", "users=2", "elements=8", "profile.realizations=6"]
+    runs = [api.evaluate(*keys, "method.evaluations=120", output_dir=str(tmp_path / str(i))) for i in range(2)]
+    summary = runs[0].summary
+    assert summary["sum_rate_ci_low"] < summary["sum_rate_bps_hz"] < summary["sum_rate_ci_high"]
+    assert summary["sum_rate_over_reference_ci_low"] <= summary["sum_rate_over_reference"]
+    assert summary["sum_rate_over_reference"] <= summary["sum_rate_over_reference_ci_high"]
+    assert runs[1].summary["sum_rate_over_reference_ci_low"] == summary["sum_rate_over_reference_ci_low"]
