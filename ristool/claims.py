@@ -45,7 +45,7 @@ from collections.abc import Iterable
 import numpy as np
 import pandas as pd
 
-from ristool import benchmarks
+from ristool import benchmarks, intervals
 from ristool.config.schema import LEARNERS, METHODS
 from ristool.figures import motion, rewards, sensitivity, size, throughput
 
@@ -281,17 +281,47 @@ def _scheme(table: pd.DataFrame, method: str, hop: int) -> pd.DataFrame:
     return rows if method == "zf" else rows[rows["hop"] == hop]
 
 
-def paired_ratio(table: pd.DataFrame, numerator: tuple[str, int], denominator: tuple[str, int]) -> pd.Series:
-    """Per distance_m (m, the index, ascending): the mean throughput of scheme `numerator` = (method, hop) over
-    that of `denominator`, on the draws both ran (rows paired by seed and realization where the table has them,
-    else all draws at the distance); distances that either lacks are left out, NaN where the denominator is 0."""
+def paired_draws(table: pd.DataFrame, numerator: tuple[str, int], denominator: tuple[str, int]) -> pd.DataFrame:
+    """The throughputs (`top`: scheme `numerator` = (method, hop), `bottom`: `denominator`) of the draws both
+    ran, one row a draw, indexed by distance_m and, where the table has them, seed and realization (the draws
+    paired by them; else each scheme's mean at the distance)."""
     keys = ["distance_m", *[column for column in ("seed", "realization") if column in table.columns]]
     top, bottom = (
         _scheme(table, *scheme).groupby(keys)["throughput_bps"].mean() for scheme in (numerator, denominator)
     )
-    both = pd.concat([top, bottom], axis=1, keys=["top", "bottom"], join="inner")
-    means = both.groupby(level="distance_m").mean().sort_index()
+    return pd.concat([top, bottom], axis=1, keys=["top", "bottom"], join="inner")
+
+
+def paired_ratio(table: pd.DataFrame, numerator: tuple[str, int], denominator: tuple[str, int]) -> pd.Series:
+    """Per distance_m (m, the index, ascending): the mean throughput of scheme `numerator` = (method, hop) over
+    that of `denominator`, on the draws both ran (`paired_draws`); distances that either lacks are left out, NaN
+    where the denominator is 0."""
+    means = paired_draws(table, numerator, denominator).groupby(level="distance_m").mean().sort_index()
     return means["top"] / means["bottom"].where(means["bottom"] > 0)
+
+
+def ratio_intervals(
+    table: pd.DataFrame, numerator: tuple[str, int], denominator: tuple[str, int]
+) -> dict[float, intervals.Interval]:
+    """Per distance_m: the paired bootstrap interval of `paired_ratio` over the draws both ran (at
+    `intervals.LEVEL`, resampled from a generator seeded 0, so the report is the same every run)."""
+    rng = np.random.default_rng(0)
+    pairs = paired_draws(table, numerator, denominator)
+    return {
+        float(d): intervals.ratio_interval(part["top"].to_numpy(), part["bottom"].to_numpy(), rng)
+        for d, part in pairs.groupby(level="distance_m")
+    }
+
+
+def combined_verdict(verdicts: Iterable[str]) -> str:
+    """no where any part is no, yes where every part is yes, else undecided."""
+    found = set(verdicts)
+    return "no" if "no" in found else "yes" if found == {"yes"} else "undecided"
+
+
+def interval_text(interval: intervals.Interval) -> str:
+    """'[lo, hi]' of an interval, as the measured column writes it."""
+    return f"[{number(interval.low)}, {number(interval.high)}]"
 
 
 def _has(table: pd.DataFrame, method: str, hop: int) -> bool:
@@ -312,13 +342,20 @@ def ao_claims(fig2: pd.DataFrame | None) -> list[Row]:
             ratio = paired_ratio(fig2, ("ao", 1), (learner, hop)).dropna()
             if ratio.empty:
                 rows.append(_absent(2, claim, paper, "distance that both ran"))
-            elif hop == 1:
-                holds = _yes(bool(((ratio >= 1) & (ratio <= A_LITTLE)).all()))
-                rows.append(_row(2, claim, paper, _span(ratio), f"{how}; holds: all in [1, {A_LITTLE:g}]", holds))
+                continue
+            spans = ratio_intervals(fig2, ("ao", 1), (learner, hop))
+            draws = min(spans[d].draws for d in ratio.index)
+            level = f"{intervals.LEVEL:.0%} paired intervals per distance, {draws}+ draws each"
+            if hop == 1:
+                holds = combined_verdict(intervals.verdict(spans[d], 1.0, A_LITTLE) for d in ratio.index)
+                how_one = f"{how}; holds: every distance's interval in [1, {A_LITTLE:g}] ({level})"
+                rows.append(_row(2, claim, paper, _span(ratio), how_one, holds))
             else:
                 below = int((ratio < 1).sum())
                 measured = f"{_span(ratio)}; below 1 at {below} of {len(ratio)}"
-                rows.append(_row(2, claim, paper, measured, f"{how}; holds: all below 1", _yes(below == len(ratio))))
+                holds = combined_verdict(intervals.verdict(spans[d], high=1.0) for d in ratio.index)
+                how_two = f"{how}; holds: every distance's interval below 1 ({level})"
+                rows.append(_row(2, claim, paper, measured, how_two, holds))
     return rows
 
 
@@ -367,8 +404,17 @@ def fraction_claims(fig2: pd.DataFrame | None, fig3: pd.DataFrame | None) -> lis
                 rows.append(_absent(6, claim, "not stated", f"{learner} and manifold (hop {hop}) rows in Fig. 2"))
                 continue
             ratio = paired_ratio(fig2, (learner, hop), ("manifold", hop)).dropna()
-            measured = f"{number(float(ratio.mean()))} (per distance {_span(ratio)})" if len(ratio) else "n/a"
-            how = "mean over distances of learner / manifold, mean sum rates on the draws both ran"
+            pairs = paired_draws(fig2, (learner, hop), ("manifold", hop))
+            groups = [(p["top"].to_numpy(), p["bottom"].to_numpy()) for d, p in pairs.groupby(level="distance_m")]
+            interval = intervals.stratified_mean_ratio_interval(groups, np.random.default_rng(0))
+            measured = "n/a"
+            if len(ratio):
+                mean = number(float(ratio.mean()))
+                measured = f"{mean} {interval_text(interval)} (per distance {_span(ratio)})"
+            how = (
+                "mean over distances of learner / manifold, mean sum rates on the draws both ran; "
+                f"{intervals.LEVEL:.0%} interval: the draws resampled within each distance ({interval.draws} draws)"
+            )
             rows.append(_row(6, claim, "not stated", measured, how, "n/a"))
     table = _per_learner(fig3)
     for learner in LEARNERS:

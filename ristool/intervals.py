@@ -21,6 +21,7 @@ non-finite draw, leave nothing to say).
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -97,7 +98,8 @@ def statistic_interval(
     if n < 2 or any(not np.isfinite(a).all() for a in arrays):
         return _none(level, n, "bootstrap")
     for method in ("BCa", "percentile"):
-        with np.errstate(all="ignore"):
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", stats.DegenerateDataWarning)
             try:
                 result = stats.bootstrap(
                     arrays,
@@ -164,3 +166,37 @@ def mean_coverage(
         half = q * x.std(axis=1, ddof=1) / math.sqrt(draws)
         out[name] = float((np.abs(x.mean(axis=1) - 1.0) <= half).mean())
     return out
+
+
+def stratified_mean_ratio_interval(
+    groups: list[tuple[np.ndarray, np.ndarray]],
+    rng: np.random.Generator,
+    level: float = LEVEL,
+    resamples: int = RESAMPLES,
+) -> Interval:
+    """The interval of the mean over groups g of mean(a_g) / mean(b_g) (a ratio per distance, averaged over the
+    distances): the draws resampled within each group, a_g and b_g together (paired, stratified by group), and the
+    percentile interval of the resampled statistic."""
+    groups = [(np.asarray(a, dtype=float), np.asarray(b, dtype=float)) for a, b in groups]
+    if not groups or any(len(a) < 2 or not (np.isfinite(a).all() and np.isfinite(b).all()) for a, b in groups):
+        return _none(level, sum(len(a) for a, _ in groups), "bootstrap")
+    total = np.zeros(resamples)
+    for a, b in groups:
+        index = rng.integers(0, len(a), size=(resamples, len(a)))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            total += a[index].mean(-1) / b[index].mean(-1)
+    low, high = np.quantile(total / len(groups), [(1 - level) / 2, (1 + level) / 2])
+    draws = sum(len(a) for a, _ in groups)
+    return Interval(float(low), float(high), level, draws, "paired bootstrap stratified by distance, percentile")
+
+
+def verdict(interval: Interval, low: float = -math.inf, high: float = math.inf) -> str:
+    """yes where the whole interval lies within [low, high], no where it lies wholly outside, undecided where it
+    straddles an end (or is not known)."""
+    if not (math.isfinite(interval.low) and math.isfinite(interval.high)):
+        return "undecided"
+    if low <= interval.low and interval.high <= high:
+        return "yes"
+    if interval.high < low or interval.low > high:
+        return "no"
+    return "undecided"

@@ -77,3 +77,35 @@ def test_an_evaluation_summary_carries_its_intervals_seeded(tmp_path):
     assert summary["sum_rate_over_reference_ci_low"] <= summary["sum_rate_over_reference"]
     assert summary["sum_rate_over_reference"] <= summary["sum_rate_over_reference_ci_high"]
     assert runs[1].summary["sum_rate_over_reference_ci_low"] == summary["sum_rate_over_reference_ci_low"]
+
+
+def test_holds_is_decided_by_the_interval_and_a_straddling_one_is_undecided():
+    from ristool.intervals import verdict
+
+    assert verdict(Interval(1.01, 1.05, 0.95, 8, "t"), 1.0, 1.1) == "yes"
+    assert verdict(Interval(0.90, 0.97, 0.95, 8, "t"), 1.0, 1.1) == "no"
+    assert verdict(Interval(0.98, 1.03, 0.95, 8, "t"), 1.0, 1.1) == "undecided"
+    assert verdict(Interval(float("nan"), float("nan"), 0.95, 1, "t"), 1.0, 1.1) == "undecided"
+
+
+def test_the_ao_claim_reads_undecided_where_its_interval_straddles_the_band():
+    """AO over a learner at one hop on 8 paired draws a distance: clearly in [1, 1.1] at every distance gives yes;
+    one distance whose draws scatter around 1 (the mean just above 1, the interval across it) gives undecided,
+    where the point ratios alone would have said yes."""
+    import pandas as pd
+
+    from ristool.claims import ao_claims
+
+    rng = np.random.default_rng(5)
+    rows = []
+    for distance, (factor, scatter) in {4.0: (1.05, 0.002), 8.0: (1.004, 0.05)}.items():
+        base = rng.gamma(4.0, 0.25e9, 8)
+        for r, value in enumerate(base):
+            rows.append({"method": "es", "hop": 1, "distance_m": distance, "realization": r, "throughput_bps": value})
+            ao = value * (factor + scatter * rng.standard_normal())
+            rows.append({"method": "ao", "hop": 1, "distance_m": distance, "realization": r, "throughput_bps": ao})
+    table = pd.DataFrame(rows)
+    one_hop = next(row for row in ao_claims(table) if row["claim"] == "AO / es, one hop")
+    clear = next(row for row in ao_claims(table[table.distance_m == 4.0]) if row["claim"] == "AO / es, one hop")
+    assert clear["holds"] == "yes" and one_hop["holds"] == "undecided", (clear, one_hop)
+    assert "95% paired intervals" in one_hop["how"]

@@ -10,7 +10,7 @@ import ristool
 
 # From the bottom up; a module's layer is that of its package (or of the module itself, at the top level).
 LAYERS: list[set[str]] = [
-    {"errors", "io_atomic", "tables", "arrays", "timing", "__init__"},
+    {"errors", "io_atomic", "tables", "arrays", "timing", "intervals", "__init__"},
     {"config"},
     {"physics"},
     {"system_model"},
