@@ -108,6 +108,30 @@ def reach_text(reach: float, censored: bool) -> str:
     return f"> {reach:.1f} m" if censored else f"{reach:.1f} m"
 
 
+def reach_ratio_interval(
+    top: tuple[np.ndarray, np.ndarray], bottom: tuple[np.ndarray, np.ndarray], paper: float
+) -> tuple[str, str]:
+    """(the interval's text, holds) of reach(top) / reach(bottom) from their resampled reaches (each ([B] reaches,
+    [B] censored), `throughput.resampled_reaches`) against `paper` within `sensitivity.TOLERANCE`: holds where the
+    percentile interval lies within the band, no where it lies wholly outside, undecided where it straddles. A
+    ratio whose numerator was censored in more than the tail's share of resamples is only a lower bound there
+    (decides no only above the band), a censored denominator only an upper bound."""
+    tail = (1 - intervals.LEVEL) / 2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = top[0] / bottom[0]
+    if not np.isfinite(ratio).any():
+        return "n/a", "undecided"
+    low, high = (float(v) for v in np.nanquantile(ratio, [tail, 1 - tail]))
+    band = paper * (1 - sensitivity.TOLERANCE), paper * (1 + sensitivity.TOLERANCE)
+    text = f"[{low:.2f}, {high:.2f}]"
+    found = intervals.verdict(intervals.Interval(low, high, intervals.LEVEL, len(ratio), "bootstrap"), *band)
+    if top[1].mean() > tail:
+        return f"[> {low:.2f}, ...]", "no" if low > band[1] else "undecided"
+    if bottom[1].mean() > tail:
+        return f"[..., < {high:.2f}]", "no" if high < band[0] else "undecided"
+    return text, found
+
+
 def reach_ratio(numerator: tuple[float, bool], denominator: tuple[float, bool], paper: float) -> tuple[str, str]:
     """(measured, holds) of reach(numerator) / reach(denominator), each (reach in m, censored), against `paper`
     within `sensitivity.TOLERANCE`. A censored numerator makes the ratio a lower bound ('> r'), a censored
@@ -137,19 +161,27 @@ def range_claims(fig2: pd.DataFrame | None) -> list[Row]:
         for r in reach.itertuples()
     ]
     found = {(r.method, r.hop): (float(r.reach_1gbps_m), bool(r.censored)) for r in reach.itertuples()}
-    zf = next((value for (method, _), value in found.items() if method == "zf"), None)
+    rng = np.random.default_rng(0)
+    resampled = {
+        key: throughput.resampled_reaches(fig2[(fig2["method"] == key[0]) & (fig2["hop"] == key[1])], rng)
+        for key in found
+    }
+    zf_key = next((key for key in found if key[0] == "zf"), None)
     for method in dict.fromkeys(reach["method"]):
         if (method, 2) not in found:
             continue
-        two = found[(method, 2)]
-        for name, base, target in (("ZF", zf, paper_zf), (f"{method}, one hop", found.get((method, 1)), paper_one)):
+        for name, base, target in (("ZF", zf_key, paper_zf), (f"{method}, one hop", (method, 1), paper_one)):
             claim = f"reach of {method}, two hops / {name}"
-            if base is None:
+            if base is None or base not in found:
                 rows.append(_absent(1, claim, f"about {target:g}", f"{name} rows in the Fig. 2 table"))
                 continue
-            measured, holds = reach_ratio(two, base, target)
-            how_ratio = f"ratio of the reaches; holds: within {WITHIN} (>, <: a bound)"
-            rows.append(_row(1, claim, f"about {target:g}", measured, how_ratio, holds))
+            point, _ = reach_ratio(found[(method, 2)], found[base], target)
+            span, holds = reach_ratio_interval(resampled[(method, 2)], resampled[base], target)
+            how_ratio = (
+                f"ratio of the reaches, its {intervals.LEVEL:.0%} interval from every distance's draws resampled "
+                f"at once; holds: the interval within {WITHIN} (>, <: a bound)"
+            )
+            rows.append(_row(1, claim, f"about {target:g}", f"{point} {span}", how_ratio, holds))
     return rows
 
 

@@ -165,7 +165,11 @@ def test_report_writes_the_claims_from_the_tables(tmp_path):
     assert row(table, "1 Gbit/s reach, manifold, 2-hop")["measured"] == "> 12.0 m"
     to_zf = row(table, "reach of ddpg_hybrid, two hops / ZF")
     assert close(numbers_in(to_zf["measured"])[0], two[0] / zf[0])
-    assert to_zf["holds"] == ("yes" if abs(two[0] / zf[0] / 1.5 - 1) <= 0.1 else "no")
+    low, high = numbers_in(to_zf["measured"])[1:3]  # the ratio's interval, around the point
+    assert low <= two[0] / zf[0] <= high
+    assert to_zf["holds"] == (
+        "yes" if 1.35 <= low and high <= 1.65 else "no" if high < 1.35 or low > 1.65 else "undecided"
+    )
     to_one = row(table, "reach of ddpg_hybrid, two hops / ddpg_hybrid, one hop")
     assert close(numbers_in(to_one["measured"])[0], two[0] / one[0])
     bound = row(table, "reach of manifold, two hops / ZF")  # a censored reach: a lower bound, past the paper's
