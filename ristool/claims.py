@@ -11,9 +11,10 @@ Inputs, each None where its folder holds no table (its claims then read "not mea
 - `size_rows`: the rows of `make size` (`size.COLUMNS`, with `channel.wavefront`), for claim 7.
 
 Output (`claims`): the columns of `CLAIM_COLUMNS`: `#` (the claim's number in REPRODUCTION.md), `claim`, `paper`
-(the paper's number or statement), `measured`, `how` (how `measured` was computed) and `holds` (yes, no,
-undecided where a censored reach leaves it open, n/a where the paper gives nothing to hold against, or not
-measured).
+(the paper's number or statement), `measured`, `how` (how `measured` was computed, with the interval's level and
+draws where it has one), `holds` (yes, no, undecided where the interval straddles the claim's band or a censored
+reach leaves it open, n/a where the paper gives nothing to hold against, or not measured) and `draws for ±2 %`
+(where a row has an interval: the draws that would bring it to 2 % of its mean, `needed_text`).
 
 The numbers:
 1. The 1 Gbit/s reach of each scheme's mean curve (`throughput.reach_table`, as in Fig. 2), and per method with
@@ -49,7 +50,8 @@ from ristool import benchmarks, intervals
 from ristool.config.schema import LEARNERS, METHODS
 from ristool.figures import motion, rewards, sensitivity, size, throughput
 
-CLAIM_COLUMNS = ("#", "claim", "paper", "measured", "how", "holds")
+CLAIM_COLUMNS = ("#", "claim", "paper", "measured", "how", "holds", "draws for ±2 %")
+WIDTH = 0.02  # the half-width, as a share of the mean, that the last column's draw count would bring an interval to
 NOT_MEASURED = "not measured"
 A_LITTLE = 1.10  # "AO a little better than the single-hop learner": AO / learner within [1, A_LITTLE]
 NEARLY_ALL = 0.9  # "two hops best over nearly all of 1-20 m": a share of the distances of at least this
@@ -60,8 +62,18 @@ WITHIN = f"±{100 * sensitivity.TOLERANCE:g} %"  # the tolerance as the table's 
 Row = dict[str, str]
 
 
-def _row(number: int, claim: str, paper: str, measured: str, how: str, holds: str) -> Row:
-    return dict(zip(CLAIM_COLUMNS, (str(number), claim, paper, measured, how, holds), strict=True))
+def _row(number: int, claim: str, paper: str, measured: str, how: str, holds: str, needed: str = "") -> Row:
+    values = (str(number), claim, paper, measured, how, holds, needed)
+    return dict(zip(CLAIM_COLUMNS, values, strict=True))
+
+
+def needed_text(interval: intervals.Interval, mean: float) -> str:
+    """The draws that would bring `interval` to +-WIDTH of `mean` (as 1 / sqrt(n) shrinks it), beside its
+    half-width now: "n (now +-h %, from d draws)"."""
+    if not (math.isfinite(interval.half_width) and mean > 0):
+        return ""
+    share = interval.half_width / mean
+    return f"{interval.draws_for(WIDTH * mean)} (now ±{100 * share:.1f} %, from {interval.draws})"
 
 
 def _absent(number: int, claim: str, paper: str, what: str) -> Row:
@@ -377,17 +389,19 @@ def ao_claims(fig2: pd.DataFrame | None) -> list[Row]:
                 continue
             spans = ratio_intervals(fig2, ("ao", 1), (learner, hop))
             draws = min(spans[d].draws for d in ratio.index)
+            widest = max(ratio.index, key=lambda d: spans[d].half_width / max(float(ratio[d]), 1e-300))
+            needed = needed_text(spans[widest], float(ratio[widest]))
             level = f"{intervals.LEVEL:.0%} paired intervals per distance, {draws}+ draws each"
             if hop == 1:
                 holds = combined_verdict(intervals.verdict(spans[d], 1.0, A_LITTLE) for d in ratio.index)
                 how_one = f"{how}; holds: every distance's interval in [1, {A_LITTLE:g}] ({level})"
-                rows.append(_row(2, claim, paper, _span(ratio), how_one, holds))
+                rows.append(_row(2, claim, paper, _span(ratio), how_one, holds, needed))
             else:
                 below = int((ratio < 1).sum())
                 measured = f"{_span(ratio)}; below 1 at {below} of {len(ratio)}"
                 holds = combined_verdict(intervals.verdict(spans[d], high=1.0) for d in ratio.index)
                 how_two = f"{how}; holds: every distance's interval below 1 ({level})"
-                rows.append(_row(2, claim, paper, measured, how_two, holds))
+                rows.append(_row(2, claim, paper, measured, how_two, holds, needed))
     return rows
 
 
@@ -447,7 +461,8 @@ def fraction_claims(fig2: pd.DataFrame | None, fig3: pd.DataFrame | None) -> lis
                 "mean over distances of learner / manifold, mean sum rates on the draws both ran; "
                 f"{intervals.LEVEL:.0%} interval: the draws resampled within each distance ({interval.draws} draws)"
             )
-            rows.append(_row(6, claim, "not stated", measured, how, "n/a"))
+            needed = needed_text(interval, float(ratio.mean())) if len(ratio) else ""
+            rows.append(_row(6, claim, "not stated", measured, how, "n/a", needed))
     table = _per_learner(fig3)
     for learner in LEARNERS:
         claim = f"{learner} / its reference, Fig. 3"

@@ -109,3 +109,5 @@ def test_the_ao_claim_reads_undecided_where_its_interval_straddles_the_band():
     clear = next(row for row in ao_claims(table[table.distance_m == 4.0]) if row["claim"] == "AO / es, one hop")
     assert clear["holds"] == "yes" and one_hop["holds"] == "undecided", (clear, one_hop)
     assert "95% paired intervals" in one_hop["how"]
+    needed, now = int(one_hop["draws for ±2 %"].split()[0]), clear["draws for ±2 %"]
+    assert needed > 8 and now.endswith("from 8)"), (one_hop, clear)  # the scattered distance needs more than 8
