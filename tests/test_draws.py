@@ -68,3 +68,15 @@ def test_the_first_draws_of_an_evaluation_are_the_draws_of_a_smaller_one(tmp_pat
         tolerance = 0 if method == "random" else 1e-4
         np.testing.assert_allclose(rates["two"], rates["five"][:2], rtol=tolerance, atol=0)
         np.testing.assert_allclose(rates["five"], rates["chunked"], rtol=tolerance, atol=0)
+
+
+def test_a_draws_channel_estimate_is_the_same_alone_and_among_others():
+    from ristool.channels.csi import estimated_channels
+
+    cfg = load_config([*SMALL, "profile.realizations=4"])
+    channels = Channels.from_set(draw_channels(cfg), torch.device("cpu"), torch.complex64)
+    together = estimated_channels(channels, 0.1, torch.Generator().manual_seed(7))
+    alone = estimated_channels(channels.realization(2), 0.1, torch.Generator().manual_seed(7))
+    torch.testing.assert_close(alone.W, together.W[2:3], rtol=0, atol=0)
+    torch.testing.assert_close(alone.H[1], together.H[1][2:3], rtol=0, atol=0)
+    assert not torch.equal(together.W, channels.W)

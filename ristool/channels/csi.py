@@ -12,18 +12,24 @@ import math
 import torch
 
 from ristool.channels.channel_set import Channels
+from ristool.channels.streams import realization_generators
 
 
-def _perturb(x: torch.Tensor, variance: float, generator: torch.Generator) -> torch.Tensor:
+def _perturb(x: torch.Tensor, variance: float, generators: list[torch.Generator]) -> torch.Tensor:
     power = x.abs().square().mean(dim=tuple(range(1, x.ndim)), keepdim=True)  # per realization
-    real = torch.randn(x.shape, generator=generator, dtype=torch.float64)
-    imag = torch.randn(x.shape, generator=generator, dtype=torch.float64)
+    shape = x.shape[1:]
+    real, imag = (
+        torch.stack([torch.randn(shape, generator=g, dtype=torch.float64) for g in generators]) for _ in range(2)
+    )
     noise = torch.complex(real, imag).to(device=x.device, dtype=x.dtype) / math.sqrt(2.0)
     return x + (variance * power).sqrt() * noise
 
 
 def estimated_channels(channels: Channels, variance: float, generator: torch.Generator) -> Channels:
-    """The channels as the method sees them; `channels` itself when `variance` is 0. Noise drawn on the CPU."""
+    """The channels as the method sees them; `channels` itself when `variance` is 0. Noise drawn on the CPU,
+    realization r's from its own stream (`generator`'s seed, r) (`streams.realization_generators`), so that a
+    draw's estimate is the same in any batch or chunk."""
     if variance == 0:
         return channels
-    return channels.map(lambda link: _perturb(link, variance, generator))
+    generators = realization_generators(generator.initial_seed(), channels.numbers)
+    return channels.map(lambda link: _perturb(link, variance, generators))

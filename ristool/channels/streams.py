@@ -8,11 +8,14 @@ of each keeps from making two of them one):
     (seed, r, MOTION_STREAM)        realization r's walk and fading in time (`channels.sequence`)
     (seed, e)                       training episode e's draw (`channels.draw.episode_channels`)
     (seed, e, j, 1), (seed, 0, j, 2)  the unfolded policy's training pools and held-out draws
+and, for torch's draws, (a generator's seed, r) for realization r (`realization_generators`): a method's random
+draws (`methods.base.realization_generators`) and the CSI error's (`channels.csi`).
 """
 
 from __future__ import annotations
 
 import numpy as np
+import torch
 
 REALIZATION_STREAM = 4
 MOTION_STREAM = 5
@@ -63,3 +66,10 @@ class PerRealization:
 
 Rng = np.random.Generator | PerRealization
 """What a draw takes its random numbers from: one Generator (a training episode's, a pool's) or one a realization."""
+
+
+def realization_generators(seed: int, numbers: range) -> list[torch.Generator]:
+    """One CPU torch generator a realization: realization n (its number in the evaluation) from the seed sequence
+    (seed, n), so that what is drawn for it is the same whichever other realizations are drawn beside it."""
+    words = [np.random.SeedSequence((seed, n)).generate_state(2, np.uint32) for n in numbers]
+    return [torch.Generator().manual_seed(int(w[0]) << 31 | int(w[1]) >> 1) for w in words]

@@ -10,6 +10,7 @@ import hydra.utils
 import numpy as np
 import torch
 
+from ristool.channels import streams
 from ristool.channels.channel_set import Channels
 from ristool.config.schema import METHODS, RootConfig
 from ristool.errors import RistoolError
@@ -62,11 +63,9 @@ def padded_histories(histories: list[torch.Tensor]) -> list[torch.Tensor]:
 
 def realization_generators(generator: torch.Generator, channels: Channels) -> list[torch.Generator]:
     """One torch generator a realization: realization n (its number in the evaluation, `Channels.numbers`) from
-    the seed sequence (the method's seed, n), so that what a method draws for it is the same whichever other
-    realizations it is solved among (alone, in a chunk, among 500)."""
-    seed = generator.initial_seed()
-    words = [np.random.SeedSequence((seed, n)).generate_state(2, np.uint32) for n in channels.numbers]
-    return [torch.Generator().manual_seed(int(w[0]) << 31 | int(w[1]) >> 1) for w in words]
+    the seed sequence (the method's seed, n) (`channels.streams.realization_generators`), so that what a method
+    draws for it is the same whichever other realizations it is solved among (alone, in a chunk, among 500)."""
+    return streams.realization_generators(generator.initial_seed(), channels.numbers)
 
 
 Solver = Callable[..., Solution]
