@@ -58,7 +58,7 @@ def test_effective_channel_with_per_user_hop_masks():
 def test_absent_g_and_no_phases_give_the_direct_channel():
     rng = np.random.default_rng(3)
     ch = random_channels(rng, R=2, K=2, M=3, elements=[4, 4], g_present=[False, False])
-    thetas = random_phases(2, [4, 4], torch.Generator().manual_seed(0), ch.W)
+    thetas = random_phases([torch.Generator().manual_seed(r) for r in range(2)], [4, 4], ch.W)
     torch.testing.assert_close(effective_channel(ch.W, ch.H, ch.G, thetas), ch.W)
     torch.testing.assert_close(effective_channel(ch.W, ch.H, ch.G, []), ch.W)
 
@@ -143,9 +143,13 @@ def test_sum_rate_non_decreasing_in_power(precoder):
 
 def test_random_phases_are_unit_modulus_and_seeded():
     like = torch.zeros(1, dtype=torch.complex64)
-    a = random_phases(5, [16, 32], torch.Generator().manual_seed(3), like)
-    b = random_phases(5, [16, 32], torch.Generator().manual_seed(3), like)
-    c = random_phases(5, [16, 32], torch.Generator().manual_seed(4), like)
+    def generators(seed: int) -> list[torch.Generator]:
+        return [torch.Generator().manual_seed(seed + 10 * r) for r in range(5)]
+
+    a = random_phases(generators(3), [16, 32], like)
+    b = random_phases(generators(3), [16, 32], like)
+    c = random_phases(generators(4), [16, 32], like)
+    assert [t.shape for t in a] == [(5, 16), (5, 32)]
     for x, y, z in zip(a, b, c, strict=True):
         torch.testing.assert_close((x.abs() - 1).abs().max(), torch.tensor(0.0), atol=1e-6, rtol=0)
         torch.testing.assert_close(x, y)
