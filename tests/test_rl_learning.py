@@ -20,8 +20,9 @@ from ristool.rl.env import BatchedEnv, phases_precoder
 from ristool.rl.spaces import Layout
 from ristool.system_model import effective_channel, sum_rate
 
-# one hop of 32 elements at 10 m: the phases carry a large part of the sum rate
-SMALL = ["system=fig2", "antennas=4", "users=2", "elements=32", "hop=1", "distance=10", "profile.realizations=3"]
+# one hop of 32 elements at 10 m: the phases carry a large part of the sum rate; 5 draws, since a mean of 3 moved
+# by 0.04 when the draws became per realization (0.848 on the new first three, 0.866 on five, 0.885 on eight)
+SMALL = ["system=fig2", "antennas=4", "users=2", "elements=32", "hop=1", "distance=10", "profile.realizations=5"]
 STEPS = 300
 MARGIN = 0.08  # of manifold's sum rate
 runner = CliRunner()
