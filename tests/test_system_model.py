@@ -143,6 +143,7 @@ def test_sum_rate_non_decreasing_in_power(precoder):
 
 def test_random_phases_are_unit_modulus_and_seeded():
     like = torch.zeros(1, dtype=torch.complex64)
+
     def generators(seed: int) -> list[torch.Generator]:
         return [torch.Generator().manual_seed(seed + 10 * r) for r in range(5)]
 
