@@ -55,7 +55,7 @@ def reaches_m(
     at the first distance. ([B] reaches in m, [B] censored.)"""
     d, t = np.asarray(distance_m, float), np.asarray(throughput_bps, float)
     below = t < threshold
-    censored = ~below.any(-1)
+    censored: np.ndarray = np.asarray(~below.any(-1))
     i = below.argmax(-1)
     reach = np.where(censored, d[-1], np.nan)
     found = ~censored & (i > 0)
