@@ -26,7 +26,9 @@ The numbers:
    hop's, and the ratio two / one at the nearest and farthest distance.
 4. The final reward (mean over the last 10 % of steps, `rewards.reference_table`) at each transmit power.
 5. Steps (and reward evaluations) until the running average reward reaches 90 % of its final value
-   (`rewards.steps_to_settle`), at the lowest against the highest power.
+   (`rewards.steps_to_settle`), at the lowest against the highest power; not written for a learner whose start is
+   already there at every power (a policy deciding in one pass, the hybrid from its closed form): it has no
+   learning curve to settle.
 6. Each learner as a fraction of manifold: Fig. 2, the mean over distances of `paired_ratio(learner, manifold)`
    per hop; Fig. 3, the final reward over the `reference_bps_hz` column's mean.
 7. The paper's plane-wave links against spherical waves on the same draws (beyond the paper): per scheme, the
@@ -508,6 +510,8 @@ def reward_claims(fig3: pd.DataFrame | None) -> list[Row]:
         holds = _yes(bool(np.all(np.diff(final) > 0))) if len(final) > 1 else "undecided"
         rows.append(_row(4, f"{rises}, {learner}", "rises", _per_power(final, part["pt_w"]), how, holds))
         steps, evaluations = part["steps_to_90pct"], part["evaluations_to_90pct"]
+        if bool((steps == 0).all()):  # its start is already within 90 % of its end: no curve to settle
+            continue
         measured = (
             f"{_per_power(steps, part['pt_w'])}: steps ({' / '.join(number(e) for e in evaluations)} evaluations)"
         )

@@ -473,3 +473,19 @@ def test_report_finds_the_papers_regime_in_the_sensitivity_sweeps(tmp_path):
     assert regime["measured"] == f"scenario.last_ris_x_m=16.0: {15 / 10:.2f}, {15 / 13:.2f}"
     share = row(table, "two hops best over nearly all of 1-20 m, where the ratios are the paper's")
     assert share["holds"] == "yes" and share["measured"].startswith("1.00")  # two hops above one everywhere
+
+
+def test_claim_5_is_not_written_for_a_learner_without_a_learning_curve():
+    """A learner whose running average starts within 90 % of its end at every power (a policy deciding in one pass)
+    has no curve to settle: no claim 5 row for it, while the learners that do learn keep theirs."""
+    from ristool.claims import reward_claims
+
+    table = fig3_table()
+    flat = table[table["method"] == "es"].assign(method="unfolded")
+    flat["reward"] = flat["pt_w"] / 10
+    flat["average_reward"] = flat["reward"]
+    rows = reward_claims(pd.concat([table, flat], ignore_index=True))
+    settle = [row["claim"] for row in rows if row["#"] == "5"]
+    assert any("ddpg_hybrid" in claim for claim in settle) and any(claim.endswith(", es") for claim in settle)
+    assert not any("unfolded" in claim for claim in settle)
+    assert any("unfolded" in row["claim"] for row in rows if row["#"] == "4")
