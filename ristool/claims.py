@@ -169,17 +169,13 @@ def range_claims(fig2: pd.DataFrame | None) -> list[Row]:
     if fig2 is None:
         return [_absent(1, "1 Gbit/s reach and its ratios", paper, "Fig. 2 table")]
     how = "the mean curve's first fall below 1 Gbit/s, log-linear; >: beyond the grid"
-    reach = throughput.reach_table(fig2)
+    resampled = throughput.scheme_resamples(fig2)
+    reach = throughput.reach_table(fig2, resampled)
     rows = [
         _row(1, f"1 Gbit/s reach, {r.scheme}", "not stated", reach_text(r.reach_1gbps_m, r.censored), how, "n/a")
         for r in reach.itertuples()
     ]
     found = {(r.method, r.hop): (float(r.reach_1gbps_m), bool(r.censored)) for r in reach.itertuples()}
-    rng = np.random.default_rng(0)
-    resampled = {
-        key: throughput.resampled_reaches(fig2[(fig2["method"] == key[0]) & (fig2["hop"] == key[1])], rng)
-        for key in found
-    }
     zf_key = next((key for key in found if key[0] == "zf"), None)
     for method in dict.fromkeys(reach["method"]):
         if (method, 2) not in found:

@@ -31,7 +31,6 @@ from scipy import stats
 LEVEL = 0.95  # the defaults of `ci.level` and `ci.resamples`
 RESAMPLES = 9_999
 RESAMPLING_STREAM = 6  # the resampling's generator: (seed, RESAMPLING_STREAM), apart from every draw's
-FEW_DRAWS = 32  # below this many draws an interval is stated beside its measured coverage (`mean_coverage`)
 
 
 @dataclass(frozen=True)

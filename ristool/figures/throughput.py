@@ -36,10 +36,10 @@ def method_colours(methods: list[str]) -> dict[str, str]:
 
 
 def curves(table: pd.DataFrame) -> pd.DataFrame:
-    """Per (method, hop, distance_m): draws, mean, p10 and p90 of the throughput (bit/s), and the mean's interval
-    ci_low, ci_high (`intervals.mean_interval`, `intervals.LEVEL`)."""
+    """Per (method, hop, distance_m): draws and mean of the throughput (bit/s), and the mean's interval ci_low,
+    ci_high (`intervals.mean_interval`, `intervals.LEVEL`)."""
     grouped = table.groupby(["method", "hop", "distance_m"])["throughput_bps"]
-    out = grouped.agg(draws="size", mean="mean", p10=lambda x: x.quantile(0.1), p90=lambda x: x.quantile(0.9))
+    out = grouped.agg(draws="size", mean="mean")
     bounds = grouped.apply(lambda x: intervals.mean_interval(x.to_numpy()))
     out["ci_low"] = [b.low for b in bounds]
     out["ci_high"] = [b.high for b in bounds]
@@ -97,15 +97,24 @@ def reach_interval(
     return float(low), float(high), bool(censored.mean() > tail)
 
 
-def reach_table(table: pd.DataFrame) -> pd.DataFrame:
-    """Per scheme: the 1 Gbit/s reach of its mean curve, its interval (`reach_interval`, the resampling seeded 0),
-    and the draws per point."""
-    rows = []
+def scheme_resamples(table: pd.DataFrame) -> dict[tuple[str, int], tuple[np.ndarray, np.ndarray]]:
+    """Per scheme (method, hop): its resampled reaches (`resampled_reaches`), the schemes in turn from one
+    generator seeded 0, so that a table gives the same intervals every time."""
     rng = np.random.default_rng(0)
+    keys = sorted({(str(m), int(h)) for m, h in zip(table["method"], table["hop"], strict=True)})
+    return {(m, h): resampled_reaches(table[(table["method"] == m) & (table["hop"] == h)], rng) for m, h in keys}
+
+
+def reach_table(
+    table: pd.DataFrame, resamples: dict[tuple[str, int], tuple[np.ndarray, np.ndarray]] | None = None
+) -> pd.DataFrame:
+    """Per scheme: the 1 Gbit/s reach of its mean curve, its interval (`reach_interval` of `resamples`, from
+    `scheme_resamples` where not given), and the draws per point."""
+    resamples = scheme_resamples(table) if resamples is None else resamples
+    rows = []
     for (method, hop), group in curves(table).groupby(["method", "hop"]):
         reach, censored = reach_m(group["distance_m"].to_numpy(), group["mean"].to_numpy())
-        scheme_rows = table[(table["method"] == method) & (table["hop"] == hop)]
-        low, high, high_censored = reach_interval(*resampled_reaches(scheme_rows, rng))
+        low, high, high_censored = reach_interval(*resamples[(str(method), int(hop))])
         rows.append(
             {
                 "scheme": scheme_label(method, int(hop)),
