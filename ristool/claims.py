@@ -13,8 +13,10 @@ Inputs, each None where its folder holds no table (its claims then read "not mea
 Output (`claims`): the columns of `CLAIM_COLUMNS`: `#` (the claim's number in REPRODUCTION.md), `claim`, `paper`
 (the paper's number or statement), `measured`, `how` (how `measured` was computed, with the interval's level and
 draws where it has one), `holds` (yes, no, undecided where the interval straddles the claim's band or a censored
-reach leaves it open, n/a where the paper gives nothing to hold against, or not measured) and `draws for ±2 %`
-(where a row has an interval: the draws that would bring it to 2 % of its mean, `needed_text`).
+reach leaves it open, n/a where the paper gives nothing to hold against, or not measured), `draws for ±2 %`
+(where a row has an interval: the draws that would bring it to 2 % of its mean, `needed_text`) and `coverage`
+(where that interval stands on fewer than `intervals.FEW` draws: how often an interval of its kind from so few
+holds the truth, measured on synthetic normal / skewed draws, `coverage_text`).
 
 The numbers:
 1. The 1 Gbit/s reach of each scheme's mean curve (`throughput.reach_table`, as in Fig. 2), and per method with
@@ -42,6 +44,7 @@ The numbers:
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Iterable
 
@@ -52,7 +55,7 @@ from ristool import benchmarks, intervals
 from ristool.config.schema import LEARNERS, METHODS
 from ristool.figures import motion, rewards, sensitivity, size, throughput
 
-CLAIM_COLUMNS = ("#", "claim", "paper", "measured", "how", "holds", "draws for ±2 %")
+CLAIM_COLUMNS = ("#", "claim", "paper", "measured", "how", "holds", "draws for ±2 %", "coverage")
 WIDTH = 0.02  # the half-width, as a share of the mean, that the last column's draw count would bring an interval to
 NOT_MEASURED = "not measured"
 A_LITTLE = 1.10  # "AO a little better than the single-hop learner": AO / learner within [1, A_LITTLE]
@@ -64,9 +67,26 @@ WITHIN = f"±{100 * sensitivity.TOLERANCE:g} %"  # the tolerance as the table's 
 Row = dict[str, str]
 
 
-def _row(number: int, claim: str, paper: str, measured: str, how: str, holds: str, needed: str = "") -> Row:
-    values = (str(number), claim, paper, measured, how, holds, needed)
+def _row(
+    number: int, claim: str, paper: str, measured: str, how: str, holds: str, needed: str = "", coverage: str = ""
+) -> Row:
+    values = (str(number), claim, paper, measured, how, holds, needed, coverage)
     return dict(zip(CLAIM_COLUMNS, values, strict=True))
+
+
+COVERAGE_OF = {"t": "t", "Welch t": "t", "ratio t": "ratio", "paired bootstrap, BCa": "ratio"}
+"""The measured coverage (`intervals.coverage`) that stands for an interval of each method; any other bootstrap
+is read as the percentile bootstrap's."""
+
+
+def coverage_text(interval: intervals.Interval) -> str:
+    """For an interval from fewer than `intervals.FEW` draws: the measured share of synthetic samples of as many
+    draws whose interval of its method holds the truth, normal / skewed ("" from more draws, or none)."""
+    if not 2 <= interval.draws < intervals.FEW:
+        return ""
+    method = COVERAGE_OF.get(interval.method, "percentile")
+    normal, skewed = intervals.coverage(method, interval.draws)
+    return f"{normal:.2f} / {skewed:.2f} at {interval.draws} draws ({interval.method})"
 
 
 def needed_text(interval: intervals.Interval, mean: float) -> str:
@@ -122,6 +142,13 @@ def reach_text(reach: float, censored: bool) -> str:
     return f"> {reach:.1f} m" if censored else f"{reach:.1f} m"
 
 
+def reach_span_text(low: float, high: float, high_censored: bool) -> str:
+    """'[low, high] m' of a reach's interval ('[low, > high] m' where its top runs beyond the grid)."""
+    if not (math.isfinite(low) and math.isfinite(high)):
+        return ""
+    return f"[{low:.1f}, {'> ' if high_censored else ''}{high:.1f}] m"
+
+
 def reach_ratio_interval(
     top: tuple[np.ndarray, np.ndarray], bottom: tuple[np.ndarray, np.ndarray], paper: float
 ) -> tuple[str, str]:
@@ -168,13 +195,21 @@ def range_claims(fig2: pd.DataFrame | None) -> list[Row]:
     paper = f"two hops: about {paper_zf:g}x ZF's reach and {paper_one:g}x one hop's"
     if fig2 is None:
         return [_absent(1, "1 Gbit/s reach and its ratios", paper, "Fig. 2 table")]
-    how = "the mean curve's first fall below 1 Gbit/s, log-linear; >: beyond the grid"
+    how = (
+        f"the mean curve's first fall below 1 Gbit/s, log-linear; >: beyond the grid; {intervals.LEVEL:.0%} "
+        "interval: every distance's draws resampled at once"
+    )
     resampled = throughput.scheme_resamples(fig2)
     reach = throughput.reach_table(fig2, resampled)
-    rows = [
-        _row(1, f"1 Gbit/s reach, {r.scheme}", "not stated", reach_text(r.reach_1gbps_m, r.censored), how, "n/a")
-        for r in reach.itertuples()
-    ]
+    rows = []
+    for r in reach.itertuples():
+        draws = int(r.draws_per_point)
+        span = reach_span_text(r.reach_ci_low_m, r.reach_ci_high_m, bool(r.reach_ci_high_censored))
+        percentile = intervals.Interval(r.reach_ci_low_m, r.reach_ci_high_m, intervals.LEVEL, draws, "percentile")
+        measured = f"{reach_text(r.reach_1gbps_m, r.censored)} {span}".strip()
+        rows.append(
+            _row(1, f"1 Gbit/s reach, {r.scheme}", "not stated", measured, how, "n/a", "", coverage_text(percentile))
+        )
     found = {(r.method, r.hop): (float(r.reach_1gbps_m), bool(r.censored)) for r in reach.itertuples()}
     zf_key = next((key for key in found if key[0] == "zf"), None)
     for method in dict.fromkeys(reach["method"]):
@@ -191,7 +226,9 @@ def range_claims(fig2: pd.DataFrame | None) -> list[Row]:
                 f"ratio of the reaches, its {intervals.LEVEL:.0%} interval from every distance's draws resampled "
                 f"at once; holds: the interval within {WITHIN} (>, <: a bound)"
             )
-            rows.append(_row(1, claim, f"about {target:g}", f"{point} {span}", how_ratio, holds))
+            draws = int(reach.set_index(["method", "hop"]).loc[[(method, 2), base], "draws_per_point"].min())
+            coverage = coverage_text(intervals.Interval(0.0, 0.0, intervals.LEVEL, draws, "percentile"))
+            rows.append(_row(1, claim, f"about {target:g}", f"{point} {span}", how_ratio, holds, "", coverage))
     return rows
 
 
@@ -238,28 +275,40 @@ def wavefront_claims(size_rows: pd.DataFrame | None) -> list[Row]:
     paper = "plane waves (array responses)"
     if size_rows is None:
         return [_absent(7, claim, paper, "size table")]
-    ratios = size.spherical_over_plane(size.size_table(size_rows))
+    sizes = size.size_table(size_rows)
+    ratios = size.spherical_over_plane(sizes)
     if ratios.empty:
         return [_absent(7, claim, paper, "plane and spherical rows in the size table")]
+    ratios = ratios.merge(size.ratio_intervals(size_rows), on=list(size.KEYS), how="left")
     columns = {"reach": "reach_ratio", **{f"{d:g} m": f"at_{d:g}m_ratio" for d in size.AT_M}}
-    how = f"spherical / plane per N (reach, throughput at 10 and 20 m); holds: every ratio within {WITHIN}"
+    how = (
+        f"spherical / plane per N (reach, throughput at 10 and 20 m), {intervals.LEVEL:.0%} intervals on the same "
+        f"draws; holds: every ratio's interval within {WITHIN}, no: one wholly outside"
+    )
+    band = 1 - sensitivity.TOLERANCE, 1 + sensitivity.TOLERANCE
     rows = []
     for scheme, group in ratios.groupby("scheme", sort=False):
         group = group.set_index("elements").sort_index()
         spans = []
-        worst = 0.0
+        verdicts = []
         for name, column in columns.items():
-            values = group[column].dropna()
-            if values.empty:
+            known = group[group[column].notna()]
+            if known.empty:
                 continue
-            worst = max(worst, float((values - 1).abs().max()))
-            lo, hi = number(float(values.min())), number(float(values.max()))
-            spans.append(f"{name} {lo if lo == hi else f'{lo}-{hi}'}")
+            for r in known.itertuples():
+                low, high = getattr(r, f"{column}_ci_low"), getattr(r, f"{column}_ci_high")
+                verdicts.append(intervals.verdict(intervals.Interval(low, high, intervals.LEVEL, 0, "bootstrap"), *band))
+            lo, hi = number(float(known[column].min())), number(float(known[column].max()))
+            low, high = number(float(known[f"{column}_ci_low"].min())), number(float(known[f"{column}_ci_high"].max()))
+            spans.append(f"{name} {lo if lo == hi else f'{lo}-{hi}'} [{low}, {high}]")
         if group["reach_ratio"].isna().all():
             spans.insert(0, "reach beyond the grid")
         where = f"N = {group.index.min():,}-{group.index.max():,}"
         measured = f"{'; '.join(spans)} over {where}"
-        rows.append(_row(7, f"{claim}, {scheme}", paper, measured, how, _yes(worst <= sensitivity.TOLERANCE)))
+        draws = int(sizes[sizes["scheme"] == scheme]["draws_per_point"].min())
+        coverage = coverage_text(intervals.Interval(0.0, 0.0, intervals.LEVEL, draws, "ratio t"))
+        holds = combined_verdict(verdicts) if verdicts else "undecided"
+        rows.append(_row(7, f"{claim}, {scheme}", paper, measured, how, holds, "", coverage))
     return rows
 
 
@@ -286,32 +335,40 @@ def motion_claims(motion_rows: pd.DataFrame | None) -> list[Row]:
     if walking.empty:
         return [_absent(8, claim, paper, f"rows at speed_m_s={motion.WALKING_M_S:g} in the motion table")]
     rows = []
-    how = "mean rate at the speed / the same method's static rate, same draws; ZF crossing interpolated in log speed"
+    how = (
+        "mean rate at the speed / the same method's static rate, same draws, its "
+        f"{intervals.LEVEL:.0%} interval; ZF crossing interpolated in log speed"
+    )
+
+    def span(r: pd.Series, name: str) -> intervals.Interval:
+        method = "ratio t" if int(r["draws"]) < intervals.FEW else "paired bootstrap, BCa"
+        return intervals.Interval(r[f"{name}_ci_low"], r[f"{name}_ci_high"], intervals.LEVEL, int(r["draws"]), method)
+
     for setting, part in walking.groupby(list(motion.SETTING), dropna=False, sort=False):
         where = motion.setting_label(*setting)
         for method in _in_order(part["method"]):
             r = part[part["method"] == method].iloc[0]
             crossing = zf_crossing_text(method, float(r["falls_below_zf_m_s"]))
-            measured = f"keeps {number(float(r['kept']))} of its static rate ({r['latency_ms']:.3g} ms, {r['latency']}); {crossing}"
-            rows.append(_row(8, f"{claim}, {where}, {method}", paper, measured, how, "n/a"))
+            kept = span(r, "kept")
+            measured = (
+                f"keeps {number(float(r['kept']))} {interval_text(kept)} of its static rate "
+                f"({r['latency_ms']:.3g} ms, {r['latency']}); {crossing}"
+            )
+            evidence = needed_text(kept, float(r["kept"])), coverage_text(kept)
+            rows.append(_row(8, f"{claim}, {where}, {method}", paper, measured, how, "n/a", *evidence))
         if not part["of_optimum"].notna().any():
             continue
         best = part.loc[part["of_optimum"].idxmax()]
-        share = float(best["of_optimum"])
+        share, of_optimum = float(best["of_optimum"]), span(best, "of_optimum")
         measured = (
-            f"{best['method']}: {number(share)} of the static optimum ({best['latency_ms']:.3g} ms, {best['latency']})"
+            f"{best['method']}: {number(share)} {interval_text(of_optimum)} of the static optimum "
+            f"({best['latency_ms']:.3g} ms, {best['latency']})"
         )
         target = f"best method keeps >= {KEPT_TARGET:g} of the static optimum at {motion.WALKING_M_S:g} m/s, {where}"
-        rows.append(
-            _row(
-                8,
-                target,
-                paper,
-                measured,
-                "rate / manifold's static rate on the same draws",
-                _yes(share >= KEPT_TARGET),
-            )
-        )
+        how_best = f"rate / manifold's static rate on the same draws; holds: its interval at or above {KEPT_TARGET:g}"
+        holds = intervals.verdict(of_optimum, low=KEPT_TARGET)
+        evidence = needed_text(of_optimum, share), coverage_text(of_optimum)
+        rows.append(_row(8, target, paper, measured, how_best, holds, *evidence))
     return rows
 
 
@@ -343,11 +400,22 @@ def paired_ratio(table: pd.DataFrame, numerator: tuple[str, int], denominator: t
 
 
 def ratio_intervals(
-    table: pd.DataFrame, numerator: tuple[str, int], denominator: tuple[str, int]
+    table: pd.DataFrame, numerator: tuple[str, int], denominator: tuple[str, int], paired: bool = True
 ) -> dict[float, intervals.Interval]:
-    """Per distance_m: the paired bootstrap interval of `paired_ratio` over the draws both ran (at
-    `intervals.LEVEL`, resampled from a generator seeded 0, so the report is the same every run)."""
+    """Per distance_m: the interval of `paired_ratio` over the draws both ran (`intervals.ratio_interval` at
+    `intervals.LEVEL`, resampled from a generator seeded 0, so the report is the same every run); paired=False:
+    of the ratio of the two schemes' means on each one's own draws, for schemes that are not the same channels."""
     rng = np.random.default_rng(0)
+    if not paired:
+        top, bottom = (_scheme(table, *scheme) for scheme in (numerator, denominator))
+        found = {}
+        for d, part in top.groupby("distance_m"):
+            under = bottom[bottom["distance_m"] == d]["throughput_bps"].to_numpy(float)
+            if len(under):
+                found[float(d)] = intervals.ratio_interval(
+                    part["throughput_bps"].to_numpy(float), under, rng, paired=False
+                )
+        return found
     pairs = paired_draws(table, numerator, denominator)
     return {
         float(d): intervals.ratio_interval(part["top"].to_numpy(), part["bottom"].to_numpy(), rng)
@@ -389,53 +457,77 @@ def ao_claims(fig2: pd.DataFrame | None) -> list[Row]:
             draws = min(spans[d].draws for d in ratio.index)
             widest = max(ratio.index, key=lambda d: spans[d].half_width / max(float(ratio[d]), 1e-300))
             needed = needed_text(spans[widest], float(ratio[widest]))
+            coverage = coverage_text(spans[widest])
             level = f"{intervals.LEVEL:.0%} paired intervals per distance, {draws}+ draws each"
             if hop == 1:
                 holds = combined_verdict(intervals.verdict(spans[d], 1.0, A_LITTLE) for d in ratio.index)
                 how_one = f"{how}; holds: every distance's interval in [1, {A_LITTLE:g}] ({level})"
-                rows.append(_row(2, claim, paper, _span(ratio), how_one, holds, needed))
+                rows.append(_row(2, claim, paper, _span(ratio), how_one, holds, needed, coverage))
             else:
                 below = int((ratio < 1).sum())
                 measured = f"{_span(ratio)}; below 1 at {below} of {len(ratio)}"
                 holds = combined_verdict(intervals.verdict(spans[d], high=1.0) for d in ratio.index)
                 how_two = f"{how}; holds: every distance's interval below 1 ({level})"
-                rows.append(_row(2, claim, paper, measured, how_two, holds, needed))
+                rows.append(_row(2, claim, paper, measured, how_two, holds, needed, coverage))
     return rows
 
 
 def hop_claims(fig2: pd.DataFrame | None) -> list[Row]:
     """Claim 3 from Fig. 2, per method with both hops: the share of 1-20 m where two hops' mean throughput is at
-    least one hop's, and whether the ratio two / one is larger at the farthest distance than at the nearest."""
+    least one hop's, and whether the ratio two / one is larger at the farthest distance than at the nearest, each
+    decided by the ratio's interval at every distance (`ratio_intervals`, unpaired: the two hop counts are
+    different channels): two hops ahead at a distance where its interval lies at or above 1, behind where below."""
     best, grows = "two hops best over nearly all of 1-20 m", "the gap grows with distance"
     if fig2 is None:
         return [_absent(3, best, "nearly all", "Fig. 2 table"), _absent(3, grows, "grows", "Fig. 2 table")]
-    data = throughput.curves(fig2)
     rows = []
-    for method in _in_order(data["method"]):
-        per_hop = data[data["method"] == method].pivot_table(index="distance_m", columns="hop", values="mean")
-        if not {1, 2} <= set(per_hop.columns):
+    low, high = PAPER_DISTANCES_M
+    for method in _in_order(fig2["method"]):
+        if not (_has(fig2, method, 1) and _has(fig2, method, 2)) or method == "zf":
             continue
-        low, high = PAPER_DISTANCES_M
-        both = per_hop[[1, 2]].dropna()
-        both = both[(both.index >= low) & (both.index <= high)]
-        if both.empty:
+        ratio = hop_ratio(fig2, method)
+        ratio = ratio[(ratio.index >= low) & (ratio.index <= high)].dropna()
+        if ratio.empty:
             continue
-        ahead = both[2] >= both[1]
+        spans = ratio_intervals(fig2, (method, 2), (method, 1), paired=False)
+        spans = {d: spans[d] for d in ratio.index}
+        ahead = ratio >= 1
+        decided = sum(spans[d].low >= 1 for d in ratio.index)
+        possible = sum(spans[d].high >= 1 for d in ratio.index)
         share = float(ahead.mean())
-        behind = both.index[~ahead.to_numpy()]
+        behind = ratio.index[~ahead.to_numpy()]
         since = (
-            f"; ahead from {both.index[both.index > behind.max()].min():g} m on"
+            f"; ahead from {ratio.index[ratio.index > behind.max()].min():g} m on"
             if len(behind) and ahead.iloc[-1]
             else ""
         )
-        measured = f"{number(share)} ({int(ahead.sum())} of {len(both)} distances){since}"
-        how = "share of the distances in 1-20 m with two hops' mean ≥ one hop's"
-        rows.append(_row(3, f"{best}, {method}", "nearly all", measured, how, _yes(share >= NEARLY_ALL)))
-        ratio = both[2] / both[1]
-        first, last = float(ratio.iloc[0]), float(ratio.iloc[-1])
-        measured = f"{number(first)} at {both.index[0]:g} m, {number(last)} at {both.index[-1]:g} m"
-        rows.append(_row(3, f"{grows}, {method}", "grows", measured, "mean two hops / one hop", _yes(last > first)))
+        measured = f"{number(share)} ({int(ahead.sum())} of {len(ratio)} distances, {decided} by interval){since}"
+        how = (
+            "share of the distances in 1-20 m with two hops' mean ≥ one hop's; holds: at least "
+            f"{NEARLY_ALL:g} of them with the ratio's {intervals.LEVEL:.0%} interval ≥ 1, no: fewer than that "
+            "could be"
+        )
+        n = len(ratio)
+        holds = "yes" if decided >= NEARLY_ALL * n else "no" if possible < NEARLY_ALL * n else "undecided"
+        widest = max(ratio.index, key=lambda d: spans[d].half_width / max(float(ratio[d]), 1e-300))
+        evidence = needed_text(spans[widest], float(ratio[widest])), coverage_text(spans[widest])
+        rows.append(_row(3, f"{best}, {method}", "nearly all", measured, how, holds, *evidence))
+        first, last = spans[ratio.index[0]], spans[ratio.index[-1]]
+        measured = (
+            f"{number(float(ratio.iloc[0]))} {interval_text(first)} at {ratio.index[0]:g} m, "
+            f"{number(float(ratio.iloc[-1]))} {interval_text(last)} at {ratio.index[-1]:g} m"
+        )
+        how = "mean two hops / one hop; holds: the farthest distance's interval wholly above the nearest's"
+        holds = "yes" if last.low > first.high else "no" if last.high < first.low else "undecided"
+        rows.append(_row(3, f"{grows}, {method}", "grows", measured, how, holds, "", coverage_text(first)))
     return rows or [_absent(3, best, "nearly all", "method with both hops in the Fig. 2 table")]
+
+
+def hop_ratio(fig2: pd.DataFrame, method: str) -> pd.Series:
+    """Per distance_m (ascending): `method`'s mean throughput with two hops over its mean with one."""
+    means = fig2[fig2["method"] == method].groupby(["hop", "distance_m"])["throughput_bps"].mean()
+    both = means.unstack("hop").dropna()
+    return (both[2] / both[1].where(both[1] > 0)).sort_index()
 
 
 def fraction_claims(fig2: pd.DataFrame | None, fig3: pd.DataFrame | None) -> list[Row]:
@@ -460,7 +552,9 @@ def fraction_claims(fig2: pd.DataFrame | None, fig3: pd.DataFrame | None) -> lis
                 f"{intervals.LEVEL:.0%} interval: the draws resampled within each distance ({interval.draws} draws)"
             )
             needed = needed_text(interval, float(ratio.mean())) if len(ratio) else ""
-            rows.append(_row(6, claim, "not stated", measured, how, "n/a", needed))
+            fewest = min(len(a) for a, _ in groups) if groups else 0
+            coverage = coverage_text(intervals.Interval(0.0, 0.0, intervals.LEVEL, fewest, "percentile"))
+            rows.append(_row(6, claim, "not stated", measured, how, "n/a", needed, coverage))
     table = _per_learner(fig3)
     for learner in LEARNERS:
         claim = f"{learner} / its reference, Fig. 3"
@@ -469,9 +563,29 @@ def fraction_claims(fig2: pd.DataFrame | None, fig3: pd.DataFrame | None) -> lis
             rows.append(_absent(6, claim, "not stated", f"{learner} rows with reference_bps_hz in the Fig. 3 table"))
             continue
         claim = f"{learner} / {' / '.join(dict.fromkeys(part['reference']))}, Fig. 3"
-        measured = _per_power(part["final_fraction_of_reference"], part["pt_w"])
-        how = "final reward / mean reference_bps_hz (the same channels)"
-        rows.append(_row(6, claim, "not stated", measured, how, "n/a"))
+        spans = " / ".join(
+            f"[{number(r.final_fraction_of_reference_ci_low)}, {number(r.final_fraction_of_reference_ci_high)}]"
+            for r in part.itertuples()
+        )
+        measured = f"{_per_power(part['final_fraction_of_reference'], part['pt_w'])} {spans}"
+        how = (
+            "final reward / mean reference_bps_hz (the same channels); "
+            f"{intervals.LEVEL:.0%} interval: a ratio of means over the seeds"
+        )
+        seeds = int(part["seeds"].min())
+        widest = part.assign(w=part["final_fraction_of_reference_ci_high"] - part["final_fraction_of_reference_ci_low"])
+        w = widest.loc[widest["w"].idxmax()] if widest["w"].notna().any() else None
+        evidence = ("", "")
+        if w is not None:
+            span = intervals.Interval(
+                float(w["final_fraction_of_reference_ci_low"]),
+                float(w["final_fraction_of_reference_ci_high"]),
+                intervals.LEVEL,
+                seeds,
+                "ratio t" if seeds < intervals.FEW else "paired bootstrap, BCa",
+            )
+            evidence = needed_text(span, float(w["final_fraction_of_reference"])), coverage_text(span)
+        rows.append(_row(6, claim, "not stated", measured, how, "n/a", *evidence))
     return rows
 
 
@@ -488,32 +602,55 @@ def _per_learner(fig3: pd.DataFrame | None) -> dict[str, pd.DataFrame]:
 
 def reward_claims(fig3: pd.DataFrame | None) -> list[Row]:
     """Claims 4 (the final reward rises with P_t) and 5 (it settles sooner at the lowest power than at the
-    highest), per learner in the Fig. 3 table."""
+    highest), per learner in the Fig. 3 table, decided over the seeds: the interval of the difference of the
+    seeds' means (`intervals.difference_interval`) between each power and the next (claim 4) and between the
+    highest and the lowest power's steps to settle (claim 5)."""
     rises, faster = "the reward rises with Pt", "learning settles faster at 5 W than at 30 W"
     table = _per_learner(fig3)
+    seeds = rewards.seed_table(fig3) if fig3 is not None else None
     rows = []
     for learner in LEARNERS:
         part = table.get(learner)
-        if part is None:
+        if part is None or seeds is None:
             what = f"{learner} rows in the Fig. 3 table"
             rows += [
                 _absent(4, f"{rises}, {learner}", "rises", what),
                 _absent(5, f"{faster}, {learner}", "faster at 5 W", what),
             ]
             continue
+        mine = seeds[seeds["method"] == learner]
+        by_power = [mine[mine["pt_w"] == p] for p in part["pt_w"]]
         final = part["final_reward"].to_numpy(float)
-        how = "final reward: mean (bit/s/Hz) over the last 10 % of steps and the seeds"
-        holds = _yes(bool(np.all(np.diff(final) > 0))) if len(final) > 1 else "undecided"
-        rows.append(_row(4, f"{rises}, {learner}", "rises", _per_power(final, part["pt_w"]), how, holds))
+        steps_up = [
+            intervals.difference_interval(b["final_reward"].to_numpy(), a["final_reward"].to_numpy())
+            for a, b in itertools.pairwise(by_power)
+        ]
+        how = (
+            "final reward: mean (bit/s/Hz) over the last 10 % of steps and the seeds; holds: every step up in Pt "
+            f"with the {intervals.LEVEL:.0%} interval of its difference over the seeds (Welch) above 0"
+        )
+        holds = combined_verdict(intervals.verdict(span, low=0.0) for span in steps_up) if steps_up else "undecided"
+        spans = " / ".join(
+            f"[{number(r.final_reward_ci_low)}, {number(r.final_reward_ci_high)}]" for r in part.itertuples()
+        )
+        measured = f"{_per_power(final, part['pt_w'])} {spans}"
+        coverage = coverage_text(steps_up[0]) if steps_up else ""
+        rows.append(_row(4, f"{rises}, {learner}", "rises", measured, how, holds, "", coverage))
         steps, evaluations = part["steps_to_90pct"], part["evaluations_to_90pct"]
         if bool((steps == 0).all()):  # its start is already within 90 % of its end: no curve to settle
             continue
         measured = (
             f"{_per_power(steps, part['pt_w'])}: steps ({' / '.join(number(e) for e in evaluations)} evaluations)"
         )
-        how = "mean over seeds, first step at 90 % of the final running average; holds: fewer at the lowest Pt"
-        holds = _yes(float(steps.iloc[0]) < float(steps.iloc[-1])) if len(part) > 1 else "undecided"
-        rows.append(_row(5, f"{faster}, {learner}", "faster at 5 W", measured, how, holds))
+        lowest, highest = by_power[0]["steps_to_90pct"].to_numpy(), by_power[-1]["steps_to_90pct"].to_numpy()
+        sooner = intervals.difference_interval(highest, lowest)
+        measured += f"; highest - lowest Pt {number(float(highest.mean() - lowest.mean()))} {interval_text(sooner)}"
+        how = (
+            "mean over seeds, first step at 90 % of the final running average; holds: the interval of the "
+            "highest Pt's steps less the lowest's (Welch, over the seeds) above 0"
+        )
+        holds = intervals.verdict(sooner, low=0.0) if len(part) > 1 else "undecided"
+        rows.append(_row(5, f"{faster}, {learner}", "faster at 5 W", measured, how, holds, "", coverage_text(sooner)))
     return rows
 
 

@@ -1,17 +1,26 @@
 r"""Confidence intervals on what ristool reports, the realizations (or a learner's seeds) the resampled unit.
 
     mean_interval(x)         the mean of x [n]: Student's t interval, mean +- t_{n-1} s / sqrt(n)
-    ratio_interval(a, b)     mean(a) / mean(b) on the same draws: a paired BCa bootstrap (draw i resampled with
-                             a_i and b_i together), `scipy.stats.bootstrap`
+    ratio_interval(a, b)     mean(a) / mean(b) on the same draws: from `FEW` draws on a paired BCa bootstrap (draw
+                             i resampled with a_i and b_i together), `scipy.stats.bootstrap`; from fewer, the
+                             ratio estimator's Student interval R +- t_{n-1} s(a - R b) / (sqrt(n) mean(b))
     statistic_interval(...)  any statistic of one or more paired samples (a reach of a mean curve, ...): a paired
                              bootstrap, BCa where the statistic is smooth enough for its jackknife, else percentile
+    difference_interval(a, b) mean(a) - mean(b) of two independent samples (a learner's seeds at two powers):
+                             Welch's t interval
+    coverage(method, n)      the measured share of synthetic samples of n draws whose interval of that method holds
+                             the truth: what an interval from fewer than `FEW` draws is worth, stated beside it
 
 Why the mean's interval is Student's t and not a bootstrap: measured on synthetic draws of known mean (400
 repetitions each), at 8 draws the t interval holds the mean in 0.95 of normal samples and 0.86 of exponential
 ones against BCa's 0.89 and 0.85 and the percentile bootstrap's 0.87 and 0.85; at 32-64 draws all three reach
 0.92-0.96. A bootstrap of n draws knows only n values and under-covers when n is small; the t interval does not
-(0.94 at 8-64 draws of a gamma of skewness 1, `mean_coverage`). The ratio of two means has no such closed form, so
-it is bootstrapped, paired.
+(0.94 at 8-64 draws of a gamma of skewness 1, `mean_coverage`). The same holds for a ratio of two methods' means
+on the same draws (`coverage("ratio", n)`, 2,000 synthetic samples, pairs correlated as two methods' rates are):
+the paired BCa bootstrap holds the true ratio in 0.78 / 0.84 / 0.88 / 0.90 of samples of 4 / 6 / 8 / 16 draws
+and 0.92 at 32, the ratio estimator's t interval in 0.93-0.94 / 0.93-0.94 / 0.94-0.95 / 0.94 and 0.94-0.95 at 31.
+So a ratio from fewer than `FEW` draws takes the t interval, and from more the bootstrap, which needs no normal
+approximation where there are draws enough to resample.
 
 Every function takes the level (`ci.level`, 0.95 by default), the resamples (`ci.resamples`, 9,999) and a numpy
 Generator (from the config's `seed`), and returns an `Interval` (NaN ends where fewer than two draws, or a
@@ -20,6 +29,7 @@ non-finite draw, leave nothing to say).
 
 from __future__ import annotations
 
+import functools
 import math
 import warnings
 from collections.abc import Callable
@@ -31,6 +41,7 @@ from scipy import stats
 LEVEL = 0.95  # the defaults of `ci.level` and `ci.resamples`
 RESAMPLES = 9_999
 RESAMPLING_STREAM = 6  # the resampling's generator: (seed, RESAMPLING_STREAM), apart from every draw's
+FEW = 32  # rows from fewer draws than this have their interval's measured coverage stated beside them
 
 
 @dataclass(frozen=True)
@@ -49,6 +60,13 @@ class Interval:
 
     def contains(self, value: float) -> bool:
         return self.low <= value <= self.high
+
+    def text(self, digits: int = 3) -> str:
+        """'[low, high]' to `digits` decimals ('' where the interval is not known), as a table writes it beside
+        its mean."""
+        if not (math.isfinite(self.low) and math.isfinite(self.high)):
+            return ""
+        return f"[{self.low:.{digits}f}, {self.high:.{digits}f}]"
 
     def draws_for(self, width: float) -> int:
         """The draws that would bring the half-width to `width`, the spread shrinking as 1 / sqrt(n)."""
@@ -122,6 +140,19 @@ def _ratio_of_means(a: np.ndarray, b: np.ndarray, axis: int = -1) -> np.ndarray:
     return np.mean(a, axis=axis) / np.mean(b, axis=axis)
 
 
+def ratio_t_interval(a: np.ndarray, b: np.ndarray, level: float = LEVEL) -> Interval:
+    """The ratio estimator's Student interval of R = mean(a) / mean(b), a and b [n] on the same draws:
+    R +- t_{n-1, (1 + level) / 2} s(e) / (sqrt(n) mean(b)), e_i = a_i - R b_i (the delta method's residuals)."""
+    a, b = (np.asarray(x, dtype=float).reshape(-1) for x in (a, b))
+    n = len(a)
+    if n < 2 or not (np.isfinite(a).all() and np.isfinite(b).all()) or not b.mean() > 0:
+        return _none(level, n, "ratio t")
+    ratio = float(a.mean() / b.mean())
+    spread = float((a - ratio * b).std(ddof=1)) / (math.sqrt(n) * float(b.mean()))
+    q = float(stats.t.ppf((1 + level) / 2, n - 1))
+    return Interval(ratio - q * spread, ratio + q * spread, level, n, "ratio t")
+
+
 def ratio_interval(
     a: np.ndarray,
     b: np.ndarray,
@@ -130,9 +161,13 @@ def ratio_interval(
     resamples: int = RESAMPLES,
     paired: bool = True,
 ) -> Interval:
-    """The interval of mean(a) / mean(b): a and b [n] measured on the same draws, resampled together (`paired`),
-    or (paired=False, for draws that are not the same) each resampled on its own."""
+    """The interval of mean(a) / mean(b): a and b [n] measured on the same draws (`paired`): from `FEW` draws the
+    paired bootstrap (`statistic_interval`), from fewer the ratio estimator's t interval (`ratio_t_interval`, the
+    better coverage there, module docstring); paired=False, for draws that are not the same: each resampled on
+    its own, percentile."""
     if paired:
+        if len(np.asarray(a).reshape(-1)) < FEW:
+            return ratio_t_interval(a, b, level)
         return statistic_interval((a, b), _ratio_of_means, rng, level, resamples)
     a, b = (np.asarray(x, dtype=float).reshape(-1) for x in (a, b))
     if min(len(a), len(b)) < 2 or not (np.isfinite(a).all() and np.isfinite(b).all()):
@@ -165,6 +200,79 @@ def mean_coverage(
         half = q * x.std(axis=1, ddof=1) / math.sqrt(draws)
         out[name] = float((np.abs(x.mean(axis=1) - 1.0) <= half).mean())
     return out
+
+
+def difference_interval(a: np.ndarray, b: np.ndarray, level: float = LEVEL) -> Interval:
+    """Welch's t interval of mean(a) - mean(b), a [n] and b [m] independent (no pairing):
+    d +- t_nu sqrt(s_a^2 / n + s_b^2 / m), nu the Welch-Satterthwaite degrees of freedom."""
+    a, b = (np.asarray(x, dtype=float).reshape(-1) for x in (a, b))
+    n, m = len(a), len(b)
+    if min(n, m) < 2 or not (np.isfinite(a).all() and np.isfinite(b).all()):
+        return _none(level, min(n, m), "Welch t")
+    va, vb = a.var(ddof=1) / n, b.var(ddof=1) / m
+    d, spread = float(a.mean() - b.mean()), math.sqrt(va + vb)
+    if spread == 0:
+        return Interval(d, d, level, min(n, m), "Welch t")
+    nu = (va + vb) ** 2 / (va**2 / (n - 1) + vb**2 / (m - 1))
+    q = float(stats.t.ppf((1 + level) / 2, nu))
+    return Interval(d - q * spread, d + q * spread, level, min(n, m), "Welch t")
+
+
+COVERAGE_REPETITIONS = 2_000  # synthetic samples per measured coverage
+COVERAGE_RESAMPLES = 999  # a bootstrap's resamples when its coverage is measured (the interval's own use more)
+RATIO = 0.9  # the true ratio of means of the synthetic pairs a = RATIO b u, E[u] = 1
+
+
+@functools.cache
+def coverage(method: str, draws: int, level: float = LEVEL) -> tuple[float, float]:
+    """(normal, skewed): the share of `COVERAGE_REPETITIONS` synthetic samples of `draws` draws whose interval
+    holds the truth, from one generator seeded by `draws` (the same numbers every call). `method` "t": the
+    mean's Student interval (`mean_coverage`); "percentile": the percentile bootstrap of the mean (what the
+    resampled reaches' intervals rest on); "ratio": the interval `ratio_interval` takes at `draws` of a ratio
+    of means on the same draws, on pairs b ~ |N(1, 0.3^2)| or gamma(4, 1/4), a = RATIO b u with u lognormal of
+    mean 1 and spread 0.1 (two methods' rates on the same channels: strongly correlated), the truth RATIO."""
+    rng = np.random.default_rng((RESAMPLING_STREAM, draws))
+    if method == "t":
+        measured = mean_coverage(draws, rng, level, COVERAGE_REPETITIONS)
+        return measured["normal"], measured["skewed"]
+    if method == "percentile":  # the percentile bootstrap of a mean: what a reach's resampled interval is worth
+        out = []
+        for x in (rng.normal(1.0, 0.3, shape := (COVERAGE_REPETITIONS, draws)), rng.gamma(4.0, 0.25, shape)):
+            index = rng.integers(0, draws, size=(COVERAGE_RESAMPLES, draws))
+            hits = 0
+            for part in np.array_split(x, 10):  # [repetitions / 10, resamples, draws] at a time
+                low, high = np.quantile(part[:, index].mean(-1), [(1 - level) / 2, (1 + level) / 2], axis=-1)
+                hits += int(((low <= 1.0) & (1.0 <= high)).sum())
+            out.append(hits / COVERAGE_REPETITIONS)
+        return out[0], out[1]
+    if method != "ratio":
+        raise ValueError(f"coverage: no measurement for intervals of method {method!r}")
+    shape = (COVERAGE_REPETITIONS, draws)
+    out = []
+    for b in (np.abs(rng.normal(1.0, 0.3, shape)) + 1e-3, rng.gamma(4.0, 0.25, shape)):
+        a = RATIO * b * rng.lognormal(-0.005, 0.1, shape)
+        if draws < FEW:
+            ratio = a.mean(-1) / b.mean(-1)
+            spread = (a - ratio[:, None] * b).std(-1, ddof=1) / (math.sqrt(draws) * b.mean(-1))
+            half = float(stats.t.ppf((1 + level) / 2, draws - 1)) * spread
+            out.append(float((np.abs(ratio - RATIO) <= half).mean()))
+            continue
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", stats.DegenerateDataWarning)
+            result = stats.bootstrap(
+                (a, b),
+                _ratio_of_means,
+                paired=True,
+                vectorized=True,
+                axis=-1,
+                n_resamples=COVERAGE_RESAMPLES,
+                confidence_level=level,
+                method="BCa",
+                random_state=rng,
+            )
+        low, high = result.confidence_interval
+        out.append(float(((low <= RATIO) & (RATIO <= high)).mean()))
+    return out[0], out[1]
 
 
 def stratified_mean_ratio_interval(

@@ -309,6 +309,13 @@ def test_the_scaling_exponent_and_summary_read_the_rows_as_their_docstrings_say(
     assert table.loc["zf", "N = 1,024"] == "failed: MemoryError"
     assert table.loc["draw (rayleigh)", "N = 1,024"] == "1.6 s, 700 MB"
     assert table.loc["draw (rayleigh)", "exponent"] == pytest.approx(2.0)
+    # with each draw's rates: the share's interval on the same draws (ZF's 0.8 and 1.8 against manifold's 4 and
+    # 6, shares 0.2 and 0.3: two draws, an interval wide around them)
+    with_rates = rows.assign(rates=None)
+    with_rates.loc[0, "rates"], with_rates.loc[2, "rates"] = "4 6", "0.8 1.8"
+    share = summary(with_rates).set_index("method").loc["zf", "N = 256"]
+    low, high = (float(x) for x in share.split("[")[1].rstrip("]").split(","))
+    assert share.startswith("0.5 s, 400 MB, 0.250 [") and low < 0.25 < high
 
 
 def test_a_scaling_point_is_measured_in_a_process_of_its_own():
@@ -317,7 +324,8 @@ def test_a_scaling_point_is_measured_in_a_process_of_its_own():
 
     result = in_fresh_process(MEASURE, ["method=zf"], 16, 1)
     assert isinstance(result, dict), result
-    assert set(result) == {"draw_s", "time_s", "worst_s", "rate", "iterations", "peak_mb"}
+    assert set(result) == {"draw_s", "time_s", "worst_s", "rate", "rates", "iterations", "peak_mb"}
     assert math.isnan(result.pop("iterations"))  # zf iterates nothing
+    assert float(result.pop("rates")) == pytest.approx(result["rate"])  # one draw: its rate is the mean
     assert all(math.isfinite(v) and v > 0 for v in result.values())
     assert isinstance(in_fresh_process(MEASURE, ["method=ao", "hop=2"], 16, 1), str)  # AO refuses a chain: its line

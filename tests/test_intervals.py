@@ -111,3 +111,66 @@ def test_the_ao_claim_reads_undecided_where_its_interval_straddles_the_band():
     assert "95% paired intervals" in one_hop["how"]
     needed, now = int(one_hop["draws for ±2 %"].split()[0]), clear["draws for ±2 %"]
     assert needed > 8 and now.endswith("from 8)"), (one_hop, clear)  # the scattered distance needs more than 8
+
+
+def test_a_ratio_of_few_paired_draws_takes_the_interval_that_covers_there():
+    """At 8 paired draws of a true ratio 0.9 (b gamma(4), a = 0.9 b u, u lognormal of spread 0.1), 1,000
+    repetitions: the interval `ratio_interval` gives (the ratio estimator's t interval below 32 draws) holds the
+    truth in 0.92-0.97 of them, where the paired BCa bootstrap of the same draws holds it in under 0.91."""
+    from ristool.intervals import FEW, statistic_interval
+
+    rng = np.random.default_rng(11)
+    chosen = bootstrapped = 0
+    repetitions = 1_000
+    for i in range(repetitions):
+        b = rng.gamma(4.0, 0.25, 8)
+        a = 0.9 * b * rng.lognormal(-0.005, 0.1, 8)
+        interval = ratio_interval(a, b, rng)
+        assert interval.method == "ratio t" and 8 < FEW
+        chosen += interval.contains(0.9)
+        if i < 300:  # the bootstrap is the slow one: 300 of the repetitions
+            bca = statistic_interval((a, b), lambda x, y, axis=-1: x.mean(axis) / y.mean(axis), rng, resamples=999)
+            bootstrapped += bca.contains(0.9)
+    assert 0.92 <= chosen / repetitions <= 0.97, chosen / repetitions
+    assert bootstrapped / 300 < 0.91, bootstrapped / 300
+
+
+def test_welch_difference_interval_holds_the_true_difference_of_two_small_samples():
+    """Two independent samples of 3 and 4 draws (a learner's seeds at two powers), true difference 0.5: the
+    Welch interval holds it in 0.93-0.98 of 2,000 repetitions; a difference wholly above 0 reads yes."""
+    from ristool.intervals import difference_interval, verdict
+
+    rng = np.random.default_rng(12)
+    hits = sum(
+        difference_interval(rng.normal(1.5, 0.2, 3), rng.normal(1.0, 0.4, 4)).contains(0.5) for _ in range(2_000)
+    )
+    assert 0.93 <= hits / 2_000 <= 0.98, hits / 2_000
+    clear = difference_interval(np.array([2.0, 2.1, 2.05]), np.array([1.0, 1.1, 1.05]))
+    assert verdict(clear, low=0.0) == "yes"
+    assert verdict(difference_interval(np.array([1.0, 2.0, 3.0]), np.array([1.5, 2.5, 1.0])), low=0.0) == "undecided"
+
+
+def test_the_hop_claim_holds_only_where_the_intervals_put_two_hops_ahead():
+    """Two hops 1.3x one hop at every distance: with a tight spread over 32 draws the claim holds; with the
+    same means and a spread so wide that every distance's interval straddles 1, it is undecided."""
+    import pandas as pd
+
+    from ristool.claims import hop_claims
+
+    def table(scatter: float) -> pd.DataFrame:
+        rng = np.random.default_rng(13)
+        rows = []
+        for distance in (2.0, 6.0, 10.0, 14.0, 18.0):
+            for hop, factor in ((1, 1.0), (2, 1.3)):
+                values = factor * 1e9 * np.exp(rng.normal(0.0, scatter, 32))
+                rows += [
+                    {"method": "manifold", "hop": hop, "distance_m": distance, "realization": r, "throughput_bps": v}
+                    for r, v in enumerate(values)
+                ]
+        return pd.DataFrame(rows)
+
+    def best(scatter: float) -> dict[str, str]:
+        return next(r for r in hop_claims(table(scatter)) if r["claim"].startswith("two hops best"))
+
+    assert best(0.01)["holds"] == "yes"
+    assert best(2.0)["holds"] == "undecided", best(2.0)

@@ -162,7 +162,7 @@ def test_report_writes_the_claims_from_the_tables(tmp_path):
     assert numbers_in(row(table, "1 Gbit/s reach, DDPG hybrid, 2-hop")["measured"])[0] == pytest.approx(
         two[0], abs=0.051
     )
-    assert row(table, "1 Gbit/s reach, manifold, 2-hop")["measured"] == "> 12.0 m"
+    assert row(table, "1 Gbit/s reach, manifold, 2-hop")["measured"].startswith("> 12.0 m [")
     to_zf = row(table, "reach of ddpg_hybrid, two hops / ZF")
     assert close(numbers_in(to_zf["measured"])[0], two[0] / zf[0])
     low, high = numbers_in(to_zf["measured"])[1:3]  # the ratio's interval, around the point
@@ -188,7 +188,7 @@ def test_report_writes_the_claims_from_the_tables(tmp_path):
     ahead = [curves[2][d] >= curves[1][d] for d in DISTANCES]
     best = row(table, "two hops best over nearly all of 1-20 m, ddpg_hybrid")
     assert close(numbers_in(best["measured"])[0], sum(ahead) / len(ahead))
-    assert best["holds"] == ("yes" if sum(ahead) / len(ahead) >= 0.9 else "no")
+    assert sum(ahead) / len(ahead) < 0.9 and best["holds"] in ("no", "undecided")  # 2 draws: the intervals decide
 
     # claims 4 and 5: the final reward per power, the steps to 90 % of the final average
     rewards = fig3_table()
@@ -206,7 +206,7 @@ def test_report_writes_the_claims_from_the_tables(tmp_path):
         faster = row(table, f"learning settles faster at 5 W than at 30 W, {learner}")
         assert all(close(m, e) for m, e in zip(numbers_in(faster["measured"])[:2], settle, strict=True))
         assert faster["holds"] == ("yes" if settle[0] < settle[1] else "no")
-        evaluations = numbers_in(faster["measured"].split("(")[1])
+        evaluations = numbers_in(faster["measured"].split("(")[1].split(")")[0])
         assert all(close(m, 33 * e + 34) for m, e in zip(evaluations, settle, strict=True))
 
         # claim 6 on Fig. 3: the final reward over the mean of reference_bps_hz
@@ -360,19 +360,22 @@ def test_the_report_says_how_far_the_plane_wave_figure_is_from_the_spherical_one
     for method, hop in (("zf", 0), ("manifold", 2)):
         for elements in (64, 1024):
             for wavefront, factor in (("plane", 1.0), ("spherical", 0.8 if (hop, elements) == (2, 1024) else 1.02)):
-                throughput = factor * 1e9 * np.exp(-(distances - 30.0) / 5.0)
-                rows.append(
-                    pd.DataFrame(
-                        {
-                            "method": method,
-                            "hop": hop,
-                            "distance_m": distances,
-                            "throughput_bps": throughput,
-                            "elements": elements,
-                            "channel.wavefront": wavefront,
-                        }
+                for draw, spread in enumerate((0.999, 1.001)):  # two draws, the same in both wavefronts
+                    throughput = spread * factor * 1e9 * np.exp(-(distances - 30.0) / 5.0)
+                    rows.append(
+                        pd.DataFrame(
+                            {
+                                "method": method,
+                                "hop": hop,
+                                "distance_m": distances,
+                                "seed": 0,
+                                "realization": draw,
+                                "throughput_bps": throughput,
+                                "elements": elements,
+                                "channel.wavefront": wavefront,
+                            }
+                        )
                     )
-                )
     size = tmp_path / "size"
     size.mkdir()
     pd.concat(rows).to_csv(size / "results.csv", index=False)
@@ -432,14 +435,16 @@ def test_the_report_says_what_each_method_keeps_at_walking_speed_and_where_it_fa
     eight = table[table["#"] == "8"].set_index("claim")
     where = "K = 4, 10 m, P_t = 20 W"
     policy = eight.loc[f"users walking at 1 m/s, each decision after its latency, {where}, unfolded"]["measured"]
-    assert policy.startswith("keeps 0.375 of its static rate (0.5 ms, measured)")
+    assert policy.startswith("keeps 0.375 [") and "] of its static rate (0.5 ms, measured)" in policy
     assert f"below ZF from {np.sqrt(3):.2f} m/s" in policy
     manifold = eight.loc[f"users walking at 1 m/s, each decision after its latency, {where}, manifold"]["measured"]
     assert "below ZF from 0.100 m/s" in manifold
     zf = eight.loc[f"users walking at 1 m/s, each decision after its latency, {where}, zf"]["measured"]
     assert "what the crossing is measured against" in zf
     target = eight.loc[f"best method keeps >= 0.9 of the static optimum at 1 m/s, {where}"]
-    assert target["measured"].startswith("unfolded: 0.300 of the static optimum") and target["holds"] == "no"
+    assert target["measured"].startswith("unfolded: 0.300 [") and "of the static optimum" in target["measured"]
+    low, high = numbers_in(target["measured"])[1:3]
+    assert low <= 0.3 <= high < 0.9 and target["holds"] == "no"  # the interval wholly below the target
 
 
 def test_claims_of_the_pure_function_without_tables():

@@ -50,6 +50,7 @@ import numpy as np
 import pandas as pd
 import torch
 
+from ristool import intervals
 from ristool.bench.timing import channels_for, trained, write_png
 from ristool.benchmarks import policy_rows, write_rows
 from ristool.channels.channel_set import Channels
@@ -257,6 +258,13 @@ def one_decision(overrides: list[str], channels: Channels, r: int) -> Callable[[
     return lambda: solver(cfg, one, torch.Generator().manual_seed(TEST_SEED + r))
 
 
+def fraction_interval(fractions: np.ndarray, name: str = "fraction") -> dict[str, float]:
+    """{name ci low, name ci high}: the Student interval of the mean of the draws' fractions of manifold
+    (`intervals.mean_interval`, 95 %)."""
+    span = intervals.mean_interval(fractions)
+    return {f"{name} ci low": span.low, f"{name} ci high": span.high}
+
+
 def part_latency(rows: Rows, out: Path, copies: Copies) -> pd.DataFrame:
     for setting, (overrides, draws) in SETTINGS.items():
         channels = test_draws(overrides, draws)
@@ -291,6 +299,7 @@ def part_latency(rows: Rows, out: Path, copies: Copies) -> pd.DataFrame:
                 "method": entry.label,
                 "draws": draws,
                 "fraction mean": float(fractions.mean()),
+                **fraction_interval(fractions),
                 "fraction worst": float(fractions.min()),
                 "decision ms median": statistics.median(seconds) * 1e3,
                 "decision ms worst": float(seconds.max()) * 1e3,
@@ -322,8 +331,10 @@ def part_policy(rows: Rows, out: Path, copies: Copies) -> pd.DataFrame:
                 "layers": model.layers,
                 "draws": draws,
                 "trained mean": float(learned.mean()),
+                **fraction_interval(learned.numpy(), "trained"),
                 "trained worst": float(learned.min()),
                 "untrained mean": float(untrained.mean()),
+                **fraction_interval(untrained.numpy(), "untrained"),
                 "untrained worst": float(untrained.min()),
             }
             rows.append(row)
@@ -367,11 +378,13 @@ def part_warm(rows: Rows, out: Path, copies: Copies) -> pd.DataFrame:
             learner = PopulationLearner(cfg, channels, torch.Generator().manual_seed(TEST_SEED))
             with one_thread():
                 needed = evaluations_to(learner, channels, reference)
+            start = learner.initial_rate().double().cpu() / reference
             row = {
                 "setting": setting,
                 "es starts from": start,
                 "draws": draws,
-                "start's fraction mean": float((learner.initial_rate().double().cpu() / reference).mean()),
+                "start's fraction mean": float(start.mean()),
+                **fraction_interval(start.numpy(), "start's fraction"),
                 f"evaluations to {WARM_TARGET} median": float(np.nanmedian(needed))
                 if not np.isnan(needed).all()
                 else math.nan,

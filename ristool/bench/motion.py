@@ -4,7 +4,7 @@ On the Fig. 3 setting (two hops, 10 m, 5 W), the trained policy of `make motion`
 a set latency (`latency_ms`, the same on every machine) on 8 draws, at 0.3, 1 and 3 m/s, on frames of 0.05 ms
 (finer than the default 0.1 ms, so that the shortest latencies are resolved); four decisions scored per draw.
 Each row: the share of the method's own static rate it keeps (`kept`), and the policy's rate over manifold's
-static rate on the same draws (`of_optimum`). `--assemble DOCUMENT` fills its block `motion/latency`.
+static rate on the same draws (`of_optimum`), each with its 95 % interval on the draws. `--assemble DOCUMENT` fills its block `motion/latency`.
 
 Writes results/bench/motion/latency.csv and .md.
 """
@@ -13,9 +13,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 
-from ristool import api
+from ristool import api, intervals
 from ristool.errors import RistoolError
 from ristool.evaluation.timeline import lag_steps
 from ristool.tables import Rows, fill_blocks
@@ -29,9 +30,14 @@ POLICY = Path("results/models/motion/fig3/checkpoint.pt")
 FAMILY, PART = "motion", "latency"
 
 
-def kept(metrics: pd.DataFrame) -> float:
-    """A moving evaluation's mean rate over its static one (the summary's `kept`)."""
-    return float(metrics["sum_rate_bps_hz"].mean() / metrics["static_bps_hz"].mean())
+def kept(metrics: pd.DataFrame, reference: pd.Series | None = None) -> str:
+    """A moving evaluation's mean rate over its static one (the summary's `kept`), or over `reference` (the
+    static optimum's rates on the same draws, in the same order), with its interval on the same draws
+    (`intervals.ratio_interval`)."""
+    rate = metrics["sum_rate_bps_hz"].to_numpy(float)
+    static = (metrics["static_bps_hz"] if reference is None else reference).to_numpy(float)
+    span = intervals.ratio_interval(rate, static, np.random.default_rng(0))
+    return f"{rate.mean() / static.mean():.3f} {span.text()}"
 
 
 def run(out: Path, policy: Path = POLICY) -> pd.DataFrame:
@@ -55,9 +61,9 @@ def run(out: Path, policy: Path = POLICY) -> pd.DataFrame:
                     "speed (m/s)": f"{speed:g}",
                     "latency (ms)": f"{latency:g}",
                     "channel age (ms)": f"{k * FRAME_MS:.2f}-{(2 * k - 1) * FRAME_MS:.2f}",
-                    "policy: kept": f"{kept(held):.3f}",
-                    "policy: of optimum": f"{held['sum_rate_bps_hz'].mean() / optimum.mean():.3f}",
-                    "ZF: kept": f"{kept(zf):.3f}",
+                    "policy: kept": kept(held),
+                    "policy: of optimum": kept(held, optimum),
+                    "ZF: kept": kept(zf),
                 }
             )
     return pd.DataFrame(list(rows))

@@ -19,7 +19,7 @@ import numpy as np
 import pandas as pd
 import torch
 
-from ristool import api
+from ristool import api, intervals
 from ristool.bench.timing import channels_for, in_fresh_process
 from ristool.channels.channel_set import Channels
 from ristool.config.compose import load_config
@@ -64,7 +64,7 @@ CPU = torch.device("cpu")
 
 def measure(overrides: list[str], elements: int, draws: int) -> dict[str, float]:
     """In this process (the child): draw `draws` realizations, decide each alone; the draw's time per realization,
-    the median and worst decision time, the mean rate, the most outer iterations (NaN where the method counts
+    the median and worst decision time, the mean rate (and each draw's), the most outer iterations (NaN where the method counts
     none) and the process's peak memory."""
     import resource
 
@@ -81,6 +81,7 @@ def measure(overrides: list[str], elements: int, draws: int) -> dict[str, float]
         "time_s": float(np.median(times)),
         "worst_s": max(times),
         "rate": float(np.mean(rates)),
+        "rates": " ".join(f"{r:.9g}" for r in rates),  # each draw's, for the share's interval on the same draws
         "iterations": float(np.max(iterations)),
         "peak_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
     }
@@ -110,11 +111,14 @@ def run(part: str, out: Path, draws: int = 2) -> pd.DataFrame:
 
 def summary(rows: pd.DataFrame) -> pd.DataFrame:
     """One row per method: time per realization (s), the process's peak memory (MB, its draw of the realizations
-    included) and the sum rate's share of manifold (large-N)'s on the same draws at each N, and the fitted
-    exponent; the draw rows time the channel draw, the others the decision (its draw excluded)."""
+    included) and the sum rate's share of manifold (large-N)'s on the same draws at each N with its 95 % interval
+    (`intervals.ratio_interval` on the draws, where the rows carry them), and the fitted exponent; the draw rows
+    time the channel draw, the others the decision (its draw excluded)."""
     if "error" not in rows.columns:
         rows = rows.assign(error=np.nan)
-    large = rows[rows["method"] == "manifold (large-N)"].set_index("elements")["rate"]
+    large = rows[rows["method"] == "manifold (large-N)"].set_index("elements")
+    if "rates" not in rows.columns:
+        rows = rows.assign(rates=np.nan)
     comparable = {case.label: case.comparable for case in CASES}
     out = []
     for method, group in rows.groupby("method", sort=False):
@@ -127,7 +131,12 @@ def summary(rows: pd.DataFrame) -> pd.DataFrame:
                 row[f"N = {r.elements:,}"] = f"failed: {r.error[:60]}"
                 continue
             seconds = getattr(r, column)
-            share = f", {r.rate / large[r.elements]:.3f}" if compare and r.elements in large.index else ""
+            share = ""
+            if compare and r.elements in large.index:
+                share = f", {r.rate / large.loc[r.elements, 'rate']:.3f}"
+                if isinstance(r.rates, str) and isinstance(large.loc[r.elements, "rates"], str):
+                    mine, theirs = (np.array(text.split(), float) for text in (r.rates, large.loc[r.elements, "rates"]))
+                    share += " " + intervals.ratio_interval(mine, theirs, np.random.default_rng(0)).text()
             row[f"N = {r.elements:,}"] = f"{seconds:.3g} s, {r.peak_mb:,.0f} MB{share}"
         row["exponent"] = round(exponent(group["elements"], group[column]), 2)
         out.append(row)
@@ -178,6 +187,7 @@ def run_large_n(out: Path, draws: int = 4, es_draws: int = 2) -> pd.DataFrame:
                 "worst s": round(max(times), 2),
                 "iterations": iterations,
                 "rate / defaults, mean": round(float(share.mean()), 4),
+                "its 95 % interval": intervals.mean_interval(share).text(4),
                 "rate / defaults, min": round(float(share.min()), 4),
             }
         )

@@ -13,7 +13,11 @@ draw with its time-averaged `sum_rate_bps_hz`, the static rate of the same metho
 
 and `falls_below_zf_m_s`: the lowest speed at which the method's rate is below ZF's, found on the swept speeds
 and interpolated linearly in log speed between the last speed above and the first below (NaN: never, up to the
-fastest swept).
+fastest swept). Each of rate, kept and of_optimum has its interval at `intervals.LEVEL` (`*_ci_low`,
+`*_ci_high`): the rate's Student interval over the draws, kept's and of_optimum's that of a ratio of means on the
+same draws (`intervals.ratio_interval`; of_optimum paired with manifold's static rate by seed and realization,
+unpaired where the rows carry neither), resampled from a generator seeded 0, so that a table gives the same
+intervals every time.
 """
 
 from __future__ import annotations
@@ -24,7 +28,9 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
+from ristool import intervals
 from ristool.config.schema import METHODS
+from ristool.figures.styles import method_colours
 
 COLUMNS = ("method", "speed_m_s", "sum_rate_bps_hz", "static_bps_hz", "latency_ms", "latency_measured", "users")
 SETTING = ("users", "distance_m", "pt_w")
@@ -66,22 +72,42 @@ def crossing_m_s(speeds: np.ndarray, margin: np.ndarray) -> float:
     return math.nan
 
 
+DRAW = ("seed", "realization")  # the columns that name a draw, where the rows carry them
+
+
+def _of_optimum(group: pd.DataFrame, optimum: pd.Series, rng: np.random.Generator) -> intervals.Interval:
+    """The interval of mean(rate) / mean(manifold's static rate): paired on the draws both have (`optimum`
+    indexed by `DRAW`), unpaired where the rows name no draw."""
+    if optimum.empty:
+        return intervals.Interval(math.nan, math.nan, intervals.LEVEL, 0, "none")
+    if isinstance(optimum.index, pd.MultiIndex):
+        both = group.join(optimum.rename("optimum"), on=list(DRAW), how="inner")
+        return intervals.ratio_interval(both["sum_rate_bps_hz"].to_numpy(), both["optimum"].to_numpy(), rng)
+    return intervals.ratio_interval(group["sum_rate_bps_hz"].to_numpy(), optimum.to_numpy(), rng, paired=False)
+
+
 def motion_table(table: pd.DataFrame) -> pd.DataFrame:
-    """Per (setting, method, warm start, speed): rate, static, kept, of_optimum, zf, latency_ms (median),
-    latency (measured | set), draws, and per (setting, method, warm start) falls_below_zf_m_s (module docstring)."""
+    """Per (setting, method, warm start, speed): rate, static, kept, of_optimum (each with its interval), zf,
+    latency_ms (median), latency (measured | set), draws, and per (setting, method, warm start)
+    falls_below_zf_m_s (module docstring)."""
     data = table.assign(warm_start=_warm(table))
     for key in SETTING:
         if key not in data.columns:
             data[key] = np.nan
+    paired = all(key in data.columns for key in DRAW)
+    rng = np.random.default_rng(0)
     rows = []
     for setting, part in data.groupby(list(SETTING), dropna=False):
-        optimum = part[part["method"] == OPTIMUM]["static_bps_hz"]
-        optimum_rate = float(optimum.mean()) if len(optimum) else math.nan
+        manifold = part[part["method"] == OPTIMUM]
+        optimum_rate = float(manifold["static_bps_hz"].mean()) if len(manifold) else math.nan
+        optimum = manifold.groupby(list(DRAW))["static_bps_hz"].first() if paired else manifold["static_bps_hz"]
         zf = part[(part["method"] == NO_RIS) & ~part["warm_start"]].groupby("speed_m_s")["sum_rate_bps_hz"].mean()
         for (method, warm, speed), group in part.groupby(["method", "warm_start", "speed_m_s"]):
             rate = float(group["sum_rate_bps_hz"].mean())
             static = float(group["static_bps_hz"].mean())
             measured = _truthy(group["latency_measured"])
+            values = group["sum_rate_bps_hz"].to_numpy(float)
+            kept = intervals.ratio_interval(values, group["static_bps_hz"].to_numpy(float), rng)
             rows.append(
                 {
                     **dict(zip(SETTING, setting, strict=True)),
@@ -89,9 +115,12 @@ def motion_table(table: pd.DataFrame) -> pd.DataFrame:
                     "warm_start": bool(warm),
                     "speed_m_s": float(speed),
                     "rate_bps_hz": rate,
+                    **intervals.columns("rate_bps_hz", intervals.mean_interval(values)),
                     "static_bps_hz": static,
                     "kept": rate / static if static > 0 else math.nan,
+                    **intervals.columns("kept", kept),
                     "of_optimum": rate / optimum_rate if optimum_rate > 0 else math.nan,
+                    **intervals.columns("of_optimum", _of_optimum(group, optimum, rng)),
                     "zf_bps_hz": float(zf.get(speed, math.nan)),
                     "latency_ms": float(group["latency_ms"].median()),
                     "latency": "measured" if bool(measured.all()) else "set" if not bool(measured.any()) else "mixed",
@@ -118,18 +147,22 @@ def render(table: pd.DataFrame) -> tuple[Figure, pd.DataFrame]:
     settings = list(numbers.groupby(list(SETTING), dropna=False, sort=False))
     figure = Figure(figsize=(6.0 * len(settings), 4.6), layout="constrained")
     axes = np.atleast_1d(figure.subplots(1, len(settings)))
+    colours = method_colours(list(numbers["method"]))
     for ax, (setting, part) in zip(axes, settings, strict=True):
         for (method, warm), curve in part.groupby(["method", "warm_start"], sort=False):
             latency = float(curve["latency_ms"].median())
             how = curve["latency"].iloc[0]
-            ax.plot(
+            (line,) = ax.plot(
                 curve["speed_m_s"],
                 curve["rate_bps_hz"],
                 marker="o",
                 markersize=3,
+                color=colours[method],
                 linestyle="--" if warm else "-",
                 label=f"{_label(method, bool(warm))} ({latency:.3g} ms, {how})",
             )
+            low = curve["rate_bps_hz_ci_low"].clip(lower=1e-3 * curve["rate_bps_hz"])
+            ax.fill_between(curve["speed_m_s"], low, curve["rate_bps_hz_ci_high"], color=line.get_color(), alpha=0.12)
         optimum = part[part["method"] == OPTIMUM]["static_bps_hz"]
         if len(optimum):
             ax.axhline(float(optimum.mean()), color="k", linestyle=":", linewidth=1, label="static optimum (manifold)")
@@ -144,7 +177,7 @@ def render(table: pd.DataFrame) -> tuple[Figure, pd.DataFrame]:
     draws = int(numbers["draws"].min())
     figure.suptitle(
         f"Sum rate against user speed at 0.12 THz: each decision in force from its latency until the next lands; "
-        f"means over {draws}+ draws",
+        f"means over {draws}+ draws, bands their {intervals.LEVEL:.0%} intervals",
         fontsize=9,
     )
     return figure, numbers
@@ -153,10 +186,18 @@ def render(table: pd.DataFrame) -> tuple[Figure, pd.DataFrame]:
 WALKING_M_S = 1.0  # the speed whose shares `speed_table` gives
 
 
+def with_interval(row: pd.Series, name: str) -> str:
+    """'v [low, high]': a motion table's value and its interval, three decimals."""
+    low, high = row[f"{name}_ci_low"], row[f"{name}_ci_high"]
+    span = f" [{low:.3f}, {high:.3f}]" if math.isfinite(low) and math.isfinite(high) else ""
+    return f"{row[name]:.3f}{span}"
+
+
 def speed_table(numbers: pd.DataFrame) -> pd.DataFrame:
     """The figure's numbers (`motion_table`) one row per (setting, method, warm start): its latency, its rate
-    (bit/s/Hz) at each speed swept, its share of its static rate and of the static optimum at `WALKING_M_S`, and
-    the speed where it falls below ZF (empty: never, up to the fastest swept)."""
+    (bit/s/Hz) at each speed swept, its share of its static rate and of the static optimum at `WALKING_M_S`
+    with their intervals (`intervals.LEVEL`), the draws, and the speed where it falls below ZF (empty: never, up
+    to the fastest swept)."""
     rows = []
     for key, group in numbers.groupby([*SETTING, "method", "warm_start"], sort=False, dropna=False):
         users, distance_m, pt_w, method, warm = key
@@ -168,9 +209,10 @@ def speed_table(numbers: pd.DataFrame) -> pd.DataFrame:
             "method": _label(method, bool(warm)),
             "latency (ms)": f"{group['latency_ms'].median():.3g} ({group['latency'].iloc[0]})",
             **{f"{speed:g} m/s": f"{rate:.3f}" for speed, rate in group["rate_bps_hz"].items()},
-            f"kept at {WALKING_M_S:g} m/s": "" if walking is None else f"{walking['kept']:.3f}",
-            f"of optimum at {WALKING_M_S:g} m/s": "" if walking is None else f"{walking['of_optimum']:.3f}",
+            f"kept at {WALKING_M_S:g} m/s": "" if walking is None else with_interval(walking, "kept"),
+            f"of optimum at {WALKING_M_S:g} m/s": "" if walking is None else with_interval(walking, "of_optimum"),
             "below ZF from (m/s)": "" if not math.isfinite(below) else f"{below:.3g}",
+            "draws": int(group["draws"].min()),
         }
         rows.append(row)
     return pd.DataFrame(rows)

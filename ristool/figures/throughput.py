@@ -15,6 +15,7 @@ from matplotlib.figure import Figure
 
 from ristool import intervals
 from ristool.config.schema import METHODS
+from ristool.figures.styles import hop_style, method_colours
 
 THRESHOLD_BPS = 1e9
 COLUMNS = ("method", "hop", "distance_m", "throughput_bps")
@@ -25,14 +26,7 @@ def scheme_label(method: str, hop: int) -> str:
     return name if method == "zf" or hop == 0 else f"{name}, {hop}-hop"
 
 
-HOP_STYLES = {0: ":", 1: "--", 2: "-"}  # the line style of each hop count (more hops: dash-dot)
 RESAMPLES = 1_999  # a reach's bootstrap: each resample a whole mean curve, its reach found again
-
-
-def method_colours(methods: list[str]) -> dict[str, str]:
-    """One colour per method, in the method table's order (the same method keeps its colour at every hop)."""
-    order = sorted(dict.fromkeys(methods), key=lambda m: list(METHODS).index(m) if m in METHODS else len(METHODS))
-    return {m: f"C{i % 10}" for i, m in enumerate(order)}
 
 
 def curves(table: pd.DataFrame) -> pd.DataFrame:
@@ -149,7 +143,7 @@ def render(table: pd.DataFrame) -> tuple[Figure, pd.DataFrame]:
             marker="o",
             markersize=3,
             color=colours[row["method"]],
-            linestyle=HOP_STYLES.get(int(row["hop"]), "-."),
+            linestyle=hop_style(int(row["hop"])),
             label=f"{row['scheme']} ({reach_text})",
         )
         band = group["ci_low"].clip(lower=1e-3 * group["mean"]) / 1e9, group["ci_high"] / 1e9

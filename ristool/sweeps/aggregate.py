@@ -19,6 +19,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from ristool import intervals
 from ristool.config.schema import TRAIN_METHOD
 from ristool.errors import RistoolError
 from ristool.io_atomic import atomic_write
@@ -123,17 +124,32 @@ def aggregate(sweep_dir: Path) -> Aggregate:
     return tables
 
 
+def _with_intervals(groups: pd.core.groupby.DataFrameGroupBy, columns: list[str]) -> pd.DataFrame:
+    """Per group: each column's mean and its Student interval over the group's rows (`name_ci_low`,
+    `name_ci_high`, `intervals.mean_interval` at `intervals.LEVEL`; NaN from one row)."""
+    out = []
+    for key, group in groups:
+        row: dict[str, object] = {"rows": len(group)}
+        for column in columns:
+            values = group[column].to_numpy(float)
+            row[column] = float(values.mean())
+            row.update(intervals.columns(column, intervals.mean_interval(values)))
+        out.append(pd.Series(row, name=key))
+    return pd.DataFrame(out)
+
+
 def sweep_summary(results: pd.DataFrame, swept: list[str]) -> pd.DataFrame:
-    """Per combination of the swept keys: mean sum rate and throughput (evaluate) or rewards (train)."""
+    """Per combination of the swept keys: the mean sum rate and throughput (evaluate: over the realizations) or
+    rewards (train: over the jobs, the seeds where seed is not swept), each with its interval (`_with_intervals`)."""
     keys = [key for key in swept if key in results.columns] or ["job"]
+    groups = results.groupby(keys, sort=True, dropna=False)
     if "sum_rate_bps_hz" in results.columns:
-        table = results.groupby(keys, sort=True, dropna=False).agg(
-            rows=("sum_rate_bps_hz", "size"),
-            sum_rate_bps_hz=("sum_rate_bps_hz", "mean"),
-            throughput_gbps=("throughput_bps", lambda x: x.mean() / 1e9),
-        )
+        table = _with_intervals(groups, ["sum_rate_bps_hz", "throughput_bps"])
+        table["throughput_gbps"] = table.pop("throughput_bps") / 1e9
+        for end in ("low", "high"):
+            table[f"throughput_gbps_ci_{end}"] = table.pop(f"throughput_bps_ci_{end}") / 1e9
     else:
         measured = ("final_average_reward", "best_reward", "final_over_initial", "final_over_reference")
-        columns = [c for c in measured if c in results.columns]
-        table = results.groupby(keys, sort=True, dropna=False)[columns].mean()
-    return table.reset_index()
+        table = _with_intervals(groups, [c for c in measured if c in results.columns])
+    table.index = pd.MultiIndex.from_tuples([k if isinstance(k, tuple) else (k,) for k in table.index], names=keys)
+    return table.astype({"rows": int}).reset_index()
