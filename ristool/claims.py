@@ -297,7 +297,9 @@ def wavefront_claims(size_rows: pd.DataFrame | None) -> list[Row]:
                 continue
             for r in known.itertuples():
                 low, high = getattr(r, f"{column}_ci_low"), getattr(r, f"{column}_ci_high")
-                verdicts.append(intervals.verdict(intervals.Interval(low, high, intervals.LEVEL, 0, "bootstrap"), *band))
+                verdicts.append(
+                    intervals.verdict(intervals.Interval(low, high, intervals.LEVEL, 0, "bootstrap"), *band)
+                )
             lo, hi = number(float(known[column].min())), number(float(known[column].max()))
             low, high = number(float(known[f"{column}_ci_low"].min())), number(float(known[f"{column}_ci_high"].max()))
             spans.append(f"{name} {lo if lo == hi else f'{lo}-{hi}'} [{low}, {high}]")

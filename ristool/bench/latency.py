@@ -378,13 +378,13 @@ def part_warm(rows: Rows, out: Path, copies: Copies) -> pd.DataFrame:
             learner = PopulationLearner(cfg, channels, torch.Generator().manual_seed(TEST_SEED))
             with one_thread():
                 needed = evaluations_to(learner, channels, reference)
-            start = learner.initial_rate().double().cpu() / reference
+            started = (learner.initial_rate().double().cpu() / reference).numpy()
             row = {
                 "setting": setting,
                 "es starts from": start,
                 "draws": draws,
-                "start's fraction mean": float(start.mean()),
-                **fraction_interval(start.numpy(), "start's fraction"),
+                "start's fraction mean": float(started.mean()),
+                **fraction_interval(started, "start's fraction"),
                 f"evaluations to {WARM_TARGET} median": float(np.nanmedian(needed))
                 if not np.isnan(needed).all()
                 else math.nan,

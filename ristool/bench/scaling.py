@@ -62,7 +62,7 @@ MEASURE = "ristool.bench.scaling:measure"  # run in a process of its own (`bench
 CPU = torch.device("cpu")
 
 
-def measure(overrides: list[str], elements: int, draws: int) -> dict[str, float]:
+def measure(overrides: list[str], elements: int, draws: int) -> dict[str, float | str]:
     """In this process (the child): draw `draws` realizations, decide each alone; the draw's time per realization,
     the median and worst decision time, the mean rate (and each draw's), the most outer iterations (NaN where the method counts
     none) and the process's peak memory."""
