@@ -207,6 +207,10 @@ def test_help_lists_the_groups_and_options():
         (["evaluate", "speed_m_s=1", "latency_ms=6"], "latency_ms: expected a latency shorter than the sequence"),
         (["evaluate", "latency_ms=1"], "latency_ms: expected null unless speed_m_s is set"),
         (["evaluate", "speed_m_s=1", "motion.warm_start=true"], "motion.warm_start: expected false for method=zf"),
+        (  # 10^10 frames: refused before a step is drawn, with the size and the longest duration that fits
+            ["generate", "speed_m_s=1", "motion.duration_ms=1e9"],
+            "motion.duration_ms=1e+09: the moving sequence would hold 10,000,000,001 steps of 0.1 ms",
+        ),
         (
             ["evaluate", "method=manifold", "speed_m_s=1", "motion.duration_ms=0.2", *SMALL],
             "longer than the sequence (0.2 ms, motion.duration_ms), so no decision lands",

@@ -223,14 +223,17 @@ def motion(
     policy: Annotated[Path, typer.Option(help="the trained policy (make motion trains it)")] = Path(
         "results/models/motion/fig3/checkpoint.pt"
     ),
+    channels: Annotated[bool, typer.Option(help="the study across channel models instead (about 10 min)")] = False,
+    figure: Annotated[Path | None, typer.Option(help="with --channels: a copy of its figure")] = None,
     assemble: Documents = None,
 ) -> None:
-    """How short a decision's latency must be for a moving user: the policy and ZF at set latencies, 0.3-3 m/s."""
+    """How short a decision's latency must be for a moving user: the policy and ZF at set latencies, 0.3-3 m/s;
+    with --channels, manifold's decision on every channel model."""
     from ristool.bench import motion as family
     from ristool.tables import markdown
 
     if not assembled(family, out, assemble):
-        print(markdown(family.run(out, policy)))
+        print(markdown(family.run_channels(out, figure) if channels else family.run(out, policy)))
 
 
 def main() -> None:

@@ -6,6 +6,13 @@ a set latency (`latency_ms`, the same on every machine) on 8 draws, at 0.3, 1 an
 Each row: the share of the method's own static rate it keeps (`kept`), and the policy's rate over manifold's
 static rate on the same draws (`of_optimum`), each with its 95 % interval on the draws. `--assemble DOCUMENT` fills its block `motion/latency`.
 
+`--channels`: the same question across channel models (`CHANNEL_MODELS`: Rayleigh, Rician K = 3, 7 and 15 dB,
+pure LOS, the paper's eq. 1, plane and spherical wavefronts): manifold's static optimum landing after a set
+latency of 0.05 ms to 0.1 s, at 0.3, 1 and 3 m/s, 4 draws of seed 21, one decision scored; the share of its static
+rate kept (results/bench/motion/channels.csv, with its interval), the latency at which it keeps 0.9 per model and
+speed (channels_latency.md, beside the fading's coherence time), and the figure (channels.png, kept share against
+latency, a line per channel model).
+
 Writes results/bench/motion/latency.csv and .md.
 """
 
@@ -17,9 +24,13 @@ import numpy as np
 import pandas as pd
 
 from ristool import api, intervals
+from ristool.bench.timing import write_png
+from ristool.config.compose import load_config
 from ristool.errors import RistoolError
 from ristool.evaluation.timeline import lag_steps
-from ristool.tables import Rows, fill_blocks
+from ristool.figures.motion import channels_figure, crossing_m_s
+from ristool.physics.link_budget import coherence_time_s
+from ristool.tables import Rows, fill_blocks, write_table
 
 SETTING = ["system=fig3", "hop=2", "distance=10", "profile.realizations=8"]
 FRAME_MS = 0.05
@@ -69,6 +80,91 @@ def run(out: Path, policy: Path = POLICY) -> pd.DataFrame:
     return pd.DataFrame(list(rows))
 
 
+CHANNEL_MODELS: dict[str, list[str]] = {
+    "rayleigh": ["channel=rayleigh"],
+    "los, K = 3 dB": ["channel=los", "channel.k_factor_db=3"],
+    "los, K = 7 dB": ["channel=los", "channel.k_factor_db=7"],
+    "los, K = 7 dB, spherical": ["channel=los", "channel.k_factor_db=7", "channel.wavefront=spherical"],
+    "los, K = 15 dB": ["channel=los", "channel.k_factor_db=15"],
+    "los, pure LOS": ["channel=los", "channel.k_factor_db=null"],
+    "multiray (eq. 1)": ["channel=multiray"],
+}
+"""The channel models of the study across models (`run_channels`): Rayleigh, the Rician links at measured
+indoor K factors (3GPP TR 38.901's 7 +- 4 dB, mmMAGIC's about 15 dB at 100-120 GHz), pure LOS, and the paper's
+eq. 1, with plane wavefronts and, at K = 7 dB, spherical."""
+CHANNELS_SETTING = ["system=fig3", "hop=2", "distance=10", "seed=21", "profile.realizations=4", "method=manifold"]
+CHANNELS_LATENCIES_MS = (0.05, 0.1, 0.3, 1.0, 3.0, 10.0, 100.0)
+KEPT_SHARE = 0.9  # the share of its static rate whose latency the study's second table gives
+CHANNELS_PART, CHANNELS_SUMMARY = "channels", "channels_latency"
+
+
+def channel_kept(name: str, speed: float, latency_ms: float, runs: Path) -> dict[str, object]:
+    """Manifold's decision on channel model `name`, landing `latency_ms` after its channel, the users walking at
+    `speed`: the share of its static rate it keeps over one decision's time in force (4 draws), with its interval."""
+    moving = [
+        f"speed_m_s={speed:g}",
+        f"latency_ms={latency_ms:g}",
+        "motion.decisions=1",
+        f"motion.interval_ms={min(FRAME_MS, latency_ms):g}",
+        f"motion.duration_ms={2.5 * latency_ms + 1:g}",
+    ]
+    folder = runs / f"{name.replace(' ', '').replace(',', '_').replace('=', '')}_{speed:g}_{latency_ms:g}"
+    summary = api.evaluate(*CHANNELS_SETTING, *CHANNEL_MODELS[name], *moving, output_dir=str(folder)).summary
+    return {
+        "channel": name,
+        "speed_m_s": speed,
+        "latency_ms": latency_ms,
+        "kept": float(summary["kept"]),
+        "kept_ci_low": float(summary["kept_ci_low"]),
+        "kept_ci_high": float(summary["kept_ci_high"]),
+    }
+
+
+def latency_for(rows: pd.DataFrame, share: float = KEPT_SHARE) -> float:
+    """The latency (ms) at which one channel model's kept share at one speed falls below `share`, interpolated in
+    log latency between the swept latencies (`figures.motion.crossing_m_s` on latency); NaN: never on the grid,
+    0: already at the shortest."""
+    rows = rows.sort_values("latency_ms")
+    return crossing_m_s(rows["latency_ms"].to_numpy(), (rows["kept"] - share).to_numpy())
+
+
+def channels_summary(table: pd.DataFrame, frequency_hz: float) -> pd.DataFrame:
+    """Per channel model and speed: the latency at which a decision keeps `KEPT_SHARE` of its static rate (from
+    its mean, and from its interval's ends: the range the latency lies in), beside the fading's coherence time."""
+    rows = []
+    for (name, speed), group in table.groupby(["channel", "speed_m_s"], sort=False):
+        ends = [latency_for(group.assign(kept=group[c])) for c in ("kept_ci_low", "kept_ci_high")]
+        rows.append(
+            {
+                "channel": name,
+                "speed (m/s)": f"{speed:g}",
+                f"latency keeping {KEPT_SHARE:g} (ms)": f"{latency_for(group):.3g}",
+                "its range from the interval (ms)": f"{ends[0]:.3g}-{ends[1]:.3g}",
+                "fading coherence time (ms)": f"{coherence_time_s(frequency_hz, float(speed)) * 1e3:.3g}",
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def run_channels(out: Path, figure: Path | None = None) -> pd.DataFrame:
+    """The motion study across channel models: every `CHANNEL_MODELS` entry, `SPEEDS_M_S` and
+    `CHANNELS_LATENCIES_MS`, manifold deciding (its static optimum, landing after a set latency); writes
+    `out`/channels.csv and .md as rows come, `out`/channels_latency.md, and the figure (`figure`, and
+    `out`/channels.png)."""
+    rows = Rows(out, CHANNELS_PART)
+    for name in CHANNEL_MODELS:
+        for speed in SPEEDS_M_S:
+            for latency in CHANNELS_LATENCIES_MS:
+                rows.append(channel_kept(name, speed, latency, out / "runs"))
+    table = pd.DataFrame(list(rows))
+    frequency_hz = load_config([]).system.frequency_hz
+    write_table(channels_summary(table, frequency_hz), out, CHANNELS_SUMMARY)
+    write_png(channels_figure(table, KEPT_SHARE), out / "channels.png", figure)
+    return table
+
+
 def assemble(out: Path, documents: list[Path]) -> list[str]:
-    """Fill the block motion/latency of `documents` from `out`/latency.md."""
-    return fill_blocks(documents, FAMILY, out, (PART,))
+    """Fill the blocks motion/latency and, where measured, motion/channels and motion/channels_latency of
+    `documents` from `out`."""
+    parts = (PART, *((CHANNELS_PART, CHANNELS_SUMMARY) if (out / f"{CHANNELS_SUMMARY}.md").is_file() else ()))
+    return fill_blocks(documents, FAMILY, out, parts)

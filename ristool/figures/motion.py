@@ -216,3 +216,34 @@ def speed_table(numbers: pd.DataFrame) -> pd.DataFrame:
         }
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+def channels_figure(table: pd.DataFrame, share: float) -> Figure:
+    """The motion study across channel models (`bench.motion.run_channels`'s rows: channel, speed_m_s,
+    latency_ms, kept and its interval): a panel per speed, the kept share against the latency (log), a line per
+    channel model, its interval shaded, `share` dotted."""
+    speeds = sorted(table["speed_m_s"].unique())
+    figure = Figure(figsize=(4.6 * len(speeds), 4.2), layout="constrained")
+    axes = np.atleast_1d(figure.subplots(1, len(speeds), sharey=True))
+    for ax, speed in zip(axes, speeds, strict=True):
+        for i, (name, group) in enumerate(table[table["speed_m_s"] == speed].groupby("channel", sort=False)):
+            group = group.sort_values("latency_ms")
+            style = "--" if "spherical" in str(name) else "-"
+            (line,) = ax.plot(group["latency_ms"], group["kept"], style, marker="o", markersize=3, label=name,
+                              color=f"C{i % 10}")  # fmt: skip
+            ax.fill_between(group["latency_ms"], group["kept_ci_low"], group["kept_ci_high"], color=line.get_color(),
+                            alpha=0.12, linewidth=0)  # fmt: skip
+        ax.axhline(share, color="0.4", linestyle=":", linewidth=1)
+        ax.set_xscale("log")
+        ax.set_ylim(0.0, 1.05)
+        ax.set_xlabel("latency: decision lands after its channel (ms)")
+        ax.set_title(f"users at {speed:g} m/s", fontsize=9)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].set_ylabel("share of its static rate kept (manifold)")
+    axes[-1].legend(fontsize=7)
+    figure.suptitle(
+        f"Fig. 3 setting (two hops, 10 m, 5 W): what a decision keeps by channel model; bands: "
+        f"{intervals.LEVEL:.0%} intervals; dotted: {share:g}",
+        fontsize=9,
+    )
+    return figure

@@ -7,6 +7,7 @@ and `Gi_t` [T, R, K, N_i]; W and Gi are step 0 (the static draw), H_i stand stil
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -17,6 +18,7 @@ from ristool.channels.draw import draw_channels
 from ristool.channels.files import channels_writer
 from ristool.channels.sequence import draw_sequence
 from ristool.config.schema import RootConfig
+from ristool.errors import RistoolError
 from ristool.jobs.run_folder import config_document, default_run_dir, write_run_folder
 
 CHANNEL_FILE = "channels.npz"
@@ -58,9 +60,41 @@ def mean_link_gains_db(channel_set: ChannelSet) -> dict[str, float]:
     return gains
 
 
+SEQUENCE_LIMIT_BYTES = 8 * 2**30  # the most a written moving sequence may hold: 8 GiB, or half the memory
+
+
+def sequence_limit_bytes() -> int:
+    """The most a moving sequence may hold in memory and in its file: `SEQUENCE_LIMIT_BYTES`, or half this
+    machine's memory where that is less."""
+    try:
+        memory = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return SEQUENCE_LIMIT_BYTES
+    return min(SEQUENCE_LIMIT_BYTES, memory // 2)
+
+
+def check_sequence_size(cfg: RootConfig, static: ChannelSet, steps: int) -> None:
+    """Refuse, before a step is drawn, a sequence whose user links over `steps` steps ([T, R, K, M] and
+    [T, R, K, N_i], complex) would exceed `sequence_limit_bytes`: one line naming motion.duration_ms, the steps,
+    the size it would take, the limit and the longest duration that fits."""
+    per_step = np.asarray(static.W).nbytes + sum(np.asarray(g).nbytes for g in static.G if g is not None)
+    needed, limit = steps * per_step, sequence_limit_bytes()
+    if needed <= limit:
+        return
+    longest_ms = (limit // per_step - 1) * cfg.motion.interval_ms
+    raise RistoolError(
+        f"motion.duration_ms={cfg.motion.duration_ms:g}: the moving sequence would hold {steps:,} steps of "
+        f"{cfg.motion.interval_ms:g} ms, {needed / 2**30:,.1f} GiB of user links, beyond the {limit / 2**30:.1f} GiB "
+        f"that generate writes; expected motion.duration_ms <= {longest_ms:g} at this motion.interval_ms "
+        "(or fewer profile.realizations)"
+    )
+
+
 def sequence_set(cfg: RootConfig) -> ChannelSet:
-    """Step 0 of the moving sequence, with every step's user links as extras (`times_s`, `W_t`, `Gi_t`)."""
+    """Step 0 of the moving sequence, with every step's user links as extras (`times_s`, `W_t`, `Gi_t`), after
+    `check_sequence_size`."""
     sequence = draw_sequence(cfg)
+    check_sequence_size(cfg, sequence.static, sequence.steps)
     steps = [sequence.at(n) for n in range(sequence.steps)]
     extras = {"times_s": sequence.times_s, "W_t": np.stack([step.W for step in steps])}
     for i, g in enumerate(sequence.static.G, start=1):
