@@ -8,7 +8,7 @@ static rate on the same draws (`of_optimum`), each with its 95 % interval on the
 
 `--channels`: the same question across channel models (`CHANNEL_MODELS`: Rayleigh, Rician K = 3, 7 and 15 dB,
 pure LOS, the paper's eq. 1, plane and spherical wavefronts): manifold's static optimum landing after a set
-latency of 0.05 ms to 0.1 s, at 0.3, 1 and 3 m/s, 4 draws of seed 21, one decision scored; the share of its static
+latency of 0.05 ms to 0.1 s, at 0.3, 1 and 3 m/s, 8 draws of seed 21, one decision scored; the share of its static
 rate kept (results/bench/motion/channels.csv, with its interval), the latency at which it keeps 0.9 per model and
 speed (channels_latency.md, beside the fading's coherence time), and the figure (channels.png, kept share against
 latency, a line per channel model).
@@ -18,6 +18,7 @@ Writes results/bench/motion/latency.csv and .md.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import numpy as np
@@ -92,7 +93,7 @@ CHANNEL_MODELS: dict[str, list[str]] = {
 """The channel models of the study across models (`run_channels`): Rayleigh, the Rician links at measured
 indoor K factors (3GPP TR 38.901's 7 +- 4 dB, mmMAGIC's about 15 dB at 100-120 GHz), pure LOS, and the paper's
 eq. 1, with plane wavefronts and, at K = 7 dB, spherical."""
-CHANNELS_SETTING = ["system=fig3", "hop=2", "distance=10", "seed=21", "profile.realizations=4", "method=manifold"]
+CHANNELS_SETTING = ["system=fig3", "hop=2", "distance=10", "seed=21", "profile.realizations=8", "method=manifold"]
 CHANNELS_LATENCIES_MS = (0.05, 0.1, 0.3, 1.0, 3.0, 10.0, 100.0)
 KEPT_SHARE = 0.9  # the share of its static rate whose latency the study's second table gives
 CHANNELS_PART, CHANNELS_SUMMARY = "channels", "channels_latency"
@@ -100,7 +101,7 @@ CHANNELS_PART, CHANNELS_SUMMARY = "channels", "channels_latency"
 
 def channel_kept(name: str, speed: float, latency_ms: float, runs: Path) -> dict[str, object]:
     """Manifold's decision on channel model `name`, landing `latency_ms` after its channel, the users walking at
-    `speed`: the share of its static rate it keeps over one decision's time in force (4 draws), with its interval."""
+    `speed`: the share of its static rate it keeps over one decision's time in force (8 draws), with its interval."""
     moving = [
         f"speed_m_s={speed:g}",
         f"latency_ms={latency_ms:g}",
@@ -108,16 +109,10 @@ def channel_kept(name: str, speed: float, latency_ms: float, runs: Path) -> dict
         f"motion.interval_ms={min(FRAME_MS, latency_ms):g}",
         f"motion.duration_ms={2.5 * latency_ms + 1:g}",
     ]
-    folder = runs / f"{name.replace(' ', '').replace(',', '_').replace('=', '')}_{speed:g}_{latency_ms:g}"
+    folder = runs / f"{re.sub('[^a-z0-9]+', '_', name)}_{speed:g}_{latency_ms:g}"
     summary = api.evaluate(*CHANNELS_SETTING, *CHANNEL_MODELS[name], *moving, output_dir=str(folder)).summary
-    return {
-        "channel": name,
-        "speed_m_s": speed,
-        "latency_ms": latency_ms,
-        "kept": float(summary["kept"]),
-        "kept_ci_low": float(summary["kept_ci_low"]),
-        "kept_ci_high": float(summary["kept_ci_high"]),
-    }
+    kept = {key: float(str(summary[key])) for key in ("kept", "kept_ci_low", "kept_ci_high")}
+    return {"channel": name, "speed_m_s": speed, "latency_ms": latency_ms, **kept}
 
 
 def latency_for(rows: pd.DataFrame, share: float = KEPT_SHARE) -> float:
