@@ -12,16 +12,19 @@ from typing import ParamSpec, TypeVar
 
 import numpy as np
 import torch
+from threadpoolctl import threadpool_limits
 
 
 @contextmanager
 def one_thread() -> Iterator[None]:
-    """torch on one thread inside (the families measure one core), its thread count restored after, so that a
-    caller in the same process (a notebook, the tests) keeps its own."""
+    """torch and every BLAS and OpenMP pool (numpy's, scipy's, which the compiled decision calls: `threadpoolctl`)
+    on one thread inside (the families measure one core), their thread counts restored after, so that a caller in
+    the same process (a notebook, the tests) keeps its own."""
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     try:
-        yield
+        with threadpool_limits(limits=1):
+            yield
     finally:
         torch.set_num_threads(threads)
 

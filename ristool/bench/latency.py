@@ -197,6 +197,15 @@ ENTRIES: list[Entry] = [
         Entry(f"unfolded L{L} trained", ["method=unfolded", f"method.layers={L}"], f"L{L}", batch=1024)
         for L in (2, 4, 6, 8, 12)
     ],
+    *[  # the numpy reference of the same decisions, beside the compiled ascent above (the default)
+        Entry(
+            f"unfolded L{L} trained, numpy",
+            ["method=unfolded", f"method.layers={L}", "method.compiled=false"],
+            f"L{L}",
+            batch=1024,
+        )
+        for L in (2, 4, 8)
+    ],
 ]
 
 
@@ -253,7 +262,7 @@ def one_decision(overrides: list[str], channels: Channels, r: int) -> Callable[[
     `decision_s` times)."""
     cfg = load_config(overrides).method
     if cfg.name == "unfolded":
-        return partial(single_decisions(channels, parameters(cfg)), r)
+        return partial(single_decisions(channels, parameters(cfg), compiled=cfg.compiled), r)
     solver, one = get_method(cfg.name), channels.realization(r)
     return lambda: solver(cfg, one, torch.Generator().manual_seed(TEST_SEED + r))
 

@@ -415,6 +415,9 @@ class UnfoldedConfig:
     start_sweeps: int = key(
         2, "total-gain phase-alignment passes over the RISs before the first layer", at_least(0, "passes")
     )
+    compiled: bool = key(
+        True, "CPU: decide each channel by the compiled ascent (numba); false: by the numpy reference, the same steps"
+    )
     checkpoint: str | None = key(
         None, "evaluate: the learned parameters of this training run; None: untrained", path=True
     )

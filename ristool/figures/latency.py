@@ -25,6 +25,7 @@ GROUPS: dict[str, Callable[[str], bool]] = {
     "manifold cut at 1-50 iterations": lambda m: m.startswith("manifold,"),
     "unfolded, untrained": lambda m: m.startswith("unfolded") and m.endswith("untrained"),
     "unfolded, trained": lambda m: m.startswith("unfolded") and m.endswith(" trained"),
+    "unfolded, trained, numpy reference": lambda m: m.startswith("unfolded") and m.endswith(", numpy"),
     "es at 500 / 2,000 / 20,000 evaluations": lambda m: m.startswith("es,"),
 }
 """The methods drawn as one line each, by their label in the table's `method` column."""
@@ -32,6 +33,7 @@ GROUP_STYLES = {
     "manifold cut at 1-50 iterations": ("manifold", "o-"),
     "unfolded, untrained": ("unfolded", "s--"),
     "unfolded, trained": ("unfolded", "D-"),
+    "unfolded, trained, numpy reference": ("unfolded", "D:"),
     "es at 500 / 2,000 / 20,000 evaluations": ("es", "^-"),
 }
 """Each group's method (whose colour it is drawn in) and marker and line."""

@@ -2,8 +2,9 @@
 training run learned (`method.checkpoint=PATH`, from `ristool train method=unfolded`) or untrained (none given:
 the plain algorithm).
 
-On the CPU every realization is decided on its own, as a receiver meets it: one channel's numpy arrays in, F
-and every RIS's phases out, timed (`decision_s` in metrics.csv; the first decision is repeated once, untimed,
+On the CPU every realization is decided on its own, as a receiver meets it: one channel's arrays in, F and
+every RIS's phases out, by the compiled ascent (`beamforming.unfolded_compiled`, `method.compiled`, the default)
+or the numpy reference (`method.compiled=false`; the two agree to float tolerance), timed (`decision_s` in metrics.csv; the first decision is repeated once, untimed,
 so that every time is warm). On a GPU the R realizations are decided in one batch (`decision_s` is then the
 batch's time over R). A checkpoint is read once per process: a second solve with the same file (same path,
 size and modification time) takes the parameters from memory (`rl.unfolded_training.read_parameters`).
@@ -18,6 +19,7 @@ from collections.abc import Callable
 import numpy as np
 import torch
 
+from ristool.beamforming.unfolded_compiled import compiled_decisions
 from ristool.beamforming.unfolded_layers import Decision, decide, neutral
 from ristool.channels.channel_set import Channels
 from ristool.config.schema import UnfoldedConfig
@@ -42,16 +44,20 @@ def parameters(cfg: UnfoldedConfig) -> Parameters:
 
 
 def single_decisions(
-    channels: Channels, parameters: Parameters, start: list[torch.Tensor] | None = None
+    channels: Channels, parameters: Parameters, start: list[torch.Tensor] | None = None, compiled: bool = True
 ) -> Callable[[int], Decision[np.ndarray]]:
-    """decide(r): realization r decided on its own from its numpy arrays (CPU), from `start`'s phases where given;
-    the arrays are taken from the tensors once, before any decision."""
+    """decide(r): realization r decided on its own from its numpy arrays (CPU), from `start`'s phases where given,
+    by the compiled ascent (`compiled`) or the numpy reference; the arrays are taken from the tensors (and the
+    compiled ascent's buffers allocated) once, before any decision."""
     W, H, G = (
         channels.W.numpy(),
         [h.numpy() for h in channels.H],
         [None if g is None else g.numpy() for g in channels.G],
     )
     initial = None if start is None else [t.numpy().astype(W.dtype) for t in start]
+    if compiled:
+        c, sweeps = parameters.coefficients, parameters.start_sweeps
+        return compiled_decisions(W, H, G, channels.pt_w, channels.noise_w, c, sweeps, initial)
 
     def one(r: int) -> Decision[np.ndarray]:
         G_r = [None if g is None else g[r] for g in G]
@@ -63,11 +69,11 @@ def single_decisions(
 
 
 def decide_singly(
-    channels: Channels, parameters: Parameters, start: list[torch.Tensor] | None = None
+    channels: Channels, parameters: Parameters, start: list[torch.Tensor] | None = None, compiled: bool = True
 ) -> tuple[Decision[torch.Tensor], np.ndarray]:
     """Every realization decided on its own (`single_decisions`), each decision timed alone after a warm one
     (`timing.time_each`): (the decisions stacked as tensors, seconds [R])."""
-    decisions, seconds = time_each(single_decisions(channels, parameters, start), channels.shape[0])
+    decisions, seconds = time_each(single_decisions(channels, parameters, start, compiled), channels.shape[0])
     F = torch.from_numpy(np.stack([d.F for d in decisions]))
     thetas = [torch.from_numpy(np.stack([d.thetas[i] for d in decisions])) for i in range(len(channels.H))]
     return Decision(F, thetas), seconds
@@ -101,8 +107,10 @@ def solve_unfolded(
     theta = 1 (a warm start)."""
     chosen = parameters(cfg)
     initial = None if start is None else start.thetas
-    run = decide_singly if channels.W.device.type == "cpu" else decide_batch
-    decision, seconds = run(channels, chosen, initial)
+    if channels.W.device.type == "cpu":
+        decision, seconds = decide_singly(channels, chosen, initial, cfg.compiled)
+    else:
+        decision, seconds = decide_batch(channels, chosen, initial)
     F = decision.F.to(channels.W.device)
     thetas = [t.to(channels.W.device) for t in decision.thetas]
     if cfg.checkpoint:
