@@ -45,7 +45,7 @@ bench-quality: $(STAMP) ## the learners' time to 0.90 / 0.95 of manifold at the 
 	$(BIN)/python -m ristool.bench quality
 
 bench-latency: $(STAMP) ## every method's decision time against its quality, the unfolded policy trained and tested (about 40 min)
-	@set -e; for part in policy latency warm training; do $(BIN)/python -m ristool.bench latency --part $$part \
+	@set -e; for part in policy latency warm training channels; do $(BIN)/python -m ristool.bench latency --part $$part \
 		--figure docs/latency.png --training-figure docs/policy_training.png --bench-csv results/bench/latency.csv; done
 	$(BIN)/python -m ristool.bench latency --assemble BENCHMARKS.md --assemble docs/ablation.md
 
@@ -175,9 +175,11 @@ MOTION_WARM = $(MOTION_SWEEP) $(MOTION_BOTH) method=manifold motion.warm_start=t
 	$(MOTION_SWEEP) $(MOTION_BOTH) $(MOTION_ES) motion.warm_start=true; \
 	$(MOTION_SWEEP) system=fig3 hop=2 distance=10 $(MOTION_FIG3_POLICY) motion.warm_start=true; \
 	$(MOTION_SWEEP) system=fig2 hop=2 distance=10 $(MOTION_FIG2_POLICY) motion.warm_start=true
-motion: $(STAMP) ## sum rate against user speed, each decision after its measured latency, cold and warm: results/motion, ristool plot motion, the latency a moving user needs (about 8 min)
+motion: $(STAMP) ## sum rate against user speed, each decision after its measured latency, cold and warm: results/motion, ristool plot motion, the latency a moving user needs, on every channel model (about 13 min)
 	@set -e; $(call FIG2_POLICY_TRAIN,2,$(POLICY_LAYERS_HOP2)); $(MOTION_COLD); $(MOTION_WARM); $(BIN)/ristool plot motion; \
 	$(BIN)/python -m ristool.bench motion --policy $(MOTION_MODELS)/fig3/checkpoint.pt; \
+	$(BIN)/python -m ristool.bench motion --channels --figure docs/motion_channels.png; \
+	$(BIN)/python -m ristool.bench motion --tracking; \
 	$(BIN)/python -m ristool.bench motion --assemble docs/model.md; $(BIN)/ristool report --update docs/model.md
 
 clean: ## remove .venv, caches and everything under results/ except its README

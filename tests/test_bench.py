@@ -329,3 +329,29 @@ def test_a_scaling_point_is_measured_in_a_process_of_its_own():
     assert float(result.pop("rates")) == pytest.approx(result["rate"])  # one draw: its rate is the mean
     assert all(math.isfinite(v) and v > 0 for v in result.values())
     assert isinstance(in_fresh_process(MEASURE, ["method=ao", "hop=2"], 16, 1), str)  # AO refuses a chain: its line
+
+
+def test_the_channel_model_study_reads_the_latency_that_keeps_0_9():
+    """Kept shares 1.0, 0.95, 0.85, 0.5 at 0.1, 1, 10, 100 ms: 0.9 is crossed half-way in log latency between 1
+    and 10 ms (sqrt(10) ms); a curve that never falls below 0.9 on the grid reads NaN; the figure draws a line
+    per channel model."""
+    from ristool.bench.motion import channels_summary, latency_for
+    from ristool.figures.motion import channels_figure
+
+    latencies = [0.1, 1.0, 10.0, 100.0]
+    rows = []
+    for name, kept in (("multiray (eq. 1)", [1.0, 0.95, 0.85, 0.5]), ("los, pure LOS", [1.0, 0.99, 0.98, 0.97])):
+        for latency, value in zip(latencies, kept, strict=True):
+            rows.append({"channel": name, "speed_m_s": 1.0, "latency_ms": latency, "kept": value,
+                         "kept_ci_low": value - 0.01, "kept_ci_high": value + 0.01})  # fmt: skip
+    table = pd.DataFrame(rows)
+    multiray = table[table["channel"] == "multiray (eq. 1)"]
+    assert latency_for(multiray) == pytest.approx(math.sqrt(10.0))
+    assert math.isnan(latency_for(table[table["channel"] == "los, pure LOS"]))
+    summary = channels_summary(table, 0.12e12).set_index("channel")
+    assert summary.loc["multiray (eq. 1)", "latency keeping 0.9 (ms)"] == f"{math.sqrt(10.0):.3g}"
+    assert summary.loc["multiray (eq. 1)", "fading coherence time (ms)"] == "1.06"
+    low, high = (float(x) for x in summary.loc["multiray (eq. 1)", "its range from the interval (ms)"].split("-"))
+    assert low < math.sqrt(10.0) < high
+    figure = channels_figure(table, 0.9)
+    assert len(figure.axes[0].get_legend().get_texts()) == 2

@@ -184,6 +184,23 @@ def test_a_pool_spreads_over_the_training_distances():
     assert float(power[:3].min()) > 100 * float(power[3:].max())
 
 
+def test_a_pool_spreads_over_the_training_channel_models():
+    """rayleigh and los at K = 0 and 30 dB: three models, two draws each; the strongly Rician draws' direct links
+    vary far less over the users than the Rayleigh ones (their LOS ray the same magnitude at every antenna)."""
+    from ristool.rl.unfolded_training import training_channels
+
+    keys = [*SMALL, "method=unfolded", "method.draws_per_episode=6", "method.train_channels=[rayleigh,los]",
+            "method.train_k_factors_db=[0,30]"]  # fmt: skip
+    cfg = load_config(keys, job="train")
+    models = training_channels(cfg)
+    assert [m.name for m in models] == ["rayleigh", "los", "los"] and [m.k_factor_db for m in models[1:]] == [0, 30]
+    pool = training_pool(cfg, 0, torch.device("cpu"))
+    spread = pool.W.abs().std(-1) / pool.W.abs().mean(-1)  # [R, K]: over the antennas
+    assert pool.shape[0] == 6 and float(spread[4:].max()) < 0.5 * float(spread[:2].min())
+    refused = runner.invoke(app, ["train", *SMALL, "method=unfolded", "method.train_channels=[raytraced]"])
+    assert refused.exit_code == 2 and "method.train_channels: expected null or a non-empty list of" in refused.output
+
+
 TRAIN = [*SMALL, "method=unfolded", "method.layers=2", "method.start_sweeps=0", "method.draws_per_episode=64",
          "method.validation_draws=8", "method.validate_every=10", "method.batch_size=16", "method.lr=0.1",
          "profile.steps_per_episode=40", "profile.checkpoint_every=20"]  # fmt: skip

@@ -383,3 +383,32 @@ def compiled_decisions(
         return Decision(space.F_out[r], [t[r] for t in space.thetas_out])
 
     return one
+
+
+def decision_macs(
+    antennas: int, users: int, elements: list[int], reaches_users: list[bool], layers: int, sweeps: int
+) -> int:
+    """The complex multiply-adds of one compiled decision (`_decide`'s products, the elementwise steps left out):
+    per cascade sum_i (N_i N_(i-1) M [i > 1] + K N_i M [G_i]), per phase-gradient pass from RIS `last` back
+    K N_(i+1) N_i (D_i) + K M N_i (conj(dh) U_i^T), per WMMSE step K^2 M + M^2 K (A) + M^3 / 6 (Cholesky) +
+    M^2 K (the two solves), and per layer M^2 K (F F^H) + K M^2 (h F F^H). The arithmetic floor of a decision
+    is 8 flops a multiply-add times this over the machine's rate."""
+    M, K = antennas, users
+    sizes = [M, *elements]
+    cascade = sum(
+        (sizes[i + 1] * sizes[i] * M if i > 0 else 0) + (K * sizes[i + 1] * M if reaches_users[i] else 0)
+        for i in range(len(elements))
+    )
+
+    def gradients(last: int) -> int:
+        total, have = 0, False
+        for i in range(len(elements) - 1, last - 1, -1):
+            if i < len(elements) - 1 and have:
+                total += K * sizes[i + 2] * sizes[i + 1]
+            have = have or reaches_users[i]
+            total += K * M * sizes[i + 1] if have else 0
+        return total
+
+    wmmse = K * K * M + 2 * M * M * K + M**3 // 6
+    start = sweeps * sum(cascade + gradients(i) for i in range(len(elements))) + cascade
+    return start + layers * (wmmse + 2 * M * M * K + gradients(0) + cascade) + wmmse

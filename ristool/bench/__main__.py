@@ -223,17 +223,22 @@ def motion(
     policy: Annotated[Path, typer.Option(help="the trained policy (make motion trains it)")] = Path(
         "results/models/motion/fig3/checkpoint.pt"
     ),
-    channels: Annotated[bool, typer.Option(help="the study across channel models instead (about 10 min)")] = False,
+    channels: Annotated[bool, typer.Option(help="the study across channel models instead (about 5 min)")] = False,
+    tracking: Annotated[bool, typer.Option(help="warm-started trackers on four channel models instead")] = False,
     figure: Annotated[Path | None, typer.Option(help="with --channels: a copy of its figure")] = None,
     assemble: Documents = None,
 ) -> None:
     """How short a decision's latency must be for a moving user: the policy and ZF at set latencies, 0.3-3 m/s;
-    with --channels, manifold's decision on every channel model."""
+    with --channels, manifold's decision on every channel model; with --tracking, warm-started trackers."""
     from ristool.bench import motion as family
     from ristool.tables import markdown
 
     if not assembled(family, out, assemble):
-        print(markdown(family.run_channels(out, figure) if channels else family.run(out, policy)))
+        if channels:
+            table = family.run_channels(out, figure)
+        else:
+            table = family.run_tracking(out) if tracking else family.run(out, policy)
+        print(markdown(table))
 
 
 def main() -> None:

@@ -23,6 +23,11 @@ Parts (`--part`), each writing `<part>.csv` and `<part>.md` under `--out` as its
     training  the training curves of `TRAINING_MODELS` (from their rewards.csv): the minibatch's rate against
               the held-out fraction of manifold, from the untrained layers' (step 0) on; and policy_training.png
               (`figures.policy_training`; a copy at `--training-figure`)
+    channels  the policies of `CHANNEL_POLICIES` (trained on Rayleigh, los, multiray, and across them) decided on
+              unseen Fig. 3 draws of every channel model of the motion study: the fraction of manifold (mean,
+              interval, worst), the compiled decision's median time, and of the worst draw what the start
+              already gives and how near parallel the users' channels are under the policy's phases and
+              manifold's (why a cross-model draw fails)
 
 Times are the decision timer's (`evaluation.timer`): the solver on one realization, one thread, warm (for
 method=unfolded its own per-decision time, `decision_s`, which leaves out the untrained comparison the solver
@@ -51,6 +56,7 @@ import pandas as pd
 import torch
 
 from ristool import intervals
+from ristool.beamforming.unfolded_layers import neutral
 from ristool.bench.timing import channels_for, trained, write_png
 from ristool.benchmarks import policy_rows, write_rows
 from ristool.channels.channel_set import Channels
@@ -63,9 +69,10 @@ from ristool.methods.ddpg import frozen_decisions
 from ristool.methods.unfolded import decide_all, parameters, single_decisions
 from ristool.rl.learners import PopulationLearner
 from ristool.rl.loop import run_episode
-from ristool.rl.unfolded_training import read_parameters
+from ristool.rl.unfolded_training import Parameters, read_parameters
+from ristool.system_model import effective_channel
 from ristool.tables import Rows, fill_blocks, read_table, write_table
-from ristool.timing import best_time, interleaved_best, one_thread, timed
+from ristool.timing import best_time, interleaved_best, one_thread, time_each, timed
 
 
 @dataclass(frozen=True)
@@ -134,6 +141,11 @@ MODELS: dict[str, Model] = {
         ["system=fig3", "pt=20", "channel=multiray"],
         4,
         {"multiray": (["system=fig3", "pt=20", "channel=multiray"], 16)},
+    ),
+    "fig3 20 W L4, every channel model": Model(
+        ["system=fig3", "pt=20", "method.train_channels=[rayleigh,los,multiray]", "method.train_k_factors_db=[3,7,15]"],
+        4,
+        {"20 W": (["system=fig3", "pt=20"], 16)},
     ),
     "fig3 20 W L4 (rayleigh) on los, multiray": Model(
         ["system=fig3", "pt=20"],
@@ -450,8 +462,72 @@ def part_training(rows: Rows, out: Path, copies: Copies) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-PARTS = ("latency", "policy", "warm", "training")
-RUNNERS = {"latency": part_latency, "policy": part_policy, "warm": part_warm, "training": part_training}
+CHANNEL_POLICIES = ("fig3 20 W L4", "fig3 los L4", "fig3 multiray L4", "fig3 20 W L4, every channel model")
+"""The policies the `channels` part decides on every channel model: trained on Rayleigh (the defaults), on los
+(K = 10 dB), on multiray, and on a pool spread over Rayleigh, los at K = 3, 7 and 15 dB and multiray."""
+
+
+def largest_user_cosine(channels: Channels, thetas: list[torch.Tensor]) -> np.ndarray:
+    """Per draw [R]: max over user pairs k != j of |h_k h_j^H| / (||h_k|| ||h_j||), the effective channels h [R, K, M]
+    under `thetas`: near 1 where two users' channels are near parallel (a near rank-one chain)."""
+    h = effective_channel(channels.W, channels.H, channels.G, thetas).to(torch.complex128)
+    unit = h / h.abs().square().sum(-1, keepdim=True).sqrt()
+    gram = (unit @ unit.mH).abs()
+    gram = gram - torch.diag_embed(torch.diagonal(gram, dim1=-2, dim2=-1))
+    return gram.amax((-2, -1)).numpy()
+
+
+def part_channels(rows: Rows, out: Path, copies: Copies) -> pd.DataFrame:
+    """Each of `CHANNEL_POLICIES` decided on 16 unseen Fig. 3 (20 W) draws of every channel model of the motion
+    study (`bench.motion.CHANNEL_MODELS`): its fraction of manifold (mean, its 95 % interval, worst), the median
+    compiled decision time on one thread, and of its worst draw the start's fraction (the total-gain alignment
+    and one WMMSE step, no layer) and the users' largest channel cosine under the policy's phases and manifold's."""
+    from ristool.bench.motion import CHANNEL_MODELS
+
+    for name in CHANNEL_POLICIES:
+        checkpoint = train_model(name, out)
+        trained = read_parameters(checkpoint)
+        start = Parameters(neutral(0), trained.start_sweeps)
+        for test, overrides in CHANNEL_MODELS.items():
+            given = ["system=fig3", "pt=20", *overrides]
+            channels = test_draws(given, 16)
+            cfg = load_config([*given, "method=manifold"]).method
+            optimum = get_method("manifold")(cfg, channels, torch.Generator().manual_seed(TEST_SEED))
+            reference = channels.sum_rates(optimum.F, optimum.thetas).double()
+            decision = decide_all(channels, trained)
+            share = (channels.sum_rates(decision.F, decision.thetas).double() / reference).numpy()
+            started = decide_all(channels, start)
+            start_share = (channels.sum_rates(started.F, started.thetas).double() / reference).numpy()
+            one = single_decisions(channels, trained)
+            with one_thread():
+                _, seconds = time_each(one, channels.shape[0])
+            worst = int(np.argmin(share))
+            policy_cos, optimum_cos = (largest_user_cosine(channels, t) for t in (decision.thetas, optimum.thetas))
+            rows.append(
+                {
+                    "policy": name,
+                    "decided on": test,
+                    "draws": len(share),
+                    "fraction mean": float(share.mean()),
+                    **fraction_interval(share),
+                    "fraction worst": float(share[worst]),
+                    "decision ms median": float(np.median(seconds)) * 1e3,
+                    "worst draw: start's fraction": float(start_share[worst]),
+                    "worst draw: users' cosine, policy": float(policy_cos[worst]),
+                    "worst draw: users' cosine, manifold": float(optimum_cos[worst]),
+                }
+            )
+    return pd.DataFrame(rows)
+
+
+PARTS = ("latency", "policy", "warm", "training", "channels")
+RUNNERS = {
+    "latency": part_latency,
+    "policy": part_policy,
+    "warm": part_warm,
+    "training": part_training,
+    "channels": part_channels,
+}
 
 
 def run(part: str, out: Path, copies: Copies | None = None) -> pd.DataFrame:

@@ -13,6 +13,10 @@ rate kept (results/bench/motion/channels.csv, with its interval), the latency at
 speed (channels_latency.md, beside the fading's coherence time), and the figure (channels.png, kept share against
 latency, a line per channel model).
 
+`--tracking`: warm-started updates as trackers on Rayleigh, los K = 7 and 15 dB and multiray: manifold cut at 3
+iterations and the plain 2-layer policy, cold and warm (`motion.warm_start`), each update after its latency
+measured here, at 0.3, 1 and 3 m/s (tracking.csv).
+
 Writes results/bench/motion/latency.csv and .md.
 """
 
@@ -158,8 +162,51 @@ def run_channels(out: Path, figure: Path | None = None) -> pd.DataFrame:
     return table
 
 
+TRACKING_CHANNELS = ("rayleigh", "los, K = 7 dB", "los, K = 15 dB", "multiray (eq. 1)")
+TRACKERS: dict[str, list[str]] = {
+    "manifold, 3 iterations": ["method=manifold", "method.restarts=1", "method.tolerance=0", "method.max_iterations=3"],
+    "unfolded L2, untrained": ["method=unfolded", "method.layers=2"],
+    "zf (no RIS)": ["method=zf"],
+}
+"""The trackers of `run_tracking`: manifold cut at 3 iterations and the plain 2-layer policy, each cold (from
+its own start) and warm (from the previous decision: a tracker's update), and ZF, which has no phases to track."""
+TRACKING_PART = "tracking"
+
+
+def run_tracking(out: Path) -> pd.DataFrame:
+    """Warm-started updates as trackers: each of `TRACKERS` on each of `TRACKING_CHANNELS` at `SPEEDS_M_S`, cold
+    and warm (`motion.warm_start`), each decision after its own latency measured here (an update's time, one
+    thread), four decisions scored per draw on frames of 0.05 ms; the share of its static rate it keeps and its
+    rate over manifold's static optimum on the same draws, each with its interval. Writes `out`/tracking.csv/.md."""
+    rows = Rows(out, TRACKING_PART)
+    runs = out / "runs" / "tracking"
+    setting = [*CHANNELS_SETTING[:-1], f"motion.interval_ms={FRAME_MS:g}", "motion.decisions=4"]
+    for name in TRACKING_CHANNELS:
+        model = CHANNEL_MODELS[name]
+        slug = re.sub("[^a-z0-9]+", "_", name)
+        optimum = api.evaluate(*setting, *model, "method=manifold", output_dir=str(runs / f"{slug}_optimum"))
+        for speed in SPEEDS_M_S:
+            for label, tracker in TRACKERS.items():
+                for warm in (False, True) if not label.startswith("zf") else (False,):
+                    moving = [f"speed_m_s={speed:g}", f"motion.warm_start={str(warm).lower()}"]
+                    folder = runs / f"{slug}_{speed:g}_{re.sub('[^a-z0-9]+', '_', label)}_{warm}"
+                    metrics = api.evaluate(*setting, *model, *tracker, *moving, output_dir=str(folder)).metrics
+                    rows.append(
+                        {
+                            "channel": name,
+                            "speed (m/s)": f"{speed:g}",
+                            "tracker": label,
+                            "start": "warm: the previous decision" if warm else "cold",
+                            "update ms (measured)": f"{metrics['latency_ms'].median():.3g}",
+                            "kept": kept(metrics),
+                            "of optimum": kept(metrics, optimum.metrics["sum_rate_bps_hz"]),
+                        }
+                    )
+    return pd.DataFrame(list(rows))
+
+
 def assemble(out: Path, documents: list[Path]) -> list[str]:
-    """Fill the blocks motion/latency and, where measured, motion/channels and motion/channels_latency of
-    `documents` from `out`."""
-    parts = (PART, *((CHANNELS_PART, CHANNELS_SUMMARY) if (out / f"{CHANNELS_SUMMARY}.md").is_file() else ()))
+    """Fill the blocks motion/latency, motion/channels, motion/channels_latency and motion/tracking of
+    `documents` from `out`, each where its table was measured."""
+    parts = (PART, CHANNELS_PART, CHANNELS_SUMMARY, TRACKING_PART)  # a block without its table is left as it is
     return fill_blocks(documents, FAMILY, out, parts)

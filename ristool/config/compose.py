@@ -377,6 +377,21 @@ def check_values(cfg: RootConfig) -> None:
             method.reference,
         )
     if isinstance(method, UnfoldedConfig):
+        options = GROUP_OPTION_SCHEMAS["channel"]
+        _require(
+            method.train_channels is None
+            or (len(method.train_channels) > 0 and set(method.train_channels) <= set(options)),
+            "method.train_channels",
+            f"null or a non-empty list of {', '.join(options)}",
+            method.train_channels,
+        )
+        _require(
+            method.train_k_factors_db is None
+            or (len(method.train_k_factors_db) > 0 and all(math.isfinite(k) for k in method.train_k_factors_db)),
+            "method.train_k_factors_db",
+            "null or a non-empty list of finite K factors in dB",
+            method.train_k_factors_db,
+        )
         for name, unit in (("train_distances_m", "m"), ("train_pt_w", "W")):
             values = getattr(method, name)
             _require(

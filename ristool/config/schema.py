@@ -430,6 +430,14 @@ class UnfoldedConfig:
         None, "train: the pool spreads over these BS-user distances (m); None: the config's `distance`"
     )
     train_pt_w: list[float] | None = key(None, "train: the pool spreads over these P_t (W); None: the config's `pt`")
+    train_channels: list[str] | None = key(
+        None,
+        "train: the pool spreads over these channel models (options of conf/channel/, each as the config has it"
+        " or with its defaults); None: the config's `channel`",
+    )
+    train_k_factors_db: list[float] | None = key(
+        None, "train: the Rician K factors (dB) a los model of the pool spreads over; None: its own"
+    )
     reference: str | None = key(
         "manifold", "train: the reference of the validation fraction; evaluate: of every draw; None: off"
     )

@@ -8,9 +8,9 @@ The log makes every channel count by its relative gain, whatever its distance or
 hundredth of the rate of one at 2 m), as the fraction of manifold it is judged by does. Adam on c [L + 1, 4, 2].
 
 Channels (docs/model.md, "The unfolded policy", for the streams):
-- episode e's pool: `draws_per_episode` fresh draws, spread evenly over the (distance, P_t) grid of
-  `train_distances_m` x `train_pt_w` (the config's own where null), chunk j of it from the seed sequence
-  (seed, e, j, 1);
+- episode e's pool: `draws_per_episode` fresh draws, spread evenly over the (distance, P_t, channel model) grid
+  of `train_distances_m` x `train_pt_w` x `train_channels` (a los model once per `train_k_factors_db`; the
+  config's own where null), chunk j of it from the seed sequence (seed, e, j, 1);
 - the held-out validation draws: `validation_draws` over the same grid, chunk j from (seed, 0, j, 2);
 - `ristool evaluate` draws from (seed) alone. numpy's SeedSequence drops trailing zero words (so (s, 0) is s),
   which the nonzero last word keeps from making any two of these streams one.
@@ -23,6 +23,7 @@ import functools
 from dataclasses import dataclass, replace
 from itertools import product
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import torch
@@ -30,7 +31,7 @@ import torch
 from ristool.beamforming.unfolded_layers import PARAMETERS, Decision, decide, neutral
 from ristool.channels.channel_set import Channels
 from ristool.channels.draw import draw_channels
-from ristool.config.schema import RootConfig, UnfoldedConfig
+from ristool.config.schema import GROUP_OPTION_SCHEMAS, LosConfig, RootConfig, UnfoldedConfig
 from ristool.errors import RistoolError
 from ristool.rl.checkpoint import load_checkpoint
 from ristool.system_model import DTYPES
@@ -105,13 +106,28 @@ def policy_loss(rates: torch.Tensor) -> torch.Tensor:
     return -rates.clamp_min(1e-30).log().mean()
 
 
-def training_grid(cfg: RootConfig) -> list[tuple[float, float]]:
-    """The (distance_m, pt_w) pairs a pool spreads over: `method.train_distances_m` x `method.train_pt_w`, the
-    config's own distance and P_t where either is null."""
+def training_channels(cfg: RootConfig) -> list[Any]:
+    """The channel models a pool spreads over: each of `method.train_channels` as the config has it (where it is
+    the config's model) or with its schema's defaults, a los model once per `method.train_k_factors_db`; the
+    config's own model where train_channels is null."""
+    method: UnfoldedConfig = cfg.method
+    models = []
+    for name in method.train_channels or [cfg.channel.name]:
+        model = cfg.channel if cfg.channel.name == name else GROUP_OPTION_SCHEMAS["channel"][name]()
+        if isinstance(model, LosConfig) and method.train_k_factors_db:
+            models += [replace(model, k_factor_db=k) for k in method.train_k_factors_db]
+        else:
+            models.append(model)
+    return models
+
+
+def training_grid(cfg: RootConfig) -> list[tuple[float, float, Any]]:
+    """The (distance_m, pt_w, channel model) points a pool spreads over: `method.train_distances_m` x
+    `method.train_pt_w` x `training_channels`, the config's own distance, P_t and channel where null."""
     method: UnfoldedConfig = cfg.method
     distances = method.train_distances_m or [cfg.scenario.distance_m]
     powers = method.train_pt_w or [cfg.system.pt_w]
-    return list(product(distances, powers))
+    return list(product(distances, powers, training_channels(cfg)))
 
 
 def spread_draws(cfg: RootConfig, realizations: int, stream: tuple[int, ...], device: torch.device) -> Channels:
@@ -120,9 +136,12 @@ def spread_draws(cfg: RootConfig, realizations: int, stream: tuple[int, ...], de
     grid = training_grid(cfg)
     counts = np.diff(np.linspace(0, max(realizations, len(grid)), len(grid) + 1).round().astype(int))
     parts = []
-    for j, ((distance_m, pt_w), count) in enumerate(zip(grid, counts, strict=True)):
+    for j, ((distance_m, pt_w, channel), count) in enumerate(zip(grid, counts, strict=True)):
         point = replace(
-            cfg, scenario=replace(cfg.scenario, distance_m=distance_m), system=replace(cfg.system, pt_w=pt_w)
+            cfg,
+            scenario=replace(cfg.scenario, distance_m=distance_m),
+            system=replace(cfg.system, pt_w=pt_w),
+            channel=channel,
         )
         drawn = draw_channels(point, int(count), stream=(*stream[:-1], j, stream[-1]))
         parts.append(Channels.from_set(drawn, device, DTYPES[cfg.precision.value]).normalised())
