@@ -45,7 +45,7 @@ bench-quality: $(STAMP) ## the learners' time to 0.90 / 0.95 of manifold at the 
 	$(BIN)/python -m ristool.bench quality
 
 bench-latency: $(STAMP) ## every method's decision time against its quality, the unfolded policy trained and tested (about 40 min)
-	@set -e; for part in policy latency warm training channels; do $(BIN)/python -m ristool.bench latency --part $$part \
+	@set -e; for part in policy latency warm training channels floor; do $(BIN)/python -m ristool.bench latency --part $$part \
 		--figure docs/latency.png --training-figure docs/policy_training.png --bench-csv results/bench/latency.csv; done
 	$(BIN)/python -m ristool.bench latency --assemble BENCHMARKS.md --assemble docs/ablation.md
 

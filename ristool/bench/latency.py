@@ -28,6 +28,8 @@ Parts (`--part`), each writing `<part>.csv` and `<part>.md` under `--out` as its
               interval, worst), the compiled decision's median time, and of the worst draw what the start
               already gives and how near parallel the users' channels are under the policy's phases and
               manifold's (why a cross-model draw fails)
+    floor     the untrained policy's compiled and numpy decision times at 2-12 layers beside the arithmetic floor
+              of one decision: its complex multiply-adds at this machine's one-thread rate on its largest product
 
 Times are the decision timer's (`evaluation.timer`): the solver on one realization, one thread, warm (for
 method=unfolded its own per-decision time, `decision_s`, which leaves out the untrained comparison the solver
@@ -56,6 +58,7 @@ import pandas as pd
 import torch
 
 from ristool import intervals
+from ristool.beamforming.unfolded_compiled import decision_macs
 from ristool.beamforming.unfolded_layers import neutral
 from ristool.bench.timing import channels_for, trained, write_png
 from ristool.benchmarks import policy_rows, write_rows
@@ -520,13 +523,66 @@ def part_channels(rows: Rows, out: Path, copies: Copies) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-PARTS = ("latency", "policy", "warm", "training", "channels")
+FLOOR_LAYERS = (2, 4, 8, 12)
+
+
+def machine_gflops(shape: tuple[int, int, int], dtype: type = np.complex64, repeats: int = 2000) -> float:
+    """This machine's rate (GFLOP/s, 8 flops a complex multiply-add) on one thread for the product [n, k] @ [k, m]
+    of `shape`, the best of `repeats` calls: what the decision's largest product can reach."""
+    n, k, m = shape
+    rng = np.random.default_rng(0)
+    a: np.ndarray = (rng.standard_normal((n, k)) + 1j * rng.standard_normal((n, k))).astype(dtype)
+    b: np.ndarray = (rng.standard_normal((k, m)) + 1j * rng.standard_normal((k, m))).astype(dtype)
+    out: np.ndarray = np.empty((n, m), dtype)
+    with one_thread():
+        seconds = best_time(lambda: np.matmul(a, b, out=out), repeats)
+    return 8 * n * k * m / seconds / 1e9
+
+
+def part_floor(rows: Rows, out: Path, copies: Copies) -> pd.DataFrame:
+    """The arithmetic floor of one compiled decision per setting and depth: its complex multiply-adds
+    (`unfolded_compiled.decision_macs`) at this machine's one-thread rate on its largest product (complex64, the
+    default precision), beside the decision's median time measured here (compiled, and the numpy reference)."""
+    for setting, (overrides, draws) in SETTINGS.items():
+        channels = test_draws(overrides, draws)
+        M, K = channels.W.shape[-1], channels.W.shape[-2]
+        elements = [h.shape[-2] for h in channels.H]
+        reaches = [g is not None for g in channels.G]
+        sizes = [M, *elements]
+        largest = max(((sizes[i + 1], sizes[i], M) for i in range(1, len(elements))), default=(K, sizes[1], M))
+        rate = machine_gflops(largest)
+        for layers in FLOOR_LAYERS:
+            cfg = load_config([*overrides, "method=unfolded", f"method.layers={layers}"]).method
+            macs = decision_macs(M, K, elements, reaches, layers, cfg.start_sweeps)
+            times = {}
+            for compiled in (True, False):
+                one = single_decisions(channels, parameters(cfg), compiled=compiled)
+                with one_thread():
+                    _, seconds = time_each(one, draws)
+                    _, again = time_each(one, draws)
+                times[compiled] = float(np.median(np.minimum(seconds, again))) * 1e3
+            rows.append(
+                {
+                    "setting": setting,
+                    "layers": layers,
+                    "complex multiply-adds": macs,
+                    "GFLOP/s (one thread, largest product)": rate,
+                    "floor ms": 8 * macs / rate / 1e6,
+                    "compiled ms median": times[True],
+                    "numpy ms median": times[False],
+                }
+            )
+    return pd.DataFrame(rows)
+
+
+PARTS = ("latency", "policy", "warm", "training", "channels", "floor")
 RUNNERS = {
     "latency": part_latency,
     "policy": part_policy,
     "warm": part_warm,
     "training": part_training,
     "channels": part_channels,
+    "floor": part_floor,
 }
 
 

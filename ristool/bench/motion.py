@@ -180,7 +180,12 @@ def run_tracking(out: Path) -> pd.DataFrame:
     rate over manifold's static optimum on the same draws, each with its interval. Writes `out`/tracking.csv/.md."""
     rows = Rows(out, TRACKING_PART)
     runs = out / "runs" / "tracking"
-    setting = [*CHANNELS_SETTING[:-1], f"motion.interval_ms={FRAME_MS:g}", "motion.decisions=4"]
+    setting = [
+        *CHANNELS_SETTING[:-1],
+        f"motion.interval_ms={FRAME_MS:g}",
+        "motion.decisions=4",
+        "motion.duration_ms=2000",
+    ]
     for name in TRACKING_CHANNELS:
         model = CHANNEL_MODELS[name]
         slug = re.sub("[^a-z0-9]+", "_", name)
