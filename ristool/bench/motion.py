@@ -100,7 +100,7 @@ eq. 1, with plane wavefronts and, at K = 7 dB, spherical."""
 CHANNELS_SETTING = ["system=fig3", "hop=2", "distance=10", "seed=21", "profile.realizations=8", "method=manifold"]
 CHANNELS_LATENCIES_MS = (0.05, 0.1, 0.3, 1.0, 3.0, 10.0, 100.0)
 KEPT_SHARE = 0.9  # the share of its static rate whose latency the study's second table gives
-CHANNELS_PART, CHANNELS_SUMMARY = "channels", "channels_latency"
+CHANNELS_PART, CHANNELS_SUMMARY, CHANNELS_KEPT = "channels", "channels_latency", "channels_kept"
 
 
 def channel_kept(name: str, speed: float, latency_ms: float, runs: Path) -> dict[str, object]:
@@ -145,11 +145,24 @@ def channels_summary(table: pd.DataFrame, frequency_hz: float) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+def channels_kept(table: pd.DataFrame) -> pd.DataFrame:
+    """The study's rows as one line per channel model and speed, a column per latency: the kept share and its
+    interval ('0.980 [0.940, 1.020]')."""
+    rows = []
+    for (name, speed), group in table.groupby(["channel", "speed_m_s"], sort=False):
+        row = {"channel": name, "speed (m/s)": f"{speed:g}"}
+        for r in group.sort_values("latency_ms").itertuples():
+            span = intervals.Interval(r.kept_ci_low, r.kept_ci_high, intervals.LEVEL, 0, "ratio")
+            row[f"{r.latency_ms:g} ms"] = f"{r.kept:.3f} {span.text(2)}"
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
 def run_channels(out: Path, figure: Path | None = None) -> pd.DataFrame:
     """The motion study across channel models: every `CHANNEL_MODELS` entry, `SPEEDS_M_S` and
     `CHANNELS_LATENCIES_MS`, manifold deciding (its static optimum, landing after a set latency); writes
-    `out`/channels.csv and .md as rows come, `out`/channels_latency.md, and the figure (`figure`, and
-    `out`/channels.png)."""
+    `out`/channels.csv and .md as rows come, then `out`/channels_kept.md (a line per model and speed),
+    channels_latency.md, and the figure (`figure`, and `out`/channels.png)."""
     rows = Rows(out, CHANNELS_PART)
     for name in CHANNEL_MODELS:
         for speed in SPEEDS_M_S:
@@ -158,6 +171,7 @@ def run_channels(out: Path, figure: Path | None = None) -> pd.DataFrame:
     table = pd.DataFrame(list(rows))
     frequency_hz = load_config([]).system.frequency_hz
     write_table(channels_summary(table, frequency_hz), out, CHANNELS_SUMMARY)
+    write_table(channels_kept(table), out, CHANNELS_KEPT)
     write_png(channels_figure(table, KEPT_SHARE), out / "channels.png", figure)
     return table
 
@@ -213,5 +227,5 @@ def run_tracking(out: Path) -> pd.DataFrame:
 def assemble(out: Path, documents: list[Path]) -> list[str]:
     """Fill the blocks motion/latency, motion/channels, motion/channels_latency and motion/tracking of
     `documents` from `out`, each where its table was measured."""
-    parts = (PART, CHANNELS_PART, CHANNELS_SUMMARY, TRACKING_PART)  # a block without its table is left as it is
+    parts = (PART, CHANNELS_KEPT, CHANNELS_SUMMARY, TRACKING_PART)  # a block without its table is left as it is
     return fill_blocks(documents, FAMILY, out, parts)
