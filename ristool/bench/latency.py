@@ -542,7 +542,8 @@ def machine_gflops(shape: tuple[int, int, int], dtype: type = np.complex64, repe
 def part_floor(rows: Rows, out: Path, copies: Copies) -> pd.DataFrame:
     """The arithmetic floor of one compiled decision per setting and depth: its complex multiply-adds
     (`unfolded_compiled.decision_macs`) at this machine's one-thread rate on its largest product (complex64, the
-    default precision), beside the decision's median time measured here (compiled, and the numpy reference)."""
+    default precision), beside the decision's median time measured here (compiled, and the numpy reference;
+    each draw's best of REPEATS, round-robin, as the latency part times its fast methods)."""
     for setting, (overrides, draws) in SETTINGS.items():
         channels = test_draws(overrides, draws)
         M, K = channels.W.shape[-1], channels.W.shape[-2]
@@ -551,25 +552,28 @@ def part_floor(rows: Rows, out: Path, copies: Copies) -> pd.DataFrame:
         sizes = [M, *elements]
         largest = max(((sizes[i + 1], sizes[i], M) for i in range(1, len(elements))), default=(K, sizes[1], M))
         rate = machine_gflops(largest)
+        calls: dict[str, list[Callable[[], object]]] = {}
+        macs: dict[int, int] = {}
         for layers in FLOOR_LAYERS:
             cfg = load_config([*overrides, "method=unfolded", f"method.layers={layers}"]).method
-            macs = decision_macs(M, K, elements, reaches, layers, cfg.start_sweeps)
-            times = {}
+            macs[layers] = decision_macs(M, K, elements, reaches, layers, cfg.start_sweeps)
             for compiled in (True, False):
                 one = single_decisions(channels, parameters(cfg), compiled=compiled)
-                with one_thread():
-                    _, seconds = time_each(one, draws)
-                    _, again = time_each(one, draws)
-                times[compiled] = float(np.median(np.minimum(seconds, again))) * 1e3
+                calls[f"L{layers} {'compiled' if compiled else 'numpy'}"] = [partial(one, r) for r in range(draws)]
+        with one_thread():
+            for call in (c for draw_calls in calls.values() for c in draw_calls):
+                call()  # warm
+            best = interleaved_best(calls, REPEATS)
+        for layers in FLOOR_LAYERS:
             rows.append(
                 {
                     "setting": setting,
                     "layers": layers,
-                    "complex multiply-adds": macs,
+                    "complex multiply-adds": macs[layers],
                     "GFLOP/s (one thread, largest product)": rate,
-                    "floor ms": 8 * macs / rate / 1e6,
-                    "compiled ms median": times[True],
-                    "numpy ms median": times[False],
+                    "floor ms": 8 * macs[layers] / rate / 1e6,
+                    "compiled ms median": float(np.median(best[f"L{layers} compiled"])) * 1e3,
+                    "numpy ms median": float(np.median(best[f"L{layers} numpy"])) * 1e3,
                 }
             )
     return pd.DataFrame(rows)
