@@ -20,6 +20,7 @@ SETTINGS = {
     "fig2, two hops": ["system=fig2", "hop=2", "distance=10", "elements=32"],
 }
 TOLERANCE = {"complex128": 1e-10, "complex64": 2e-3}  # relative to F's largest entry; phases absolute
+QUICK = {("fig3, two hops", "complex128"), ("fig2, one hop", "complex64")}
 
 
 def arrays(keys: list[str], precision: str) -> tuple[np.ndarray, list[np.ndarray], list[np.ndarray | None], Channels]:
@@ -30,10 +31,19 @@ def arrays(keys: list[str], precision: str) -> tuple[np.ndarray, list[np.ndarray
     return channels.W.numpy(), H, [None if g is None else g.numpy() for g in channels.G], channels
 
 
-@pytest.mark.parametrize("precision", ["complex128", "complex64"])
-@pytest.mark.parametrize("setting", list(SETTINGS))
-@pytest.mark.parametrize("learned", [False, True])
-@pytest.mark.parametrize("warm", [False, True])
+CASES = [
+    pytest.param(setting, precision, learned, warm, marks=[] if (setting, precision) in QUICK else [pytest.mark.slow])
+    for setting in SETTINGS
+    for precision in ("complex128", "complex64")
+    for learned in (False, True)
+    for warm in (False, True)
+]
+"""Every case runs in `make test-all`; the default run keeps the (setting, precision) pairs of QUICK, each hop
+count and each precision once with every learned and warm case, since each (precision, hop count) compiles the
+kernel anew (10-20 s)."""
+
+
+@pytest.mark.parametrize("setting, precision, learned, warm", CASES)
 def test_the_compiled_decision_is_the_numpy_one(setting, precision, learned, warm):
     W, H, G, channels = arrays(SETTINGS[setting], precision)
     rng = np.random.default_rng(7)
