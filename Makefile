@@ -19,6 +19,7 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet --upgrade pip; \
 	$(BIN)/python -m pip install --quiet torch==$(TORCH_VERSION); \
 	$(BIN)/python -m pip install --quiet -e '.[dev]'; \
+	$(BIN)/python -m ristool.beamforming.unfolded_compiled; \
 	echo $$(( $$(date +%s) - start )) > $(VENV)/.install_s; touch $(STAMP)
 
 install: $(STAMP) ## create .venv (torch $(TORCH_VERSION) first, then ristool editable with the dev extra)

@@ -412,3 +412,29 @@ def decision_macs(
     wmmse = K * K * M + 2 * M * M * K + M**3 // 6
     start = sweeps * sum(cascade + gradients(i) for i in range(len(elements))) + cascade
     return start + layers * (wmmse + 2 * M * M * K + gradients(0) + cascade) + wmmse
+
+
+def warm_cache() -> list[str]:
+    """Compile the kernel for the channels' two precisions and one and two RISs on a tiny chain, so that the
+    first decision of a process loads it from numba's on-disk cache instead of compiling (`make install` runs
+    this once; a chain of three or more RISs compiles on its first use). Returns what was compiled."""
+    rng = np.random.default_rng(0)
+
+    def draw(dtype: type, *shape: int) -> np.ndarray:
+        return (rng.standard_normal(shape) + 1j * rng.standard_normal(shape)).astype(dtype)
+
+    done = []
+    K, M, N = 2, 2, 3
+    for dtype in (np.complex64, np.complex128):
+        for hops in (1, 2):
+            sizes = [M, *[N] * hops]
+            W = draw(dtype, 1, K, M)
+            H = [draw(dtype, 1, sizes[i + 1], sizes[i]) for i in range(hops)]
+            G: list[np.ndarray | None] = [None] * (hops - 1) + [draw(dtype, 1, K, N)]
+            compiled_decisions(W, H, G, 1.0, 1.0, np.zeros((2, 4, 2)), 1)(0)
+            done.append(f"{np.dtype(dtype).name}, {hops} RIS")
+    return done
+
+
+if __name__ == "__main__":
+    print("compiled:", "; ".join(warm_cache()))

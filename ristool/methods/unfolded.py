@@ -19,7 +19,6 @@ from collections.abc import Callable
 import numpy as np
 import torch
 
-from ristool.beamforming.unfolded_compiled import compiled_decisions
 from ristool.beamforming.unfolded_layers import Decision, decide, neutral
 from ristool.channels.channel_set import Channels
 from ristool.config.schema import UnfoldedConfig
@@ -55,7 +54,9 @@ def single_decisions(
         [None if g is None else g.numpy() for g in channels.G],
     )
     initial = None if start is None else [t.numpy().astype(W.dtype) for t in start]
-    if compiled:
+    if compiled:  # numba is imported here, by a process that decides, not by every one that imports the methods
+        from ristool.beamforming.unfolded_compiled import compiled_decisions
+
         c, sweeps = parameters.coefficients, parameters.start_sweeps
         return compiled_decisions(W, H, G, channels.pt_w, channels.noise_w, c, sweeps, initial)
 
