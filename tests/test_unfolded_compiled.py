@@ -20,7 +20,8 @@ SETTINGS = {
     "fig2, two hops": ["system=fig2", "hop=2", "distance=10", "elements=32"],
 }
 TOLERANCE = {"complex128": 1e-10, "complex64": 2e-3}  # relative to F's largest entry; phases absolute
-QUICK = {("fig3, two hops", "complex128"), ("fig2, one hop", "complex64")}
+QUICK = {("fig3, two hops", "complex128", True), ("fig2, one hop", "complex64", True)}
+SLOW = pytest.mark.slow
 
 
 def arrays(keys: list[str], precision: str) -> tuple[np.ndarray, list[np.ndarray], list[np.ndarray | None], Channels]:
@@ -32,15 +33,17 @@ def arrays(keys: list[str], precision: str) -> tuple[np.ndarray, list[np.ndarray
 
 
 CASES = [
-    pytest.param(setting, precision, learned, warm, marks=[] if (setting, precision) in QUICK else [pytest.mark.slow])
+    pytest.param(
+        setting, precision, learned, warm, marks=[] if (setting, precision, learned == warm) in QUICK else [SLOW]
+    )
     for setting in SETTINGS
     for precision in ("complex128", "complex64")
     for learned in (False, True)
     for warm in (False, True)
 ]
-"""Every case runs in `make test-all`; the default run keeps the (setting, precision) pairs of QUICK, each hop
-count and each precision once with every learned and warm case, since each (precision, hop count) compiles the
-kernel anew (10-20 s)."""
+"""Every case runs in `make test-all`; the default run keeps those of QUICK: each hop count and each precision
+once, plain and cold or learned and warm (each (precision, hop count) compiles the kernel where `make install`
+has not)."""
 
 
 @pytest.mark.parametrize("setting, precision, learned, warm", CASES)
@@ -66,7 +69,7 @@ def test_the_compiled_decision_is_the_numpy_one(setting, precision, learned, war
 
 
 def test_an_evaluation_is_the_same_compiled_or_not():
-    keys = ["system=fig3", "method=unfolded", "profile.realizations=4", "precision=complex128"]
+    keys = ["system=fig3", "method=unfolded", "profile.realizations=4", "precision=complex128", "method.reference=null"]
     fast = api.evaluate(*keys, "method.compiled=true").metrics["sum_rate_bps_hz"].to_numpy()
     reference = api.evaluate(*keys, "method.compiled=false").metrics["sum_rate_bps_hz"].to_numpy()
     assert np.allclose(fast, reference, rtol=1e-9), (fast, reference)
