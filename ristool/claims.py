@@ -343,8 +343,10 @@ def motion_claims(motion_rows: pd.DataFrame | None) -> list[Row]:
     )
 
     def span(r: pd.Series, name: str) -> intervals.Interval:
-        method = "ratio t" if int(r["draws"]) < intervals.FEW else "paired bootstrap, BCa"
-        return intervals.Interval(r[f"{name}_ci_low"], r[f"{name}_ci_high"], intervals.LEVEL, int(r["draws"]), method)
+        draws = int(r["draws"])
+        return intervals.Interval(
+            r[f"{name}_ci_low"], r[f"{name}_ci_high"], intervals.LEVEL, draws, intervals.ratio_method(draws)
+        )
 
     for setting, part in walking.groupby(list(motion.SETTING), dropna=False, sort=False):
         where = motion.setting_label(*setting)
@@ -584,7 +586,7 @@ def fraction_claims(fig2: pd.DataFrame | None, fig3: pd.DataFrame | None) -> lis
                 float(w["final_fraction_of_reference_ci_high"]),
                 intervals.LEVEL,
                 seeds,
-                "ratio t" if seeds < intervals.FEW else "paired bootstrap, BCa",
+                intervals.ratio_method(seeds),
             )
             evidence = needed_text(span, float(w["final_fraction_of_reference"])), coverage_text(span)
         rows.append(_row(6, claim, "not stated", measured, how, "n/a", *evidence))

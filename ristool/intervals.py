@@ -153,6 +153,12 @@ def ratio_t_interval(a: np.ndarray, b: np.ndarray, level: float = LEVEL) -> Inte
     return Interval(ratio - q * spread, ratio + q * spread, level, n, "ratio t")
 
 
+def ratio_method(draws: int) -> str:
+    """The method `ratio_interval` takes for a paired ratio of `draws` draws (its `Interval.method`, the
+    bootstrap's where BCa is not degenerate): what a table's stored interval ends were made by."""
+    return "ratio t" if draws < FEW else "paired bootstrap, BCa"
+
+
 def ratio_interval(
     a: np.ndarray,
     b: np.ndarray,

@@ -97,7 +97,8 @@ CHANNEL_MODELS: dict[str, list[str]] = {
 """The channel models of the study across models (`run_channels`): Rayleigh, the Rician links at measured
 indoor K factors (3GPP TR 38.901's 7 +- 4 dB, mmMAGIC's about 15 dB at 100-120 GHz), pure LOS, and the paper's
 eq. 1, with plane wavefronts and, at K = 7 dB, spherical."""
-CHANNELS_SETTING = ["system=fig3", "hop=2", "distance=10", "seed=21", "profile.realizations=8", "method=manifold"]
+CHANNELS_SYSTEM = ["system=fig3", "hop=2", "distance=10", "seed=21", "profile.realizations=8"]
+CHANNELS_SETTING = [*CHANNELS_SYSTEM, "method=manifold"]
 CHANNELS_LATENCIES_MS = (0.05, 0.1, 0.3, 1.0, 3.0, 10.0, 100.0)
 KEPT_SHARE = 0.9  # the share of its static rate whose latency the study's second table gives
 CHANNELS_PART, CHANNELS_SUMMARY, CHANNELS_KEPT = "channels", "channels_latency", "channels_kept"
@@ -195,7 +196,7 @@ def run_tracking(out: Path) -> pd.DataFrame:
     rows = Rows(out, TRACKING_PART)
     runs = out / "runs" / "tracking"
     setting = [
-        *CHANNELS_SETTING[:-1],
+        *CHANNELS_SYSTEM,
         f"motion.interval_ms={FRAME_MS:g}",
         "motion.decisions=4",
         "motion.duration_ms=2000",
