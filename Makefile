@@ -180,7 +180,7 @@ motion: $(STAMP) ## sum rate against user speed, each decision after its measure
 	@set -e; $(call FIG2_POLICY_TRAIN,2,$(POLICY_LAYERS_HOP2)); $(MOTION_COLD); $(MOTION_WARM); $(BIN)/ristool plot motion; \
 	$(BIN)/python -m ristool.bench motion --policy $(MOTION_MODELS)/fig3/checkpoint.pt; \
 	$(BIN)/python -m ristool.bench motion --channels --figure docs/motion_channels.png; \
-	$(BIN)/python -m ristool.bench motion --tracking; \
+	$(BIN)/python -m ristool.bench motion --tracking --policy $(MOTION_MODELS)/fig3/checkpoint.pt; \
 	$(BIN)/python -m ristool.bench motion --assemble docs/model.md; $(BIN)/ristool report --update docs/model.md
 
 clean: ## remove .venv, caches and everything under results/ except its README

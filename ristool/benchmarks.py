@@ -22,6 +22,35 @@ COMPANIONS = ("quality.csv", "latency.csv")
 """Tables of the same columns that the other bench targets write beside bench.csv (`make bench-quality`, `make
 bench-latency`); their rows follow bench.csv's, so that a row they share (a longer budget) is theirs."""
 
+MOTION_TRACKING_CSV = Path("results") / "bench" / "motion" / "tracking_shares.csv"
+"""The trackers' shares per channel model (`python -m ristool.bench motion --tracking`), which claim 8's rows per
+channel model read (`ristool report --tracking`)."""
+MOTION_TRACKING_COLUMNS = (
+    "channel",
+    "speed_m_s",
+    "tracker",
+    "warm_start",
+    "update_ms",
+    "draws",
+    "kept",
+    "kept_ci_low",
+    "kept_ci_high",
+    "of_optimum",
+    "of_optimum_ci_low",
+    "of_optimum_ci_high",
+)
+MOTION_TARGETS: dict[tuple[str, float], float] = {
+    ("multiray (eq. 1)", 1.0): 0.95,
+    ("los, K = 7 dB", 1.0): 0.95,
+    ("los, K = 15 dB", 1.0): 0.95,
+    ("rayleigh", 1.0): 0.85,
+    ("multiray (eq. 1)", 3.0): 0.95,
+    ("los, K = 15 dB", 3.0): 0.90,
+}
+"""The share of the static optimum (manifold's static rate on the same draws) that the best tracker, each update
+after its own measured latency, is to keep, by channel model (`bench.motion.CHANNEL_MODELS`' names) and speed
+(m/s)."""
+
 Row = dict[str, object]
 
 

@@ -39,7 +39,9 @@ The numbers:
 8. Users who move (beyond the paper): per setting and method, the share of its static rate it keeps at
    `motion.WALKING_M_S` and the speed at which it falls below ZF without RIS (`motion.motion_table`); and
    whether the best method at walking speed keeps `KEPT_TARGET` of the static optimum (manifold's static rate on
-   the same draws).
+   the same draws). Per channel model (`tracking_claims`, from the trackers' table of `make motion`): the best
+   tracker, each update after its own measured latency, against `benchmarks.MOTION_TARGETS` at walking speed and
+   where a target is set at another speed.
 """
 
 from __future__ import annotations
@@ -376,6 +378,42 @@ def motion_claims(motion_rows: pd.DataFrame | None) -> list[Row]:
     return rows
 
 
+def tracking_claims(tracking: pd.DataFrame | None) -> list[Row]:
+    """Claim 8 per channel model: at walking speed on every channel model of the trackers' table
+    (`benchmarks.MOTION_TRACKING_COLUMNS`), and at every speed `benchmarks.MOTION_TARGETS` sets a target for, the
+    tracker with the highest share of the static optimum (each update after its own measured latency), its
+    interval, and whether it meets the target (n/a where none is set)."""
+    claim = "best tracker's share of the static optimum, each update after its measured latency"
+    paper = "not studied (every decision scored on its own channel)"
+    if tracking is None:
+        return [_absent(8, f"{claim}, per channel model", paper, "trackers' table (make motion)")]
+    how = "rate / manifold's static rate on the same draws, its interval; holds: the interval at or above the target"
+    rows = []
+    for (channel, speed), part in tracking.groupby(["channel", "speed_m_s"], sort=False):
+        target = benchmarks.MOTION_TARGETS.get((str(channel), float(speed)))
+        if target is None and not np.isclose(speed, motion.WALKING_M_S):
+            continue
+        best = part.loc[part["of_optimum"].idxmax()]
+        draws = int(best["draws"])
+        span = intervals.Interval(
+            float(best["of_optimum_ci_low"]),
+            float(best["of_optimum_ci_high"]),
+            intervals.LEVEL,
+            draws,
+            intervals.ratio_method(draws),
+        )
+        start = "warm" if bool(best["warm_start"]) else "cold"
+        measured = (
+            f"{best['tracker']} ({start}, {float(best['update_ms']):.3g} ms an update): "
+            f"{number(float(best['of_optimum']))} {interval_text(span)}"
+        )
+        wanted = "no target set" if target is None else f">= {target:g}"
+        holds = "n/a" if target is None else intervals.verdict(span, low=target)
+        evidence = needed_text(span, float(best["of_optimum"])), coverage_text(span)
+        rows.append(_row(8, f"{claim} ({wanted}), {channel}, {speed:g} m/s", paper, measured, how, holds, *evidence))
+    return rows
+
+
 # --- claims 2, 3 and 6: sum rates on the same draws ---------------------------------------------------------------
 
 
@@ -664,6 +702,7 @@ def claims(
     sensitivity_table: pd.DataFrame | None,
     size_rows: pd.DataFrame | None = None,
     motion_rows: pd.DataFrame | None = None,
+    tracking: pd.DataFrame | None = None,
 ) -> pd.DataFrame:
     """Every claim's row (`CLAIM_COLUMNS`), ordered by claim number; a table that is None reads "not measured"."""
     rows = [
@@ -675,6 +714,7 @@ def claims(
         *fraction_claims(fig2, fig3),
         *wavefront_claims(size_rows),
         *motion_claims(motion_rows),
+        *tracking_claims(tracking),
     ]
     table = pd.DataFrame(rows, columns=list(CLAIM_COLUMNS))
     return table.sort_values("#", key=lambda s: s.astype(int), kind="stable").reset_index(drop=True)

@@ -180,6 +180,9 @@ def report(
     sensitivity_dir: str = typer.Option("results/sensitivity", "--sensitivity", help="make sensitivity's folder."),
     size_dir: str = typer.Option("results/size", "--size", help="make size's folder (claim 7)."),
     motion_dir: str = typer.Option("results/motion", "--motion", help="make motion's folder (claim 8)."),
+    tracking_csv: str = typer.Option(
+        "results/bench/motion/tracking_shares.csv", "--tracking", help="make motion's trackers (claim 8 per channel)."
+    ),
     out_dir: str = typer.Option("results/figures", "--out", help="Where claims.md/csv (and bench.md/csv) go."),
     bench_csv: str = typer.Option("results/bench/bench.csv", "--bench", help="make bench's table, if there."),
     update: list[str] = typer.Option(None, "--update", help="A document whose report/ blocks to fill (repeatable)."),  # noqa: B008
@@ -193,7 +196,9 @@ def report(
     try:
         documents = [Path(document) for document in update or []]
         folders = (Path(fig2_dir), Path(fig3_dir), Path(sensitivity_dir))
-        lines = run_report(*folders, Path(out_dir), documents, Path(bench_csv), Path(size_dir), Path(motion_dir))
+        lines = run_report(
+            *folders, Path(out_dir), documents, Path(bench_csv), Path(size_dir), Path(motion_dir), Path(tracking_csv)
+        )
     except RistoolError as error:
         raise _fail(str(error)) from None
     for line in lines:

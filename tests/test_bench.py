@@ -13,7 +13,7 @@ import torch
 
 from ristool import timing
 from ristool.bench.speed import bench_method, sum_rate_grid
-from ristool.benchmarks import BENCH_COLUMNS
+from ristool.benchmarks import BENCH_COLUMNS, MOTION_TARGETS, MOTION_TRACKING_COLUMNS
 from ristool.errors import RistoolError
 from ristool.system_model import resolve_device
 from ristool.timing import best_time
@@ -355,3 +355,25 @@ def test_the_channel_model_study_reads_the_latency_that_keeps_0_9():
     assert low < math.sqrt(10.0) < high
     figure = channels_figure(table, 0.9)
     assert len(figure.axes[0].get_legend().get_texts()) == 2
+
+
+def test_the_motion_targets_name_channel_models_the_trackers_run_on():
+    """Every per-channel target of claim 8 names a channel model of the study and one the trackers run on, at a
+    speed they run at: a renamed model would leave its target without a row."""
+    from ristool.bench.motion import CHANNEL_MODELS, SPEEDS_M_S, TRACKING_CHANNELS
+
+    for channel, speed in MOTION_TARGETS:
+        assert channel in CHANNEL_MODELS and channel in TRACKING_CHANNELS
+        assert speed in SPEEDS_M_S
+
+
+def test_the_trackers_table_writes_each_share_beside_its_interval():
+    from ristool.bench.motion import tracking_table
+
+    shares = pd.DataFrame(
+        [["rayleigh", 1.0, "zf (no RIS)", False, 0.346, 8, 0.5, 0.4, 0.6, 0.25, 0.2, 0.3]],
+        columns=list(MOTION_TRACKING_COLUMNS),
+    )
+    row = tracking_table(shares).iloc[0]
+    assert (row["speed (m/s)"], row["start"], row["update ms (measured)"]) == ("1", "cold", "0.346")
+    assert (row["kept"], row["of optimum"]) == ("0.500 [0.400, 0.600]", "0.250 [0.200, 0.300]")

@@ -11,6 +11,7 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
+from ristool.benchmarks import MOTION_TRACKING_COLUMNS
 from ristool.claims import CLAIM_COLUMNS, NOT_MEASURED, claims
 from ristool.cli import app
 from ristool.tables import marker
@@ -135,10 +136,10 @@ def write_fixtures(tmp_path):
     return fig2, fig3, bench
 
 
-def invoke(tmp_path, *extra: str, fig2=None, fig3=None, bench=None, size=None, motion=None):
+def invoke(tmp_path, *extra: str, fig2=None, fig3=None, bench=None, size=None, motion=None, tracking=None):
     args = ["report", "--fig2", str(fig2 or tmp_path / "none"), "--fig3", str(fig3 or tmp_path / "none")]
     args += ["--sensitivity", str(tmp_path / "none"), "--size", str(size or tmp_path / "none")]
-    args += ["--motion", str(motion or tmp_path / "none")]
+    args += ["--motion", str(motion or tmp_path / "none"), "--tracking", str(tracking or tmp_path / "none.csv")]
     args += ["--out", str(tmp_path / "out")]
     args += ["--bench", str(bench or tmp_path / "none.csv"), *extra]
     return runner.invoke(app, args)
@@ -445,6 +446,55 @@ def test_the_report_says_what_each_method_keeps_at_walking_speed_and_where_it_fa
     assert target["measured"].startswith("unfolded: 0.300 [") and "of the static optimum" in target["measured"]
     low, high = numbers_in(target["measured"])[1:3]
     assert low <= 0.3 <= high < 0.9 and target["holds"] == "no"  # the interval wholly below the target
+
+
+def tracking_rows(shares: dict[tuple[str, float, str], tuple[float, float, float]]) -> pd.DataFrame:
+    """The trackers' table: per (channel, speed, tracker) its share of the static optimum and that share's
+    interval (low, high); the kept share the same, 8 draws, cold starts."""
+    rows = []
+    for (channel, speed, tracker), (share, low, high) in shares.items():
+        rows.append(
+            {"channel": channel, "speed_m_s": speed, "tracker": tracker, "warm_start": False, "update_ms": 0.1,
+             "draws": 8, "kept": share, "kept_ci_low": low, "kept_ci_high": high, "of_optimum": share,
+             "of_optimum_ci_low": low, "of_optimum_ci_high": high}
+        )  # fmt: skip
+    return pd.DataFrame(rows, columns=list(MOTION_TRACKING_COLUMNS))
+
+
+def test_claim_8_per_channel_model_takes_the_best_tracker_and_decides_by_its_interval(tmp_path):
+    """On multiray at 1 m/s the better of two trackers (0.97 [0.96, 0.98]) meets the 0.95 target; on Rayleigh
+    0.87 [0.80, 0.94] straddles its 0.85; los K = 7 at 3 m/s has no target and is not walking speed: no row; a
+    channel with no target at walking speed gets its row with n/a."""
+    shares = {
+        ("multiray (eq. 1)", 1.0, "manifold"): (0.60, 0.50, 0.70),
+        ("multiray (eq. 1)", 1.0, "policy"): (0.97, 0.96, 0.98),
+        ("rayleigh", 1.0, "policy"): (0.87, 0.80, 0.94),
+        ("los, K = 7 dB", 3.0, "policy"): (0.80, 0.70, 0.90),
+        ("los, K = 3 dB", 1.0, "policy"): (0.50, 0.40, 0.60),
+        ("los, K = 15 dB", 3.0, "policy"): (0.70, 0.60, 0.80),
+    }
+    path = tmp_path / "tracking_shares.csv"
+    tracking_rows(shares).to_csv(path, index=False)
+    result = invoke(tmp_path, tracking=path)
+    assert result.exit_code == 0, result.output
+    table = pd.read_csv(tmp_path / "out" / "claims.csv", dtype=str, keep_default_na=False)
+    eight = table[table["#"] == "8"].set_index("claim")
+    stem = "best tracker's share of the static optimum, each update after its measured latency"
+    multiray = eight.loc[f"{stem} (>= 0.95), multiray (eq. 1), 1 m/s"]
+    assert multiray["holds"] == "yes" and multiray["measured"].startswith("policy (cold, 0.1 ms an update): 0.970 [")
+    assert eight.loc[f"{stem} (>= 0.85), rayleigh, 1 m/s"]["holds"] == "undecided"
+    assert eight.loc[f"{stem} (>= 0.9), los, K = 15 dB, 3 m/s"]["holds"] == "no"
+    assert eight.loc[f"{stem} (no target set), los, K = 3 dB, 1 m/s"]["holds"] == "n/a"
+    assert not any("los, K = 7 dB, 3 m/s" in claim for claim in eight.index)
+
+
+def test_a_trackers_table_without_its_columns_is_named_in_one_line(tmp_path):
+    path = tmp_path / "tracking_shares.csv"
+    tracking_rows({("rayleigh", 1.0, "policy"): (0.9, 0.8, 1.0)}).drop(columns="of_optimum").to_csv(path, index=False)
+    result = invoke(tmp_path, tracking=path)
+    assert result.exit_code != 0
+    assert f"{path}: lacks the columns of_optimum" in result.output and "Traceback" not in result.output
+    assert not (tmp_path / "out" / "claims.csv").exists()
 
 
 def test_claims_of_the_pure_function_without_tables():

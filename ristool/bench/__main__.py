@@ -224,7 +224,9 @@ def motion(
         "results/models/motion/fig3/checkpoint.pt"
     ),
     channels: Annotated[bool, typer.Option(help="the study across channel models instead (about 5 min)")] = False,
-    tracking: Annotated[bool, typer.Option(help="warm-started trackers on four channel models instead")] = False,
+    tracking: Annotated[
+        bool, typer.Option(help="warm-started trackers on four channel models instead (with --policy, if there)")
+    ] = False,
     figure: Annotated[Path | None, typer.Option(help="with --channels: a copy of its figure")] = None,
     assemble: Documents = None,
 ) -> None:
@@ -237,7 +239,7 @@ def motion(
         if channels:
             table = family.run_channels(out, figure)
         else:
-            table = family.run_tracking(out) if tracking else family.run(out, policy)
+            table = family.run_tracking(out, policy) if tracking else family.run(out, policy)
         print(markdown(table))
 
 

@@ -14,8 +14,9 @@ speed (channels_latency.md, beside the fading's coherence time), and the figure 
 latency, a line per channel model).
 
 `--tracking`: warm-started updates as trackers on Rayleigh, los K = 7 and 15 dB and multiray: manifold cut at 3
-iterations and the plain 2-layer policy, cold and warm (`motion.warm_start`), each update after its latency
-measured here, at 0.3, 1 and 3 m/s (tracking.csv).
+iterations and the plain 2-layer policy, cold and warm (`motion.warm_start`), and the trained policy of
+`--policy` where it is there, each update after its latency measured here, at 0.3, 1 and 3 m/s (tracking.md; in
+numbers tracking_shares.csv, which claim 8's rows per channel model read).
 
 Writes results/bench/motion/latency.csv and .md.
 """
@@ -28,7 +29,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ristool import api, intervals
+from ristool import api, benchmarks, intervals
 from ristool.bench.timing import write_png
 from ristool.config.compose import load_config
 from ristool.errors import RistoolError
@@ -46,14 +47,19 @@ POLICY = Path("results/models/motion/fig3/checkpoint.pt")
 FAMILY, PART = "motion", "latency"
 
 
-def kept(metrics: pd.DataFrame, reference: pd.Series | None = None) -> str:
+def share(metrics: pd.DataFrame, reference: pd.Series | None = None) -> tuple[float, intervals.Interval]:
     """A moving evaluation's mean rate over its static one (the summary's `kept`), or over `reference` (the
-    static optimum's rates on the same draws, in the same order), with its interval on the same draws
+    static optimum's rates on the same draws, in the same order), and its interval on the same draws
     (`intervals.ratio_interval`)."""
     rate = metrics["sum_rate_bps_hz"].to_numpy(float)
     static = (metrics["static_bps_hz"] if reference is None else reference).to_numpy(float)
-    span = intervals.ratio_interval(rate, static, np.random.default_rng(0))
-    return f"{rate.mean() / static.mean():.3f} {span.text()}"
+    return rate.mean() / static.mean(), intervals.ratio_interval(rate, static, np.random.default_rng(0))
+
+
+def kept(metrics: pd.DataFrame, reference: pd.Series | None = None) -> str:
+    """`share` as a table writes it: '0.980 [0.940, 1.020]'."""
+    value, span = share(metrics, reference)
+    return f"{value:.3f} {span.text()}"
 
 
 def run(out: Path, policy: Path = POLICY) -> pd.DataFrame:
@@ -184,16 +190,50 @@ TRACKERS: dict[str, list[str]] = {
     "zf (no RIS)": ["method=zf"],
 }
 """The trackers of `run_tracking`: manifold cut at 3 iterations and the plain 2-layer policy, each cold (from
-its own start) and warm (from the previous decision: a tracker's update), and ZF, which has no phases to track."""
+its own start) and warm (from the previous decision: a tracker's update), and ZF, which has no phases to track;
+with `policy`, the trained policy of `make motion` (`TRAINED`) beside them."""
+TRAINED = "unfolded L4, trained (make motion)"
 TRACKING_PART = "tracking"
+TRACKING_SHARES = benchmarks.MOTION_TRACKING_CSV.stem  # the same rows in numbers, which `ristool report` reads
 
 
-def run_tracking(out: Path) -> pd.DataFrame:
-    """Warm-started updates as trackers: each of `TRACKERS` on each of `TRACKING_CHANNELS` at `SPEEDS_M_S`, cold
-    and warm (`motion.warm_start`), each decision after its own latency measured here (an update's time, one
-    thread), four decisions scored per draw on frames of 0.05 ms; the share of its static rate it keeps and its
-    rate over manifold's static optimum on the same draws, each with its interval. Writes `out`/tracking.csv/.md."""
-    rows = Rows(out, TRACKING_PART)
+def trackers(policy: Path | None) -> dict[str, list[str]]:
+    """`TRACKERS`, and the trained policy at `policy` where it is there."""
+    if policy is None or not policy.is_file():
+        return TRACKERS
+    trained = ["method=unfolded", "method.layers=4", f"method.checkpoint={policy}", "method.reference=null"]
+    return {**TRACKERS, TRAINED: trained}
+
+
+def tracking_table(shares: pd.DataFrame) -> pd.DataFrame:
+    """`run_tracking`'s rows in numbers (`benchmarks.MOTION_TRACKING_COLUMNS`) as the document's table: each
+    share beside its interval."""
+
+    def text(r: pd.Series, name: str) -> str:
+        span = intervals.Interval(r[f"{name}_ci_low"], r[f"{name}_ci_high"], intervals.LEVEL, int(r["draws"]), "")
+        return f"{r[name]:.3f} {span.text()}"
+
+    return pd.DataFrame(
+        {
+            "channel": shares["channel"],
+            "speed (m/s)": shares["speed_m_s"].map("{:g}".format),
+            "tracker": shares["tracker"],
+            "start": shares["warm_start"].map({False: "cold", True: "warm: the previous decision"}),
+            "update ms (measured)": shares["update_ms"].map("{:.3g}".format),
+            "kept": [text(r, "kept") for _, r in shares.iterrows()],
+            "of optimum": [text(r, "of_optimum") for _, r in shares.iterrows()],
+        }
+    )
+
+
+def run_tracking(out: Path, policy: Path | None = None) -> pd.DataFrame:
+    """Warm-started updates as trackers: each of `trackers(policy)` on each of `TRACKING_CHANNELS` at
+    `SPEEDS_M_S`, cold and warm (`motion.warm_start`), each decision after its own latency measured here (an
+    update's time, one thread), four decisions scored per draw on frames of 0.05 ms; the share of its static rate
+    it keeps and its rate over manifold's static optimum on the same draws, each with its interval. Writes
+    `out`/tracking_shares.csv (numbers, which claim 8's rows per channel model read) and `out`/tracking.csv/.md
+    (the document's table) after every row."""
+    numbers: list[dict[str, object]] = []
     runs = out / "runs" / "tracking"
     setting = [
         *CHANNELS_SYSTEM,
@@ -206,23 +246,27 @@ def run_tracking(out: Path) -> pd.DataFrame:
         slug = re.sub("[^a-z0-9]+", "_", name)
         optimum = api.evaluate(*setting, *model, "method=manifold", output_dir=str(runs / f"{slug}_optimum"))
         for speed in SPEEDS_M_S:
-            for label, tracker in TRACKERS.items():
+            for label, tracker in trackers(policy).items():
                 for warm in (False, True) if not label.startswith("zf") else (False,):
                     moving = [f"speed_m_s={speed:g}", f"motion.warm_start={str(warm).lower()}"]
                     folder = runs / f"{slug}_{speed:g}_{re.sub('[^a-z0-9]+', '_', label)}_{warm}"
                     metrics = api.evaluate(*setting, *model, *tracker, *moving, output_dir=str(folder)).metrics
-                    rows.append(
-                        {
-                            "channel": name,
-                            "speed (m/s)": f"{speed:g}",
-                            "tracker": label,
-                            "start": "warm: the previous decision" if warm else "cold",
-                            "update ms (measured)": f"{metrics['latency_ms'].median():.3g}",
-                            "kept": kept(metrics),
-                            "of optimum": kept(metrics, optimum.metrics["sum_rate_bps_hz"]),
-                        }
-                    )
-    return pd.DataFrame(list(rows))
+                    row: dict[str, object] = {
+                        "channel": name,
+                        "speed_m_s": speed,
+                        "tracker": label,
+                        "warm_start": warm,
+                        "update_ms": float(metrics["latency_ms"].median()),
+                        "draws": len(metrics),
+                    }
+                    for column, reference in (("kept", None), ("of_optimum", optimum.metrics["sum_rate_bps_hz"])):
+                        value, span = share(metrics, reference)
+                        row.update({column: value, f"{column}_ci_low": span.low, f"{column}_ci_high": span.high})
+                    numbers.append(row)
+                    shares = pd.DataFrame(numbers, columns=list(benchmarks.MOTION_TRACKING_COLUMNS))
+                    write_table(shares, out, TRACKING_SHARES)
+                    write_table(tracking_table(shares), out, TRACKING_PART)
+    return tracking_table(pd.DataFrame(numbers, columns=list(benchmarks.MOTION_TRACKING_COLUMNS)))
 
 
 def assemble(out: Path, documents: list[Path]) -> list[str]:

@@ -2,7 +2,8 @@
 against `make bench`'s numbers, as tables beside the figures, and optionally into the documents' generated blocks.
 
 Reads the aggregated tables of the Fig. 2, Fig. 3, sensitivity, size and motion folders (results.parquet/csv, rewards.parquet/csv,
-as `ristool plot` reads them) and `make bench`'s bench.csv; writes `<out>/claims.md` and `claims.csv`
+as `ristool plot` reads them), the trackers' table of `make motion` (claim 8 per channel model,
+`benchmarks.MOTION_TRACKING_CSV`) and `make bench`'s bench.csv; writes `<out>/claims.md` and `claims.csv`
 (`claims.claims`) and, where bench.csv is there, `<out>/bench.md` and `bench.csv`
 (`claims.bench_targets`), and where the motion folder holds a table, `<out>/motion.md` and `motion.csv` (the speed
 figure's numbers, `figures.motion.speed_table`), each atomically (`tables.write_table`). A folder without its table is "not
@@ -65,6 +66,18 @@ def bench_table(path: Path) -> pd.DataFrame | None:
     return pd.concat(tables, ignore_index=True)
 
 
+def tracking_table(path: Path) -> pd.DataFrame | None:
+    """The trackers' shares per channel model (`benchmarks.MOTION_TRACKING_COLUMNS`) from `path`, None where it is
+    not there; a table without those columns, or with shares that are not numbers, is a `RistoolError` naming it."""
+    if not path.is_file():
+        return None
+    table = read_table(path)
+    missing = [c for c in benchmarks.MOTION_TRACKING_COLUMNS if c not in table.columns]
+    if missing:
+        raise RistoolError(f"{path}: lacks the columns {', '.join(missing)}; is it the trackers' table (make motion)?")
+    return _numeric(table, benchmarks.MOTION_TRACKING_COLUMNS, path, skip=("channel", "tracker", "warm_start"))
+
+
 def check_documents(documents: list[Path], names: list[str], bench_csv: Path) -> None:
     """Refuse, with a one-line `RistoolError` naming the document, one that is not there, one with a block not
     closed, and one that holds none of the blocks `names` this run fills (`names`: claims, bench where
@@ -98,6 +111,7 @@ def report(
     bench_csv: Path = DEFAULT_BENCH,
     size_dir: Path = Path("results/size"),
     motion_dir: Path = Path("results/motion"),
+    tracking_csv: Path = benchmarks.MOTION_TRACKING_CSV,
 ) -> list[str]:
     """Write the claims (and, with bench.csv, the targets) into `out`, then fill `documents`' blocks. Returns the
     files written and the blocks filled ("document: NAME"), one line each."""
@@ -113,10 +127,11 @@ def report(
     sensitivity = measured_table("sensitivity", sensitivity_dir)
     size_rows = measured_table("size", size_dir)
     motion_rows = measured_table("motion", motion_dir)
+    tracking = tracking_table(tracking_csv)
     bench = bench_table(bench_csv)
     if bench is not None and (out / "bench.csv").resolve() == bench_csv.resolve():
         raise RistoolError(f"{bench_csv}: --out {out} would write the targets over make bench's table")
-    write_table(claims.claims(fig2, fig3, sensitivity, size_rows, motion_rows), out, "claims")
+    write_table(claims.claims(fig2, fig3, sensitivity, size_rows, motion_rows, tracking), out, "claims")
     if bench is not None:
         write_table(claims.bench_targets(bench), out, "bench")
     if motion_rows is not None:
