@@ -18,11 +18,11 @@ $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV); \
 	$(BIN)/python -m pip install --quiet --upgrade pip; \
 	$(BIN)/python -m pip install --quiet torch==$(TORCH_VERSION); \
-	$(BIN)/python -m pip install --quiet -e '.[dev]'; \
+	$(BIN)/python -m pip install --quiet -e '.[dev,rt]'; \
 	$(BIN)/python -m ristool.beamforming.unfolded_compiled; \
 	echo $$(( $$(date +%s) - start )) > $(VENV)/.install_s; touch $(STAMP)
 
-install: $(STAMP) ## create .venv (torch $(TORCH_VERSION) first, then ristool editable with the dev extra)
+install: $(STAMP) ## create .venv (torch $(TORCH_VERSION) first, then ristool editable with the dev and rt extras)
 
 test: $(STAMP) ## run the default test suite (slow tests left out; deterministic) in two workers, with the ten slowest tests
 	$(BIN)/python -m pytest -q --durations=10 -n 2 --dist loadgroup

@@ -40,7 +40,7 @@ from ristool.channels.geometry import (
     user_positions_m,
 )
 from ristool.channels.streams import REALIZATION_STREAM, PerRealization, Rng
-from ristool.config.schema import LosConfig, MultirayConfig, RootConfig, Wavefront
+from ristool.config.schema import LosConfig, MultirayConfig, RaytracedConfig, RootConfig, Wavefront
 from ristool.physics.absorption import Atmosphere, absorption_coefficient_per_m
 from ristool.physics.link_budget import (
     db_to_linear,
@@ -248,6 +248,9 @@ class SystemDraw:
     user_links: list[UserLink | None]
     propagation: Propagation
     clutter_db_per_m: float
+    retrace: Callable[[Node], tuple[np.ndarray, list[np.ndarray | None], dict[str, np.ndarray]]] | None = None
+    """A traced draw's users' links at other positions of the users (W, every G_i, their gains, as
+    `user_channels` gives them), traced again in its scene; None: re-evaluated from `user_links`."""
 
 
 def user_channels(
@@ -294,20 +297,22 @@ def draw_channels(
     return draw_system(cfg, realizations, stream, first).channel_set
 
 
-def draw_system(
-    cfg: RootConfig, realizations: int | None = None, stream: tuple[int, ...] = (), first: int = 0
-) -> SystemDraw:
-    """`draw_channels`'s draw, with the users' links as drawn (`SystemDraw`)."""
+@dataclass(frozen=True)
+class SystemNodes:
+    """Where a draw's nodes stand (`channels.geometry`, ristool's frame) with their element layouts and gains: the
+    BS, the chain's RISs and the users of every realization, and which RIS serves each user (`hops`, I_k)."""
+
+    bs: Node
+    ris: list[Node]
+    users: Node
+    hops: list[int]
+
+
+def system_nodes(cfg: RootConfig, realizations: int, rng: Rng) -> SystemNodes:
+    """The nodes of `realizations` draws of the configured system, the users' positions drawn from `rng` first
+    (what every channel model, the traced one too, draws first, so that they stand on the same placements)."""
     s, sc = cfg.system, cfg.scenario
-    R = cfg.profile.realizations if realizations is None else realizations
-    rng: Rng = (
-        np.random.default_rng((cfg.seed, *stream))
-        if stream
-        else PerRealization.of(cfg.seed, first, R, REALIZATION_STREAM)
-    )
     lam = wavelength_m(s.frequency_hz)
-    atmosphere = Atmosphere(**asdict(s.atmosphere))
-    propagation = Propagation(s.frequency_hz, absorption_coefficient_per_m(s.frequency_hz, atmosphere), cfg.channel)
     g_bs = db_to_linear(s.bs_antenna_gain_dbi)
     g_user = db_to_linear(s.user_antenna_gain_dbi)
     g_cell = (
@@ -315,7 +320,7 @@ def draw_system(
         if s.ris_element_gain_dbi is None
         else db_to_linear(s.ris_element_gain_dbi)
     )
-
+    R = realizations
     users_m = user_positions_m(R, s.users, sc.distance_m, sc.user_half_width_m, rng)
     last_x_m = last_ris_x_m(sc.last_ris.value, sc.distance_m, sc.first_ris_x_m, sc.last_ris_x_m)
     ris_m = ris_positions_m(s.hop, last_x_m, sc.ris_offset_m, sc.first_ris_x_m, sc.first_ris_y_m)
@@ -323,6 +328,68 @@ def draw_system(
     users = Node(users_m, np.zeros((1, 3)), g_user)
     cell_offsets = upa_offsets_m(s.elements, s.ris_spacing_wavelengths * lam, s.ris_rows)
     ris = [Node(np.broadcast_to(p, (R, 1, 3)), cell_offsets, g_cell) for p in ris_m]
+    hops = [s.hop] * s.users if sc.user_hops is None else list(sc.user_hops)
+    return SystemNodes(bs, ris, users, hops)
+
+
+def draw_rng(cfg: RootConfig, realizations: int, stream: tuple[int, ...], first: int) -> Rng:
+    """The generator of a draw (`draw_channels`): realization r's own stream, or one stream for all (`stream`)."""
+    if stream:
+        return np.random.default_rng((cfg.seed, *stream))
+    return PerRealization.of(cfg.seed, first, realizations, REALIZATION_STREAM)
+
+
+def draw_extras(cfg: RootConfig, nodes: SystemNodes, gains: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """A draw's extras: the setting's distance and seed, the users' and RISs' positions and the links' gains."""
+    return {
+        "distance_m": np.asarray(cfg.scenario.distance_m),
+        "seed": np.asarray(cfg.seed),
+        "user_positions_m": nodes.users.centres_m,
+        "ris_positions_m": np.array([node.centres_m[0, 0] for node in nodes.ris]).reshape(-1, 3),
+        **gains,
+    }
+
+
+def channel_set_of(
+    cfg: RootConfig,
+    W: np.ndarray,
+    H: list[np.ndarray],
+    G: list[np.ndarray | None],
+    extras: dict[str, np.ndarray],
+    first: int,
+) -> ChannelSet:
+    """The `ChannelSet` of drawn (or traced) links, in the config's precision, with its P_t and noise."""
+    s = cfg.system
+    noise_w = thermal_noise_w(s.bandwidth_hz, s.noise_figure_db, s.noise_temperature_k)
+    dtype = np.complex64 if cfg.precision.value == "complex64" else np.complex128
+    return ChannelSet(
+        W=W.astype(dtype),
+        H=[h.astype(dtype) for h in H],
+        G=[None if g is None else g.astype(dtype) for g in G],
+        pt_w=s.pt_w,
+        noise_w=noise_w,
+        bandwidth_hz=s.bandwidth_hz,
+        extras=extras,
+        first=first,
+    )
+
+
+def draw_system(
+    cfg: RootConfig, realizations: int | None = None, stream: tuple[int, ...] = (), first: int = 0
+) -> SystemDraw:
+    """`draw_channels`'s draw, with the users' links as drawn (`SystemDraw`); a traced channel model's from its
+    scene (`channels.raytraced`)."""
+    s, sc = cfg.system, cfg.scenario
+    R = cfg.profile.realizations if realizations is None else realizations
+    if isinstance(cfg.channel, RaytracedConfig):
+        from ristool.channels.raytraced import traced_system
+
+        return traced_system(cfg, R, stream, first)
+    rng = draw_rng(cfg, R, stream, first)
+    atmosphere = Atmosphere(**asdict(s.atmosphere))
+    propagation = Propagation(s.frequency_hz, absorption_coefficient_per_m(s.frequency_hz, atmosphere), cfg.channel)
+    nodes = system_nodes(cfg, R, rng)
+    bs, ris, users = nodes.bs, nodes.ris, nodes.users
     model = cfg.channel
 
     user_links: list[UserLink | None] = [
@@ -336,33 +403,13 @@ def draw_system(
         H.append(h[:, 0])
         ris_gains[f"gain_H{i}"] = beta_h[:, 0]
         previous = node
-    hops = [s.hop] * s.users if sc.user_hops is None else list(sc.user_hops)
     for i, node in enumerate(ris, start=1):
-        served = np.array([h == i for h in hops])
+        served = np.array([h == i for h in nodes.hops])
         randomness = draw_link_randomness(node, users, model, rng) if served.any() else None
         user_links.append(None if randomness is None else UserLink(node, served, randomness, 0.0))
     W, G, gains = user_channels(user_links, users, propagation, sc.user_clutter_db_per_m)
-    extras: dict[str, np.ndarray] = {
-        "distance_m": np.asarray(sc.distance_m),
-        "seed": np.asarray(cfg.seed),
-        "user_positions_m": users_m,
-        "ris_positions_m": ris_m,
-        "gain_W": gains.pop("gain_W"),
-        **ris_gains,
-        **gains,
-    }
-    noise_w = thermal_noise_w(s.bandwidth_hz, s.noise_figure_db, s.noise_temperature_k)
-    dtype = np.complex64 if cfg.precision.value == "complex64" else np.complex128
-    channel_set = ChannelSet(
-        W=W.astype(dtype),
-        H=[h.astype(dtype) for h in H],
-        G=[None if g is None else g.astype(dtype) for g in G],
-        pt_w=s.pt_w,
-        noise_w=noise_w,
-        bandwidth_hz=s.bandwidth_hz,
-        extras=extras,
-        first=first if not stream else 0,
-    )
+    extras = draw_extras(cfg, nodes, {"gain_W": gains.pop("gain_W"), **ris_gains, **gains})
+    channel_set = channel_set_of(cfg, W, H, G, extras, first if not stream else 0)
     return SystemDraw(channel_set, users, user_links, propagation, sc.user_clutter_db_per_m)
 
 

@@ -10,7 +10,9 @@ What moves and what stays (docs/model.md, "Users who move"):
       rescaled by sqrt(beta_0 / beta(t)), or follows the user (hold_gain=false);
     - their CN(0, 1) scatter (Rayleigh's whole channel, the Rician scatter) follows Clarke's model from its drawn
       value, each entry on its own (`motion.continued_fading`), with f_D = v / lambda;
-    - the BS, the RISs and the links between them (H_i) stand still.
+    - the BS, the RISs and the links between them (H_i) stand still;
+    - on a traced scene (`channel=raytraced`) the users' links are traced again at p_k(t) (`SystemDraw.retrace`):
+      every path's length, angles and coefficient follow the walk through the scene; there is no scatter to fade.
 
 Step 0 is the static draw itself (`draw_channels` with the same config, byte for byte), and at v = 0 every step
 is step 0. The motion's random numbers (directions, then each link's Clarke angles and phases, link by link)
@@ -79,9 +81,12 @@ class ChannelSequence:
                 continue
             scatter = continued_fading(link.randomness.scatter, process, self.doppler_hz, time_s)
             randomness.append(replace(link.randomness, scatter=scatter))
-        W, G, gains = user_channels(
-            self.draw.user_links, moved, self.draw.propagation, self.draw.clutter_db_per_m, randomness
-        )
+        if self.draw.retrace is not None:
+            W, G, gains = self.draw.retrace(moved)
+        else:
+            W, G, gains = user_channels(
+                self.draw.user_links, moved, self.draw.propagation, self.draw.clutter_db_per_m, randomness
+            )
         static = self.static
         if self.hold_gain:
             W = W * held_scale(static.extras["gain_W"], gains["gain_W"])

@@ -174,6 +174,55 @@ class LosConfig:
     )
 
 
+class TracedArrays(str, Enum):
+    """How a traced path crosses the arrays (docs/model.md, "Ray-traced scenes"): `image`, one trace between the
+    nodes' centres and each element pair's own path through the images of its bounces (near field, exact for
+    specular reflections off plane faces); `plane`, one trace and a plane wave per path from its angles (far
+    field); `elements`, every element its own device and every element pair traced (the reference, slow)."""
+
+    image = "image"
+    plane = "plane"
+    elements = "elements"
+
+
+@dataclass
+class RaytracedConfig:
+    """Every link of the chain traced by Sionna RT in a scene; ristool's geometry (BS at the origin, the RISs, the
+    users' region along +x at `distance`) placed in the scene's coordinates at `origin_m`, turned by `heading_deg`."""
+
+    name: str = key("raytraced", "the option's name")
+    scene: str = key(
+        "simple_street_canyon", "a scene bundled with Sionna RT (by name) or a Mitsuba XML file (by path)", path=True
+    )
+    origin_m: list[float] = key(
+        meaning="where the BS (ristool's origin) stands in the scene's coordinates: [x, y, z] (m)",
+        factory=lambda: [-12.0, -7.0, 2.0],
+    )
+    heading_deg: float = key(
+        0.0, "the direction of ristool's +x (towards the users) in the scene's x-y plane, from its +x (degrees)", ANY
+    )
+    max_depth: int = key(2, "interactions (reflections, diffractions) per path at most", Interval(0, 8, what="a count"))
+    diffraction: bool = key(False, "trace diffracted paths (Sionna's UTD, wedges and edges) beside the reflections")
+    refraction: bool = key(False, "trace paths through the scene's slabs (walls, glass)")
+    arrays: TracedArrays = key(
+        TracedArrays.image, "image: each element pair's path through its bounces' images; plane: a plane wave per"
+        " path; elements: every element pair traced"
+    )
+    samples_per_source: int = key(100_000, "rays shot from each transmitter to find the paths", COUNT)
+    materials: dict[str, list[float]] = key(
+        meaning="per ITU material type or scene material name: [relative permittivity, conductivity (S/m)] at the"
+        " carrier, in place of P.2040's law extrapolated",
+        factory=dict,
+    )
+    scenario_losses: bool = key(
+        True, "the scenario's user clutter and direct-link blockage on the traced links too (false: the trace alone)"
+    )
+    cache_dir: str | None = key(
+        "results/traced", "traced draws kept here, keyed by scene, placements, seed and version; None: trace always",
+        path=True,
+    )
+
+
 @dataclass
 class MultirayConfig:
     """The paper's eq. 1 at the carrier: a LOS ray plus `rays` single-bounce NLOS rays with reflection loss."""
@@ -610,7 +659,7 @@ TRAIN_METHOD = "ddpg"
 assert TRAIN_METHOD in DDPG_METHODS
 
 GROUP_OPTION_SCHEMAS: dict[str, dict[str, type]] = {
-    "channel": {"rayleigh": RayleighConfig, "los": LosConfig, "multiray": MultirayConfig},
+    "channel": {"rayleigh": RayleighConfig, "los": LosConfig, "multiray": MultirayConfig, "raytraced": RaytracedConfig},
     "method": {name: method.schema for name, method in METHODS.items()},
 }
 
