@@ -42,6 +42,9 @@ The numbers:
    the same draws). Per channel model (`tracking_claims`, from the trackers' table of `make motion`): the best
    tracker, each update after its own measured latency, against `benchmarks.MOTION_TARGETS` at walking speed and
    where a target is set at another speed.
+9. Fig. 2 in a ray-traced scene (beyond the paper, `scene_claims`): claims 1, 3 and 6 read on the scene's rows of
+   `make raytrace`, and whether the scene orders ZF, one hop and two hops as the stochastic model does on the
+   same placements, at 10 m and 20 m.
 """
 
 from __future__ import annotations
@@ -55,7 +58,7 @@ import pandas as pd
 
 from ristool import benchmarks, intervals
 from ristool.config.schema import LEARNERS, METHODS
-from ristool.figures import motion, rewards, sensitivity, size, throughput
+from ristool.figures import motion, raytrace, rewards, sensitivity, size, throughput
 
 CLAIM_COLUMNS = ("#", "claim", "paper", "measured", "how", "holds", "draws for ±2 %", "coverage")
 WIDTH = 0.02  # the half-width, as a share of the mean, that the last column's draw count would bring an interval to
@@ -414,6 +417,77 @@ def tracking_claims(tracking: pd.DataFrame | None) -> list[Row]:
     return rows
 
 
+# --- claim 9: Fig. 2 in a ray-traced scene ------------------------------------------------------------------------
+
+ORDER_SCHEMES = (("zf", 0), ("manifold", 1), ("manifold", 2))  # Fig. 2's schemes whose ordering claim 9 reads
+ORDER_DISTANCES_M = (10.0, 20.0)  # where claim 9 reads it
+
+
+def scheme_order(table: pd.DataFrame, distance_m: float) -> list[tuple[str, int]]:
+    """`ORDER_SCHEMES` that `table` holds at `distance_m`, by mean throughput there, highest first."""
+    at = table[np.isclose(table["distance_m"], distance_m)]
+    means = {s: float(_scheme(at, *s)["throughput_bps"].mean()) for s in ORDER_SCHEMES if _has(at, *s)}
+    return sorted(means, key=lambda s: -means[s])
+
+
+def ordering_row(traced: pd.DataFrame, stochastic: pd.DataFrame, model: str, distance_m: float) -> Row:
+    """Whether the scene orders Fig. 2's schemes at `distance_m` as the stochastic `model` does: each pair that is
+    adjacent in the model's order, its ratio in the scene (unpaired: the hop counts are different channels) by
+    its interval above 1 (yes), below (no)."""
+    claim = f"Fig. 2's ordering of the schemes holds in the ray-traced scene, {distance_m:g} m"
+    expected = scheme_order(stochastic, distance_m)
+    found = scheme_order(traced, distance_m)
+    names = {s: throughput.scheme_label(*s) for s in ORDER_SCHEMES}
+    measured = f"scene: {' > '.join(names[s] for s in found)}; {model}: {' > '.join(names[s] for s in expected)}"
+    verdicts = []
+    at = traced[np.isclose(traced["distance_m"], distance_m)]
+    for upper, lower in itertools.pairwise(expected):
+        if not (_has(at, *upper) and _has(at, *lower)):
+            continue
+        a, b = (_scheme(at, *s)["throughput_bps"].to_numpy() for s in (upper, lower))
+        span = intervals.ratio_interval(a, b, np.random.default_rng(0), paired=False)
+        measured += f"; scene {names[upper]} / {names[lower]} {number(a.mean() / b.mean())} {interval_text(span)}"
+        verdicts.append(intervals.verdict(span, low=1.0))
+    how = (
+        f"mean throughput at {distance_m:g} m per scheme; holds: in the scene, each pair adjacent in the stochastic "
+        f"order has its ratio's {intervals.LEVEL:.0%} interval (unpaired bootstrap) above 1"
+    )
+    holds = combined_verdict(verdicts) if len(found) == len(expected) >= 2 else "undecided"
+    return _row(
+        9, claim, f"{' > '.join(names[s] for s in expected)} ({model}, the same placements)", measured, how, holds
+    )
+
+
+def scene_claims(scene: pd.DataFrame | None) -> list[Row]:
+    """Claim 9 (beyond the paper): Fig. 2 in a ray-traced scene (`make raytrace`'s table, a `channel` column with
+    `raytraced` beside a stochastic model on the same placements): claim 1's reaches and ratios, claim 3's two
+    hops against one, each learner as a fraction of manifold (the policy trained on stochastic channels and the
+    one trained in the scene apart, `figures.raytrace.variants`), each read on the scene's rows; and whether the
+    scene orders the schemes as the stochastic model does (`ordering_row`)."""
+    claim = "Fig. 2's ordering of the schemes holds in the ray-traced scene"
+    if scene is None:
+        return [_absent(9, claim, "not studied", "ray-traced study's table (make raytrace)")]
+    scene = raytrace.variants(scene)
+    traced = scene[scene["channel"].astype(str) == raytrace.TRACED]
+    others = [str(c) for c in dict.fromkeys(scene["channel"].astype(str)) if c != raytrace.TRACED]
+    if traced.empty:
+        return [_absent(9, claim, "not studied", f"rows of channel={raytrace.TRACED} in the study's table")]
+    rows = []
+    for row in [*range_claims(traced), *hop_claims(traced)]:
+        rows.append({**row, "#": "9", "claim": f"{row['claim']}, in the ray-traced scene"})
+    for learner in _in_order(traced["method"]):
+        for hop in (1, 2):
+            if learner not in ("zf", "manifold") and _has(traced, learner, hop) and _has(traced, "manifold", hop):
+                where = "one hop" if hop == 1 else "two hops"
+                rows.append(
+                    fraction_row(9, f"{learner} / manifold, {where}, in the ray-traced scene", traced, learner, hop)
+                )
+    for model in others:
+        stochastic = scene[scene["channel"].astype(str) == model]
+        rows += [ordering_row(traced, stochastic, model, d) for d in ORDER_DISTANCES_M]
+    return rows
+
+
 # --- claims 2, 3 and 6: sum rates on the same draws ---------------------------------------------------------------
 
 
@@ -572,6 +646,26 @@ def hop_ratio(fig2: pd.DataFrame, method: str) -> pd.Series:
     return (both[2] / both[1].where(both[1] > 0)).sort_index()
 
 
+def fraction_row(claim_number: int, claim: str, table: pd.DataFrame, learner: str, hop: int) -> Row:
+    """`learner`'s fraction of manifold at `hop` on a Fig. 2-like table: the mean over distances of the ratio of
+    their mean throughputs on the draws both ran, its interval with the draws resampled within each distance."""
+    ratio = paired_ratio(table, (learner, hop), ("manifold", hop)).dropna()
+    pairs = paired_draws(table, (learner, hop), ("manifold", hop))
+    groups = [(p["top"].to_numpy(), p["bottom"].to_numpy()) for d, p in pairs.groupby(level="distance_m")]
+    interval = intervals.stratified_mean_ratio_interval(groups, np.random.default_rng(0))
+    measured = "n/a"
+    if len(ratio):
+        measured = f"{number(float(ratio.mean()))} {interval_text(interval)} (per distance {_span(ratio)})"
+    how = (
+        "mean over distances of learner / manifold, mean sum rates on the draws both ran; "
+        f"{intervals.LEVEL:.0%} interval: the draws resampled within each distance ({interval.draws} draws)"
+    )
+    needed = needed_text(interval, float(ratio.mean())) if len(ratio) else ""
+    fewest = min(len(a) for a, _ in groups) if groups else 0
+    coverage = coverage_text(intervals.Interval(0.0, 0.0, intervals.LEVEL, fewest, "percentile"))
+    return _row(claim_number, claim, "not stated", measured, how, "n/a", needed, coverage)
+
+
 def fraction_claims(fig2: pd.DataFrame | None, fig3: pd.DataFrame | None) -> list[Row]:
     """Claim 6: each learner as a fraction of manifold, on Fig. 2 per hop and on Fig. 3 per transmit power."""
     rows = []
@@ -581,22 +675,7 @@ def fraction_claims(fig2: pd.DataFrame | None, fig3: pd.DataFrame | None) -> lis
             if fig2 is None or not _has(fig2, learner, hop) or not _has(fig2, "manifold", hop):
                 rows.append(_absent(6, claim, "not stated", f"{learner} and manifold (hop {hop}) rows in Fig. 2"))
                 continue
-            ratio = paired_ratio(fig2, (learner, hop), ("manifold", hop)).dropna()
-            pairs = paired_draws(fig2, (learner, hop), ("manifold", hop))
-            groups = [(p["top"].to_numpy(), p["bottom"].to_numpy()) for d, p in pairs.groupby(level="distance_m")]
-            interval = intervals.stratified_mean_ratio_interval(groups, np.random.default_rng(0))
-            measured = "n/a"
-            if len(ratio):
-                mean = number(float(ratio.mean()))
-                measured = f"{mean} {interval_text(interval)} (per distance {_span(ratio)})"
-            how = (
-                "mean over distances of learner / manifold, mean sum rates on the draws both ran; "
-                f"{intervals.LEVEL:.0%} interval: the draws resampled within each distance ({interval.draws} draws)"
-            )
-            needed = needed_text(interval, float(ratio.mean())) if len(ratio) else ""
-            fewest = min(len(a) for a, _ in groups) if groups else 0
-            coverage = coverage_text(intervals.Interval(0.0, 0.0, intervals.LEVEL, fewest, "percentile"))
-            rows.append(_row(6, claim, "not stated", measured, how, "n/a", needed, coverage))
+            rows.append(fraction_row(6, claim, fig2, learner, hop))
     table = _per_learner(fig3)
     for learner in LEARNERS:
         claim = f"{learner} / its reference, Fig. 3"
@@ -703,6 +782,7 @@ def claims(
     size_rows: pd.DataFrame | None = None,
     motion_rows: pd.DataFrame | None = None,
     tracking: pd.DataFrame | None = None,
+    scene: pd.DataFrame | None = None,
 ) -> pd.DataFrame:
     """Every claim's row (`CLAIM_COLUMNS`), ordered by claim number; a table that is None reads "not measured"."""
     rows = [
@@ -715,6 +795,7 @@ def claims(
         *wavefront_claims(size_rows),
         *motion_claims(motion_rows),
         *tracking_claims(tracking),
+        *scene_claims(scene),
     ]
     table = pd.DataFrame(rows, columns=list(CLAIM_COLUMNS))
     return table.sort_values("#", key=lambda s: s.astype(int), kind="stable").reset_index(drop=True)

@@ -153,8 +153,9 @@ def plot(
     figure: str = typer.Argument(
         ...,
         help="fig2 (throughput versus distance), fig3 (reward versus step), sensitivity (reach versus the open knobs)"
-        ", size (reach versus elements per RIS, plane against spherical waves) or motion (sum rate versus user"
-        " speed, each decision after its latency).",
+        ", size (reach versus elements per RIS, plane against spherical waves), motion (sum rate versus user"
+        " speed, each decision after its latency) or raytrace (throughput versus distance in a traced scene beside"
+        " a stochastic model).",
     ),
     results_dir: str = typer.Option(None, "--results", help="The sweep folder to read (default results/FIGURE)."),
     figures_dir: str = typer.Option("results/figures", "--out", help="Where FIGURE.png and FIGURE.pdf go."),
@@ -183,6 +184,7 @@ def report(
     tracking_csv: str = typer.Option(
         "results/bench/motion/tracking_shares.csv", "--tracking", help="make motion's trackers (claim 8 per channel)."
     ),
+    raytrace_dir: str = typer.Option("results/raytrace", "--raytrace", help="make raytrace's folder (claim 9)."),
     out_dir: str = typer.Option("results/figures", "--out", help="Where claims.md/csv (and bench.md/csv) go."),
     bench_csv: str = typer.Option("results/bench/bench.csv", "--bench", help="make bench's table, if there."),
     update: list[str] = typer.Option(None, "--update", help="A document whose report/ blocks to fill (repeatable)."),  # noqa: B008
@@ -197,7 +199,14 @@ def report(
         documents = [Path(document) for document in update or []]
         folders = (Path(fig2_dir), Path(fig3_dir), Path(sensitivity_dir))
         lines = run_report(
-            *folders, Path(out_dir), documents, Path(bench_csv), Path(size_dir), Path(motion_dir), Path(tracking_csv)
+            *folders,
+            Path(out_dir),
+            documents,
+            Path(bench_csv),
+            Path(size_dir),
+            Path(motion_dir),
+            Path(tracking_csv),
+            Path(raytrace_dir),
         )
     except RistoolError as error:
         raise _fail(str(error)) from None

@@ -188,7 +188,9 @@ def test_a_traced_draw_is_kept_keyed_and_read_back_and_a_draw_alone_is_the_same_
     assert len(list(tmp_path.glob("*.npz"))) == 2
     again = draw_channels(load_config([*setting, "profile.realizations=2"]))
     assert np.array_equal(again.W, two.W) and len(list(tmp_path.glob("*.npz"))) == 2
-    kept = load_channels(next(p for p in tmp_path.glob("simple_street_canyon_*.npz") if load_channels(p).W.shape[0] == 2))
+    kept = load_channels(
+        next(p for p in tmp_path.glob("simple_street_canyon_*.npz") if load_channels(p).W.shape[0] == 2)
+    )
     assert np.allclose(kept.W, two.W, rtol=1e-6)
     draw_channels(load_config([*setting, "profile.realizations=2", "seed=3"]))
     assert len(list(tmp_path.glob("*.npz"))) == 3

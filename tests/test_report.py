@@ -140,6 +140,7 @@ def invoke(tmp_path, *extra: str, fig2=None, fig3=None, bench=None, size=None, m
     args = ["report", "--fig2", str(fig2 or tmp_path / "none"), "--fig3", str(fig3 or tmp_path / "none")]
     args += ["--sensitivity", str(tmp_path / "none"), "--size", str(size or tmp_path / "none")]
     args += ["--motion", str(motion or tmp_path / "none"), "--tracking", str(tracking or tmp_path / "none.csv")]
+    args += ["--raytrace", str(tmp_path / "none")]
     args += ["--out", str(tmp_path / "out")]
     args += ["--bench", str(bench or tmp_path / "none.csv"), *extra]
     return runner.invoke(app, args)
@@ -252,7 +253,7 @@ def test_report_without_tables_says_not_measured(tmp_path):
     assert result.exit_code == 0, result.output
     table = pd.read_csv(tmp_path / "out" / "claims.csv", dtype=str, keep_default_na=False)
     assert set(table["measured"]) == {NOT_MEASURED} and set(table["holds"]) == {NOT_MEASURED}
-    assert set(table["#"]) == {"1", "2", "3", "4", "5", "6", "7", "8"}
+    assert set(table["#"]) == {"1", "2", "3", "4", "5", "6", "7", "8", "9"}
     assert not (tmp_path / "out" / "bench.csv").exists()  # no bench.csv: no targets table
 
 
@@ -544,3 +545,39 @@ def test_claim_5_is_not_written_for_a_learner_without_a_learning_curve():
     assert any("ddpg_hybrid" in claim for claim in settle) and any(claim.endswith(", es") for claim in settle)
     assert not any("unfolded" in claim for claim in settle)
     assert any("unfolded" in row["claim"] for row in rows if row["#"] == "4")
+
+
+def scene_table(throughputs: dict[tuple[str, str, int, float], float], draws: int = 8) -> pd.DataFrame:
+    """A ray-traced study's table: per (channel, method, hop, distance) `draws` draws spread +-5 % around a mean."""
+    rows = []
+    spread = np.linspace(0.95, 1.05, draws)
+    for (channel, method, hop, distance), mean in throughputs.items():
+        for r, factor in enumerate(spread):
+            rows.append({"channel": channel, "method": method, "hop": hop, "distance_m": distance, "seed": 0,
+                         "realization": r, "throughput_bps": mean * factor})  # fmt: skip
+    return pd.DataFrame(rows)
+
+
+def test_claim_9_reads_whether_the_scene_orders_the_schemes_as_the_stochastic_model(tmp_path):
+    """Rayleigh orders two hops > one hop > ZF at 10 and 20 m; the scene keeps that order at 10 m (each adjacent
+    ratio's interval above 1: yes) and puts ZF above one hop at 20 m (no); claim 1 and 3's rows are read on the
+    scene's rows alone."""
+    means = {}
+    for channel, order in (("rayleigh", {10.0: (1e9, 4e9, 8e9), 20.0: (1e8, 1e9, 3e9)}),
+                           ("raytraced", {10.0: (2e8, 1e9, 3e9), 20.0: (5e8, 1e8, 2e9)})):  # fmt: skip
+        for distance, (zf, one, two) in order.items():
+            means.update({(channel, "zf", 0, distance): zf, (channel, "manifold", 1, distance): one})
+            means[(channel, "manifold", 2, distance)] = two
+    folder = tmp_path / "raytrace"
+    folder.mkdir()
+    scene_table(means).to_csv(folder / "results.csv", index=False)
+    result = invoke(tmp_path, "--raytrace", str(folder))
+    assert result.exit_code == 0, result.output
+    table = pd.read_csv(tmp_path / "out" / "claims.csv", dtype=str, keep_default_na=False)
+    nine = table[table["#"] == "9"].set_index("claim")
+    at_10 = nine.loc["Fig. 2's ordering of the schemes holds in the ray-traced scene, 10 m"]
+    assert at_10["holds"] == "yes" and at_10["measured"].startswith("scene: manifold, 2-hop > manifold, 1-hop > ZF")
+    at_20 = nine.loc["Fig. 2's ordering of the schemes holds in the ray-traced scene, 20 m"]
+    assert at_20["holds"] == "no" and "scene: manifold, 2-hop > ZF, no RIS > manifold, 1-hop" in at_20["measured"]
+    assert "two hops best over nearly all of 1-20 m, manifold, in the ray-traced scene" in nine.index
+    assert any(claim.startswith("1 Gbit/s reach") and claim.endswith("in the ray-traced scene") for claim in nine.index)

@@ -205,8 +205,9 @@ class RaytracedConfig:
     diffraction: bool = key(False, "trace diffracted paths (Sionna's UTD, wedges and edges) beside the reflections")
     refraction: bool = key(False, "trace paths through the scene's slabs (walls, glass)")
     arrays: TracedArrays = key(
-        TracedArrays.image, "image: each element pair's path through its bounces' images; plane: a plane wave per"
-        " path; elements: every element pair traced"
+        TracedArrays.image,
+        "image: each element pair's path through its bounces' images; plane: a plane wave per"
+        " path; elements: every element pair traced",
     )
     samples_per_source: int = key(100_000, "rays shot from each transmitter to find the paths", COUNT)
     materials: dict[str, list[float]] = key(
@@ -218,7 +219,8 @@ class RaytracedConfig:
         True, "the scenario's user clutter and direct-link blockage on the traced links too (false: the trace alone)"
     )
     cache_dir: str | None = key(
-        "results/traced", "traced draws kept here, keyed by scene, placements, seed and version; None: trace always",
+        "results/traced",
+        "traced draws kept here, keyed by scene, placements, seed and version; None: trace always",
         path=True,
     )
 

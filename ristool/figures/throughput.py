@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
+from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
 from ristool import intervals
@@ -128,10 +129,26 @@ def reach_table(
 
 
 def render(table: pd.DataFrame) -> tuple[Figure, pd.DataFrame]:
-    data = curves(table)
-    reach = reach_table(table).set_index(["method", "hop"])
     figure = Figure(figsize=(7.0, 4.8), layout="constrained")
     ax = figure.add_subplot()
+    reach = draw_throughput(ax, table)
+    data = curves(table)
+    low, high = int(data["draws"].min()), int(data["draws"].max())
+    draws = f"{low}" if low == high else f"{low} to {high}"
+    ax.set_title(
+        f"Throughput versus distance: mean over {draws} channel draws per point, band its "
+        f"{intervals.LEVEL:.0%} interval;\n"
+        "markers: where the mean falls to 1 Gbit/s (legend: the 1 Gbit/s reach)",
+        fontsize=9,
+    )
+    return figure, reach
+
+
+def draw_throughput(ax: Axes, table: pd.DataFrame) -> pd.DataFrame:
+    """Every scheme's mean throughput against distance on `ax` (a curve, its band, its reach marked) in the
+    figures' colours and line styles; the reach table (`reach_table`)."""
+    data = curves(table)
+    reach = reach_table(table).set_index(["method", "hop"])
     colours = method_colours(list(reach.reset_index()["method"]))
     for _, row in reach.reset_index().iterrows():
         group = data[(data["method"] == row["method"]) & (data["hop"] == row["hop"])].sort_values("distance_m")
@@ -154,14 +171,6 @@ def render(table: pd.DataFrame) -> tuple[Figure, pd.DataFrame]:
     ax.set_yscale("log")
     ax.set_xlabel("BS-user distance (m)")
     ax.set_ylabel("total throughput (Gbit/s)")
-    low, high = int(data["draws"].min()), int(data["draws"].max())
-    draws = f"{low}" if low == high else f"{low} to {high}"
-    ax.set_title(
-        f"Throughput versus distance: mean over {draws} channel draws per point, band its "
-        f"{intervals.LEVEL:.0%} interval;\n"
-        "markers: where the mean falls to 1 Gbit/s (legend: the 1 Gbit/s reach)",
-        fontsize=9,
-    )
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=8)
-    return figure, reach.reset_index()
+    return reach.reset_index()

@@ -1,4 +1,4 @@
-"""`ristool plot fig2|fig3|sensitivity|size|motion`: read a sweep's saved table, draw the figure, write PNG and PDF (and the figure's
+"""`ristool plot fig2|fig3|sensitivity|size|motion|raytrace`: read a sweep's saved table, draw the figure, write PNG and PDF (and the figure's
 numbers as a CSV beside them). Nothing is recomputed; a missing or malformed table is a one-line error and
 nothing is written.
 """
@@ -12,7 +12,7 @@ import pandas as pd
 import pyarrow.parquet as pq
 
 from ristool.errors import RistoolError
-from ristool.figures import motion, rewards, sensitivity, size, throughput
+from ristool.figures import motion, raytrace, rewards, sensitivity, size, throughput
 from ristool.io_atomic import atomic_write
 from ristool.tables import read_table
 
@@ -28,6 +28,13 @@ FIGURES = {
     ),
     "size": ("results", size.COLUMNS, size.render, "size_reach.csv", "a sweep over elements and distance"),
     "motion": ("results", motion.COLUMNS, motion.render, "motion_speed.csv", "a sweep over speed_m_s"),
+    "raytrace": (
+        "results",
+        raytrace.COLUMNS,
+        raytrace.render,
+        "raytrace_reach.csv",
+        "make raytrace's sweeps (channel=raytraced beside a stochastic model)",
+    ),
 }
 
 

@@ -1,7 +1,7 @@
 """`ristool report`: the paper's claims against what the saved sweeps measured, and BENCHMARKS.md's targets
 against `make bench`'s numbers, as tables beside the figures, and optionally into the documents' generated blocks.
 
-Reads the aggregated tables of the Fig. 2, Fig. 3, sensitivity, size and motion folders (results.parquet/csv, rewards.parquet/csv,
+Reads the aggregated tables of the Fig. 2, Fig. 3, sensitivity, size, motion and ray-traced study folders (results.parquet/csv, rewards.parquet/csv,
 as `ristool plot` reads them), the trackers' table of `make motion` (claim 8 per channel model,
 `benchmarks.MOTION_TRACKING_CSV`) and `make bench`'s bench.csv; writes `<out>/claims.md` and `claims.csv`
 (`claims.claims`) and, where bench.csv is there, `<out>/bench.md` and `bench.csv`
@@ -46,7 +46,7 @@ def measured_table(figure: str, folder: Path) -> pd.DataFrame | None:
     path = table_path(folder, stem)
     if path is None:
         return None
-    return _numeric(figure_table(figure, folder), columns, path, skip=("method",))
+    return _numeric(figure_table(figure, folder), columns, path, skip=("method", "channel"))
 
 
 def bench_table(path: Path) -> pd.DataFrame | None:
@@ -112,6 +112,7 @@ def report(
     size_dir: Path = Path("results/size"),
     motion_dir: Path = Path("results/motion"),
     tracking_csv: Path = benchmarks.MOTION_TRACKING_CSV,
+    raytrace_dir: Path = Path("results/raytrace"),
 ) -> list[str]:
     """Write the claims (and, with bench.csv, the targets) into `out`, then fill `documents`' blocks. Returns the
     files written and the blocks filled ("document: NAME"), one line each."""
@@ -128,10 +129,11 @@ def report(
     size_rows = measured_table("size", size_dir)
     motion_rows = measured_table("motion", motion_dir)
     tracking = tracking_table(tracking_csv)
+    scene = measured_table("raytrace", raytrace_dir)
     bench = bench_table(bench_csv)
     if bench is not None and (out / "bench.csv").resolve() == bench_csv.resolve():
         raise RistoolError(f"{bench_csv}: --out {out} would write the targets over make bench's table")
-    write_table(claims.claims(fig2, fig3, sensitivity, size_rows, motion_rows, tracking), out, "claims")
+    write_table(claims.claims(fig2, fig3, sensitivity, size_rows, motion_rows, tracking, scene), out, "claims")
     if bench is not None:
         write_table(claims.bench_targets(bench), out, "bench")
     if motion_rows is not None:
