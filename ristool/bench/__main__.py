@@ -243,6 +243,16 @@ def motion(
         print(markdown(table))
 
 
+@app.command()
+def raytrace(out: Path = Path("results/bench/raytrace"), assemble: Documents = None) -> None:
+    """What one traced realization of Fig. 3's two-hop chain costs in the street canyon, one thread, per arrays form."""
+    from ristool.bench import raytrace as family
+    from ristool.tables import markdown
+
+    if not assembled(family, out, assemble):
+        print(markdown(family.run(out)))
+
+
 def main() -> None:
     from ristool.errors import RistoolError
 

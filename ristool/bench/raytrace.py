@@ -1,0 +1,59 @@
+"""`python -m ristool.bench raytrace`: what one traced realization costs (docs/model.md, "Ray-traced scenes").
+
+Fig. 3's two-hop chain (M = 8, N = 64, K = 4) in Sionna RT's street canyon at 10 m, up to two reflections, one
+thread (Dr.Jit's and numpy's), no cache: per `arrays` form, the first draw of this process (the scene's loading and
+the trace kernels' compilation, or their reading from Dr.Jit's disk cache, with it) and then `DRAWS` draws of one
+realization each, other seeds (median and worst). Writes results/bench/raytrace/tracing.csv and .md;
+`--assemble DOCUMENT` fills its block `raytrace/tracing`.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ristool.tables import Rows, fill_blocks
+
+FAMILY, PART = "raytrace", "tracing"
+SETTING = ["system=fig3", "hop=2", "distance=10", "channel=raytraced", "channel.cache_dir=null", "profile.realizations=1"]
+ARRAYS = {"plane": 5, "image": 5, "elements": 1}  # each form and its draws after the first (elements: one, 40 s)
+
+
+def run(out: Path) -> pd.DataFrame:
+    """The table (module docstring), written row by row to `out`/tracing.csv and .md."""
+    for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        os.environ.setdefault(name, "1")
+    import drjit as dr
+
+    from ristool.channels.draw import draw_channels
+    from ristool.config.compose import load_config
+
+    dr.set_thread_count(1)
+    rows = Rows(out, PART, show=True)
+    for arrays, draws in ARRAYS.items():
+        times = []
+        for seed in range(draws + 1):
+            cfg = load_config([*SETTING, f"channel.arrays={arrays}", f"seed={seed}"])
+            start = time.perf_counter()
+            draw_channels(cfg)
+            times.append(time.perf_counter() - start)
+        after = np.array(times[1:])
+        rows.append(
+            {
+                "arrays": arrays,
+                "first draw (s)": f"{times[0]:.2f}",
+                "later draws": len(after),
+                "median (s)": f"{np.median(after):.2f}",
+                "worst (s)": f"{after.max():.2f}",
+            }
+        )
+    return pd.DataFrame(list(rows))
+
+
+def assemble(out: Path, documents: list[Path]) -> list[str]:
+    """Fill the block raytrace/tracing of `documents` from `out`."""
+    return fill_blocks(documents, FAMILY, out, (PART,))
