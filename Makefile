@@ -199,7 +199,7 @@ raytrace: $(STAMP) ## Fig. 2's schemes in a ray-traced street canyon beside Rayl
 	$(call RAYTRACE_POLICY,1,$(POLICY_LAYERS_HOP1)); $(call RAYTRACE_POLICY,2,$(POLICY_LAYERS_HOP2)); \
 	$(BIN)/ristool plot raytrace && cp results/figures/raytrace.png docs/raytrace.png; \
 	$(BIN)/python -m ristool.bench raytrace; \
-	$(BIN)/python -m ristool.bench raytrace --assemble BENCHMARKS.md; \
+	$(BIN)/python -m ristool.bench raytrace --assemble BENCHMARKS.md --assemble docs/model.md; \
 	$(BIN)/ristool report --update docs/model.md; \
 	echo "make raytrace: $$((SECONDS - start)) s"
 

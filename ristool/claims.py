@@ -66,6 +66,7 @@ NOT_MEASURED = "not measured"
 A_LITTLE = 1.10  # "AO a little better than the single-hop learner": AO / learner within [1, A_LITTLE]
 NEARLY_ALL = 0.9  # "two hops best over nearly all of 1-20 m": a share of the distances of at least this
 PAPER_DISTANCES_M = (1.0, 20.0)  # the paper's distance axis (m)
+SCENE_CLAIM = 9  # the claim read on a ray-traced scene (`scene_claims`)
 KEPT_TARGET = 0.90  # claim 8: the best method keeps this share of the static optimum at walking speed
 WITHIN = f"±{100 * sensitivity.TOLERANCE:g} %"  # the tolerance as the table's how column writes it: ±10 %
 
@@ -466,21 +467,23 @@ def scene_claims(scene: pd.DataFrame | None) -> list[Row]:
     scene orders the schemes as the stochastic model does (`ordering_row`)."""
     claim = "Fig. 2's ordering of the schemes holds in the ray-traced scene"
     if scene is None:
-        return [_absent(9, claim, "not studied", "ray-traced study's table (make raytrace)")]
+        return [_absent(SCENE_CLAIM, claim, "not studied", "ray-traced study's table (make raytrace)")]
     scene = raytrace.variants(scene)
     traced = scene[scene["channel"].astype(str) == raytrace.TRACED]
     others = [str(c) for c in dict.fromkeys(scene["channel"].astype(str)) if c != raytrace.TRACED]
     if traced.empty:
-        return [_absent(9, claim, "not studied", f"rows of channel={raytrace.TRACED} in the study's table")]
+        return [_absent(SCENE_CLAIM, claim, "not studied", f"rows of channel={raytrace.TRACED} in the study's table")]
     rows = []
     for row in [*range_claims(traced), *hop_claims(traced)]:
-        rows.append({**row, "#": "9", "claim": f"{row['claim']}, in the ray-traced scene"})
+        rows.append({**row, "#": str(SCENE_CLAIM), "claim": f"{row['claim']}, in the ray-traced scene"})
     for learner in _in_order(traced["method"]):
         for hop in (1, 2):
             if learner not in ("zf", "manifold") and _has(traced, learner, hop) and _has(traced, "manifold", hop):
                 where = "one hop" if hop == 1 else "two hops"
                 rows.append(
-                    fraction_row(9, f"{learner} / manifold, {where}, in the ray-traced scene", traced, learner, hop)
+                    fraction_row(
+                        SCENE_CLAIM, f"{learner} / manifold, {where}, in the ray-traced scene", traced, learner, hop
+                    )
                 )
     for model in others:
         stochastic = scene[scene["channel"].astype(str) == model]

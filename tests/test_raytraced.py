@@ -149,6 +149,15 @@ def test_p2040_laws_give_the_scene_material_at_the_carrier_and_a_key_overrides_t
     assert list(used.values()) == [(6.5, 2.0, pytest.approx(1.0))]
 
 
+def test_the_materials_table_says_which_laws_are_extrapolated_at_the_carrier():
+    from ristool.bench.raytrace import materials
+
+    at_carrier = materials(FREQUENCY_HZ).set_index("material")
+    assert (at_carrier["at the carrier"] == "extrapolated").all()
+    assert at_carrier.loc["concrete", "conductivity (S/m)"] == f"{0.0462 * 120**0.7822:.3g}"
+    assert materials(50e9).set_index("material").loc["concrete", "at the carrier"] == "within its range"
+
+
 @pytest.mark.parametrize(
     ("override", "named"),
     [

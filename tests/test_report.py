@@ -581,3 +581,5 @@ def test_claim_9_reads_whether_the_scene_orders_the_schemes_as_the_stochastic_mo
     assert at_20["holds"] == "no" and "scene: manifold, 2-hop > ZF, no RIS > manifold, 1-hop" in at_20["measured"]
     assert "two hops best over nearly all of 1-20 m, manifold, in the ray-traced scene" in nine.index
     assert any(claim.startswith("1 Gbit/s reach") and claim.endswith("in the ray-traced scene") for claim in nine.index)
+    scene = pd.read_csv(tmp_path / "out" / "scene.csv", dtype=str, keep_default_na=False)
+    assert set(scene["#"]) == {"9"} and len(scene) == len(nine)  # report/scene's block: claim 9's rows alone

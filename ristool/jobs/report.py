@@ -9,7 +9,7 @@ as `ristool plot` reads them), the trackers' table of `make motion` (claim 8 per
 figure's numbers, `figures.motion.speed_table`), each atomically (`tables.write_table`). A folder without its table is "not
 measured"; a table that is there but unreadable, without its columns or rows, or with a non-numeric column is a
 one-line `RistoolError` naming the file, before anything is written. `documents`: their blocks `report/claims`,
-`report/bench` and `report/motion` are filled from those files (`tables.fill_blocks`), the rest of each document left as it is.
+`report/bench`, `report/motion` and `report/scene` (claim 9's rows, where the ray-traced study's table is there) are filled from those files (`tables.fill_blocks`), the rest of each document left as it is.
 Each document must hold a block that this run fills, closed: one with none (no `report/` block at all, or only
 `report/bench` while bench.csv is not there, or only `report/motion` without the motion table) or with a begin marker but no end marker is a one-line
 `RistoolError` naming it, found before anything is written.
@@ -28,7 +28,7 @@ from ristool.jobs.plot import FIGURES, figure_table, table_path
 from ristool.tables import block_names, fill_blocks, marker, read_table, write_table
 
 FAMILY = "report"
-BLOCKS = ("claims", "bench", "motion")
+BLOCKS = ("claims", "bench", "motion", "scene")
 DEFAULT_BENCH = benchmarks.BENCH_CSV
 
 
@@ -96,6 +96,7 @@ def check_documents(documents: list[Path], names: list[str], bench_csv: Path) ->
             needs = {
                 "bench": f"{bench_csv} (make bench's table)",
                 "motion": "the motion folder's results (make motion)",
+                "scene": "the ray-traced study's results (make raytrace)",
             }
             raise RistoolError(
                 f"{document}: its block {FAMILY}/{present[0]} needs {needs[present[0]]}, which is not there"
@@ -121,6 +122,7 @@ def report(
         ["claims"]
         + (["bench"] if bench_csv.is_file() else [])
         + (["motion"] if table_path(motion_dir, "results") else [])
+        + (["scene"] if table_path(raytrace_dir, "results") else [])
     )
     check_documents(documents, names, bench_csv)
     fig2 = measured_table("fig2", fig2_dir)
@@ -133,7 +135,10 @@ def report(
     bench = bench_table(bench_csv)
     if bench is not None and (out / "bench.csv").resolve() == bench_csv.resolve():
         raise RistoolError(f"{bench_csv}: --out {out} would write the targets over make bench's table")
-    write_table(claims.claims(fig2, fig3, sensitivity, size_rows, motion_rows, tracking, scene), out, "claims")
+    table = claims.claims(fig2, fig3, sensitivity, size_rows, motion_rows, tracking, scene)
+    write_table(table, out, "claims")
+    if scene is not None:
+        write_table(table[table["#"] == str(claims.SCENE_CLAIM)], out, "scene")
     if bench is not None:
         write_table(claims.bench_targets(bench), out, "bench")
     if motion_rows is not None:
