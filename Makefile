@@ -180,8 +180,8 @@ MOTION_WARM = $(MOTION_SWEEP) $(MOTION_BOTH) method=manifold motion.warm_start=t
 # (channel=raytraced, its defaults) beside Rayleigh on the same placements, 8 draws at 2-20 m (es: 4); the policy
 # trained on Rayleigh (make reproduce's, trained here if absent) and the one trained on the scene's own drops, each
 # deciding unseen draws; then the figure, what one traced realization costs, and claim 9.
-RAYTRACE_SWEEP := $(BIN)/ristool sweep profile=quick distance=2:20:2 profile.realizations=8 output_dir=results/raytrace
-RAYTRACE_BOTH := channel=raytraced,rayleigh
+RAYTRACE_SWEEP := $(BIN)/ristool sweep profile=quick distance=2:20:2 output_dir=results/raytrace
+RAYTRACE_BOTH := channel=raytraced,rayleigh profile.realizations=8
 SCENE_POLICY := results/models/unfolded_scene_hop
 SCENE_POLICY_TRAIN = $(BIN)/ristool train profile=quick method=unfolded hop=$(1) method.layers=$(2) channel=raytraced \
 	$(POLICY_DISTANCES) $(POLICY_RUN) resume=true output_dir=$(SCENE_POLICY)$(1)
@@ -189,13 +189,13 @@ RAYTRACE_POLICY = $(call FIG2_POLICY_TRAIN,$(1),$(2)); $(call SCENE_POLICY_TRAIN
 	$(RAYTRACE_SWEEP) method=unfolded hop=$(1) method.layers=$(2) method.reference=null $(RAYTRACE_BOTH) \
 	method.checkpoint=$(POLICY)$(1)/checkpoint.pt; \
 	$(RAYTRACE_SWEEP) method=unfolded hop=$(1) method.layers=$(2) method.reference=null channel=raytraced \
-	method.checkpoint=$(SCENE_POLICY)$(1)/checkpoint.pt
+	profile.realizations=8 method.checkpoint=$(SCENE_POLICY)$(1)/checkpoint.pt
 
 raytrace: $(STAMP) ## Fig. 2's schemes in a ray-traced street canyon beside Rayleigh on the same placements: results/raytrace, docs/raytrace.png, the tracing cost, claim 9 (about 15 min)
 	@set -e; start=$$SECONDS; \
 	$(RAYTRACE_SWEEP) method=zf $(RAYTRACE_BOTH); \
 	$(RAYTRACE_SWEEP) method=manifold hop=1,2 $(RAYTRACE_BOTH); \
-	$(RAYTRACE_SWEEP) method=es hop=1,2 $(RAYTRACE_BOTH) profile.realizations=4 method.reference=null; \
+	$(RAYTRACE_SWEEP) method=es hop=1,2 channel=raytraced,rayleigh profile.realizations=4 method.reference=null; \
 	$(call RAYTRACE_POLICY,1,$(POLICY_LAYERS_HOP1)); $(call RAYTRACE_POLICY,2,$(POLICY_LAYERS_HOP2)); \
 	$(BIN)/ristool plot raytrace && cp results/figures/raytrace.png docs/raytrace.png; \
 	$(BIN)/python -m ristool.bench raytrace; \

@@ -91,6 +91,8 @@ def run(out: Path, policy: Path = POLICY) -> pd.DataFrame:
     return pd.DataFrame(list(rows))
 
 
+TRACED_MODEL = "street canyon (ray-traced)"
+TRACED_FRAMES = 4  # a traced model's frames per latency: each frame traces the users' links again
 CHANNEL_MODELS: dict[str, list[str]] = {
     "rayleigh": ["channel=rayleigh"],
     "los, K = 3 dB": ["channel=los", "channel.k_factor_db=3"],
@@ -99,15 +101,25 @@ CHANNEL_MODELS: dict[str, list[str]] = {
     "los, K = 15 dB": ["channel=los", "channel.k_factor_db=15"],
     "los, pure LOS": ["channel=los", "channel.k_factor_db=null"],
     "multiray (eq. 1)": ["channel=multiray"],
+    TRACED_MODEL: ["channel=raytraced"],
 }
 """The channel models of the study across models (`run_channels`): Rayleigh, the Rician links at measured
 indoor K factors (3GPP TR 38.901's 7 +- 4 dB, mmMAGIC's about 15 dB at 100-120 GHz), pure LOS, and the paper's
-eq. 1, with plane wavefronts and, at K = 7 dB, spherical."""
+eq. 1, with plane wavefronts and, at K = 7 dB, spherical; and Sionna RT's street canyon (`channel=raytraced`, its
+defaults), the users' links traced again at every frame, on `TRACED_FRAMES` frames a latency."""
 CHANNELS_SYSTEM = ["system=fig3", "hop=2", "distance=10", "seed=21", "profile.realizations=8"]
 CHANNELS_SETTING = [*CHANNELS_SYSTEM, "method=manifold"]
 CHANNELS_LATENCIES_MS = (0.05, 0.1, 0.3, 1.0, 3.0, 10.0, 100.0)
 KEPT_SHARE = 0.9  # the share of its static rate whose latency the study's second table gives
 CHANNELS_PART, CHANNELS_SUMMARY, CHANNELS_KEPT = "channels", "channels_latency", "channels_kept"
+
+
+def frame_ms(name: str, latency_ms: float) -> float:
+    """The frame of channel model `name` at `latency_ms`: `FRAME_MS` (the latency, where shorter); a traced
+    model's `TRACED_FRAMES` to the latency, each frame a trace of the users' links."""
+    if name == TRACED_MODEL:
+        return latency_ms / TRACED_FRAMES
+    return min(FRAME_MS, latency_ms)
 
 
 def channel_kept(name: str, speed: float, latency_ms: float, runs: Path) -> dict[str, object]:
@@ -117,7 +129,7 @@ def channel_kept(name: str, speed: float, latency_ms: float, runs: Path) -> dict
         f"speed_m_s={speed:g}",
         f"latency_ms={latency_ms:g}",
         "motion.decisions=1",
-        f"motion.interval_ms={min(FRAME_MS, latency_ms):g}",
+        f"motion.interval_ms={frame_ms(name, latency_ms):g}",
         f"motion.duration_ms={2.5 * latency_ms + 1:g}",
     ]
     folder = runs / f"{re.sub('[^a-z0-9]+', '_', name)}_{speed:g}_{latency_ms:g}"
