@@ -424,11 +424,17 @@ ORDER_SCHEMES = (("zf", 0), ("manifold", 1), ("manifold", 2))  # Fig. 2's scheme
 ORDER_DISTANCES_M = (10.0, 20.0)  # where claim 9 reads it
 
 
-def scheme_order(table: pd.DataFrame, distance_m: float) -> list[tuple[str, int]]:
-    """`ORDER_SCHEMES` that `table` holds at `distance_m`, by mean throughput there, highest first."""
+def scheme_order(table: pd.DataFrame, distance_m: float) -> dict[tuple[str, int], float]:
+    """The mean throughput (bit/s) at `distance_m` of each of `ORDER_SCHEMES` that `table` holds there, highest
+    first."""
     at = table[np.isclose(table["distance_m"], distance_m)]
     means = {s: float(_scheme(at, *s)["throughput_bps"].mean()) for s in ORDER_SCHEMES if _has(at, *s)}
-    return sorted(means, key=lambda s: -means[s])
+    return dict(sorted(means.items(), key=lambda item: -item[1]))
+
+
+def order_text(means: dict[tuple[str, int], float]) -> str:
+    """'manifold, 2-hop 3.10 > ... (Gbit/s)': schemes by mean throughput."""
+    return " > ".join(f"{throughput.scheme_label(*s)} {number(mean / 1e9)}" for s, mean in means.items()) + " Gbit/s"
 
 
 def ordering_row(traced: pd.DataFrame, stochastic: pd.DataFrame, model: str, distance_m: float) -> Row:
@@ -439,7 +445,7 @@ def ordering_row(traced: pd.DataFrame, stochastic: pd.DataFrame, model: str, dis
     expected = scheme_order(stochastic, distance_m)
     found = scheme_order(traced, distance_m)
     names = {s: throughput.scheme_label(*s) for s in ORDER_SCHEMES}
-    measured = f"scene: {' > '.join(names[s] for s in found)}; {model}: {' > '.join(names[s] for s in expected)}"
+    measured = f"scene: {order_text(found)}; {model}: {order_text(expected)}"
     verdicts = []
     at = traced[np.isclose(traced["distance_m"], distance_m)]
     for upper, lower in itertools.pairwise(expected):

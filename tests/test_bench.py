@@ -377,3 +377,13 @@ def test_the_trackers_table_writes_each_share_beside_its_interval():
     row = tracking_table(shares).iloc[0]
     assert (row["speed (m/s)"], row["start"], row["update ms (measured)"]) == ("1", "cold", "0.346")
     assert (row["kept"], row["of optimum"]) == ("0.500 [0.400, 0.600]", "0.250 [0.200, 0.300]")
+
+
+def test_a_traced_model_takes_a_few_frames_a_latency_and_the_others_the_study_s_frame():
+    """Each frame of a traced model traces the users' links again: TRACED_FRAMES frames a latency, where the
+    stochastic models take the study's 0.05 ms frame (the latency itself, where shorter)."""
+    from ristool.bench.motion import CHANNEL_MODELS, FRAME_MS, TRACED_FRAMES, TRACED_MODEL, frame_ms
+
+    assert CHANNEL_MODELS[TRACED_MODEL] == ["channel=raytraced"]
+    assert frame_ms(TRACED_MODEL, 10.0) == 10.0 / TRACED_FRAMES
+    assert frame_ms("rayleigh", 10.0) == FRAME_MS and frame_ms("rayleigh", 0.02) == 0.02

@@ -576,9 +576,14 @@ def test_claim_9_reads_whether_the_scene_orders_the_schemes_as_the_stochastic_mo
     table = pd.read_csv(tmp_path / "out" / "claims.csv", dtype=str, keep_default_na=False)
     nine = table[table["#"] == "9"].set_index("claim")
     at_10 = nine.loc["Fig. 2's ordering of the schemes holds in the ray-traced scene, 10 m"]
-    assert at_10["holds"] == "yes" and at_10["measured"].startswith("scene: manifold, 2-hop > manifold, 1-hop > ZF")
+    assert at_10["holds"] == "yes" and at_10["measured"].startswith(
+        "scene: manifold, 2-hop 3.00 > manifold, 1-hop 1.00 > ZF"
+    )
     at_20 = nine.loc["Fig. 2's ordering of the schemes holds in the ray-traced scene, 20 m"]
-    assert at_20["holds"] == "no" and "scene: manifold, 2-hop > ZF, no RIS > manifold, 1-hop" in at_20["measured"]
+    assert (
+        at_20["holds"] == "no"
+        and "scene: manifold, 2-hop 2.00 > ZF, no RIS 0.500 > manifold, 1-hop 0.100" in at_20["measured"]
+    )
     assert "two hops best over nearly all of 1-20 m, manifold, in the ray-traced scene" in nine.index
     assert any(claim.startswith("1 Gbit/s reach") and claim.endswith("in the ray-traced scene") for claim in nine.index)
     scene = pd.read_csv(tmp_path / "out" / "scene.csv", dtype=str, keep_default_na=False)
