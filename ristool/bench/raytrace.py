@@ -11,6 +11,7 @@ materials.csv/.md: every ITU-R P.2040 material at the carrier as `channels.raytr
 
 from __future__ import annotations
 
+import importlib
 import os
 import time
 from pathlib import Path
@@ -35,12 +36,11 @@ ARRAYS = {"plane": 5, "image": 5, "elements": 1}  # each form and its draws afte
 def materials(frequency_hz: float) -> pd.DataFrame:
     """Every P.2040 material of Sionna RT's table at `frequency_hz`: its permittivity and conductivity there, the
     frequency range of the law they come from, and whether that is an extrapolation."""
-    from sionna.rt.radio_materials.itu import ITU_MATERIALS_PROPERTIES
+    from ristool.channels.raytraced import carrier_material, sionna_rt
 
-    from ristool.channels.raytraced import carrier_material
-
+    table = sionna_rt().radio_materials.itu.ITU_MATERIALS_PROPERTIES
     rows = []
-    for name in ITU_MATERIALS_PROPERTIES:
+    for name in table:
         eps_r, sigma, (low, high) = carrier_material(name, frequency_hz)
         inside = low <= frequency_hz / 1e9 <= high
         rows.append(
@@ -59,12 +59,10 @@ def run(out: Path) -> pd.DataFrame:
     """The tables (module docstring): materials.csv/.md, then tracing.csv/.md row by row."""
     for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ.setdefault(name, "1")
-    import drjit as dr
-
     from ristool.channels.draw import draw_channels
     from ristool.config.compose import load_config
 
-    dr.set_thread_count(1)
+    importlib.import_module("drjit").set_thread_count(1)  # by name: Dr.Jit's stubs do not parse under mypy
     write_table(materials(load_config(SETTING).system.frequency_hz), out, MATERIALS)
     rows = Rows(out, PART, show=True)
     for arrays, draws in ARRAYS.items():

@@ -39,6 +39,7 @@ from the frequency range nearest to it (in log frequency): extrapolated beyond P
 from __future__ import annotations
 
 import hashlib
+import importlib
 import json
 import math
 from collections.abc import Callable
@@ -90,12 +91,11 @@ def sionna_rt() -> Any:
             f"channel=raytraced: sionna-rt {version} is installed; its LLVM back end needs a newer LLVM than "
             f"15 and aborts on the first trace: pip install sionna-rt=={SIONNA_RT}"
         )
-    try:
-        import mitsuba as mi
-
+    try:  # imported by name: Dr.Jit's and Mitsuba's stubs do not parse under mypy
+        mi = importlib.import_module("mitsuba")
         if mi.variant() is None:
             mi.set_variant(VARIANT)
-        import sionna.rt as rt
+        rt = importlib.import_module("sionna.rt")
     except (ImportError, AttributeError) as error:
         reason = " ".join(str(error).split())
         raise RistoolError(
@@ -112,17 +112,16 @@ def carrier_material(itu_type: str, frequency_hz: float) -> tuple[float, float, 
     """(eps_r, sigma in S/m, the (low, high) GHz range whose law gave them) of ITU-R P.2040 material `itu_type`
     at `frequency_hz`: eps_r = a f^b, sigma = c f^d (f in GHz) from the range nearest to the carrier in log
     frequency (P.2040's table as Sionna RT ships it; its own range where the carrier lies in one)."""
-    from sionna.rt.radio_materials.itu import ITU_MATERIALS_PROPERTIES
-
-    if itu_type not in ITU_MATERIALS_PROPERTIES:
-        known = ", ".join(sorted(ITU_MATERIALS_PROPERTIES))
+    table = importlib.import_module("sionna.rt.radio_materials.itu").ITU_MATERIALS_PROPERTIES
+    if itu_type not in table:
+        known = ", ".join(sorted(table))
         raise RistoolError(f"channel.materials: no ITU material {itu_type!r} (known: {known})")
     f_ghz = frequency_hz / 1e9
 
     def distance(span: tuple[float, float]) -> float:
         return max(math.log(f_ghz / span[1]), math.log(span[0] / f_ghz), 0.0)
 
-    span, (a, b, c, d) = min(ITU_MATERIALS_PROPERTIES[itu_type].items(), key=lambda item: distance(item[0]))
+    span, (a, b, c, d) = min(table[itu_type].items(), key=lambda item: distance(item[0]))
     return a * f_ghz**b, c * f_ghz**d, span
 
 
@@ -180,9 +179,10 @@ def load_scene(cfg: RaytracedConfig, frequency_hz: float) -> tuple[Any, dict[str
         if material.name not in replaced:
             itu_type = getattr(material, "itu_type", None)
             given = material_override(cfg, *(n for n in (material.name, itu_type) if n))
-            if given is None and itu_type is None:
-                given = (scalar(material.relative_permittivity), scalar(material.conductivity))
-            eps_r, sigma = given if given is not None else carrier_material(itu_type, frequency_hz)[:2]
+            if given is None:  # a material of the scene's own is kept; an ITU one takes its law at the carrier
+                own = (scalar(material.relative_permittivity), scalar(material.conductivity))
+                given = own if itu_type is None else carrier_material(itu_type, frequency_hz)[:2]
+            eps_r, sigma = given
             thickness = scalar(material.thickness)
             replaced[material.name] = rt.RadioMaterial(
                 f"{material.name}-carrier", thickness=thickness, relative_permittivity=eps_r, conductivity=sigma
@@ -267,7 +267,9 @@ def path_lengths(sources_m: np.ndarray, targets_m: np.ndarray, vertices_m: np.nd
     return length + np.linalg.norm(targets_m[:, None, None, :] - previous, axis=-1)
 
 
-def image_map(start_m: np.ndarray, vertices_m: np.ndarray, kinds: np.ndarray, end_m: np.ndarray) -> tuple:
+def image_map(
+    start_m: np.ndarray, vertices_m: np.ndarray, kinds: np.ndarray, end_m: np.ndarray
+) -> tuple[np.ndarray, np.ndarray] | None:
     """(A [3, 3], b [3]): x -> A x + b, the reflections across the planes of one path's specular bounces, in
     order (the plane of bounce i through v_i with normal u_in - u_out); None where the path has a bounce of
     another kind. `start_m`, `end_m` [3]: its ends; `vertices_m` [D, 3], `kinds` [D]."""
@@ -321,11 +323,13 @@ def pair_lengths(
 Gain = Callable[[np.ndarray], np.ndarray]
 
 
-def link_matrix(traced: Traced, t: int, tx: np.ndarray, rx: np.ndarray, gain: Gain, lam: float, arrays: TracedArrays):
+def link_matrix(
+    traced: Traced, t: int, tx: np.ndarray, rx: np.ndarray, gain: Gain, lam: float, arrays: TracedArrays
+) -> np.ndarray:
     """H [N_r, N_t] of target t of a trace from one source (a node's centre), its elements at `tx` [N_t, 3] and
     the target's at `rx` [N_r, 3]: sum_p Gamma_p sqrt(gain(A_p)) exp(-j 2 pi L_p / lambda) (module docstring)."""
     h = np.zeros((rx.shape[0], tx.shape[0]), dtype=np.complex128)
-    for p in np.flatnonzero(traced.gamma[t, 0] != 0):
+    for p in np.flatnonzero(traced.gamma[t, 0] != 0).tolist():
         amplitude, length = pair_lengths(traced, t, p, tx, rx, arrays)
         h += traced.gamma[t, 0, p] * np.sqrt(gain(amplitude)) * np.exp(-2j * math.pi / lam * length)
     return h
