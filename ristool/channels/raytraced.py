@@ -504,14 +504,14 @@ def cache_key(cfg: RootConfig, realizations: int, stream: tuple[int, ...], first
 
 def traced_system(cfg: RootConfig, realizations: int, stream: tuple[int, ...], first: int) -> SystemDraw:
     """`draw.draw_system` on a traced scene: the users drawn as every model draws them, every link traced
-    (`traced_links`); the draw kept in `channel.cache_dir` (a channel file, keyed by `cache_key`) and read from
-    there when the same draw is asked for again."""
+    (`traced_links`); an evaluation's draw (no `stream`) kept in `channel.cache_dir` (a channel file, keyed by
+    `cache_key`) and read from there when the same draw is asked for again."""
     model = cfg.channel
     assert isinstance(model, RaytracedConfig)
     nodes = system_nodes(cfg, realizations, draw_rng(cfg, realizations, stream, first))
     first = first if not stream else 0
     cached = None
-    if model.cache_dir is not None:
+    if model.cache_dir is not None and not stream:  # a training episode's draw is used once: not kept
         stem = Path(model.scene).stem
         cached = Path(model.cache_dir) / f"{stem}_{cache_key(cfg, realizations, stream, first)}.npz"
     if cached is not None and cached.is_file():
