@@ -67,6 +67,7 @@ A_LITTLE = 1.10  # "AO a little better than the single-hop learner": AO / learne
 NEARLY_ALL = 0.9  # "two hops best over nearly all of 1-20 m": a share of the distances of at least this
 PAPER_DISTANCES_M = (1.0, 20.0)  # the paper's distance axis (m)
 SCENE_CLAIM = 9  # the claim read on a ray-traced scene (`scene_claims`)
+TRACKER_CLAIM = "best tracker's share of the static optimum, each update after its measured latency"  # claim 8
 KEPT_TARGET = 0.90  # claim 8: the best method keeps this share of the static optimum at walking speed
 WITHIN = f"±{100 * sensitivity.TOLERANCE:g} %"  # the tolerance as the table's how column writes it: ±10 %
 
@@ -387,7 +388,7 @@ def tracking_claims(tracking: pd.DataFrame | None) -> list[Row]:
     (`benchmarks.MOTION_TRACKING_COLUMNS`), and at every speed `benchmarks.MOTION_TARGETS` sets a target for, the
     tracker with the highest share of the static optimum (each update after its own measured latency), its
     interval, and whether it meets the target (n/a where none is set)."""
-    claim = "best tracker's share of the static optimum, each update after its measured latency"
+    claim = TRACKER_CLAIM
     paper = "not studied (every decision scored on its own channel)"
     if tracking is None:
         return [_absent(8, f"{claim}, per channel model", paper, "trackers' table (make motion)")]

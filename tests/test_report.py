@@ -487,6 +487,8 @@ def test_claim_8_per_channel_model_takes_the_best_tracker_and_decides_by_its_int
     assert eight.loc[f"{stem} (>= 0.9), los, K = 15 dB, 3 m/s"]["holds"] == "no"
     assert eight.loc[f"{stem} (no target set), los, K = 3 dB, 1 m/s"]["holds"] == "n/a"
     assert not any("los, K = 7 dB, 3 m/s" in claim for claim in eight.index)
+    trackers = pd.read_csv(tmp_path / "out" / "trackers.csv", dtype=str, keep_default_na=False)
+    assert len(trackers) == 4 and trackers["claim"].str.startswith(stem).all()  # report/trackers: these rows
 
 
 def test_a_trackers_table_without_its_columns_is_named_in_one_line(tmp_path):

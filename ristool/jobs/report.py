@@ -9,7 +9,8 @@ as `ristool plot` reads them), the trackers' table of `make motion` (claim 8 per
 figure's numbers, `figures.motion.speed_table`), each atomically (`tables.write_table`). A folder without its table is "not
 measured"; a table that is there but unreadable, without its columns or rows, or with a non-numeric column is a
 one-line `RistoolError` naming the file, before anything is written. `documents`: their blocks `report/claims`,
-`report/bench`, `report/motion` and `report/scene` (claim 9's rows, where the ray-traced study's table is there) are filled from those files (`tables.fill_blocks`), the rest of each document left as it is.
+`report/bench`, `report/motion`, `report/scene` (claim 9's rows, where the ray-traced study's table is there) and
+`report/trackers` (claim 8's rows per channel model, where the trackers' table is there) are filled from those files (`tables.fill_blocks`), the rest of each document left as it is.
 Each document must hold a block that this run fills, closed: one with none (no `report/` block at all, or only
 `report/bench` while bench.csv is not there, or only `report/motion` without the motion table) or with a begin marker but no end marker is a one-line
 `RistoolError` naming it, found before anything is written.
@@ -28,7 +29,7 @@ from ristool.jobs.plot import FIGURES, figure_table, table_path
 from ristool.tables import block_names, fill_blocks, marker, read_table, write_table
 
 FAMILY = "report"
-BLOCKS = ("claims", "bench", "motion", "scene")
+BLOCKS = ("claims", "bench", "motion", "scene", "trackers")
 DEFAULT_BENCH = benchmarks.BENCH_CSV
 
 
@@ -78,7 +79,7 @@ def tracking_table(path: Path) -> pd.DataFrame | None:
     return _numeric(table, benchmarks.MOTION_TRACKING_COLUMNS, path, skip=("channel", "tracker", "warm_start"))
 
 
-def check_documents(documents: list[Path], names: list[str], bench_csv: Path) -> None:
+def check_documents(documents: list[Path], names: list[str], bench_csv: Path, tracking_csv: Path) -> None:
     """Refuse, with a one-line `RistoolError` naming the document, one that is not there, one with a block not
     closed, and one that holds none of the blocks `names` this run fills (`names`: claims, bench where
     `bench_csv` is there, motion where the motion folder holds its table)."""
@@ -97,6 +98,7 @@ def check_documents(documents: list[Path], names: list[str], bench_csv: Path) ->
                 "bench": f"{bench_csv} (make bench's table)",
                 "motion": "the motion folder's results (make motion)",
                 "scene": "the ray-traced study's results (make raytrace)",
+                "trackers": f"{tracking_csv} (make motion's trackers)",
             }
             raise RistoolError(
                 f"{document}: its block {FAMILY}/{present[0]} needs {needs[present[0]]}, which is not there"
@@ -123,8 +125,9 @@ def report(
         + (["bench"] if bench_csv.is_file() else [])
         + (["motion"] if table_path(motion_dir, "results") else [])
         + (["scene"] if table_path(raytrace_dir, "results") else [])
+        + (["trackers"] if tracking_csv.is_file() else [])
     )
-    check_documents(documents, names, bench_csv)
+    check_documents(documents, names, bench_csv, tracking_csv)
     fig2 = measured_table("fig2", fig2_dir)
     fig3 = measured_table("fig3", fig3_dir)
     sensitivity = measured_table("sensitivity", sensitivity_dir)
@@ -139,6 +142,8 @@ def report(
     write_table(table, out, "claims")
     if scene is not None:
         write_table(table[table["#"] == str(claims.SCENE_CLAIM)], out, "scene")
+    if tracking is not None:
+        write_table(table[table["claim"].str.startswith(claims.TRACKER_CLAIM)], out, "trackers")
     if bench is not None:
         write_table(claims.bench_targets(bench), out, "bench")
     if motion_rows is not None:
