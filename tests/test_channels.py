@@ -9,8 +9,9 @@ import pytest
 import torch
 
 from ristool.channels.channel_set import Channels
-from ristool.channels.draw import LinkRandomness, Node, Propagation, draw_channels, link_channel
+from ristool.channels.draw import draw_channels, link_channel
 from ristool.channels.geometry import ris_positions_m, ula_offsets_m, upa_offsets_m, upa_shape
+from ristool.channels.nodes import LinkRandomness, Node, Propagation
 from ristool.config.compose import load_config
 from ristool.config.schema import LosConfig, MultirayConfig, Wavefront
 from ristool.errors import RistoolError

@@ -4,6 +4,7 @@ hand; each element pair's path through its bounce's image equals that pair trace
 
 from __future__ import annotations
 
+import importlib
 import math
 from pathlib import Path
 
@@ -12,6 +13,7 @@ import pytest
 from typer.testing import CliRunner
 
 pytest.importorskip("sionna.rt")
+importlib.import_module("drjit").set_thread_count(1)  # a trace on one core: the other test worker times things
 
 from ristool.channels import raytraced  # noqa: E402
 from ristool.channels.draw import draw_channels  # noqa: E402

@@ -197,7 +197,7 @@ def test_a_pool_spreads_over_the_training_channel_models():
     pool = training_pool(cfg, 0, torch.device("cpu"))
     spread = pool.W.abs().std(-1) / pool.W.abs().mean(-1)  # [R, K]: over the antennas
     assert pool.shape[0] == 6 and float(spread[4:].max()) < 0.5 * float(spread[:2].min())
-    refused = runner.invoke(app, ["train", *SMALL, "method=unfolded", "method.train_channels=[raytraced]"])
+    refused = runner.invoke(app, ["train", *SMALL, "method=unfolded", "method.train_channels=[no_such_model]"])
     assert refused.exit_code == 2 and "method.train_channels: expected null or a non-empty list of" in refused.output
 
 

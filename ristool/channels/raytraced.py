@@ -51,7 +51,8 @@ from typing import Any
 import numpy as np
 
 from ristool.channels.channel_set import ChannelSet
-from ristool.channels.draw import (
+from ristool.channels.files import load_channels, save_channels
+from ristool.channels.nodes import (
     Node,
     Propagation,
     SystemDraw,
@@ -61,7 +62,6 @@ from ristool.channels.draw import (
     draw_rng,
     system_nodes,
 )
-from ristool.channels.files import load_channels, save_channels
 from ristool.config.schema import RaytracedConfig, RootConfig, TracedArrays
 from ristool.errors import RistoolError
 from ristool.physics.absorption import Atmosphere, absorption_coefficient_per_m

@@ -29,8 +29,9 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ristool.channels.channel_set import ChannelSet
-from ristool.channels.draw import LinkRandomness, Node, SystemDraw, draw_system, user_channels
+from ristool.channels.draw import draw_system, user_channels
 from ristool.channels.motion import ClarkeProcess, continued_fading
+from ristool.channels.nodes import LinkRandomness, Node, SystemDraw
 from ristool.channels.streams import MOTION_STREAM, PerRealization
 from ristool.config.schema import RootConfig
 from ristool.errors import RistoolError
