@@ -384,6 +384,7 @@ class TracedScene:
 
 
 def traced_scene(cfg: RootConfig) -> TracedScene:
+    """The scene of `cfg` ready to trace (`load_scene`), its placement, absorption and the losses it keeps."""
     s, sc, model = cfg.system, cfg.scenario, cfg.channel
     assert isinstance(model, RaytracedConfig)
     where = placement(model)
@@ -431,6 +432,8 @@ def from_node(
             out.append(h.reshape(*node.centres_m.shape[:-1], node.offsets_m.shape[0], tx_elements.shape[0]))
             start += n
         return out
+    # a node that stands still over the realizations (a RIS) is traced once
+    targets = [c[:1] if len(c) > 1 and np.all(c == c[0]) else c for c in targets]
     traced = trace(ts.scene, tx_centre[None], np.concatenate(targets), cfg, seed)
     out, start = [], 0
     for (node, gain), centres in zip(nodes, targets, strict=True):
@@ -439,7 +442,9 @@ def from_node(
             link_matrix(traced, start + t, tx_elements, c + offsets, gain, lam, cfg.arrays)
             for t, c in enumerate(centres)
         ]
-        out.append(np.stack(links).reshape(*node.centres_m.shape[:-1], *links[0].shape))
+        stacked = np.stack(links)
+        shape = (*node.centres_m.shape[:-1], *links[0].shape)
+        out.append(np.broadcast_to(stacked, (int(np.prod(shape[:-2])), *shape[-2:])).reshape(shape).copy())
         start += len(centres)
     return out
 
