@@ -4,7 +4,6 @@ hand; each element pair's path through its bounce's image equals that pair trace
 
 from __future__ import annotations
 
-import importlib
 import math
 from pathlib import Path
 
@@ -13,7 +12,6 @@ import pytest
 from typer.testing import CliRunner
 
 pytest.importorskip("sionna.rt")
-importlib.import_module("drjit").set_thread_count(1)  # a trace on one core: the other test worker times things
 
 from ristool.channels import raytraced  # noqa: E402
 from ristool.channels.draw import draw_channels  # noqa: E402
@@ -195,7 +193,7 @@ def test_a_traced_draw_is_kept_keyed_and_read_back_and_a_draw_alone_is_the_same_
     setting = ["system=fig3", "hop=1", "distance=8", "channel=raytraced", f"channel.cache_dir={tmp_path}"]
     two = draw_channels(load_config([*setting, "profile.realizations=2"]))
     alone = draw_channels(load_config([*setting, "profile.realizations=1"]), first=1)
-    assert np.allclose(two.W[1], alone.W[0], rtol=1e-6, atol=0) and np.allclose(two.G[0][1], alone.G[0][0], rtol=1e-6)
+    assert np.array_equal(two.W[1], alone.W[0]) and np.array_equal(two.G[0][1], alone.G[0][0])  # bit for bit
     assert len(list(tmp_path.glob("*.npz"))) == 2
     again = draw_channels(load_config([*setting, "profile.realizations=2"]))
     assert np.array_equal(again.W, two.W) and len(list(tmp_path.glob("*.npz"))) == 2

@@ -72,14 +72,18 @@ SIONNA_RT = "1.2.2"
 TRACE_VERSION = 1
 """The traced links' form; a cached draw of another form is traced again."""
 VARIANT = "llvm_ad_mono_polarized"  # Mitsuba's CPU variant, the same numbers on every machine
+TRACE_THREADS = 1
+"""Dr.Jit's threads for a trace: on more, the threads refine a bounce point in an order that changes its last
+float32 bits from run to run (1e-9 m in a path's length, 1e-5 in its coefficient: a channel not the same twice);
+on one, a seed traces the same channel bit for bit."""
 SPECULAR = 1  # Sionna RT's interaction codes: specular reflection (the others: 2 diffuse, 4 refraction, 8 diffraction)
 CENTRE_SPACING = 0.5  # the one element's spacing (wavelengths) of a node's array: unused, Sionna asks for one
 
 
 def sionna_rt() -> Any:
-    """`sionna.rt` on Mitsuba's CPU variant, or a one-line `RistoolError`: not installed, a release other than
-    1.x (2.x's LLVM back end needs a newer LLVM than many machines have, and aborts the process on its first
-    trace), or an LLVM back end that cannot start."""
+    """`sionna.rt` on Mitsuba's CPU variant, tracing on `TRACE_THREADS`, or a one-line `RistoolError`: not
+    installed, a release other than 1.x (2.x's LLVM back end needs a newer LLVM than many machines have, and
+    aborts the process on its first trace), or an LLVM back end that cannot start."""
     try:
         version = metadata.version("sionna-rt")
     except metadata.PackageNotFoundError:
@@ -96,6 +100,7 @@ def sionna_rt() -> Any:
         if mi.variant() is None:
             mi.set_variant(VARIANT)
         rt = importlib.import_module("sionna.rt")
+        importlib.import_module("drjit").set_thread_count(TRACE_THREADS)
     except (ImportError, AttributeError) as error:
         reason = " ".join(str(error).split())
         raise RistoolError(
