@@ -79,9 +79,8 @@ def spreading(distance_m: np.ndarray) -> np.ndarray:
     return (WAVELENGTH_M / (4 * math.pi * distance_m)) ** 2
 
 
-def plane_config(arrays: str = "image"):
-    channel = load_config([*TRACED, f"channel.scene={DATA / 'ground_plane.xml'}", "channel.max_depth=1"]).channel
-    return channel.__class__(**{**channel.__dict__, "arrays": TracedArrays(arrays)})
+def plane_config():
+    return load_config([*TRACED, f"channel.scene={DATA / 'ground_plane.xml'}", "channel.max_depth=1"]).channel
 
 
 def test_one_reflecting_face_is_the_image_path_with_the_fresnel_coefficient_by_hand():

@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Iterator
-from dataclasses import asdict
 
 import numpy as np
 import torch
@@ -43,11 +42,11 @@ from ristool.channels.nodes import (
     channel_set_of,
     draw_extras,
     draw_rng,
+    propagation_of,
     system_nodes,
 )
 from ristool.channels.streams import Rng
 from ristool.config.schema import LosConfig, MultirayConfig, RaytracedConfig, RootConfig, Wavefront
-from ristool.physics.absorption import Atmosphere, absorption_coefficient_per_m
 from ristool.physics.link_budget import (
     db_to_linear,
     link_gain,
@@ -248,15 +247,14 @@ def draw_system(
 ) -> SystemDraw:
     """`draw_channels`'s draw, with the users' links as drawn (`SystemDraw`); a traced channel model's from its
     scene (`channels.raytraced`)."""
-    s, sc = cfg.system, cfg.scenario
+    sc = cfg.scenario
     R = cfg.profile.realizations if realizations is None else realizations
     if isinstance(cfg.channel, RaytracedConfig):
         from ristool.channels.raytraced import traced_system
 
         return traced_system(cfg, R, stream, first)
     rng = draw_rng(cfg, R, stream, first)
-    atmosphere = Atmosphere(**asdict(s.atmosphere))
-    propagation = Propagation(s.frequency_hz, absorption_coefficient_per_m(s.frequency_hz, atmosphere), cfg.channel)
+    propagation = propagation_of(cfg)
     nodes = system_nodes(cfg, R, rng)
     bs, ris, users = nodes.bs, nodes.ris, nodes.users
     model = cfg.channel

@@ -7,7 +7,7 @@ one) build on it.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
@@ -15,6 +15,7 @@ from ristool.channels.channel_set import ChannelSet
 from ristool.channels.geometry import last_ris_x_m, ris_positions_m, ula_offsets_m, upa_offsets_m, user_positions_m
 from ristool.channels.streams import REALIZATION_STREAM, PerRealization, Rng
 from ristool.config.schema import RootConfig
+from ristool.physics.absorption import Atmosphere, absorption_coefficient_per_m
 from ristool.physics.link_budget import db_to_linear, ris_element_gain, thermal_noise_w, wavelength_m
 
 
@@ -36,6 +37,13 @@ class Propagation:
     @property
     def wavelength_m(self) -> float:
         return wavelength_m(self.frequency_hz)
+
+
+def propagation_of(cfg: RootConfig) -> Propagation:
+    """The configured carrier, its molecular absorption (ITU-R P.676 in the configured atmosphere) and model."""
+    s = cfg.system
+    absorption = absorption_coefficient_per_m(s.frequency_hz, Atmosphere(**asdict(s.atmosphere)))
+    return Propagation(s.frequency_hz, absorption, cfg.channel)
 
 
 @dataclass(frozen=True)

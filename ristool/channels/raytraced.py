@@ -60,11 +60,11 @@ from ristool.channels.nodes import (
     channel_set_of,
     draw_extras,
     draw_rng,
+    propagation_of,
     system_nodes,
 )
 from ristool.config.schema import RaytracedConfig, RootConfig, TracedArrays
 from ristool.errors import RistoolError
-from ristool.physics.absorption import Atmosphere, absorption_coefficient_per_m
 from ristool.physics.link_budget import link_gain, wavelength_m
 
 SIONNA_RT = "1.2.2"
@@ -385,7 +385,6 @@ class TracedScene:
     propagation: Propagation
     clutter_db_per_m: float
     direct_loss_db: float
-    materials: dict[str, tuple[float, float, float]]
 
 
 def traced_scene(cfg: RootConfig) -> TracedScene:
@@ -393,16 +392,14 @@ def traced_scene(cfg: RootConfig) -> TracedScene:
     s, sc, model = cfg.system, cfg.scenario, cfg.channel
     assert isinstance(model, RaytracedConfig)
     where = placement(model)
-    scene, materials = load_scene(model, s.frequency_hz)
-    absorption = absorption_coefficient_per_m(s.frequency_hz, Atmosphere(**asdict(s.atmosphere)))
+    scene, _ = load_scene(model, s.frequency_hz)
     losses = model.scenario_losses
     return TracedScene(
         scene,
         where,
-        Propagation(s.frequency_hz, absorption, model),
+        propagation_of(cfg),
         sc.user_clutter_db_per_m if losses else 0.0,
         sc.direct_blockage_db if losses else 0.0,
-        materials,
     )
 
 
@@ -541,8 +538,7 @@ def traced_system(cfg: RootConfig, realizations: int, stream: tuple[int, ...], f
         W, _, G, gains = traced_links(scenes[0], cfg, replace(nodes, users=users), chain=False)
         return W, G, gains
 
-    propagation = Propagation(cfg.system.frequency_hz, 0.0, model)
-    return SystemDraw(channel_set, nodes.users, [], propagation, cfg.scenario.user_clutter_db_per_m, retrace)
+    return SystemDraw(channel_set, nodes.users, [], propagation_of(cfg), cfg.scenario.user_clutter_db_per_m, retrace)
 
 
 def full_precision(

@@ -82,7 +82,8 @@ def tracking_table(path: Path) -> pd.DataFrame | None:
 def check_documents(documents: list[Path], names: list[str], bench_csv: Path, tracking_csv: Path) -> None:
     """Refuse, with a one-line `RistoolError` naming the document, one that is not there, one with a block not
     closed, and one that holds none of the blocks `names` this run fills (`names`: claims, bench where
-    `bench_csv` is there, motion where the motion folder holds its table)."""
+    `bench_csv` is there, motion where the motion folder holds its table, scene where the ray-traced study's
+    does, trackers where `tracking_csv` is there)."""
     for document in documents:
         if not document.is_file():
             raise RistoolError(f"{document}: no such document to update (--update)")
