@@ -15,6 +15,8 @@ from typing import IO, Any
 
 import numpy as np
 
+from ristool.errors import RistoolError
+
 Write = Callable[[IO[bytes]], Any]
 
 
@@ -72,3 +74,24 @@ def npz_writer(arrays: dict[str, np.ndarray]) -> Write:
 
 def atomic_write_text(path: str | Path, text: str) -> Path:
     return atomic_write(path, text_writer(text))
+
+
+def check_writable_dir(path: str | Path, key: str) -> Path:
+    """Refuse, before any work, a folder that cannot be written: `path` (or, where it does not exist yet, the
+    nearest folder above it that does) is tried with a temporary folder made and removed in it. A path that is
+    a file, or a folder this process may not write, is a `RistoolError` naming `key`; nothing is left behind."""
+    path = Path(path)
+    existing = path
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        what = "is a file" if existing == path else f"lies under {existing}, which is a file"
+        raise RistoolError(f"{key}={path}: {what}; expected a folder ristool can write into")
+    try:
+        Path(tempfile.mkdtemp(prefix=".ristool-probe.", suffix=".tmp", dir=existing)).rmdir()
+    except OSError as error:
+        reason = error.strerror or type(error).__name__
+        raise RistoolError(
+            f"{key}={path}: cannot be written ({reason}); expected a folder ristool can write into"
+        ) from None
+    return path

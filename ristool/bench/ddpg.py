@@ -154,7 +154,9 @@ def ablation_table(rows: list[dict[str, object]]) -> pd.DataFrame:
 
 def evaluate_rates(overrides: list[str], out: Path) -> np.ndarray:
     """Per-realization sum rates [R] of `ristool evaluate` with `overrides` (its own code path, `api.evaluate`)."""
-    return api.evaluate(*overrides, output_dir=out, device="cpu").metrics["sum_rate_bps_hz"].to_numpy()
+    return (
+        api.evaluate("overwrite=true", *overrides, output_dir=out, device="cpu").metrics["sum_rate_bps_hz"].to_numpy()
+    )
 
 
 FIG2_METHODS = {  # label -> overrides of `ristool evaluate`
@@ -199,7 +201,7 @@ def frozen_rows(rows: Rows, out: Path, steps: int) -> None:
         checkpoint = trained(out / method / "train", agent, 1, steps, "method.reference=null")
         frozen = [f"method={method}", *unseen, "method.online=false", "method.steps_per_episode=1",
                   f"method.checkpoint={checkpoint}", f"output_dir={out / method / 'eval'}"]  # fmt: skip
-        rate = api.evaluate(*frozen).metrics["sum_rate_bps_hz"].mean()
+        rate = api.evaluate("overwrite=true", *frozen).metrics["sum_rate_bps_hz"].mean()
         rows.append({"policy on 8 unseen draws (Fig. 3, 30 W)": label, "/ manifold": float(rate / reference)})
 
 

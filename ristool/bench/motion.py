@@ -67,7 +67,9 @@ def run(out: Path, policy: Path = POLICY) -> pd.DataFrame:
     if not policy.is_file():
         raise RistoolError(f"{policy}: no trained policy; run make motion first (it trains it)")
     runs = out / "runs"
-    optimum = api.evaluate(*SETTING, "method=manifold", output_dir=str(runs / "manifold")).metrics["sum_rate_bps_hz"]
+    optimum = api.evaluate("overwrite=true", *SETTING, "method=manifold", output_dir=str(runs / "manifold")).metrics[
+        "sum_rate_bps_hz"
+    ]
     keys = [*SETTING, *MOTION]
     trained = ["method=unfolded", "method.layers=4", f"method.checkpoint={policy}", "method.reference=null"]
     rows = Rows(out, PART)
@@ -75,8 +77,12 @@ def run(out: Path, policy: Path = POLICY) -> pd.DataFrame:
         for latency in LATENCIES_MS:
             moving = [f"speed_m_s={speed:g}", f"latency_ms={latency:g}"]
             name = f"{speed:g}_{latency:g}"
-            held = api.evaluate(*keys, *trained, *moving, output_dir=str(runs / f"policy_{name}")).metrics
-            zf = api.evaluate(*keys, "method=zf", *moving, output_dir=str(runs / f"zf_{name}")).metrics
+            held = api.evaluate(
+                "overwrite=true", *keys, *trained, *moving, output_dir=str(runs / f"policy_{name}")
+            ).metrics
+            zf = api.evaluate(
+                "overwrite=true", *keys, "method=zf", *moving, output_dir=str(runs / f"zf_{name}")
+            ).metrics
             k = lag_steps(latency * 1e-3, FRAME_MS * 1e-3)
             rows.append(
                 {
@@ -133,7 +139,9 @@ def channel_kept(name: str, speed: float, latency_ms: float, runs: Path) -> dict
         f"motion.duration_ms={2.5 * latency_ms + 1:g}",
     ]
     folder = runs / f"{re.sub('[^a-z0-9]+', '_', name)}_{speed:g}_{latency_ms:g}"
-    summary = api.evaluate(*CHANNELS_SETTING, *CHANNEL_MODELS[name], *moving, output_dir=str(folder)).summary
+    summary = api.evaluate(
+        "overwrite=true", *CHANNELS_SETTING, *CHANNEL_MODELS[name], *moving, output_dir=str(folder)
+    ).summary
     kept = {key: float(str(summary[key])) for key in ("kept", "kept_ci_low", "kept_ci_high")}
     return {"channel": name, "speed_m_s": speed, "latency_ms": latency_ms, **kept}
 
@@ -256,13 +264,17 @@ def run_tracking(out: Path, policy: Path | None = None) -> pd.DataFrame:
     for name in TRACKING_CHANNELS:
         model = CHANNEL_MODELS[name]
         slug = re.sub("[^a-z0-9]+", "_", name)
-        optimum = api.evaluate(*setting, *model, "method=manifold", output_dir=str(runs / f"{slug}_optimum"))
+        optimum = api.evaluate(
+            "overwrite=true", *setting, *model, "method=manifold", output_dir=str(runs / f"{slug}_optimum")
+        )
         for speed in SPEEDS_M_S:
             for label, tracker in trackers(policy).items():
                 for warm in (False, True) if not label.startswith("zf") else (False,):
                     moving = [f"speed_m_s={speed:g}", f"motion.warm_start={str(warm).lower()}"]
                     folder = runs / f"{slug}_{speed:g}_{re.sub('[^a-z0-9]+', '_', label)}_{warm}"
-                    metrics = api.evaluate(*setting, *model, *tracker, *moving, output_dir=str(folder)).metrics
+                    metrics = api.evaluate(
+                        "overwrite=true", *setting, *model, *tracker, *moving, output_dir=str(folder)
+                    ).metrics
                     row: dict[str, object] = {
                         "channel": name,
                         "speed_m_s": speed,

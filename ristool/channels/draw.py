@@ -290,16 +290,17 @@ def realization_bytes(cfg: RootConfig) -> int:
 
 
 def channel_chunks(cfg: RootConfig) -> Iterator[ChannelSet]:
-    """The realizations a job runs on, as `prepare_channels` gives them, in chunks of at most
-    `profile.chunk_mb` of complex128 entries: one chunk where they fit or come from a file; else consecutive
-    realizations, each from its own stream as always (`draw_channels`), so the chunk size changes no draw."""
-    R = cfg.profile.realizations
+    """The realizations a job runs on (`profile.first_realization` onwards), as `prepare_channels` gives them, in
+    chunks of at most `profile.chunk_mb` of complex128 entries: one chunk where they fit or come from a file;
+    else consecutive realizations, each from its own stream as always (`draw_channels`), so the chunk size
+    changes no draw."""
+    R, first = cfg.profile.realizations, cfg.profile.first_realization
     size = max(1, int(cfg.profile.chunk_mb * 2**20 // realization_bytes(cfg)))
     if cfg.channel_file or size >= R:
         yield prepare_channels(cfg)
         return
     for start in range(0, R, size):
-        yield draw_channels(cfg, min(R, start + size) - start, first=start)
+        yield draw_channels(cfg, min(R, start + size) - start, first=first + start)
 
 
 def episode_channels(cfg: RootConfig, episode: int, device: torch.device) -> Channels:
@@ -310,5 +311,7 @@ def episode_channels(cfg: RootConfig, episode: int, device: torch.device) -> Cha
 
 def prepare_channels(cfg: RootConfig) -> ChannelSet:
     """The realizations a job runs on: the channel file named by `channel_file=PATH`, or fresh draws of the
-    configured system."""
-    return load_channels(cfg.channel_file) if cfg.channel_file else draw_channels(cfg)
+    configured system (realizations `profile.first_realization` onwards)."""
+    if cfg.channel_file:
+        return load_channels(cfg.channel_file)
+    return draw_channels(cfg, first=cfg.profile.first_realization)

@@ -114,8 +114,14 @@ def system_nodes(cfg: RootConfig, realizations: int, rng: Rng) -> SystemNodes:
     users = Node(users_m, np.zeros((1, 3)), g_user)
     cell_offsets = upa_offsets_m(s.elements, s.ris_spacing_wavelengths * lam, s.ris_rows)
     ris = [Node(np.broadcast_to(p, (R, 1, 3)), cell_offsets, g_cell) for p in ris_m]
-    hops = [s.hop] * s.users if sc.user_hops is None else list(sc.user_hops)
-    return SystemNodes(bs, ris, users, hops)
+    return SystemNodes(bs, ris, users, user_hops(cfg))
+
+
+def user_hops(cfg: RootConfig) -> list[int]:
+    """I_k, the RIS of the chain that serves user k (0: the direct link alone): `scenario.user_hops`, or every
+    user at the chain's end."""
+    s, sc = cfg.system, cfg.scenario
+    return [s.hop] * s.users if sc.user_hops is None else list(sc.user_hops)
 
 
 def draw_rng(cfg: RootConfig, realizations: int, stream: tuple[int, ...], first: int) -> Rng:

@@ -65,6 +65,7 @@ from ristool.channels.nodes import (
 )
 from ristool.config.schema import RaytracedConfig, RootConfig, TracedArrays
 from ristool.errors import RistoolError
+from ristool.io_atomic import check_writable_dir
 from ristool.physics.link_budget import link_gain, wavelength_m
 
 SIONNA_RT = "1.2.2"
@@ -521,6 +522,8 @@ def traced_system(cfg: RootConfig, realizations: int, stream: tuple[int, ...], f
     if model.cache_dir is not None and not stream:  # a training episode's draw is used once: not kept
         stem = Path(model.scene).stem
         cached = Path(model.cache_dir) / f"{stem}_{cache_key(cfg, realizations, stream, first)}.npz"
+    if cached is not None and not cached.is_file():
+        check_writable_dir(cached.parent, "channel.cache_dir")  # before the trace, not after it
     if cached is not None and cached.is_file():
         stored = load_channels(cached)
         channel_set = channel_set_of(cfg, stored.W, stored.H, stored.G, stored.extras, first)

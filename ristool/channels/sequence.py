@@ -114,13 +114,15 @@ def held_scale(drawn: np.ndarray, moved: np.ndarray) -> np.ndarray:
 
 def draw_sequence(cfg: RootConfig, realizations: int | None = None) -> ChannelSequence:
     """The moving sequence of the configured system (`cfg.speed_m_s`, `cfg.motion`): step 0 is `draw_channels`'s
-    draw with the same arguments; realization r's motion from (seed, r, MOTION_STREAM)."""
+    draw with the same arguments (realizations `profile.first_realization` onwards); realization r's motion from
+    (seed, r, MOTION_STREAM)."""
     if cfg.speed_m_s is None:
         raise RistoolError("speed_m_s: expected a speed in m/s for a moving sequence, got None")
     motion = cfg.motion
-    draw = draw_system(cfg, realizations)
+    first = cfg.profile.first_realization
+    draw = draw_system(cfg, realizations, first=first)
     R, K = draw.users.centres_m.shape[:2]
-    rng = PerRealization.of(cfg.seed, 0, R, MOTION_STREAM)
+    rng = PerRealization.of(cfg.seed, first, R, MOTION_STREAM)
     psi = rng.uniform(0.0, 2.0 * math.pi, (R, K))
     directions = np.stack([np.cos(psi), np.sin(psi), np.zeros_like(psi)], axis=-1)
     doppler_hz = cfg.speed_m_s / wavelength_m(cfg.system.frequency_hz)

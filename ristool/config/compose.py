@@ -339,6 +339,12 @@ def check_values(cfg: RootConfig) -> None:
         "a folder or a path not there yet, not a file",
         cfg.output_dir,
     )
+    _require(
+        cfg.channel_file is None or cfg.profile.first_realization == 0,
+        "profile.first_realization",
+        "0 with channel_file (a channel file's realizations are read whole)",
+        cfg.profile.first_realization,
+    )
     s, sc = cfg.system, cfg.scenario
     _require(
         s.ris_rows is None or s.elements % s.ris_rows == 0,

@@ -500,6 +500,12 @@ class ProfileConfig:
 
     name: str = key(MISSING, "the option's name, set by conf/profile/<option>.yaml")
     realizations: int = key(32, "channel realizations an evaluation averages over", COUNT)
+    first_realization: int = key(
+        0,
+        "evaluate, generate: the first realization's number: realizations first .. first + realizations - 1 are drawn, each"
+        " from its own stream (a sweep grown to more realizations runs only the new ones)",
+        Interval(0, SEED_MAX, what="a realization number"),
+    )
     episodes: int = key(4, "Z, training episodes (one channel each)", COUNT)
     steps_per_episode: int = key(500, "T, steps per episode", COUNT)
     checkpoint_every: int = key(500, "training steps between checkpoints", COUNT)
@@ -583,6 +589,9 @@ class RootConfig:
         None, "a channel file (.npz or .mat) to read instead of generating (also `channels=`)", path=True
     )
     resume: bool = key(False, "train: continue the run in output_dir from its last checkpoint")
+    overwrite: bool = key(
+        False, "replace the run already in output_dir (its files); false: such an output_dir is refused before any work"
+    )
     logger: Logger = key(Logger.none, "train: tb also writes TensorBoard scalars to output_dir/tb")
     csi_error: float = key(
         0.0,

@@ -64,11 +64,11 @@ def solution_metrics(channels: Channels, solution: Solution) -> pd.DataFrame:
 
 
 def setting_columns(cfg: RootConfig, channel_set: ChannelSet, hop: int) -> dict[str, object]:
-    """The columns of metrics.csv that say what was run on what: realization, method, hop, distance_m, pt_w, seed,
-    users, csi_error, phase_bits."""
+    """The columns of metrics.csv that say what was run on what: realization (its number in the evaluation, from
+    `profile.first_realization`), method, hop, distance_m, pt_w, seed, users, csi_error, phase_bits."""
     distance = channel_set.extras.get("distance_m")
     return {
-        "realization": np.arange(channel_set.realizations),
+        "realization": channel_set.first + np.arange(channel_set.realizations),
         "method": cfg.method.name,
         "hop": hop,
         "distance_m": float(np.asarray(distance).reshape(-1)[0]) if distance is not None else np.nan,

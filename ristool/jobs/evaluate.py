@@ -32,7 +32,7 @@ from ristool.evaluation.scoring import (
 )
 from ristool.evaluation.solving import CSI_SEED_OFFSET, evaluate_part
 from ristool.io_atomic import npz_writer, text_writer
-from ristool.jobs.run_folder import config_document, default_run_dir, write_run_folder
+from ristool.jobs.run_folder import config_document, run_dir_of, write_run_folder
 from ristool.methods import Solution
 from ristool.system_model import resolve_device
 
@@ -46,9 +46,10 @@ class Evaluation:
     solution: Solution  # F [R, M, K], thetas[i] [R, N_i] ([R, S, N_i] with S user slots)
 
 
-def write(cfg: RootConfig, overrides: list[str], device: torch.device, metrics: pd.DataFrame, arrays: dict) -> Path:
-    """config.yaml, metrics.csv and solution.npz into the run folder (`output_dir`, or a new one); its path."""
-    run_dir = Path(cfg.output_dir) if cfg.output_dir else default_run_dir("evaluate")
+def write(
+    cfg: RootConfig, overrides: list[str], device: torch.device, metrics: pd.DataFrame, arrays: dict, run_dir: Path
+) -> Path:
+    """config.yaml, metrics.csv and solution.npz into `run_dir` (`run_folder.run_dir_of`); its path."""
     files = {"metrics.csv": text_writer(metrics.to_csv(index=False)), "solution.npz": npz_writer(arrays)}
     write_run_folder(run_dir, files, config_document(cfg, overrides, str(device)))
     return run_dir
@@ -59,8 +60,9 @@ def evaluate(cfg: RootConfig, overrides: list[str]) -> Evaluation:
     channels exceed `profile.chunk_mb` (`channels.draw.channel_chunks`), so that memory stays bounded. With
     `speed_m_s`, on the moving channel, each decision after its latency (`evaluation.moving`)."""
     device = resolve_device(cfg.device.value)
+    run_dir = run_dir_of(cfg, "evaluate")  # refused here, before any work, where it holds another run
     if cfg.speed_m_s is not None:
-        return moving(cfg, overrides, device)
+        return moving(cfg, overrides, device, run_dir)
     generator = torch.Generator().manual_seed(cfg.seed)
     csi = torch.Generator().manual_seed(cfg.seed + CSI_SEED_OFFSET)
     tables, solutions = [], []
@@ -70,7 +72,6 @@ def evaluate(cfg: RootConfig, overrides: list[str]) -> Evaluation:
         solutions.append(part.solution)
         del chunk
     metrics = pd.concat(tables, ignore_index=True)
-    metrics["realization"] = np.arange(len(metrics))
     solution = Solution.concatenate(solutions)
     slots, channels = part.slots, part.channels
     arrays = solution_arrays(solution, cfg.method.name, metrics["sum_rate_bps_hz"].to_numpy())
@@ -88,12 +89,12 @@ def evaluate(cfg: RootConfig, overrides: list[str]) -> Evaluation:
         **decision_ms(metrics),
         **learner_references(cfg, metrics, len(slots)),
     }
-    run_dir = write(cfg, overrides, device, metrics, arrays)
+    write(cfg, overrides, device, metrics, arrays, run_dir)
     summary["run_dir"] = str(run_dir)
     return Evaluation(run_dir=run_dir, metrics=metrics, summary=summary, channels=channels, solution=solution)
 
 
-def moving(cfg: RootConfig, overrides: list[str], device: torch.device) -> Evaluation:
+def moving(cfg: RootConfig, overrides: list[str], device: torch.device, run_dir: Path) -> Evaluation:
     """The moving evaluation (`evaluation.moving`) written and summed up: the share of its static rate it keeps."""
     score = evaluate_moving(cfg, device)
     metrics = score.metrics
@@ -117,6 +118,6 @@ def moving(cfg: RootConfig, overrides: list[str], device: torch.device) -> Evalu
             },
         ),
     }
-    run_dir = write(cfg, overrides, device, metrics, score.arrays)
+    write(cfg, overrides, device, metrics, score.arrays, run_dir)
     summary["run_dir"] = str(run_dir)
     return Evaluation(run_dir, metrics, summary, score.static_channels, score.static_solution)

@@ -16,10 +16,11 @@ import numpy as np
 from ristool.channels.channel_set import ChannelSet
 from ristool.channels.draw import draw_channels
 from ristool.channels.files import channels_writer
-from ristool.channels.sequence import draw_sequence
+from ristool.channels.nodes import user_hops
+from ristool.channels.sequence import draw_sequence, sequence_steps
 from ristool.config.schema import RootConfig
 from ristool.errors import RistoolError
-from ristool.jobs.run_folder import config_document, default_run_dir, write_run_folder
+from ristool.jobs.run_folder import config_document, run_dir_of, write_run_folder
 
 CHANNEL_FILE = "channels.npz"
 
@@ -73,28 +74,40 @@ def sequence_limit_bytes() -> int:
     return min(SEQUENCE_LIMIT_BYTES, memory // 2)
 
 
-def check_sequence_size(cfg: RootConfig, static: ChannelSet, steps: int) -> None:
-    """Refuse, before a step is drawn, a sequence whose user links over `steps` steps ([T, R, K, M] and
+def user_link_bytes(cfg: RootConfig) -> int:
+    """The bytes one step of the moving sequence holds, as drawn (complex128): the users' links of every
+    realization, W [R, K, M] and G_i [R, K, N_i] for each RIS that serves a user (`scenario.user_hops`)."""
+    s = cfg.system
+    serving = len({h for h in user_hops(cfg) if h > 0})
+    return 16 * cfg.profile.realizations * s.users * (s.antennas + serving * s.elements)
+
+
+def check_sequence_size(cfg: RootConfig, steps: int) -> None:
+    """Refuse, before anything is drawn, a sequence whose user links over `steps` steps ([T, R, K, M] and
     [T, R, K, N_i], complex) would exceed `sequence_limit_bytes`: one line naming motion.duration_ms, the steps,
     the size it would take, the limit and the longest duration that fits."""
-    per_step = np.asarray(static.W).nbytes + sum(np.asarray(g).nbytes for g in static.G if g is not None)
+    per_step = user_link_bytes(cfg)
     needed, limit = steps * per_step, sequence_limit_bytes()
     if needed <= limit:
         return
-    longest_ms = (limit // per_step - 1) * cfg.motion.interval_ms
+    longest_ms = max(0, limit // per_step - 1) * cfg.motion.interval_ms
+    fits = (
+        f"expected motion.duration_ms <= {longest_ms:g} at this motion.interval_ms (or fewer profile.realizations)"
+        if limit >= per_step
+        else f"one step alone holds {per_step / 2**30:,.1f} GiB: expected fewer profile.realizations"
+    )
     raise RistoolError(
         f"motion.duration_ms={cfg.motion.duration_ms:g}: the moving sequence would hold {steps:,} steps of "
         f"{cfg.motion.interval_ms:g} ms, {needed / 2**30:,.1f} GiB of user links, beyond the {limit / 2**30:.1f} GiB "
-        f"that generate writes; expected motion.duration_ms <= {longest_ms:g} at this motion.interval_ms "
-        "(or fewer profile.realizations)"
+        f"that generate writes; {fits}"
     )
 
 
 def sequence_set(cfg: RootConfig) -> ChannelSet:
     """Step 0 of the moving sequence, with every step's user links as extras (`times_s`, `W_t`, `Gi_t`), after
-    `check_sequence_size`."""
+    `check_sequence_size`, which runs before the first draw."""
+    check_sequence_size(cfg, sequence_steps(cfg.motion.interval_ms, cfg.motion.duration_ms))
     sequence = draw_sequence(cfg)
-    check_sequence_size(cfg, sequence.static, sequence.steps)
     steps = [sequence.at(n) for n in range(sequence.steps)]
     extras = {"times_s": sequence.times_s, "W_t": np.stack([step.W for step in steps])}
     for i, g in enumerate(sequence.static.G, start=1):
@@ -104,8 +117,12 @@ def sequence_set(cfg: RootConfig) -> ChannelSet:
 
 
 def generate(cfg: RootConfig, overrides: list[str]) -> Generation:
-    channel_set = draw_channels(cfg) if cfg.speed_m_s is None else sequence_set(cfg)
-    run_dir = Path(cfg.output_dir) if cfg.output_dir else default_run_dir("generate")
+    """Draw the configured realizations (with `speed_m_s`, the whole moving sequence) and write channels.npz; the
+    run folder and the sequence's size are checked before the first draw."""
+    run_dir = run_dir_of(cfg, "generate")
+    channel_set = (
+        draw_channels(cfg, first=cfg.profile.first_realization) if cfg.speed_m_s is None else sequence_set(cfg)
+    )
     write_run_folder(
         run_dir,
         {CHANNEL_FILE: channels_writer(channel_set, CHANNEL_FILE)},

@@ -1,8 +1,10 @@
 """Run folders: `output_dir` or `results/<job>/<timestamp>`, holding `config.yaml` and the job's files.
 
 The folder is assembled under a hidden temporary name beside its final place (`io_atomic`'s `.NAME.XXXX.tmp`)
-and renamed only when every file is written, so a failed or killed job leaves no partial run folder. When
-`output_dir` names a folder that already exists, its files are replaced one by one, each atomically.
+and renamed only when every file is written, so a failed or killed job leaves no partial run folder. An
+`output_dir` that already holds a run (any of `RUN_FILES`) is refused before any work (`run_dir_of`), unless
+`overwrite=true` asks for its files to be replaced, one by one, each atomically; a folder without a run's files
+(made by hand, holding a user's own files) is written into.
 """
 
 from __future__ import annotations
@@ -21,7 +23,8 @@ import yaml
 from ristool import __version__
 from ristool.config.compose import to_yaml
 from ristool.config.schema import RootConfig
-from ristool.io_atomic import Write, atomic_write, staging_dir, text_writer
+from ristool.errors import RistoolError
+from ristool.io_atomic import Write, atomic_write, check_writable_dir, staging_dir, text_writer
 
 
 def default_run_dir(job: str, now: dt.datetime | None = None) -> Path:
@@ -32,6 +35,38 @@ def default_run_dir(job: str, now: dt.datetime | None = None) -> Path:
         candidate = base.with_name(f"{stamp}_{n}")
         n += 1
     return candidate
+
+
+RUN_FILES = {  # the files of a run folder, each with the run it says the folder holds (config.yaml: any run's)
+    "checkpoint.pt": "a training run",
+    "rewards.csv": "a training run",
+    "metrics.csv": "an evaluation",
+    "solution.npz": "an evaluation",
+    "channels.npz": "generated channels",
+    "config.yaml": "a run",
+}
+
+
+def run_files(run_dir: Path) -> list[str]:
+    """The files of `RUN_FILES` that `run_dir` holds (none: no folder, or one without a run's files)."""
+    return [name for name in RUN_FILES if (Path(run_dir) / name).exists()]
+
+
+def run_dir_of(cfg: RootConfig, job: str) -> Path:
+    """The run folder a new `job` run writes: `output_dir`, checked before any work (a folder ristool can write
+    into, and one that holds no run unless `overwrite=true`), or a new `results/<job>/<timestamp>`."""
+    if not cfg.output_dir:
+        return default_run_dir(job)
+    run_dir = Path(cfg.output_dir)
+    check_writable_dir(run_dir, "output_dir")
+    held = run_files(run_dir)
+    if held and not cfg.overwrite:
+        hint = "use resume=true, " if job == "train" and "checkpoint.pt" in held else ""
+        raise RistoolError(
+            f"output_dir {run_dir} already holds {RUN_FILES[held[0]]} ({', '.join(held)}); {hint}use another "
+            "output_dir, or overwrite=true to replace its files"
+        )
+    return run_dir
 
 
 PACKAGES = ("numpy", "scipy", "torch", "pandas", "hydra-core", "omegaconf", "cvxpy", "scs", "itur")

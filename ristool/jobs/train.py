@@ -34,7 +34,7 @@ from ristool.config.compose import require_learner, to_yaml
 from ristool.config.schema import DdpgConfig, EsConfig, RootConfig, UnfoldedConfig
 from ristool.errors import RistoolError
 from ristool.io_atomic import atomic_write_text
-from ristool.jobs.run_folder import config_document, default_run_dir
+from ristool.jobs.run_folder import config_document, default_run_dir, run_dir_of, run_files
 from ristool.methods.base import REFERENCE_SEED_OFFSET, fraction_of, reference_rate, reference_sum_rates
 from ristool.rl.checkpoint import TrainingState, load_checkpoint, save_checkpoint
 from ristool.rl.learners import Learner, TrainingData, Validated, make_learner, training_data
@@ -289,13 +289,15 @@ def open_run(
     run_dir = Path(cfg.output_dir) if cfg.output_dir else default_run_dir("train")
     checkpoint_path, rewards_path = run_dir / CHECKPOINT, run_dir / REWARDS
     resume = cfg.resume and checkpoint_path.is_file()
+    if resume:  # what it trains on is checked against the run's own before any work
+        refuse_another_run(cfg, run_dir / "config.yaml")
+    elif not (cfg.resume and set(run_files(run_dir)) <= {"config.yaml", REWARDS}):
+        run_dir = run_dir_of(cfg, "train")  # resume=true restarts a run killed before its first checkpoint
     if cfg.resume and not resume:  # killed before its first checkpoint, or never started: nothing to resume
         tqdm.write(
             f"resume=true: no finished {CHECKPOINT} in {run_dir}, so nothing to resume; starting afresh",
             file=sys.stderr,
         )
-    if not cfg.resume and checkpoint_path.exists():
-        raise RistoolError(f"output_dir {run_dir} already holds a training run; use resume=true or another output_dir")
     for stale in run_dir.glob(".*.tmp") if run_dir.is_dir() else []:
         stale.unlink(missing_ok=True)  # a temporary file of a write that a kill interrupted
     generator = torch.Generator().manual_seed(cfg.seed)
@@ -304,10 +306,10 @@ def open_run(
     learner = make_learner(cfg.method, episode_channels(cfg, 0, device), steps, generator, data.held_out)
     if not resume:
         run_dir.mkdir(parents=True, exist_ok=True)
+        checkpoint_path.unlink(missing_ok=True)  # an overwritten run's: its steps are not this run's
         rewards_path.unlink(missing_ok=True)  # rows of a run killed before its first checkpoint: none is covered
         atomic_write_text(run_dir / "config.yaml", config_document(cfg, overrides, str(device)))
         return run_dir, learner, TrainingState(), data
-    refuse_another_run(cfg, run_dir / "config.yaml")
     state = load_checkpoint(checkpoint_path)
     learner.load(state, checkpoint_path)
     run = TrainingState.from_payload(state, device)

@@ -96,6 +96,8 @@ def run_job(sweep_dir: Path, spec: JobSpec, launch: str = "") -> str:
         overrides = [*spec.overrides, f"output_dir={quoted(str(folder))}"]
         if spec.job == "train" and (folder / "checkpoint.pt").is_file():
             overrides.append("resume=true")
+        elif folder.exists():  # an interrupted attempt of this job's own: redone in its folder
+            overrides.append("overwrite=true")
         try:
             summary = _execute(spec, overrides)
         except Exception as error:  # recorded, so that the other jobs go on
