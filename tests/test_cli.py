@@ -202,7 +202,11 @@ def test_help_lists_the_groups_and_options():
         (["train", "method=ddpg", "method.steps_per_episode=???"], "method.steps_per_episode: no value"),
         (["evaluate", "channels=a.npz", "channel_file=b.npz"], "channels: the former name of channel_file"),
         (["config", "colour=blue"], "colour: unknown config key"),
-        (["evaluate", "speed_m_s=-1"], "speed_m_s: expected a finite number >= 0 (m/s), got -1.0"),
+        (
+            ["evaluate", "speed_m_s=-1"],
+            "speed_m_s: expected a finite number in [0, 300] (m/s, a few hundred at most: walking to vehicles and "
+            "high-speed trains, about 100 m/s), got -1.0",
+        ),
         (["evaluate", "speed_m_s=1", "motion.interval_ms=0"], "motion.interval_ms: expected a finite number > 0"),
         (["evaluate", "speed_m_s=1", "latency_ms=6"], "latency_ms: expected a latency shorter than the sequence"),
         (["evaluate", "latency_ms=1"], "latency_ms: expected null unless speed_m_s is set"),

@@ -11,7 +11,9 @@ import hashlib
 import math
 import os
 import re
-from dataclasses import asdict
+import types
+import typing
+from dataclasses import asdict, fields
 from functools import cache
 from pathlib import Path
 from typing import Any
@@ -20,9 +22,10 @@ from hydra import compose, initialize_config_dir
 from hydra.core.config_store import ConfigStore
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.errors import ConfigCompositionException, HydraException, MissingConfigException, OverrideParseException
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig, ListConfig, OmegaConf
 from omegaconf.errors import ConfigAttributeError, ConfigKeyError, MissingMandatoryValue, OmegaConfBaseException
 
+from ristool.config.keys import range_of
 from ristool.config.ranges import check_ranges
 from ristool.config.schema import (
     GROUP_OPTION_SCHEMAS,
@@ -32,6 +35,7 @@ from ristool.config.schema import (
     TRAIN_METHOD,
     DdpgConfig,
     EsConfig,
+    LosConfig,
     RootConfig,
     UnfoldedConfig,
 )
@@ -159,9 +163,40 @@ def _unknown_key(error: Exception, overrides: list[str]) -> str | None:
     return None
 
 
+def _as_floats(value: Any, hint: Any) -> Any:
+    """`value` (plain containers) with every int where `hint` asks for a float made that float."""
+    if hint is float:
+        return float(value) if isinstance(value, int) and not isinstance(value, bool) else value
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if origin in (typing.Union, types.UnionType):
+        for arg in args:
+            value = _as_floats(value, arg)
+        return value
+    if origin is list and isinstance(value, list) and args:
+        return [_as_floats(v, args[0]) for v in value]
+    if origin is dict and isinstance(value, dict) and len(args) == 2:
+        return {k: _as_floats(v, args[1]) for k, v in value.items()}
+    return value
+
+
+def _floats_where_asked(node: Any, schema: type) -> Any:
+    """`node` with the ints of its dict-valued fields made floats where `schema` asks for floats: OmegaConf takes an
+    int for a float field and in a list of floats, but not in a dict of lists (`channel.materials.concrete=[5,1]`
+    was refused as 'Value 5 (int) is incompatible with type hint float')."""
+    if not isinstance(node, DictConfig):
+        return node
+    for name, hint in typing.get_type_hints(schema).items():
+        if typing.get_origin(hint) is not dict or name not in node or OmegaConf.is_missing(node, name):
+            continue
+        value = node[name]
+        if isinstance(value, (DictConfig, ListConfig)):
+            node[name] = _as_floats(OmegaConf.to_container(value, resolve=False), hint)
+    return node
+
+
 def _typed_node(node: Any, schema: type, where: str) -> Any:
     try:
-        merged = OmegaConf.merge(OmegaConf.structured(schema), node)
+        merged = OmegaConf.merge(OmegaConf.structured(schema), _floats_where_asked(node, schema))
     except OmegaConfBaseException as error:
         raise RistoolError(_schema_message(error, where)) from None
     return merged
@@ -201,12 +236,28 @@ def _unaliased(overrides: list[str]) -> list[str]:
     return out
 
 
+OPEN_DICTS = ("channel.materials",)
+"""Keys that hold a dict whose entries the user names (`channel.materials.concrete=[5.0,0.5]`): empty in the
+schema, so that Hydra, in struct mode, would take an entry only with `+`; a plain override of one (or of the dict,
+`channel.materials={concrete: [5.0,0.5]}`) is given to Hydra as `++` (add or replace)."""
+
+
+def _open_dict_entries(overrides: list[str]) -> list[str]:
+    """`channel.materials.concrete=v` -> `++channel.materials.concrete=v` (`OPEN_DICTS`); the rest as given."""
+    out = []
+    for item in overrides:
+        key = item.partition("=")[0]
+        opens = any(key == name or key.startswith(f"{name}.") for name in OPEN_DICTS)
+        out.append(f"++{item}" if opens else item)
+    return out
+
+
 def compose_raw(overrides: list[str] | tuple[str, ...] = ()) -> DictConfig:
     """The composed (not yet validated) config, overrides applied (former names renamed, `current_name`)."""
     for item in overrides:
         if not isinstance(item, str) or "=" not in item or item.startswith("="):
             raise RistoolError(f"override {item!r}: expected key=value (for example pt=10)")
-    overrides = _unaliased(list(overrides))
+    overrides = _open_dict_entries(_unaliased(list(overrides)))
     groups = group_options()
     for item in overrides:
         key, _, value = item.partition("=")
@@ -391,13 +442,7 @@ def check_values(cfg: RootConfig) -> None:
             f"null or a non-empty list of {', '.join(options)}",
             method.train_channels,
         )
-        _require(
-            method.train_k_factors_db is None
-            or (len(method.train_k_factors_db) > 0 and all(math.isfinite(k) for k in method.train_k_factors_db)),
-            "method.train_k_factors_db",
-            "null or a non-empty list of finite K factors in dB",
-            method.train_k_factors_db,
-        )
+        check_k_factors(cfg, method)
         for name, unit in (("train_distances_m", "m"), ("train_pt_w", "W")):
             values = getattr(method, name)
             _require(
@@ -419,13 +464,52 @@ def check_values(cfg: RootConfig) -> None:
     check_motion(cfg)
 
 
+def check_k_factors(cfg: RootConfig, method: UnfoldedConfig) -> None:
+    """`method.train_k_factors_db`: each K factor in `channel.k_factor_db`'s range (declared once, on `LosConfig`),
+    and a pool that holds a los model for them to spread (a list it would leave unused is refused)."""
+    k_factors = method.train_k_factors_db
+    if k_factors is None:
+        return
+    k_range = range_of(next(f for f in fields(LosConfig) if f.name == "k_factor_db"))
+    assert k_range is not None
+    _require(
+        len(k_factors) > 0 and all(k_range.contains(k) for k in k_factors),
+        "method.train_k_factors_db",
+        f"null or a non-empty list of K factors, each {k_range.describe(False)}, as channel.k_factor_db",
+        k_factors,
+    )
+    rician = [name for name, schema in GROUP_OPTION_SCHEMAS["channel"].items() if schema is LosConfig]
+    pool = method.train_channels or [cfg.channel.name]
+    if not set(pool) & set(rician):
+        models = " or ".join(rician)
+        given = (
+            f"method.train_channels=[{', '.join(pool)}] (no {models} model in the pool"
+            if method.train_channels
+            else f"channel={cfg.channel.name} and method.train_channels=null (the pool is {cfg.channel.name} alone"
+        )
+        _require(
+            False,
+            "method.train_k_factors_db",
+            f"null with {given}, and the K factors spread only a {models} model: add {models} to "
+            "method.train_channels)",
+            k_factors,
+        )
+
+
 def check_motion(cfg: RootConfig) -> None:
     """The keys of a moving evaluation (`speed_m_s`): a latency that lands within the sequence, a warm start only
-    for a method that takes one, no user slots, no channel file (the sequence is drawn)."""
+    for a method that takes one, no user slots, no channel file (the sequence is drawn); without a speed, neither a
+    latency nor a warm start (each would be ignored)."""
     motion = cfg.motion
     if cfg.speed_m_s is None:
         _require(
             cfg.latency_ms is None, "latency_ms", "null unless speed_m_s is set (a moving evaluation)", cfg.latency_ms
+        )
+        _require(
+            not motion.warm_start,
+            "motion.warm_start",
+            "false unless speed_m_s is set (a moving evaluation)",
+            motion.warm_start,
         )
         return
     _require(

@@ -601,7 +601,7 @@ class RootConfig:
     speed_m_s: float | None = key(
         None,
         "users' speed (m/s): evaluate scores each decision after its latency on the moving channel; None: it stands still",
-        at_least(0, "m/s"),
+        Interval(0, 300, what="m/s, a few hundred at most: walking to vehicles and high-speed trains, about 100 m/s"),
     )
     latency_ms: float | None = key(
         None,
