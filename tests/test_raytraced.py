@@ -148,6 +148,22 @@ def test_p2040_laws_give_the_scene_material_at_the_carrier_and_a_key_overrides_t
     assert list(used.values()) == [(6.5, 2.0, pytest.approx(1.0))]
 
 
+@pytest.mark.parametrize(
+    "override",
+    [
+        "channel.materials.concrete=[6,2]",  # the documented form, ints where floats are asked
+        "channel.materials={concrete: [6, 2.0]}",  # the dict form
+        "+channel.materials.itu_concrete=[6.0,2]",  # by the scene's material name, with a +
+    ],
+)
+def test_a_material_is_given_by_its_key_as_documented(override):
+    given = load_config([*TRACED, f"channel.scene={DATA / 'concrete_floor.xml'}", override]).channel
+    assert list(given.materials.values()) == [[6.0, 2.0]]
+    assert all(isinstance(v, float) for v in next(iter(given.materials.values())))
+    _, used = raytraced.load_scene(given, FREQUENCY_HZ)
+    assert list(used.values()) == [(6.0, 2.0, pytest.approx(1.0))]
+
+
 def test_the_materials_table_says_which_laws_are_extrapolated_at_the_carrier():
     from ristool.bench.raytrace import materials
 
@@ -167,10 +183,78 @@ def test_the_materials_table_says_which_laws_are_extrapolated_at_the_carrier():
 )
 def test_bad_traced_keys_are_refused_in_one_line_naming_the_key(tmp_path, override, named):
     scene = [] if "scene" in override else [f"channel.scene={DATA / 'concrete_floor.xml'}"]
-    args = ["generate", *TRACED, *scene, override, "profile.realizations=1", f"output_dir={tmp_path}"]
+    out = tmp_path / "x"
+    args = ["generate", *TRACED, *scene, override, "profile.realizations=1", f"output_dir={out}"]
     result = CliRunner().invoke(app, args)
-    assert result.exit_code != 0
+    assert result.exit_code == 2 and len(result.output.strip().splitlines()) == 1, result.output
     assert named in result.output and "Traceback" not in result.output
+    assert not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("xml", "reason"),
+    [
+        ('<scene version="2.1.0">\n    <shape type="rectangle"\n', "not well-formed XML (unclosed token: line 2"),
+        ('<scene>\n    <shape type="rectangle" id="floor"/>\n</scene>\n', "Missing version attribute"),
+    ],
+)
+def test_a_scene_file_sionna_cannot_load_is_named_in_one_line(tmp_path, xml, reason):
+    scene = tmp_path / "scene.xml"
+    scene.write_text(xml)
+    out = tmp_path / "x"
+    args = ["generate", *TRACED, f"channel.scene={scene}", "profile.realizations=1", f"output_dir={out}"]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 2 and "Traceback" not in result.output
+    assert len(result.output.strip().splitlines()) == 1, result.output
+    assert result.output.startswith(f"error: channel.scene: {scene}: ") and reason in result.output
+    assert "expected a Mitsuba XML scene" in result.output and not out.exists()
+
+
+@pytest.mark.parametrize(
+    ("scene", "override", "key", "named"),
+    [
+        ("concrete_floor.xml", "channel.materials.glass=[5,1]", "glass", "its materials: itu_concrete (ITU concrete)"),
+        ("empty", "channel.materials={concrete: [5, 1]}", "concrete", "it holds no object"),
+    ],
+)
+def test_a_material_the_scene_does_not_have_is_refused_before_the_trace(
+    tmp_path, monkeypatch, scene, override, key, named
+):
+    def no_trace(*args, **kwargs):
+        raise AssertionError("traced before the materials were checked")
+
+    monkeypatch.setattr(raytraced, "trace", no_trace)
+    where = scene if scene == "empty" else DATA / scene
+    out = tmp_path / "x"
+    args = ["generate", *TRACED, f"channel.scene={where}", override, "profile.realizations=1", f"output_dir={out}"]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 2 and "Traceback" not in result.output
+    assert len(result.output.strip().splitlines()) == 1, result.output
+    assert result.output.startswith(f"error: channel.materials.{key}: scene {where} has no material or ITU material")
+    assert named in result.output and not out.exists()
+
+
+def test_a_trace_shows_its_progress_by_node_and_changes_no_number(monkeypatch):
+    """On a terminal (here forced, to a buffer) the trace counts its transmitting nodes, the BS and each RIS; off
+    one (the tests) the bar is off (`disable=None`); the channels are the same bit for bit."""
+    import io
+
+    setting = ["hop=2", "antennas=2", "users=2", "elements=4", "profile.realizations=1", *TRACED]
+    cfg = load_config([*setting, "channel.scene=empty"])
+    quiet = draw_channels(cfg)
+    shown, asked, bars = io.StringIO(), [], []
+
+    def bar(*args, **kwargs):
+        asked.append(kwargs.get("disable", "unset"))
+        bars.append(raytraced_tqdm(*args, **{**kwargs, "disable": False, "file": shown, "mininterval": 0}))
+        return bars[-1]
+
+    raytraced_tqdm = raytraced.tqdm
+    monkeypatch.setattr(raytraced, "tqdm", bar)
+    loud = draw_channels(cfg)
+    assert asked == [None] and [(b.n, b.total, b.unit) for b in bars] == [(3, 3, "node")]
+    assert "trace: 100%" in shown.getvalue() and "3/3" in shown.getvalue()
+    assert np.array_equal(loud.W, quiet.W) and all(np.array_equal(a, b) for a, b in zip(loud.H, quiet.H, strict=True))
 
 
 def test_without_sionna_rt_the_traced_model_names_the_extra_to_install(monkeypatch):

@@ -33,7 +33,7 @@ Lengths are computed in float64 from the interaction points (Sionna's delays are
 Materials (`carrier_material`). Each ITU material of the scene is replaced by a slab of the same thickness whose
 permittivity and conductivity follow ITU-R P.2040's laws eps_r = a f^b, sigma = c f^d (f in GHz) at the carrier,
 from the frequency range nearest to it (in log frequency): extrapolated beyond P.2040's 100 GHz, docs/model.md
-"Ray-traced scenes"; `materials` overrides them per type or material name.
+"Ray-traced scenes"; `materials` overrides them per type or material name (a name the scene lacks is refused).
 """
 
 from __future__ import annotations
@@ -42,6 +42,8 @@ import hashlib
 import importlib
 import json
 import math
+import re
+import xml.etree.ElementTree as ElementTree
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
 from importlib import metadata
@@ -49,6 +51,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from tqdm import tqdm
 
 from ristool.channels.channel_set import ChannelSet
 from ristool.channels.files import load_channels, save_channels
@@ -171,13 +174,44 @@ def scene_path(rt: Any, scene: str) -> str | None:
     )
 
 
+def read_scene(rt: Any, path: str) -> Any:
+    """The scene of the XML file at `path` (`rt.load_scene`), or a one-line `RistoolError` naming `channel.scene`
+    and the file: XML that does not parse, or a file Mitsuba's parser refuses (no version attribute, an unknown
+    plugin, a mesh it cannot find)."""
+    try:
+        return rt.load_scene(path, merge_shapes=False)
+    except ElementTree.ParseError as error:
+        reason = f"not well-formed XML ({error})"
+    except (RuntimeError, ValueError, AttributeError, TypeError, OSError) as error:  # Mitsuba's parser, Sionna's
+        reason = re.sub(r"^\[[\w.]+:\d+\]\s*", "", " ".join(str(error).split())) or type(error).__name__
+        reason = f"not a scene Sionna RT can load ({reason})"
+    raise RistoolError(f"channel.scene: {path}: {reason}; expected a Mitsuba XML scene (<scene version=...>)")
+
+
+def check_material_names(cfg: RaytracedConfig, scene: Any) -> None:
+    """Refuse a name of `channel.materials` that is neither a material of the scene nor the ITU type of one (it
+    would be ignored), naming the scene's materials."""
+    materials = {
+        obj.radio_material.name: getattr(obj.radio_material, "itu_type", None) for obj in scene.objects.values()
+    }
+    names = set(materials) | {t for t in materials.values() if t}
+    unknown = [name for name in cfg.materials if name not in names]
+    if unknown:
+        has = ", ".join(f"{n} (ITU {t})" if t else n for n, t in sorted(materials.items()))
+        raise RistoolError(
+            f"channel.materials.{unknown[0]}: scene {cfg.scene} has no material or ITU material type of that name "
+            f"({f'its materials: {has}' if has else 'it holds no object'})"
+        )
+
+
 def load_scene(cfg: RaytracedConfig, frequency_hz: float) -> tuple[Any, dict[str, tuple[float, float, float]]]:
     """The scene of `cfg` at the carrier, every object's material a slab of (eps_r, sigma) at `frequency_hz`
     (`carrier_material`, or `cfg.materials`), one isotropic V-polarised element per device; and the materials
     used, {name: (eps_r, sigma S/m, thickness m)}."""
     rt = sionna_rt()
     path = scene_path(rt, cfg.scene)
-    scene = rt.load_scene() if path is None else rt.load_scene(path, merge_shapes=False)
+    scene = rt.load_scene() if path is None else read_scene(rt, path)
+    check_material_names(cfg, scene)
     replaced: dict[str, Any] = {}
     used: dict[str, tuple[float, float, float]] = {}
     for obj in scene.objects.values():
@@ -464,7 +498,9 @@ def traced_links(
     W = np.zeros(0)
     H: list[np.ndarray] = []
     G: list[np.ndarray | None] = []
-    for i, tx in enumerate([nodes.bs, *ris]):
+    transmitters = [nodes.bs, *ris]
+    progress = tqdm(transmitters, desc="trace", unit="node", leave=False, disable=None)  # stderr, on a terminal
+    for i, tx in enumerate(progress):
         served = np.array([h == i for h in nodes.hops])
         targets: list[tuple[Node, Gain]] = []
         if chain and i < len(ris):
