@@ -236,6 +236,9 @@ def main(argv: list[str] | None = None) -> None:
     except typer.Exit as stop:
         sys.exit(stop.exit_code)
     except typer.TyperException as error:  # usage errors: unknown command, unknown option
+        if type(error).__name__ == "NoArgsIsHelpError":  # a bare `ristool`: the help, as typer prints it (stderr)
+            error.show()  # type: ignore[attr-defined]
+            sys.exit(int(getattr(error, "exit_code", EXIT_BAD_INPUT)))
         typer.echo(f"error: {' '.join(error.format_message().split())} (see 'ristool --help')", err=True)
         sys.exit(max(int(getattr(error, "exit_code", EXIT_BAD_INPUT)), 1))
     except (typer.Abort, KeyboardInterrupt):

@@ -287,3 +287,109 @@ def test_a_sweeps_train_job_killed_in_its_first_checkpoint_is_redone(tmp_path):
     assert (again.done, again.failures) == (1, [])
     assert list(pd.read_csv(job / "rewards.csv")["step"]) == list(range(10))
     assert not list(job.glob(".*.tmp"))
+
+
+def _refused(result, *named: str) -> str:
+    """The one line `error: ...` of a refused run (exit code 2, no traceback), naming each of `named`."""
+    assert result.exit_code == 2, result.output
+    assert "Traceback" not in result.output and len(result.output.strip().splitlines()) == 1, result.output
+    line = result.output.strip()
+    assert line.startswith("error: ") and all(name in line for name in named), line
+    return line
+
+
+@pytest.mark.parametrize(
+    ("overrides", "named"),
+    [
+        # an overflow in link_budget: K needs channel.k_factor_db's range
+        (
+            ["method.train_channels=[los]", "method.train_k_factors_db=[1e9]"],
+            ["method.train_k_factors_db", "[-100, 100]"],
+        ),
+        # K factors a pool without a los model would leave unused
+        (["method.train_k_factors_db=[3]"], ["method.train_k_factors_db", "method.train_channels", "channel=rayleigh"]),
+        (["method.train_channels=[rayleigh,multiray]", "method.train_k_factors_db=[3,7]"], ["method.train_channels"]),
+    ],
+)
+def test_unusable_training_k_factors_are_refused_naming_the_keys(tmp_path, overrides, named):
+    out = tmp_path / "x"
+    result = runner.invoke(app, ["train", *TINY, "method=unfolded", *overrides, f"output_dir={out}"])
+    _refused(result, *named)
+    assert not out.exists()
+
+
+def test_training_k_factors_with_a_los_model_in_the_pool_are_taken():
+    from ristool.config.compose import load_config
+
+    cfg = load_config(
+        ["method=unfolded", "method.train_channels=[rayleigh,los]", "method.train_k_factors_db=[-100,100]"]
+    )
+    assert cfg.method.train_k_factors_db == [-100.0, 100.0]
+
+
+def test_a_speed_beyond_a_few_hundred_m_s_is_refused_and_the_top_of_the_range_runs(tmp_path):
+    line = _refused(
+        runner.invoke(app, ["evaluate", *TINY, "speed_m_s=1e9", f"output_dir={tmp_path / 'x'}"]), "speed_m_s"
+    )
+    assert "[0, 300]" in line and "zero forcing" not in line and not (tmp_path / "x").exists()
+    _refused(runner.invoke(app, ["evaluate", *TINY, "speed_m_s=300.5"]), "speed_m_s")
+    for extra in ([], ["motion.hold_gain=false"]):  # the users' gains held, and following them 1.5 m
+        out = tmp_path / f"top{len(extra)}"
+        result = runner.invoke(app, ["evaluate", *TINY, "method=zf", "speed_m_s=300", *extra, f"output_dir={out}"])
+        assert result.exit_code == 0, result.output
+        assert np.isfinite(pd.read_csv(out / "metrics.csv")["sum_rate_bps_hz"]).all()
+
+
+def test_a_warm_start_without_a_speed_is_refused_as_a_latency_is(tmp_path):
+    result = runner.invoke(app, ["evaluate", *TINY, "method=manifold", "motion.warm_start=true"])
+    line = _refused(result, "motion.warm_start", "speed_m_s")
+    assert line == "error: motion.warm_start: expected false unless speed_m_s is set (a moving evaluation), got True"
+
+
+def test_a_ddpg_given_an_unfolded_checkpoint_names_the_method_that_made_it(tmp_path):
+    run = tmp_path / "policy"
+    budget = ["profile.episodes=1", "profile.steps_per_episode=2", "method.draws_per_episode=4"]
+    budget += ["method.validation_draws=2", "method.batch_size=2", "method.reference=null"]
+    trained = runner.invoke(app, ["train", *TINY, "method=unfolded", *budget, f"output_dir={run}"])
+    assert trained.exit_code == 0, trained.output
+    checkpoint = run / "checkpoint.pt"
+    for method in ("ddpg", "ddpg_hybrid"):
+        args = [
+            "evaluate",
+            *TINY,
+            f"method={method}",
+            f"method.checkpoint={checkpoint}",
+            f"output_dir={tmp_path / 'x'}",
+        ]
+        line = _refused(runner.invoke(app, args), str(checkpoint))
+        assert line == (
+            f"error: checkpoint {checkpoint}: made by unfolded, not by the DDPG agent (ddpg or ddpg_hybrid); give it "
+            "to method=unfolded"
+        )
+        assert not (tmp_path / "x").exists()
+
+
+def test_a_text_file_named_npz_is_not_an_npz_archive(tmp_path):
+    for name, content in (("text.npz", b"W = [1, 2]\n"), ("empty.npz", b""), ("array.npz", None)):
+        path = tmp_path / name
+        if content is None:
+            with path.open("wb") as f:
+                np.save(f, np.ones((2, 2, 2), dtype=np.complex64))  # one .npy array, not an archive of them
+        else:
+            path.write_bytes(content)
+        result = runner.invoke(app, ["evaluate", f"channel_file={path}", f"output_dir={tmp_path / 'x'}"])
+        assert _refused(result, str(path)) == (
+            f"error: channel file {path}: not an npz archive (a zip of .npy arrays, as numpy.savez writes it)"
+        )
+
+
+def test_a_bare_ristool_prints_the_help_with_typers_exit_code():
+    """`ristool` alone: the help, on several lines, as typer's no_args_is_help prints it (stderr, exit code 2),
+    not flattened into one `error:` line."""
+    stdout, stderr = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr), pytest.raises(SystemExit) as stop:
+        main([])
+    assert stop.value.code == 2 == runner.invoke(app, []).exit_code
+    text = stdout.getvalue() + stderr.getvalue()
+    assert text.startswith("Usage: ristool") and "error:" not in text and "Traceback" not in text
+    assert len(text.splitlines()) > 5 and "evaluate" in text and "--help" in text

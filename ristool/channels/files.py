@@ -57,9 +57,24 @@ def save_channels(channel_set: ChannelSet, path: str | Path) -> Path:
     return atomic_write(path, channels_writer(channel_set, path))
 
 
+ZIP_MAGIC = (b"PK\x03\x04", b"PK\x05\x06")  # a zip's first local header, or an empty zip: what np.load reads as npz
+
+
+def _is_zip(path: Path) -> bool:
+    """Whether the file at `path` begins as a zip archive does (an .npz is one; a truncated one still does, and is
+    then named unreadable); True where it cannot be opened, so that the reader names the reason."""
+    try:
+        with path.open("rb") as f:
+            return f.read(4) in ZIP_MAGIC
+    except OSError:
+        return True
+
+
 def _read_arrays(path: Path) -> dict[str, np.ndarray]:
     if not path.is_file():
         raise RistoolError(f"channel file {path}: no such file")
+    if path.suffix == ".npz" and not _is_zip(path):  # np.load would try it as a pickle, and say so
+        raise RistoolError(f"channel file {path}: not an npz archive (a zip of .npy arrays, as numpy.savez writes it)")
     try:
         if path.suffix == ".mat":
             from scipy.io import loadmat

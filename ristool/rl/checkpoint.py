@@ -15,7 +15,7 @@ from pathlib import Path
 
 import torch
 
-from ristool.config.schema import DdpgConfig
+from ristool.config.schema import DDPG_METHODS, DdpgConfig
 from ristool.errors import RistoolError
 from ristool.io_atomic import atomic_write
 from ristool.rl.agent import critic_count
@@ -132,6 +132,14 @@ def _trained_networks(path: str, modified_ns: int, size: int) -> dict:
 
 
 def check_compatible(state: dict, layout: Layout, cfg: DdpgConfig, path: Path) -> None:
+    """Refuse a checkpoint that another learner made (`learner`: es, unfolded), then one of another layout, hidden
+    widths or critic count, each in one line naming the file."""
+    learner = state.get("learner", "ddpg")  # a checkpoint from before the learner was recorded is the agent's
+    if learner not in DDPG_METHODS:
+        raise RistoolError(
+            f"checkpoint {path}: made by {learner}, not by the DDPG agent ({' or '.join(DDPG_METHODS)}); give "
+            f"it to method={learner}"
+        )
     saved = state.get("layout")
     if saved != layout.describe() or state.get("hidden") != list(cfg.hidden):
         raise RistoolError(
