@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import shutil
 from decimal import Decimal
 
 import numpy as np
@@ -16,7 +17,8 @@ from ristool.cli import app
 from ristool.config.compose import load_config
 from ristool.errors import RistoolError
 from ristool.jobs.evaluate import evaluate
-from ristool.sweeps.driver import job_specs, parse_request, sweep
+from ristool.sweeps.aggregate import aggregate
+from ristool.sweeps.driver import check_grid, grid_jobs, missing_draws, parse_request, sweep
 from ristool.sweeps.launchers import chunks
 from ristool.sweeps.ranges import expand_range, expand_values, split_items
 
@@ -61,21 +63,51 @@ def test_bad_ranges_are_refused_with_the_key(text, fragment):
         expand_values("distance", text)
 
 
+def _grid(overrides):
+    request = parse_request(overrides)
+    return request, grid_jobs(request, check_grid(request))
+
+
 def test_the_grid_is_the_product_in_command_line_order():
-    request = parse_request(["method=zf,random", "distance=1:3", "pt=10", "output_dir=/tmp/x"])
-    specs = job_specs(request)
-    assert [s.overrides[:2] for s in specs][:4] == [
+    request, jobs = _grid(["method=zf,random", "distance=1:3", "pt=10", "output_dir=/tmp/x"])
+    assert [j.overrides[:2] for j in jobs][:4] == [
         ["method=zf", "distance=1"],
         ["method=zf", "distance=2"],
         ["method=zf", "distance=3"],
         ["method=random", "distance=1"],
     ]
-    assert len({s.name for s in specs}) == 6
-    assert all("/" not in s.name and ".." not in s.name for s in specs)
+    assert len({j.name for j in jobs}) == 6
+    assert all("/" not in j.name and ".." not in j.name for j in jobs)
     assert request.swept == ["method", "distance"]
     # a fixed override changes every job's identity (another folder), the readable part stays
-    other = job_specs(parse_request(["method=zf,random", "distance=1:3", "pt=20"]))
-    assert not {s.name for s in specs} & {s.name for s in other}
+    _, other = _grid(["method=zf,random", "distance=1:3", "pt=20"])
+    assert not {j.name for j in jobs} & {j.name for j in other}
+
+
+def test_a_job_is_its_settings_however_its_overrides_are_written():
+    _, jobs = _grid(["distance=2,4", "method=zf", "hop=1", "profile.realizations=2"])
+    names = [j.name for j in jobs]
+    for spelling in (
+        ["method=zf", "hop=1", "distance=2,4", "profile.realizations=2"],  # reordered
+        ["distance=2.0,4.0", "method=zf", "hop=1", "profile.realizations=2"],  # 2 = 2.0
+        ["hop=1", "distance=2,4", "profile.realizations=4", "method=zf"],  # another count of draws: one job
+    ):
+        _, again = _grid(spelling)
+        assert sorted(j.name for j in again) == sorted(names), spelling
+    assert names[0].startswith("distance-2_hop-1_method-zf_")
+    assert [j.asked for j in jobs] == [range(0, 2)] * 2
+    # the settings are typed as the config holds them, whatever the text
+    _, listed = _grid(["method=ddpg", "method.hidden=[64,64]", "hop=1"])
+    _, spaced = _grid(["method=ddpg", "method.hidden=[64, 64]", "hop=1"])
+    assert listed[0].name == spaced[0].name and listed[0].params["method.hidden"] == "[64,64]"
+    _, other = _grid(["distance=2,4", "method=zf", "hop=2", "profile.realizations=2"])
+    assert not set(names) & {j.name for j in other}
+
+
+def test_the_missing_draws_are_the_runs_a_job_does_not_hold():
+    assert missing_draws(range(0, 8), [range(0, 2), range(4, 6)]) == [range(2, 4), range(6, 8)]
+    assert missing_draws(range(0, 4), [range(0, 6)]) == []
+    assert missing_draws(range(2, 5), []) == [range(2, 5)]
 
 
 def test_tasks_share_the_jobs_round_robin():
@@ -144,6 +176,56 @@ def test_a_rerun_runs_only_the_missing_jobs(tmp_path):
     assert len(table) == 3 * 3 and sorted(set(table["distance"])) == [1, 2, 3]
     third = sweep([*common, "distance=1:3"])
     assert (third.done, third.skipped) == (0, 3)
+
+
+def test_every_draw_is_in_the_table_exactly_once_however_the_sweep_is_written(tmp_path):
+    """The same grid written three ways into one folder runs once; asked for more realizations, it runs only the
+    new ones, and the table holds each (distance, realization) once, equal to one sweep of them all."""
+    out = tmp_path / "sweep"
+    fixed = ["antennas=4", "users=2", "elements=8", "launcher=basic", f"output_dir={out}"]
+    first = sweep(["distance=2,4", "method=zf", "hop=1", "profile.realizations=2", *fixed])
+    assert (first.done, first.skipped) == (2, 0)
+    for spelling in (["method=zf", "hop=1", "distance=2,4"], ["distance=2.0,4.0", "method=zf", "hop=1"]):
+        again = sweep([*spelling, "profile.realizations=2", *fixed])
+        assert (again.jobs, again.done, again.skipped) == (2, 0, 2), spelling
+    assert len(_table(out)) == 4
+    grown = sweep(["distance=2,4", "method=zf", "hop=1", "profile.realizations=4", *fixed])
+    assert (grown.done, grown.skipped, grown.extended) == (2, 0, 2)
+    added = [json.loads(p.read_text()) for p in out.glob("jobs/*_r2-3/result.json")]
+    assert sorted(r["first_realization"] for r in added) == [2, 2] and {r["realizations"] for r in added} == {2}
+    table = _table(out).sort_values(["distance", "realization"]).reset_index(drop=True)
+    assert table.groupby(["distance", "realization"]).size().max() == 1 and len(table) == 8
+    assert set(table["job"]) == {p.parent.name for p in out.glob("jobs/*/result.json") if "_r" not in p.parent.name}
+    whole = tmp_path / "whole"
+    sweep(["distance=2,4", "method=zf", "hop=1", "profile.realizations=4", *fixed[:-1], f"output_dir={whole}"])
+    alone = _table(whole).sort_values(["distance", "realization"]).reset_index(drop=True)
+    np.testing.assert_array_equal(table["sum_rate_bps_hz"], alone["sum_rate_bps_hz"])
+    assert list(grown.summary["rows"]) == [4, 4]
+    fewer = sweep(["distance=2,4", "method=zf", "hop=1", "profile.realizations=3", *fixed])
+    assert (fewer.done, fewer.skipped) == (0, 2) and len(_table(out)) == 8
+
+
+def test_two_folders_of_one_draw_are_one_row_and_disagreeing_ones_are_named(tmp_path):
+    out = tmp_path / "sweep"
+    sweep([*TINY, "method=zf", "distance=2", "launcher=basic", f"output_dir={out}"])
+    (folder,) = [p.parent for p in out.glob("jobs/*/result.json")]
+    # the same job as an earlier version wrote it: another folder name, a record without identity
+    legacy = out / "jobs" / "distance-2_method-zf_0123456789"
+    shutil.copytree(folder, legacy)
+    record = json.loads((legacy / "result.json").read_text())
+    for key in ("identity", "base", "draw_key", "first_realization", "realizations"):
+        record.pop(key)
+    (legacy / "result.json").write_text(json.dumps(record))
+    assert len(aggregate(out).results) == 3
+    shutil.rmtree(folder)  # the older folder alone: a rerun finds that it holds the job
+    rerun = sweep([*TINY, "method=zf", "distance=2", "launcher=basic", f"output_dir={out}"])
+    assert (rerun.done, rerun.skipped) == (0, 1)
+    shutil.copytree(legacy, folder)
+    metrics = pd.read_csv(legacy / "metrics.csv")
+    metrics.loc[1, "sum_rate_bps_hz"] *= 1.01
+    metrics.to_csv(legacy / "metrics.csv", index=False)
+    with pytest.raises(RistoolError, match=f"{legacy.name}.*{folder.name}|{folder.name}.*{legacy.name}"):
+        aggregate(out)
 
 
 def test_a_failing_job_is_reported_and_the_others_finish(tmp_path):
@@ -273,3 +355,18 @@ def test_sweeps_take_the_population_learner_and_their_rows_count_its_evaluations
     # the yardstick on the same draws, as manifold's own evaluate measures it (float32 rates: 1e-6)
     manifold = evaluate(load_config([*TINY, "method=manifold", f"output_dir={tmp_path / 'm'}"]), [])
     np.testing.assert_allclose(results["reference_bps_hz"], manifold.metrics["sum_rate_bps_hz"], rtol=1e-6)
+
+
+def test_a_sweeps_summary_reads_whole_in_80_columns(tmp_path):
+    wide = ["method=zf,random", "distance=2,4", "scenario.user_clutter_db_per_m=0,1", "profile.realizations=4"]
+    result = runner.invoke(app, ["sweep", *TINY[:-1], *wide, "launcher=basic", f"output_dir={tmp_path}"])
+    assert result.exit_code == 0, result.output
+    lines = [line for line in result.output.splitlines() if not line.startswith(("tables: ", "sweep: "))]  # paths
+    assert max(len(line) for line in lines) <= 80 and "…" not in result.output
+    for whole in ("scenario.user_clutter_db_per_m=0", "method=random", "sum_rate_bps_hz: ", "throughput_gbps: "):
+        assert whole in result.output, whole
+    assert "95% interval" in result.output and "8 jobs: 8 run" in result.output
+    narrow = runner.invoke(
+        app, ["sweep", *TINY, "method=zf", "distance=2,4", "launcher=basic", f"output_dir={tmp_path / 'n'}"]
+    )
+    assert "│ distance │" in narrow.output.replace("┃", "│") and "intervals where rows < 4" in narrow.output

@@ -8,7 +8,10 @@ settings `launcher.KEY=VALUE`, and `output_dir` (the sweep folder, default resul
 other override is a job override; `a:b`, `a:b:step` and `x,y,z` values make the grid (their product).
 
 Before anything is written, each value of each swept key is composed once and checked, so an unknown key or a
-bad value is a one-line error. Jobs already finished in the folder are skipped; interrupted ones are redone
+bad value is a one-line error; the same compositions give each value as the config holds it, from which a job's
+identity and folder name come (`sweeps.identity`: however its overrides are ordered or written, one job is one
+folder). Jobs whose folders hold every draw they ask for are skipped; a job asked for more realizations than its
+folders hold runs only the new ones, in a folder beside its first (`pending_specs`); interrupted ones are redone
 (a train job resumes from its checkpoint). The launch runs as a Hydra multirun in a child process while this
 process draws a progress bar from the jobs' result files.
 """
@@ -16,10 +19,8 @@ process draws a progress bar from the jobs' result files.
 from __future__ import annotations
 
 import datetime as dt
-import hashlib
 import json
 import os
-import re
 import shutil
 import signal
 import subprocess
@@ -35,13 +36,23 @@ import yaml
 from tqdm import tqdm
 
 from ristool import __version__
-from ristool.config.compose import CONF_ENV, config_dir, current_name, load_config
+from ristool.config.compose import CONF_ENV, config_dir, current_name, group_options, load_config, to_yaml
 from ristool.config.schema import DEFAULT_LAUNCHER
 from ristool.errors import RistoolError
 from ristool.io_atomic import atomic_write_text
 from ristool.sweeps import launchers
 from ristool.sweeps.aggregate import Aggregate, aggregate, sweep_summary
+from ristool.sweeps.identity import (
+    REALIZATION_KEYS,
+    as_text,
+    folder_name,
+    identity,
+    job_settings,
+    setting_key,
+    setting_value,
+)
 from ristool.sweeps.ranges import expand_values
+from ristool.sweeps.records import finished_jobs
 from ristool.sweeps.runner import JOB_KINDS, JobSpec, failure_file, is_finished, quoted
 
 POLL_S = 0.5
@@ -68,6 +79,7 @@ class Failure:
     name: str
     overrides: list[str]
     error: str
+    base: str = ""  # the grid job it is a part of
 
 
 @dataclass
@@ -79,6 +91,7 @@ class SweepResult:
     failures: list[Failure] = field(default_factory=list)
     tables: Aggregate | None = None
     swept: list[str] = field(default_factory=list)  # keys with more than one value
+    extended: int = 0  # jobs run only for the realizations their folders did not hold yet
 
     @property
     def summary(self) -> pd.DataFrame | None:
@@ -124,37 +137,115 @@ def parse_request(overrides: list[str]) -> SweepRequest:
     return SweepRequest(job=job, launcher=launcher, sweep_dir=sweep_dir, grid=grid)
 
 
-_UNSAFE = re.compile(r"[^A-Za-z0-9._+-]+")
+@dataclass
+class GridValues:
+    """What the composed probes of a grid say (`check_grid`): each (key, value as given) as the config holds it,
+    and the realizations each profile option draws (by its value as given; "" for the default profile)."""
+
+    settings: dict[tuple[str, str], Any]
+    realizations: dict[str, int]
 
 
-def job_name(overrides: list[str], swept: list[str], job: str) -> str:
-    """A folder name: the overrides, swept ones first, readable and cut to 100 characters, then a hash of all of
-    them (so that a job with other fixed overrides gets another folder), e.g.
-    `distance-3_method-ao_hop-1_1f1cf7983f`. Only [A-Za-z0-9.+_-]: nothing can leave the sweep folder."""
-    digest = hashlib.sha256("\n".join([job, *overrides]).encode()).hexdigest()[:10]
-    ordered = [o for o in overrides if _key(o) in swept] + [o for o in overrides if _key(o) not in swept]
-    readable = "_".join(_UNSAFE.sub("-", item).strip("-.") for item in ordered)
-    readable = readable.lstrip("+~-.")[:100].rstrip("-._")
-    return f"{readable}_{digest}" if readable else f"{job}_{digest}"
+@dataclass
+class GridJob:
+    """One point of the grid: its folder name and identity (from its settings, `sweeps.identity`), its overrides
+    as given, the table's columns of its settings and the realizations it asks for (an evaluation's; None for a
+    train job or a channel file, which a job holds whole)."""
+
+    name: str
+    identity: str
+    overrides: list[str]
+    params: dict[str, str]
+    asked: range | None
 
 
-def job_specs(request: SweepRequest) -> list[JobSpec]:
-    """The grid's product, in command-line order (the last key varies fastest)."""
-    keys = list(request.grid)
-    specs = []
-    for values in product(*(request.grid[key] for key in keys)):
-        overrides = [f"{key}={value}" for key, value in zip(keys, values, strict=True)]
-        params = {key.lstrip("+~"): value for key, value in zip(keys, values, strict=True)}
-        specs.append(JobSpec(job_name(overrides, request.swept, request.job), request.job, overrides, params))
-    return specs
-
-
-def check_grid(request: SweepRequest) -> None:
-    """Compose each value of each key once (the other keys at their first value): bad keys and values end here."""
+def check_grid(request: SweepRequest) -> GridValues:
+    """Compose each value of each key once (the other keys at their first value): bad keys and values end here.
+    Each composition also says what its values are as the config holds them (`GridValues`)."""
     first = {key: values[0] for key, values in request.grid.items()}
     probes = [first] + [{**first, key: v} for key, values in request.grid.items() for v in values[1:]]
+    groups = set(group_options())
+    values = GridValues({}, {})
     for probe in probes:
-        load_config([f"{k}={v}" for k, v in probe.items()], job=request.job)
+        cfg = load_config([f"{k}={v}" for k, v in probe.items()], job=request.job)
+        resolved = yaml.safe_load(to_yaml(cfg))
+        for key, raw in probe.items():
+            values.settings.setdefault((key, raw), setting_value(resolved, key, raw, groups))
+        if not any(setting_key(key) == "profile.realizations" for key in probe):
+            profile = next((raw for key, raw in probe.items() if setting_key(key) == "profile"), "")
+            values.realizations.setdefault(profile, cfg.profile.realizations)
+    return values
+
+
+def asked_draws(job: str, given: dict[str, str], values: GridValues) -> range | None:
+    """The realizations an evaluation at these overrides (`key -> value as given`) asks for: from
+    `profile.first_realization` (0), `profile.realizations` or its profile's own count; None for a train job or
+    an evaluation of a channel file."""
+    typed = {setting_key(key): values.settings[(key, raw)] for key, raw in given.items()}
+    if job != "evaluate" or typed.get("channel_file") not in (None, "null"):
+        return None
+    profile = next((raw for key, raw in given.items() if setting_key(key) == "profile"), "")
+    count = typed.get("profile.realizations", values.realizations.get(profile))
+    start = int(typed.get("profile.first_realization", 0))
+    return range(start, start + int(count)) if count is not None else None
+
+
+def grid_jobs(request: SweepRequest, values: GridValues) -> list[GridJob]:
+    """The grid's product, in command-line order (the last key varies fastest), each point named by its
+    settings."""
+    keys = list(request.grid)
+    jobs = []
+    for point in product(*(request.grid[key] for key in keys)):
+        given = dict(zip(keys, point, strict=True))
+        overrides = [f"{key}={raw}" for key, raw in given.items()]
+        settings = job_settings(overrides, lambda key, raw: values.settings[(key, raw)], request.job)
+        # the table's columns keep the user's spelling of a renamed key (`channels`), as before identities
+        params = {key.lstrip("+~"): as_text(settings[setting_key(key)]) for key in keys if setting_key(key) in settings}
+        name, ident = folder_name(request.job, settings), identity(request.job, settings)
+        jobs.append(GridJob(name, ident, overrides, params, asked_draws(request.job, given, values)))
+    return jobs
+
+
+def missing_draws(asked: range, held: list[range]) -> list[range]:
+    """The runs of consecutive realizations of `asked` that no range of `held` holds."""
+    have = set().union(*held) if held else set()
+    missing = [r for r in asked if r not in have]
+    runs: list[range] = []
+    for r in missing:
+        if runs and runs[-1].stop == r:
+            runs[-1] = range(runs[-1].start, r + 1)
+        else:
+            runs.append(range(r, r + 1))
+    return runs
+
+
+def held_draws(sweep_dir: Path) -> dict[str, list[range | None]]:
+    """Per job identity, the draws its finished folders hold (`records.FinishedJob.draws`; None: all of them)."""
+    held: dict[str, list[range | None]] = {}
+    for finished in finished_jobs(sweep_dir):
+        held.setdefault(finished.identity, []).append(finished.draws)
+    return held
+
+
+def pending_specs(job: str, grid: GridJob, held: list[range | None] | None) -> list[JobSpec]:
+    """What is left to run of `grid`: nothing where its folders hold every draw it asks for (a train job, a
+    channel file: where any folder holds it); else one job per run of missing realizations, the first part in
+    the job's own folder with its overrides as given where it is the whole ask, a later one beside it
+    (`NAME_r<first>-<last>`) with its range as `profile.first_realization` and `profile.realizations`."""
+    if grid.asked is None or held is None:
+        return [] if held else [JobSpec(grid.name, job, grid.overrides, grid.params, grid.identity, grid.name)]
+    if any(r is None for r in held):
+        return []
+    parts = missing_draws(grid.asked, [r for r in held if r is not None])
+    specs = []
+    for part in parts:
+        name = grid.name if part.start == 0 else f"{grid.name}_r{part.start}-{part.stop - 1}"
+        overrides = grid.overrides
+        if part != grid.asked:
+            kept = [item for item in grid.overrides if setting_key(_key(item)) not in REALIZATION_KEYS]
+            overrides = [*kept, f"profile.first_realization={part.start}", f"profile.realizations={len(part)}"]
+        specs.append(JobSpec(name, job, overrides, grid.params, grid.identity, base=grid.name))
+    return specs
 
 
 def _launch_command(plan: launchers.LaunchPlan, manifest: Path, launch_dir: Path) -> list[str]:
@@ -205,7 +296,7 @@ def _tally(sweep_dir: Path, pending: list[JobSpec], launch: str) -> tuple[int, l
             except ValueError:  # being written
                 continue
             if record.get("launch") == launch:
-                failures.append(Failure(spec.name, spec.overrides, record.get("error", "")))
+                failures.append(Failure(spec.name, spec.overrides, record.get("error", ""), spec.base))
     return done, failures
 
 
@@ -259,7 +350,7 @@ def launch(request: SweepRequest, pending: list[JobSpec], progress: tqdm) -> tup
     return done, failures
 
 
-def record_sweep(request: SweepRequest, overrides: list[str], specs: list[JobSpec]) -> None:
+def record_sweep(request: SweepRequest, overrides: list[str], jobs: list[GridJob]) -> None:
     """sweep-<time>.yaml in the sweep folder: the command's overrides, the launcher, the jobs."""
     stamp = dt.datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
     document = {
@@ -267,23 +358,43 @@ def record_sweep(request: SweepRequest, overrides: list[str], specs: list[JobSpe
         "job": request.job,
         "overrides": list(overrides),
         "launcher": asdict(request.launcher),
-        "jobs": [spec.name for spec in specs],
+        "jobs": [job.name for job in jobs],
     }
     atomic_write_text(request.sweep_dir / f"sweep-{stamp}-{os.getpid()}.yaml", yaml.safe_dump(document))
 
 
+ROUNDS = 2
+"""Launches of what is left: a second where another sweep into the same folder finished a job's folder with
+fewer realizations than this one asked for, while it ran."""
+
+
 def sweep(overrides: list[str]) -> SweepResult:
+    """Run what the grid asks for and its folder does not hold yet (`pending_specs`), then aggregate."""
     request = parse_request(overrides)
-    specs = job_specs(request)
-    check_grid(request)
+    values = check_grid(request)
+    jobs = grid_jobs(request, values)
     request.sweep_dir.mkdir(parents=True, exist_ok=True)
-    record_sweep(request, overrides, specs)
-    pending = [spec for spec in specs if not is_finished(request.sweep_dir, spec.name)]
-    skipped = len(specs) - len(pending)
+    record_sweep(request, overrides, jobs)
+    held = held_draws(request.sweep_dir)
+    left = {job.name: pending_specs(request.job, job, held.get(job.identity)) for job in jobs}
+    to_run = [job for job in jobs if left[job.name]]
+    extended = sum(job.identity in held for job in to_run)
+    skipped = len(jobs) - len(to_run)
     failures: list[Failure] = []
-    done = 0
-    if pending:
-        with tqdm(total=len(specs), initial=skipped, desc="sweep", unit="job", disable=None) as progress:
-            done, failures = launch(request, pending, progress)
+    first = sum(len(left[job.name]) for job in to_run)  # the jobs' parts that the first round runs
+    progress = tqdm(total=skipped + first, initial=skipped, desc="sweep", unit="job", disable=None if first else True)
+    with progress:
+        for attempt in range(ROUNDS):
+            failed = {failure.base for failure in failures}
+            specs = [spec for job in to_run if job.name not in failed for spec in left[job.name]]
+            if not specs:
+                break
+            if attempt:
+                progress.total += len(specs)
+                progress.refresh()
+            failures += launch(request, specs, progress)[1]
+            held = held_draws(request.sweep_dir)
+            left = {job.name: pending_specs(request.job, job, held.get(job.identity)) for job in to_run}
+    done = sum(not left[job.name] for job in to_run)
     tables = aggregate(request.sweep_dir) if done + skipped else None
-    return SweepResult(request.sweep_dir, len(specs), done, skipped, failures, tables, request.swept)
+    return SweepResult(request.sweep_dir, len(jobs), done, skipped, failures, tables, request.swept, extended)

@@ -1,7 +1,8 @@
 """What runs inside a launcher's task: a list of sweep jobs, each in its own run folder.
 
     <sweep_dir>/jobs/<name>/              the job's run folder (config.yaml, metrics.csv or rewards.csv, ...)
-    <sweep_dir>/jobs/<name>/result.json   written last, atomically: the job is finished
+    <sweep_dir>/jobs/<name>/result.json   written last, atomically: the job is finished (its spec, its summary,
+                                          the draws it holds and their `identity.draw_key`)
     <sweep_dir>/failures/<name>.json      the overrides and the one-line error of a job that failed
 
 A job holds an exclusive lock (`jobs/.<name>.lock`) while it runs, so two sweeps sharing a folder never run the
@@ -35,6 +36,8 @@ class JobSpec:
     job: str  # evaluate | train
     overrides: list[str]  # every override of this job (swept and fixed)
     params: dict[str, str] = field(default_factory=dict)  # key -> value of each override, for the result table
+    identity: str = ""  # `sweeps.identity.identity` of its settings
+    base: str = ""  # the job's first part's folder name, where this part adds realizations to it ("": itself)
 
 
 def quoted(text: str) -> str:
@@ -67,17 +70,28 @@ def job_lock(sweep_dir: Path, name: str) -> Iterator[None]:
 
 
 def _execute(spec: JobSpec, overrides: list[str]) -> dict[str, Any]:
-    """Compose the job's config and run it; returns its summary."""
-    from ristool.config.compose import load_config
+    """Compose the job's config and run it; returns what its record holds beside the spec: its summary, the draws
+    it holds (an evaluation's first realization and count; None for a channel file's or a train job) and
+    `sweeps.identity.draw_key` of its config."""
+    import yaml
+
+    from ristool.config.compose import load_config, to_yaml
+    from ristool.sweeps.identity import draw_key
 
     cfg = load_config(overrides, job=spec.job)
+    held: dict[str, Any] = {"draw_key": draw_key(yaml.safe_load(to_yaml(cfg)), spec.job)}
     if spec.job == "evaluate":
         from ristool.jobs.evaluate import evaluate
 
-        return evaluate(cfg, overrides).summary
+        drawn = cfg.channel_file is None
+        held.update(
+            first_realization=cfg.profile.first_realization if drawn else 0,
+            realizations=cfg.profile.realizations if drawn else None,
+        )
+        return {"summary": evaluate(cfg, overrides).summary, **held}
     from ristool.jobs.train import train
 
-    return train(cfg, overrides).summary
+    return {"summary": train(cfg, overrides).summary, **held}
 
 
 def _now() -> str:
@@ -99,7 +113,7 @@ def run_job(sweep_dir: Path, spec: JobSpec, launch: str = "") -> str:
         elif folder.exists():  # an interrupted attempt of this job's own: redone in its folder
             overrides.append("overwrite=true")
         try:
-            summary = _execute(spec, overrides)
+            outcome = _execute(spec, overrides)
         except Exception as error:  # recorded, so that the other jobs go on
             message = " ".join(str(error).split()) or type(error).__name__
             record = {
@@ -112,7 +126,7 @@ def run_job(sweep_dir: Path, spec: JobSpec, launch: str = "") -> str:
             }
             atomic_write_text(failure_file(sweep_dir, spec.name), json.dumps(record, indent=1))
             return "failed"
-        result = {**asdict(spec), "summary": summary, "finished_at": _now()}
+        result = {**asdict(spec), **outcome, "finished_at": _now()}
         atomic_write_text(folder / RESULT, json.dumps(result, indent=1, default=str))
         failure_file(sweep_dir, spec.name).unlink(missing_ok=True)
         return "done"
