@@ -1,6 +1,8 @@
 r"""Confidence intervals on what ristool reports, the realizations (or a learner's seeds) the resampled unit.
 
     mean_interval(x)         the mean of x [n]: Student's t interval, mean +- t_{n-1} s / sqrt(n)
+    nonnegative_interval(x)  the mean of a quantity >= 0 (a rate): the t interval intersected with [0, inf), none
+                             from fewer than `MIN_DRAWS` draws (what the summaries print)
     ratio_interval(a, b)     mean(a) / mean(b) on the same draws: from `FEW` draws on a paired BCa bootstrap (draw
                              i resampled with a_i and b_i together), `scipy.stats.bootstrap`; from fewer, the
                              ratio estimator's Student interval R +- t_{n-1} s(a - R b) / (sqrt(n) mean(b))
@@ -98,6 +100,34 @@ def mean_interval(x: np.ndarray, level: float = LEVEL) -> Interval:
     mean, spread = float(x.mean()), float(x.std(ddof=1)) / math.sqrt(n)
     q = float(stats.t.ppf((1 + level) / 2, n - 1))
     return Interval(mean - q * spread, mean + q * spread, level, n, "t")
+
+
+MIN_DRAWS = 4
+"""The fewest draws a summary gives an interval from: Student's quantile t_{n-1, 0.975} is 12.7 at 2 draws and
+4.3 at 3, an interval many times the spread that decides nothing; from 4 draws it is 3.2 (2.0 at 64)."""
+
+
+def few_draws(draws: int) -> str | None:
+    """Why a summary of `draws` draws gives no interval, or None where it gives one (`MIN_DRAWS`)."""
+    if draws >= MIN_DRAWS:
+        return None
+    return f"none from {draws} draw{'s' if draws != 1 else ''}: an interval needs at least {MIN_DRAWS}"
+
+
+def nonnegative_interval(x: np.ndarray, level: float = LEVEL) -> Interval:
+    """The interval of the mean of a quantity that is never negative (a rate, a throughput, a ratio of rates) x
+    [n]: Student's t interval (`mean_interval`) intersected with [0, inf). The mean lies in [0, inf), so the
+    intersection holds it whenever the t interval does: the same coverage, and no end below 0. None (NaN ends)
+    from fewer than `MIN_DRAWS` draws (`few_draws`)."""
+    interval = mean_interval(x, level)
+    if interval.draws < MIN_DRAWS:
+        return _none(level, interval.draws, "t")
+    return clipped(interval)
+
+
+def clipped(interval: Interval, low: float = 0.0) -> Interval:
+    """`interval` intersected with [low, inf) (an end NaN stays NaN)."""
+    return Interval(max(interval.low, low), max(interval.high, low), interval.level, interval.draws, interval.method)
 
 
 def statistic_interval(

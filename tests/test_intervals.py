@@ -174,3 +174,32 @@ def test_the_hop_claim_holds_only_where_the_intervals_put_two_hops_ahead():
 
     assert best(0.01)["holds"] == "yes"
     assert best(2.0)["holds"] == "undecided", best(2.0)
+
+
+def test_a_rates_interval_is_the_t_interval_above_zero_with_the_same_coverage():
+    from ristool.intervals import MIN_DRAWS, nonnegative_interval
+
+    rng = np.random.default_rng(11)
+    truth, same, clipped_low = 0.05, 0, 0
+    for _ in range(400):  # rates near 0 and skewed, where the t interval reaches below 0
+        x = rng.exponential(truth, 5)
+        t, rate = mean_interval(x), nonnegative_interval(x)
+        assert rate.low >= 0 and rate.high == t.high and rate.low == max(t.low, 0.0)
+        same += t.contains(truth) == rate.contains(truth)
+        clipped_low += t.low < 0
+    assert same == 400 and clipped_low > 50  # clipped often, and never once did it change a verdict on the mean
+    assert np.isnan(nonnegative_interval(np.array([1.0, 2.0, 3.0])).low) and MIN_DRAWS == 4
+    assert nonnegative_interval(np.array([1.0, 2.0, 3.0, 4.0])).contains(2.5)
+
+
+def test_a_summary_of_few_draws_prints_no_interval_and_says_why(tmp_path):
+    from typer.testing import CliRunner
+
+    from ristool.cli import app
+
+    tiny = ["antennas=4", "users=2", "elements=8", "hop=1"]
+    few = CliRunner().invoke(app, ["evaluate", *tiny, "profile.realizations=2", f"output_dir={tmp_path / 'a'}"])
+    assert few.exit_code == 0 and "ci_low" not in few.output and "none from 2 draws" in few.output, few.output
+    enough = api.evaluate(*tiny, "profile.realizations=4", "pt=1e-3", output_dir=str(tmp_path / "b")).summary
+    assert 0 <= enough["sum_rate_ci_low"] <= enough["sum_rate_bps_hz"] <= enough["sum_rate_ci_high"]
+    assert "intervals" not in enough

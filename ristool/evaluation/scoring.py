@@ -4,6 +4,8 @@ the moving evaluation (`solving`, `moving`) and `api.score` score with these."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pandas as pd
 import torch
@@ -143,13 +145,16 @@ def rate_summary(
     between: dict[str, object] | None = None,
 ) -> dict[str, object]:
     """The part of every evaluation's summary that scores it: the mean sum rate, its spread and its interval over
-    the realizations (`intervals.mean_interval` at `ci.level`; then `between`), the mean throughput in Gbit/s, the
-    largest power over P_t and the largest modulus error."""
+    the realizations (`intervals.nonnegative_interval` at `ci.level`: none from fewer than `intervals.MIN_DRAWS`
+    draws, and then `intervals` says why; then `between`), the mean throughput in Gbit/s, the largest power over
+    P_t and the largest modulus error."""
     rate = metrics["sum_rate_bps_hz"]
+    note = intervals.few_draws(len(rate))
     return {
         "sum_rate_bps_hz": float(rate.mean()),
         "sum_rate_std": float(rate.std(ddof=0)),
-        **intervals.columns("sum_rate", intervals.mean_interval(rate.to_numpy(), cfg.ci.level)),
+        **intervals.columns("sum_rate", intervals.nonnegative_interval(rate.to_numpy(), cfg.ci.level)),
+        **({"intervals": note} if note else {}),
         **(between or {}),
         "throughput_gbps": float(metrics["throughput_bps"].mean() / 1e9),
         "max_power_over_pt": float(metrics["power_w"].max() / pt_w),
@@ -159,10 +164,13 @@ def rate_summary(
 
 def paired_ratio(cfg: RootConfig, name: str, value: np.ndarray, reference: np.ndarray) -> dict[str, object]:
     """{name: mean(value) / mean(reference), name_ci_low, name_ci_high}: the ratio of two rates [R] on the same
-    draws and its paired bootstrap interval (`ci.level`, `ci.resamples`, the resampling seeded by `seed`)."""
+    draws and its paired interval (`intervals.ratio_interval` at `ci.level`, `ci.resamples`, the resampling seeded
+    by `seed`), intersected with [0, inf) as a ratio of rates is; none from fewer than `intervals.MIN_DRAWS`."""
     ci = cfg.ci
     rng = intervals.resampling_rng(cfg.seed)
-    interval = intervals.ratio_interval(value, reference, rng, ci.level, ci.resamples)
+    interval = intervals.clipped(intervals.ratio_interval(value, reference, rng, ci.level, ci.resamples))
+    if intervals.few_draws(len(value)):
+        interval = intervals.Interval(math.nan, math.nan, ci.level, len(value), interval.method)
     return {name: fraction_of(float(np.mean(value)), float(np.mean(reference))), **intervals.columns(name, interval)}
 
 

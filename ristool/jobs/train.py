@@ -281,23 +281,30 @@ def _first_difference(saved: object, current: object, name: str) -> tuple[str, o
     return None if saved == current else (name, saved, current)
 
 
-def open_run(
-    cfg: RootConfig, overrides: list[str], device: torch.device
-) -> tuple[Path, Learner, TrainingState, TrainingData]:
-    """The run folder, the learner, where the run stands and what it trains on: a new run (config.yaml written),
-    or the one in output_dir resumed from its checkpoint (rewards.csv cut to the rows it covers)."""
+def claim_run(cfg: RootConfig) -> tuple[Path, bool]:
+    """The run folder and whether the run resumes, checked before any work: a resume against the run's own
+    config.yaml (`refuse_another_run`), a new run against what its output_dir holds (`run_folder.run_dir_of`:
+    another run is refused unless overwrite=true; resume=true restarts a run killed before its first checkpoint)."""
     run_dir = Path(cfg.output_dir) if cfg.output_dir else default_run_dir("train")
-    checkpoint_path, rewards_path = run_dir / CHECKPOINT, run_dir / REWARDS
-    resume = cfg.resume and checkpoint_path.is_file()
-    if resume:  # what it trains on is checked against the run's own before any work
+    resume = cfg.resume and (run_dir / CHECKPOINT).is_file()
+    if resume:
         refuse_another_run(cfg, run_dir / "config.yaml")
     elif not (cfg.resume and set(run_files(run_dir)) <= {"config.yaml", REWARDS}):
-        run_dir = run_dir_of(cfg, "train")  # resume=true restarts a run killed before its first checkpoint
+        run_dir = run_dir_of(cfg, "train")
     if cfg.resume and not resume:  # killed before its first checkpoint, or never started: nothing to resume
         tqdm.write(
             f"resume=true: no finished {CHECKPOINT} in {run_dir}, so nothing to resume; starting afresh",
             file=sys.stderr,
         )
+    return run_dir, resume
+
+
+def open_run(
+    cfg: RootConfig, overrides: list[str], device: torch.device, run_dir: Path, resume: bool
+) -> tuple[Learner, TrainingState, TrainingData]:
+    """The learner, where the run stands and what it trains on: a new run in `run_dir` (config.yaml written), or
+    the one there resumed from its checkpoint (rewards.csv cut to the rows it covers)."""
+    checkpoint_path, rewards_path = run_dir / CHECKPOINT, run_dir / REWARDS
     for stale in run_dir.glob(".*.tmp") if run_dir.is_dir() else []:
         stale.unlink(missing_ok=True)  # a temporary file of a write that a kill interrupted
     generator = torch.Generator().manual_seed(cfg.seed)
@@ -309,26 +316,32 @@ def open_run(
         checkpoint_path.unlink(missing_ok=True)  # an overwritten run's: its steps are not this run's
         rewards_path.unlink(missing_ok=True)  # rows of a run killed before its first checkpoint: none is covered
         atomic_write_text(run_dir / "config.yaml", config_document(cfg, overrides, str(device)))
-        return run_dir, learner, TrainingState(), data
+        return learner, TrainingState(), data
     state = load_checkpoint(checkpoint_path)
     learner.load(state, checkpoint_path)
     run = TrainingState.from_payload(state, device)
     _truncate_rows(rewards_path, run.rows)
-    return run_dir, learner, run, data
+    return learner, run, data
 
 
 def train(cfg: RootConfig, overrides: list[str]) -> Training:
-    """Compose the run, play its episodes through the shared loop, write what they yield."""
+    """Compose the run, play its episodes through the shared loop, write what they yield. On a terminal a bar
+    counts the steps (stderr; quiet elsewhere), and says what it waits for before the first: the learner's
+    channels (a policy's training pool, its held-out draws and their reference), then each episode."""
     require_learner(cfg)
     device = resolve_device(cfg.device.value)
-    run_dir, learner, run, data = open_run(cfg, overrides, device)
+    run_dir, resume = claim_run(cfg)
     Z, T = cfg.profile.episodes, cfg.profile.steps_per_episode
-    log = RewardLog(cfg, run_dir, learner, run)
-    progress = tqdm(total=Z * T, initial=run.episode * T + run.episode_step, desc="train", unit="step", disable=None)
-    for step in run_episodes(learner, data.episode, T, Z, run):
-        log.add(step)
-        progress.update(1)
-    progress.close()
+    with tqdm(total=Z * T, desc="train: its channels and learner", unit="step", disable=None) as progress:
+        learner, run, data = open_run(cfg, overrides, device, run_dir, resume)
+        progress.set_description(f"train: episode {min(run.episode + 1, Z)} of {Z}", refresh=False)
+        progress.update(run.episode * T + run.episode_step)
+        log = RewardLog(cfg, run_dir, learner, run)
+        for step in run_episodes(learner, data.episode, T, Z, run):
+            log.add(step)
+            progress.update(1)
+            if step.episode_step == T - 1 and step.episode + 1 < Z:
+                progress.set_description(f"train: episode {step.episode + 2} of {Z}")
     log.close()
     mcfg: DdpgConfig | EsConfig | UnfoldedConfig = cfg.method
     return Training(
