@@ -8,7 +8,7 @@ TORCH_VERSION := 2.13.0
 PROFILE ?= quick
 
 .DEFAULT_GOAL := help
-.PHONY: help install test test-all fuzz lint bench bench-quality bench-latency bench-scaling reproduce sensitivity size motion raytrace clean
+.PHONY: help install test test-all fuzz lint bench bench-quality bench-latency bench-scaling memory reproduce sensitivity size motion raytrace clean
 
 help: ## list the targets
 	@grep -hE '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk -F':.*## ' '{printf "  make %-14s %s\n", $$1, $$2}'
@@ -54,6 +54,9 @@ bench-scaling: $(STAMP) ## every method's time and peak memory per realization a
 	$(BIN)/python -m ristool.bench scaling
 	$(BIN)/python -m ristool.bench scaling --large-n
 	$(BIN)/python -m ristool.bench scaling --assemble BENCHMARKS.md --assemble docs/model.md
+
+memory: $(STAMP) ## peak memory of train and evaluate at Fig. 2's and Fig. 3's settings, each command in a process of its own (about 2 min on 2 cores): results/bench/memory.csv
+	$(BIN)/python -m ristool.bench memory
 
 # Budgets of `make reproduce` beyond the profile's. The quick profile runs AO to convergence on 6 draws at 5
 # distances, both DDPG agents online on 4 draws of 100 steps at 10 distances, the population learner (method=es)

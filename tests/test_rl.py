@@ -80,7 +80,8 @@ def test_a_buffer_saved_before_the_features_rename_loads():
     for saved in (state, old):
         loaded = ReplayBuffer(50, 4, 6, 10, 1, torch.device("cpu"))
         loaded.load_state_dict(saved)
-        assert torch.equal(loaded.features, buffer.features) and loaded.size == 1
+        rows = buffer.rows_in_use()  # the tables are uninitialised elsewhere (tests/test_checkpoint_size.py)
+        assert torch.equal(loaded.features[rows], buffer.features[rows]) and loaded.size == 1
 
 
 def test_an_agent_saved_with_separate_critics_loads_into_the_critic_list():

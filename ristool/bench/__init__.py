@@ -13,6 +13,7 @@ one module per family (quality shares speed's), each run one way:
     latency     a decision's time against its quality, every method; the unfolded policy's generalisation
     scaling     time and memory against the surface size N (BENCHMARKS.md, docs/model.md)
     motion      how short a decision's latency must be for a moving user (docs/model.md, "Users who move")
+    memory      `make memory`: the peak resident memory of train and evaluate at both paper settings (README.md)
 
 Each family declares its cases, writes its tables through `ristool.tables` (CSV and markdown side by side) under
 its `--out`, and fills the documents' generated blocks from them (`--assemble`); nothing is written elsewhere but

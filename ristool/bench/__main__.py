@@ -253,6 +253,19 @@ def raytrace(out: Path = Path("results/bench/raytrace"), assemble: Documents = N
         print(markdown(family.run(out)))
 
 
+@app.command()
+def memory(
+    setting: Annotated[list[str] | None, typer.Option(help="fig2 or fig3 (repeatable); both by default")] = None,
+    out: Annotated[Path, typer.Option(help="the folder of memory.csv and memory.md")] = Path("results/bench"),
+) -> None:
+    """Peak memory of train and evaluate at both paper settings, each command in a process of its own
+    (`make memory`, about 2 min on 2 cores): results/bench/memory.csv."""
+    from ristool.bench import memory as family
+    from ristool.tables import markdown
+
+    print(markdown(family.run(out, setting)))
+
+
 def main() -> None:
     from ristool.errors import RistoolError
 

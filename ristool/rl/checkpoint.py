@@ -8,6 +8,7 @@ A checkpoint is one torch file written atomically (`io_atomic.atomic_write`) and
 
 from __future__ import annotations
 
+import copy
 import functools
 import math
 from dataclasses import dataclass, fields
@@ -18,7 +19,7 @@ import torch
 from ristool.config.schema import DDPG_METHODS, DdpgConfig
 from ristool.errors import RistoolError
 from ristool.io_atomic import atomic_write
-from ristool.rl.agent import critic_count
+from ristool.rl.agent import DdpgAgent, critic_count, upgraded_state
 from ristool.rl.spaces import Layout
 
 
@@ -95,15 +96,16 @@ def checkpoint_payload(agent_state: dict, learner: str, layout: Layout, run: Tra
 NOT_A_CHECKPOINT = "not a ristool checkpoint (expected the checkpoint.pt a `ristool train` run writes)"
 
 
-def load_checkpoint(path: Path) -> dict:
+def load_checkpoint(path: Path, mapped: bool = False) -> dict:
     """The checkpoint at `path`; anything else (missing, a folder, a truncated or foreign file: an .npz, a text
     file, a torch file of another program) is refused in one line that names the file and what was expected,
-    not in torch's words."""
+    not in torch's words. `mapped`: its tensors mapped from the file (torch.load's mmap), read from the disk only
+    where touched, so that what a caller drops (a replay buffer) is never in memory."""
     path = Path(path)
     if not path.is_file():
         raise RistoolError(f"checkpoint {path}: {'not a file' if path.exists() else 'no such file'}")
     try:
-        state = torch.load(path, map_location="cpu", weights_only=True)
+        state = torch.load(path, map_location="cpu", weights_only=True, mmap=mapped)
     except Exception:  # a truncated or foreign file: torch's reason (a zip record, an unpickler's index) says nothing
         raise RistoolError(f"checkpoint {path}: {NOT_A_CHECKPOINT}; torch could not read it") from None
     if not isinstance(state, dict) or "agent" not in state:
@@ -114,7 +116,12 @@ def load_checkpoint(path: Path) -> dict:
 def trained_networks(path: Path) -> dict:
     """A trained run's checkpoint as `method.checkpoint` uses it, read once per process and version of the file
     (its path, size and modification time), without the agent's replay buffer: a frozen policy deciding channel
-    after channel (a moving evaluation) reads it once. Shared: its users copy from it (`load_state_dict`)."""
+    after channel (a moving evaluation) reads it once. Shared: its users copy from it (`load_state_dict`).
+
+    A DDPG agent's state is kept as its networks alone (`DdpgAgent.NETWORKS`, in today's layout of
+    `upgraded_state`): the file is mapped, those copied out, and the buffer and optimisers never read, so that
+    the memory it takes is the networks' whatever the file holds (a checkpoint written before buffers were saved
+    by their filled rows holds the whole preallocated tables, 1.6 GB on Fig. 2's two hops)."""
     resolved = Path(path).resolve()
     if not resolved.is_file():
         return load_checkpoint(path)  # its one-line error
@@ -124,11 +131,17 @@ def trained_networks(path: Path) -> dict:
 
 @functools.lru_cache(maxsize=8)
 def _trained_networks(path: str, modified_ns: int, size: int) -> dict:
-    state = load_checkpoint(Path(path))
+    state = load_checkpoint(Path(path), mapped=True)
     agent = state.get("agent")
     if isinstance(agent, dict):
-        state = {**state, "agent": {key: value for key, value in agent.items() if key != "buffer"}}
-    return state
+        if "critics" in agent or "critic" in agent:  # a DDPG agent
+            agent = upgraded_state(agent)
+            agent = {name: agent[name] for name in DdpgAgent.NETWORKS}
+        else:
+            agent = {key: value for key, value in agent.items() if key != "buffer"}
+        state = {**state, "agent": agent}
+    # copied out of the mapping (state dicts keep their metadata): the file may be replaced while the process runs
+    return copy.deepcopy(state)
 
 
 def check_compatible(state: dict, layout: Layout, cfg: DdpgConfig, path: Path) -> None:
