@@ -89,7 +89,11 @@ FIG3_SEEDS := 0:2
 endif
 SWEEP = $(BIN)/ristool sweep profile=$(PROFILE)
 TIMES := results/reproduce_times.csv
-TIMED = start=$$SECONDS; set -e; stage() { echo "$$1,$$((SECONDS - start))" >> $(TIMES); start=$$SECONDS; }
+REPRODUCE_STAGES := 11
+# each stage's wall time into $(TIMES); on a terminal also a line on stderr as each ends (quiet in a log)
+TIMED = start=$$SECONDS; done=0; set -e; stage() { echo "$$1,$$((SECONDS - start))" >> $(TIMES); done=$$((done + 1)); \
+	if [ -t 2 ]; then echo "make reproduce: stage $$done of $(REPRODUCE_STAGES), $$1, done in $$((SECONDS - start)) s" >&2; fi; \
+	start=$$SECONDS; }
 POLICY := results/models/unfolded_hop
 # the policy of hop count $(1) (its layers $(2)): trained over Fig. 2's distances, then swept over them; its
 # fraction is read against manifold's rows on the same draws, so it solves no reference of its own

@@ -3,7 +3,7 @@ each step is one `rl.learners` step (DDPG: one action and one minibatch update; 
 actions). Writes rewards.csv (one row per step, with the reward evaluations spent so far in the episode) and
 checkpoints atomically so that `resume=true` continues.
 
-The checkpoint holds the learner (DDPG: networks, optimisers, replay buffer; es: the search), the
+The checkpoint holds the learner (DDPG: networks, optimisers, the replay buffer's filled rows; es: the search), the
 random-generator state, step counters and the episode's current action. Each row of rewards.csv also holds
 `method.reference`'s sum rate on that episode's channel (manifold by default), the line a learning curve is
 judged against. rewards.csv is appended at every checkpoint, and the checkpoint records how many rows it covers:
