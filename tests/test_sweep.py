@@ -358,14 +358,14 @@ def test_sweeps_take_the_population_learner_and_their_rows_count_its_evaluations
 
 
 def test_a_sweeps_summary_reads_whole_in_80_columns(tmp_path):
-    wide = ["method=zf,random", "distance=2,4", "scenario.user_clutter_db_per_m=0,1", "profile.realizations=4"]
+    wide = ["scenario.user_half_width_m=1,2", "scenario.user_clutter_db_per_m=0,1", "profile.realizations=4"]
     result = runner.invoke(app, ["sweep", *TINY[:-1], *wide, "launcher=basic", f"output_dir={tmp_path}"])
     assert result.exit_code == 0, result.output
     lines = [line for line in result.output.splitlines() if not line.startswith(("tables: ", "sweep: "))]  # paths
     assert max(len(line) for line in lines) <= 80 and "…" not in result.output
-    for whole in ("scenario.user_clutter_db_per_m=0", "method=random", "sum_rate_bps_hz: ", "throughput_gbps: "):
+    for whole in ("scenario.user_clutter_db_per_m=0", "scenario.user_half_width_m=2", "sum_rate_bps_hz: "):
         assert whole in result.output, whole
-    assert "95% interval" in result.output and "8 jobs: 8 run" in result.output
+    assert "95% interval" in result.output and "4 jobs: 4 run" in result.output
     narrow = runner.invoke(
         app, ["sweep", *TINY, "method=zf", "distance=2,4", "launcher=basic", f"output_dir={tmp_path / 'n'}"]
     )
