@@ -44,10 +44,13 @@ def setting_key(key: str) -> str:
 def setting_value(resolved: dict[str, Any], key: str, raw: str, groups: set[str]) -> Any:
     """The value of override `key=raw` as the resolved config (`yaml.safe_load` of config.yaml) holds it: a
     group's option by its name, any other key its typed value (a float as a float, a list as a list); the text
-    itself where the config has no such key."""
+    itself where the config has no such key, or where it interpolates others (`${system.name}`: its value is
+    theirs, which the job's other settings say)."""
     name = setting_key(key)
     if name in groups:
         return raw.strip().strip("'\"")
+    if "${" in raw:
+        return raw.strip()
     node: Any = resolved
     for part in name.split("."):
         if not isinstance(node, dict) or part not in node:
