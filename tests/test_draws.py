@@ -70,6 +70,32 @@ def test_the_first_draws_of_an_evaluation_are_the_draws_of_a_smaller_one(tmp_pat
         np.testing.assert_allclose(rates["five"], rates["chunked"], rtol=tolerance, atol=0)
 
 
+def test_an_evaluation_from_a_later_realization_is_the_tail_of_a_longer_one(tmp_path):
+    """profile.first_realization=3 with 2 realizations: rows 3 and 4 of an evaluation of 5, numbered so, bit for
+    bit for random phases, in chunks of one realization too, with a CSI error, and on the moving channel; a
+    generated channel file holds those draws."""
+    from ristool.channels.draw import realization_bytes
+
+    one_mb = realization_bytes(load_config(SMALL)) / 2**20
+    settings = {
+        "static": ["method=random", "csi_error=0.1"],
+        "chunked": ["method=random", f"profile.chunk_mb={one_mb}"],
+        "moving": ["method=zf", "speed_m_s=1", "latency_ms=0.3", "motion.duration_ms=2"],
+    }
+    for label, keys in settings.items():
+        whole = api.evaluate(*SMALL, *keys, "profile.realizations=5", output_dir=str(tmp_path / f"{label}5"))
+        tail = api.evaluate(
+            *SMALL, *keys, "profile.realizations=2", "profile.first_realization=3", output_dir=str(tmp_path / label)
+        )
+        assert list(tail.metrics["realization"]) == [3, 4], label
+        np.testing.assert_array_equal(tail.metrics["sum_rate_bps_hz"], whole.metrics["sum_rate_bps_hz"][3:], label)
+    generated = api.generate(
+        *SMALL, "profile.realizations=2", "profile.first_realization=3", output_dir=str(tmp_path / "g")
+    )
+    drawn = draw_channels(load_config([*SMALL, "profile.realizations=5"]))
+    np.testing.assert_array_equal(generated.channel_set.W, drawn.W[3:])
+
+
 def test_a_draws_channel_estimate_is_the_same_alone_and_among_others():
     from ristool.channels.csi import estimated_channels
 

@@ -230,25 +230,26 @@ def user_channels(
 
 
 def draw_channels(
-    cfg: RootConfig, realizations: int | None = None, stream: tuple[int, ...] = (), first: int = 0
+    cfg: RootConfig, realizations: int | None = None, stream: tuple[int, ...] = (), first: int | None = None
 ) -> ChannelSet:
     """R = `realizations` (default `cfg.profile.realizations`) channel draws of the configured system.
 
-    Reproducible: without `stream`, realization r (r = first .. first + R - 1) comes from its own stream (seed, r,
-    REALIZATION_STREAM) (`channels.streams`), so that it is the same draw whatever R, chunking or launcher; with
-    `stream` (an episode number, for one draw per training episode; a training pool's words), all R come from one
-    numpy Generator seeded by (seed, *stream).
+    Reproducible: without `stream`, realization r (r = first .. first + R - 1; `first` by default
+    `cfg.profile.first_realization`) comes from its own stream (seed, r, REALIZATION_STREAM) (`channels.streams`),
+    so that it is the same draw whatever R, chunking or launcher; with `stream` (an episode number, for one draw
+    per training episode; a training pool's words), all R come from one numpy Generator seeded by (seed, *stream).
     """
     return draw_system(cfg, realizations, stream, first).channel_set
 
 
 def draw_system(
-    cfg: RootConfig, realizations: int | None = None, stream: tuple[int, ...] = (), first: int = 0
+    cfg: RootConfig, realizations: int | None = None, stream: tuple[int, ...] = (), first: int | None = None
 ) -> SystemDraw:
     """`draw_channels`'s draw, with the users' links as drawn (`SystemDraw`); a traced channel model's from its
     scene (`channels.raytraced`)."""
     sc = cfg.scenario
     R = cfg.profile.realizations if realizations is None else realizations
+    first = cfg.profile.first_realization if first is None else first
     if isinstance(cfg.channel, RaytracedConfig):
         from ristool.channels.raytraced import traced_system
 
@@ -295,7 +296,7 @@ def channel_chunks(cfg: RootConfig) -> Iterator[ChannelSet]:
     else consecutive realizations, each from its own stream as always (`draw_channels`), so the chunk size
     changes no draw."""
     R, first = cfg.profile.realizations, cfg.profile.first_realization
-    size = max(1, int(cfg.profile.chunk_mb * 2**20 // realization_bytes(cfg)))
+    size = max(1, int(cfg.profile.chunk_mb * 2**20 // realization_bytes(cfg)))  # realizations a chunk holds
     if cfg.channel_file or size >= R:
         yield prepare_channels(cfg)
         return
@@ -314,4 +315,4 @@ def prepare_channels(cfg: RootConfig) -> ChannelSet:
     configured system (realizations `profile.first_realization` onwards)."""
     if cfg.channel_file:
         return load_channels(cfg.channel_file)
-    return draw_channels(cfg, first=cfg.profile.first_realization)
+    return draw_channels(cfg)

@@ -119,10 +119,9 @@ def draw_sequence(cfg: RootConfig, realizations: int | None = None) -> ChannelSe
     if cfg.speed_m_s is None:
         raise RistoolError("speed_m_s: expected a speed in m/s for a moving sequence, got None")
     motion = cfg.motion
-    first = cfg.profile.first_realization
-    draw = draw_system(cfg, realizations, first=first)
+    draw = draw_system(cfg, realizations)
     R, K = draw.users.centres_m.shape[:2]
-    rng = PerRealization.of(cfg.seed, first, R, MOTION_STREAM)
+    rng = PerRealization.of(cfg.seed, draw.channel_set.first, R, MOTION_STREAM)
     psi = rng.uniform(0.0, 2.0 * math.pi, (R, K))
     directions = np.stack([np.cos(psi), np.sin(psi), np.zeros_like(psi)], axis=-1)
     doppler_hz = cfg.speed_m_s / wavelength_m(cfg.system.frequency_hz)

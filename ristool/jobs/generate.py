@@ -120,9 +120,7 @@ def generate(cfg: RootConfig, overrides: list[str]) -> Generation:
     """Draw the configured realizations (with `speed_m_s`, the whole moving sequence) and write channels.npz; the
     run folder and the sequence's size are checked before the first draw."""
     run_dir = run_dir_of(cfg, "generate")
-    channel_set = (
-        draw_channels(cfg, first=cfg.profile.first_realization) if cfg.speed_m_s is None else sequence_set(cfg)
-    )
+    channel_set = draw_channels(cfg) if cfg.speed_m_s is None else sequence_set(cfg)
     write_run_folder(
         run_dir,
         {CHANNEL_FILE: channels_writer(channel_set, CHANNEL_FILE)},
