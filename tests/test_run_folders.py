@@ -75,6 +75,9 @@ def test_a_resume_of_another_run_is_refused_before_the_training_pool_is_drawn(tm
     monkeypatch.setattr("ristool.jobs.train.training_data", _no_work)
     other = runner.invoke(app, ["train", *TRAIN, "pt=20", "resume=true", f"output_dir={out}"])
     _one_line(other, "made for system.pt_w=10.0", "not 20.0")
+    (out / "checkpoint.pt").write_bytes(b"garbage")  # and a checkpoint that cannot be read: refused as early
+    resumed = runner.invoke(app, ["train", *TRAIN, "method.reference=null", "resume=true", f"output_dir={out}"])
+    _one_line(resumed, "not a ristool checkpoint")
 
 
 def test_a_sequence_too_large_to_write_is_refused_before_any_draw(tmp_path, monkeypatch):

@@ -281,29 +281,31 @@ def _first_difference(saved: object, current: object, name: str) -> tuple[str, o
     return None if saved == current else (name, saved, current)
 
 
-def claim_run(cfg: RootConfig) -> tuple[Path, bool]:
-    """The run folder and whether the run resumes, checked before any work: a resume against the run's own
-    config.yaml (`refuse_another_run`), a new run against what its output_dir holds (`run_folder.run_dir_of`:
-    another run is refused unless overwrite=true; resume=true restarts a run killed before its first checkpoint)."""
+def claim_run(cfg: RootConfig) -> tuple[Path, dict | None]:
+    """The run folder and, for a run that resumes, its checkpoint, checked before any work: a resume against the
+    run's own config.yaml (`refuse_another_run`) and its checkpoint read (`load_checkpoint`), a new run against
+    what its output_dir holds (`run_folder.run_dir_of`: another run is refused unless overwrite=true; resume=true
+    restarts a run killed before its first checkpoint)."""
     run_dir = Path(cfg.output_dir) if cfg.output_dir else default_run_dir("train")
     resume = cfg.resume and (run_dir / CHECKPOINT).is_file()
     if resume:
         refuse_another_run(cfg, run_dir / "config.yaml")
-    elif not (cfg.resume and set(run_files(run_dir)) <= {"config.yaml", REWARDS}):
+        return run_dir, load_checkpoint(run_dir / CHECKPOINT)
+    if not (cfg.resume and set(run_files(run_dir)) <= {"config.yaml", REWARDS}):
         run_dir = run_dir_of(cfg, "train")
-    if cfg.resume and not resume:  # killed before its first checkpoint, or never started: nothing to resume
+    if cfg.resume:  # killed before its first checkpoint, or never started: nothing to resume
         tqdm.write(
             f"resume=true: no finished {CHECKPOINT} in {run_dir}, so nothing to resume; starting afresh",
             file=sys.stderr,
         )
-    return run_dir, resume
+    return run_dir, None
 
 
 def open_run(
-    cfg: RootConfig, overrides: list[str], device: torch.device, run_dir: Path, resume: bool
+    cfg: RootConfig, overrides: list[str], device: torch.device, run_dir: Path, state: dict | None
 ) -> tuple[Learner, TrainingState, TrainingData]:
     """The learner, where the run stands and what it trains on: a new run in `run_dir` (config.yaml written), or
-    the one there resumed from its checkpoint (rewards.csv cut to the rows it covers)."""
+    the one there resumed from its checkpoint `state` (rewards.csv cut to the rows it covers)."""
     checkpoint_path, rewards_path = run_dir / CHECKPOINT, run_dir / REWARDS
     for stale in run_dir.glob(".*.tmp") if run_dir.is_dir() else []:
         stale.unlink(missing_ok=True)  # a temporary file of a write that a kill interrupted
@@ -311,13 +313,12 @@ def open_run(
     data = training_data(cfg, device, held_out_reference(cfg))
     steps = cfg.profile.steps_per_episode
     learner = make_learner(cfg.method, episode_channels(cfg, 0, device), steps, generator, data.held_out)
-    if not resume:
+    if state is None:
         run_dir.mkdir(parents=True, exist_ok=True)
         checkpoint_path.unlink(missing_ok=True)  # an overwritten run's: its steps are not this run's
         rewards_path.unlink(missing_ok=True)  # rows of a run killed before its first checkpoint: none is covered
         atomic_write_text(run_dir / "config.yaml", config_document(cfg, overrides, str(device)))
         return learner, TrainingState(), data
-    state = load_checkpoint(checkpoint_path)
     learner.load(state, checkpoint_path)
     run = TrainingState.from_payload(state, device)
     _truncate_rows(rewards_path, run.rows)
@@ -330,10 +331,10 @@ def train(cfg: RootConfig, overrides: list[str]) -> Training:
     channels (a policy's training pool, its held-out draws and their reference), then each episode."""
     require_learner(cfg)
     device = resolve_device(cfg.device.value)
-    run_dir, resume = claim_run(cfg)
+    run_dir, state = claim_run(cfg)
     Z, T = cfg.profile.episodes, cfg.profile.steps_per_episode
     with tqdm(total=Z * T, desc="train: its channels and learner", unit="step", disable=None) as progress:
-        learner, run, data = open_run(cfg, overrides, device, run_dir, resume)
+        learner, run, data = open_run(cfg, overrides, device, run_dir, state)
         progress.set_description(f"train: episode {min(run.episode + 1, Z)} of {Z}", refresh=False)
         progress.update(run.episode * T + run.episode_step)
         log = RewardLog(cfg, run_dir, learner, run)

@@ -71,12 +71,8 @@ class FinishedJob:
         if self.job != "evaluate":
             return None
         if "realizations" in self.record:
-            count = self.record["realizations"]
-            return (
-                None
-                if count is None
-                else range(self.record["first_realization"], self.record["first_realization"] + count)
-            )
+            count, first = self.record["realizations"], self.record["first_realization"]
+            return None if count is None else range(first, first + count)
         if self.resolved.get("channel_file"):
             return None
         summary = self.record.get("summary", {})
