@@ -119,15 +119,15 @@ def nonnegative_interval(x: np.ndarray, level: float = LEVEL) -> Interval:
     [n]: Student's t interval (`mean_interval`) intersected with [0, inf). The mean lies in [0, inf), so the
     intersection holds it whenever the t interval does: the same coverage, and no end below 0. None (NaN ends)
     from fewer than `MIN_DRAWS` draws (`few_draws`)."""
-    interval = mean_interval(x, level)
+    return nonnegative(mean_interval(x, level))
+
+
+def nonnegative(interval: Interval) -> Interval:
+    """An interval of a quantity >= 0 as a summary gives it: intersected with [0, inf) (an end NaN stays NaN),
+    none (NaN ends) from fewer than `MIN_DRAWS` draws."""
     if interval.draws < MIN_DRAWS:
-        return _none(level, interval.draws, "t")
-    return clipped(interval)
-
-
-def clipped(interval: Interval, low: float = 0.0) -> Interval:
-    """`interval` intersected with [low, inf) (an end NaN stays NaN)."""
-    return Interval(max(interval.low, low), max(interval.high, low), interval.level, interval.draws, interval.method)
+        return _none(interval.level, interval.draws, interval.method)
+    return Interval(max(interval.low, 0.0), max(interval.high, 0.0), interval.level, interval.draws, interval.method)
 
 
 def statistic_interval(

@@ -25,9 +25,11 @@ def _fmt(value: Any) -> str:
 
 
 def _with_interval(mean: Any, low: Any, high: Any) -> str:
-    """'mean [low, high]', or the mean alone where the interval is not known (NaN ends)."""
+    """'mean [low, high]' ('[low, high]' without a mean, None), or the mean alone where the interval is not known
+    (NaN ends)."""
     known = all(isinstance(end, float) and math.isfinite(end) for end in (low, high))
-    return f"{_fmt(mean)} [{_fmt(low)}, {_fmt(high)}]" if known else _fmt(mean)
+    interval = f"[{_fmt(low)}, {_fmt(high)}]" if known else ""
+    return " ".join(part for part in ("" if mean is None else _fmt(mean), interval) if part) or "nan"
 
 
 def _mean_of(name: str, keys: list[str]) -> str:
@@ -51,8 +53,7 @@ def merged(values: dict[str, Any]) -> dict[str, str]:
         if key in ends:
             name = key.removesuffix(LOW)
             if key.endswith(LOW) and owner[name] not in values:  # no mean: in its low end's place
-                low, high = values[key], values[name + HIGH]
-                cells[name] = _with_interval(math.nan, low, high).removeprefix("nan ")
+                cells[name] = _with_interval(None, values[key], values[name + HIGH])
         elif key in beside:
             cells[key] = _with_interval(values[key], values[beside[key] + LOW], values[beside[key] + HIGH])
         else:

@@ -558,12 +558,12 @@ def traced_system(cfg: RootConfig, realizations: int, stream: tuple[int, ...], f
     if model.cache_dir is not None and not stream:  # a training episode's draw is used once: not kept
         stem = Path(model.scene).stem
         cached = Path(model.cache_dir) / f"{stem}_{cache_key(cfg, realizations, stream, first)}.npz"
-    if cached is not None and not cached.is_file():
-        check_writable_dir(cached.parent, "channel.cache_dir")  # before the trace, not after it
     if cached is not None and cached.is_file():
         stored = load_channels(cached)
         channel_set = channel_set_of(cfg, stored.W, stored.H, stored.G, stored.extras, first)
     else:
+        if cached is not None:
+            check_writable_dir(cached.parent, "channel.cache_dir")  # before the trace, not after it
         ts = traced_scene(cfg)
         W, H, G, gains = traced_links(ts, cfg, nodes)
         channel_set = channel_set_of(cfg, W, H, G, draw_extras(cfg, nodes, gains), first)

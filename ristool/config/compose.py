@@ -487,12 +487,9 @@ def check_k_factors(cfg: RootConfig, method: UnfoldedConfig) -> None:
             if method.train_channels
             else f"channel={cfg.channel.name} and method.train_channels=null (the pool is {cfg.channel.name} alone"
         )
-        _require(
-            False,
-            "method.train_k_factors_db",
-            f"null with {given}, and the K factors spread only a {models} model: add {models} to "
-            "method.train_channels)",
-            k_factors,
+        raise RistoolError(
+            f"method.train_k_factors_db: expected null with {given}, and the K factors spread only a {models} "
+            f"model: add {models} to method.train_channels), got {k_factors!r}"
         )
 
 

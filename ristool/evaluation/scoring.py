@@ -4,8 +4,6 @@ the moving evaluation (`solving`, `moving`) and `api.score` score with these."""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 import pandas as pd
 import torch
@@ -168,9 +166,7 @@ def paired_ratio(cfg: RootConfig, name: str, value: np.ndarray, reference: np.nd
     by `seed`), intersected with [0, inf) as a ratio of rates is; none from fewer than `intervals.MIN_DRAWS`."""
     ci = cfg.ci
     rng = intervals.resampling_rng(cfg.seed)
-    interval = intervals.clipped(intervals.ratio_interval(value, reference, rng, ci.level, ci.resamples))
-    if intervals.few_draws(len(value)):
-        interval = intervals.Interval(math.nan, math.nan, ci.level, len(value), interval.method)
+    interval = intervals.nonnegative(intervals.ratio_interval(value, reference, rng, ci.level, ci.resamples))
     return {name: fraction_of(float(np.mean(value)), float(np.mean(reference))), **intervals.columns(name, interval)}
 
 
