@@ -19,7 +19,8 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install --quiet --upgrade pip; \
 	$(BIN)/python -m pip install --quiet torch==$(TORCH_VERSION); \
 	$(BIN)/python -m pip install --quiet -e '.[dev,rt]'; \
-	$(BIN)/python -m ristool.beamforming.unfolded_compiled; \
+	$(BIN)/python -m ristool.beamforming.kernel_cache complex64 & warming=$$!; \
+	$(BIN)/python -m ristool.beamforming.kernel_cache complex128; wait $$warming; \
 	echo $$(( $$(date +%s) - start )) > $(VENV)/.install_s; touch $(STAMP)
 
 install: $(STAMP) ## create .venv (torch $(TORCH_VERSION) first, then ristool editable with the dev and rt extras)

@@ -1,9 +1,9 @@
 """A draw is a draw: realization r's channel and every method's result on it are the same whether it is solved
-alone, among a few or among many, and whatever the chunk size: bit for bit on the CPU for zf, random, ao, the
-policy and ddpg_hybrid; for manifold and es, whose random restarts, perturbations and stopping are per realization
-too, to the rounding of torch's batched kernels (the backward pass of a batched complex product rounds
-differently at some batch sizes, which tens of iterations carry into the last digits: up to 2e-5 of the rate
-measured). Table I's DDPG is the exception, said in docs/model.md ("Draws and their streams"): its one agent
+alone, among a few or among many, and whatever the chunk size: bit for bit on the CPU for zf, random, ao, manifold
+(compiled: each draw solved alone, on any number of workers), the policy and ddpg_hybrid; for es, whose
+perturbations and stopping are per realization too, to the rounding of torch's batched kernels (the backward pass
+of a batched complex product rounds differently at some batch sizes, which tens of iterations carry into the last
+digits: up to 2e-5 of the rate measured). Table I's DDPG is the exception, said in docs/model.md ("Draws and their streams"): its one agent
 learns from every realization's episode at once, as Algorithm 1 plays them."""
 
 from __future__ import annotations
@@ -29,8 +29,8 @@ EXTRA = {
 
 @pytest.mark.parametrize("method", ["zf", "random", "manifold", "unfolded", "ddpg_hybrid", "es", "ao"])
 def test_a_realization_solved_alone_is_the_same_as_among_others(method):
-    """Realizations 0 and 3 of 5, each solved alone: the same F and phases as among the five (manifold: the same
-    sum rate to 1e-4 of itself)."""
+    """Realizations 0 and 3 of 5, each solved alone: the same F and phases as among the five (es: the same sum rate
+    to 1e-4 of itself)."""
     hop = ["hop=1"] if method == "ao" else []
     cfg = load_config([*SMALL, *hop, f"method={method}", "profile.realizations=5", *EXTRA.get(method, [])])
     channels = Channels.from_set(draw_channels(cfg), torch.device("cpu"), torch.complex64)
@@ -39,7 +39,7 @@ def test_a_realization_solved_alone_is_the_same_as_among_others(method):
     for r in (0, 3):
         one = channels.realization(r)
         alone = solve(cfg.method, one, torch.Generator().manual_seed(cfg.seed))
-        if method in ("manifold", "es"):
+        if method == "es":
             rate = one.sum_rates(together.F[r : r + 1], [t[r : r + 1] for t in together.thetas])
             torch.testing.assert_close(one.sum_rates(alone.F, alone.thetas), rate, rtol=1e-4, atol=0)
             continue
@@ -50,7 +50,7 @@ def test_a_realization_solved_alone_is_the_same_as_among_others(method):
 
 def test_the_first_draws_of_an_evaluation_are_the_draws_of_a_smaller_one(tmp_path):
     """random phases (with ZF) on profile.realizations=2 and on 5, unchunked and in chunks of one realization: the
-    rows of the first two draws are the same numbers, bit for bit; manifold's to 1e-4."""
+    rows of the first two draws are the same numbers, bit for bit, for manifold too."""
     from ristool.channels.draw import realization_bytes
 
     one_mb = realization_bytes(load_config(SMALL)) / 2**20
@@ -65,9 +65,8 @@ def test_the_first_draws_of_an_evaluation_are_the_draws_of_a_smaller_one(tmp_pat
             for label, extra in sizes.items()
         }
         rates = {label: run.metrics["sum_rate_bps_hz"].to_numpy() for label, run in runs.items()}
-        tolerance = 0 if method == "random" else 1e-4
-        np.testing.assert_allclose(rates["two"], rates["five"][:2], rtol=tolerance, atol=0)
-        np.testing.assert_allclose(rates["five"], rates["chunked"], rtol=tolerance, atol=0)
+        np.testing.assert_array_equal(rates["two"], rates["five"][:2])
+        np.testing.assert_array_equal(rates["five"], rates["chunked"])
 
 
 def test_an_evaluation_from_a_later_realization_is_the_tail_of_a_longer_one(tmp_path):

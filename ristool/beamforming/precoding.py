@@ -19,6 +19,11 @@ import torch
 from ristool.errors import RistoolError
 from ristool.system_model import sum_rate
 
+INSEPARABLE = (
+    "zero forcing: the users' channels cannot be separated (rank-deficient or underflowed; at very long "
+    "distances or losses try precision=complex128)"
+)
+
 
 def _rms(h: torch.Tensor) -> torch.Tensor:
     """[R, 1, 1] root-mean-square entry of each realization's channel."""
@@ -33,10 +38,7 @@ def zf_directions(h: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     scale = _rms(h)
     hn = h / scale
     gram = hn @ hn.mH  # [R, K, K]
-    inseparable = RistoolError(
-        "zero forcing: the users' channels cannot be separated (rank-deficient or underflowed; at very long "
-        "distances or losses try precision=complex128)"
-    )
+    inseparable = RistoolError(INSEPARABLE)
     try:
         V = torch.linalg.solve(gram, hn).mH  # [R, M, K] = hn^H (hn hn^H)^{-1}
     except torch.linalg.LinAlgError:

@@ -1,7 +1,8 @@
 r"""The unfolded ascent of `beamforming.unfolded_layers.decide`, compiled (numba) for one channel at a time: the
-same steps in the same order, in the channels' precision (as the numpy path), the matrix products by BLAS into
-buffers allocated once per channel set (`Workspace`), none per decision. `decide` (numpy) stays the reference; a test holds the two equal
-to float tolerance.
+same steps in the same order, in the channels' precision (as the numpy path), the chain's products shared with the compiled
+manifold ascent (`compiled_chain`), by BLAS into buffers allocated once per channel set, none per decision, the
+arrays in named seams (`compiled_chain.Chain`, `ChainBuffers`; `PolicyBuffers`, `Start`, `Decisions`). `decide`
+(numpy) stays the reference; a test holds the two equal to float tolerance.
 
 One decision of channel r (W [R, K, M], H[i] [R, N_i, N_(i-1)], G[i] [R, K, N_i], noise power sigma^2):
 
@@ -10,7 +11,7 @@ One decision of channel r (W [R, K, M], H[i] [R, N_i, N_(i-1)], G[i] [R, K, N_i]
     layer l = 0..L:  F, a, b <- regularised WMMSE step (kappa_l, gamma_l)      (`_wmmse_step`)
                      l = L: stop
                      dh = b ⊙ F^H - a ⊙ (h F F^H) (+ lambda_l ||dh|| / ||h|| h)
-                     theta_i <- align(g_i + nu_l mean|g_i| theta_i) for every RIS (`_phase_gradients`)
+                     theta_i <- align(g_i + nu_l mean|g_i| theta_i) for every RIS (`phase_gradients`)
 
 The solve of (A + mu I) F = B is a Cholesky factorisation (A + mu I is Hermitian positive definite for mu > 0)
 where numpy's path calls LAPACK's LU; both are exact to rounding. A RIS with no user link after it (D_i = 0) keeps
@@ -21,82 +22,49 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
+from ristool.beamforming.compiled_chain import cascade, chain_buffers, chain_of, compiled, phase_gradients
 from ristool.beamforming.unfolded_layers import LOG_BOUND, Decision
 
-compiled = njit(cache=True, nogil=True)  # cached on disk beside the module: compiled once per machine and dtype
+
+class Start(NamedTuple):
+    """The phases a decision starts its sweeps from: thetas[i] [R, N_i] where `warm`, else theta = 1."""
+
+    thetas: tuple[np.ndarray, ...]
+    warm: bool
+
+
+class PolicyBuffers(NamedTuple):
+    """What one decision writes besides the chain's products (`compiled_chain.ChainBuffers`): the phases
+    thetas[i] [N_i], dh [K, M], F and conj(F) [M, K], F F^H [M, M], the gains h F [K, K], the WMMSE weights a, b
+    [K], A + mu I, its Cholesky factor and the forward solve."""
+
+    thetas: tuple[np.ndarray, ...]
+    dh: np.ndarray
+    F: np.ndarray
+    F_conj: np.ndarray
+    FF: np.ndarray
+    gains: np.ndarray
+    a: np.ndarray
+    b: np.ndarray
+    A: np.ndarray
+    L: np.ndarray
+    Y: np.ndarray
+
+
+class Decisions(NamedTuple):
+    """Where decision r writes its row: F [R, M, K] and thetas[i] [R, N_i]."""
+
+    F: np.ndarray
+    thetas: tuple[np.ndarray, ...]
 
 
 @compiled
 def _bounded_exp(p: float) -> float:
     return math.exp(LOG_BOUND * math.tanh(p / LOG_BOUND))
-
-
-@compiled
-def _cascade(W, H, G, has_g, r, scale, thetas, U, reached, h, product):
-    """h [K, M] = W_r / sigma + sum_i G_i,r / sigma diag(theta_i) U_i, with U_1 = H_1,r and
-    U_i = H_i,r diag(theta_(i-1)) U_(i-1) (`system_model.cascade`), into h, U and reached (diag(theta_i) U_i);
-    the products by BLAS into the buffers (`product` [K, M])."""
-    K, M = h.shape
-    for k in range(K):
-        for m in range(M):
-            h[k, m] = W[r, k, m] * scale
-    for i in range(len(H)):
-        Ui, Ri, theta = U[i], reached[i], thetas[i]
-        if i == 0:
-            Ui[:, :] = H[0][r]
-        else:
-            np.dot(H[i][r], reached[i - 1], Ui)
-        for n in range(Ui.shape[0]):
-            for m in range(M):
-                Ri[n, m] = theta[n] * Ui[n, m]
-        if has_g[i]:
-            np.dot(G[i][r], Ri, product)
-            for k in range(K):
-                for m in range(M):
-                    h[k, m] += product[k, m] * scale
-
-
-@compiled
-def _phase_gradients(dh, H, G, has_g, r, scale, thetas, U, D, held, through, dh_conj, last, gradients, known):
-    """g_i = conj(sum_k D_i ⊙ (conj(dh) U_i^T))_k for i = last..I-1 (`system_model.phase_gradients`), D_I = G_I
-    and D_i = G_i + (D_(i+1) ⊙ theta_(i+1)) H_(i+1) (`held` the product's left factor, `through` [K, N_i] the
-    right one); known[i] False where nothing after RIS i reaches a user."""
-    K, M = dh.shape
-    for k in range(K):
-        for m in range(M):
-            dh_conj[k, m] = np.conj(dh[k, m])
-    have = False
-    for i in range(len(U) - 1, last - 1, -1):
-        Di, gi = D[i], gradients[i]
-        n_i = Di.shape[1]
-        if i < len(U) - 1 and have:
-            after, theta = D[i + 1], thetas[i + 1]
-            for k in range(K):
-                for p in range(after.shape[1]):
-                    held[i + 1][k, p] = after[k, p] * theta[p]
-            np.dot(held[i + 1], H[i + 1][r], Di)
-        elif has_g[i]:
-            Di[:, :] = 0.0
-        if has_g[i]:
-            Gi = G[i][r]
-            for k in range(K):
-                for n in range(n_i):
-                    Di[k, n] += Gi[k, n] * scale
-            have = True
-        known[i] = have
-        if not have:
-            continue
-        np.dot(dh_conj, U[i].T, through[i])
-        for n in range(n_i):
-            s = 0.0j
-            for k in range(K):
-                s += Di[k, n] * through[i][k, n]
-            gi[n] = np.conj(s)
 
 
 @compiled
@@ -184,60 +152,22 @@ def _wmmse_step(h, F, pt_w, kappa, plain, gamma, gains, a, b, A, L, Y):
 
 
 @compiled
-def _decide(
-    W,
-    H,
-    G,
-    has_g,
-    r,
-    pt_w,
-    noise_w,
-    coefficients,
-    sweeps,
-    start,
-    warm,
-    thetas,
-    U,
-    reached,
-    D,
-    held,
-    through,
-    gradients,
-    known,
-    h,
-    dh,
-    dh_conj,
-    product,
-    F,
-    F_conj,
-    FF,
-    gains,
-    a,
-    b,
-    A,
-    L,
-    Y,
-    F_out,
-    thetas_out,
-):
-    """Channel r's decision into F_out[r] and thetas_out[i][r] (the module docstring's steps)."""
+def _decide(chain, r, pt_w, coefficients, sweeps, start, shared, own, out):
+    """Channel r's decision into out.F[r] and out.thetas[i][r] (the module docstring's steps)."""
+    thetas, h, dh, F, F_conj = own.thetas, shared.h, own.dh, own.F, own.F_conj
     K, M = h.shape
-    scale = 1.0 / math.sqrt(noise_w)
     for i in range(len(thetas)):
         for n in range(thetas[i].shape[0]):
-            if warm:
-                thetas[i][n] = start[i][r, n]
-            else:
-                thetas[i][n] = 1.0
+            thetas[i][n] = start.thetas[i][r, n] if start.warm else 1.0
     for _ in range(sweeps):
         for i in range(len(thetas)):
-            _cascade(W, H, G, has_g, r, scale, thetas, U, reached, h, product)
-            _phase_gradients(h, H, G, has_g, r, scale, thetas, U, D, held, through, dh_conj, i, gradients, known)
-            theta, g = thetas[i], gradients[i]
-            if known[i]:
+            cascade(chain, r, thetas, shared)
+            phase_gradients(h, chain, r, thetas, i, shared)
+            theta, g = thetas[i], shared.gradients[i]
+            if shared.known[i]:
                 for n in range(theta.shape[0]):
                     theta[n] = g[n] / abs(g[n])
-    _cascade(W, H, G, has_g, r, scale, thetas, U, reached, h, product)
+    cascade(chain, r, thetas, shared)
     energy = 0.0
     for k in range(K):
         for m in range(M):
@@ -256,14 +186,15 @@ def _decide(
         plain = k0 == 0.0 and k1 == 0.0
         kappa = 1.0 if plain else _bounded_exp(k0 + k1 * z)
         gamma = 1.0 if g0 == 0.0 and g1 == 0.0 else _bounded_exp(g0 + g1 * z)
-        _wmmse_step(h, F, pt_w, kappa, plain, gamma, gains, a, b, A, L, Y)
+        _wmmse_step(h, F, pt_w, kappa, plain, gamma, own.gains, own.a, own.b, own.A, own.L, own.Y)
         if layer == layers:
             break
+        a, b, product = own.a, own.b, shared.product
         for m in range(M):
             for k in range(K):
                 F_conj[m, k] = np.conj(F[m, k])
-        np.dot(F, F_conj.T, FF)  # F F^H [M, M]
-        np.dot(h, FF, product)  # h F F^H [K, M]
+        np.dot(F, F_conj.T, own.FF)  # F F^H [M, M]
+        np.dot(h, own.FF, product)  # h F F^H [K, M]
         for k in range(K):  # dh = b F^H - a h F F^H
             for m in range(M):
                 dh[k, m] = b[k] * F_conj[m, k] - a[k] * product[k, m]
@@ -278,86 +209,16 @@ def _decide(
             for k in range(K):
                 for m in range(M):
                     dh[k, m] += mix * h[k, m]
-        _phase_gradients(dh, H, G, has_g, r, scale, thetas, U, D, held, through, dh_conj, 0, gradients, known)
+        phase_gradients(dh, chain, r, thetas, 0, shared)
         inertia = 0.0 if n0 == 0.0 and n1 == 0.0 else n0 + n1 * z
-        _align(thetas, gradients, known, inertia)
-        _cascade(W, H, G, has_g, r, scale, thetas, U, reached, h, product)
+        _align(thetas, shared.gradients, shared.known, inertia)
+        cascade(chain, r, thetas, shared)
     for m in range(M):
         for k in range(K):
-            F_out[r, m, k] = F[m, k]
+            out.F[r, m, k] = F[m, k]
     for i in range(len(thetas)):
         for n in range(thetas[i].shape[0]):
-            thetas_out[i][r, n] = thetas[i][n]
-
-
-@dataclass
-class Workspace:
-    """Every buffer of one channel set's decisions, allocated once: the inputs as arrays of their own dtype
-    (with G_i = 0 and has_g[i] False where a RIS reaches no user directly), the per-RIS buffers, and the outputs
-    F_out [R, M, K] and thetas_out[i] [R, N_i] that decision r writes its row of."""
-
-    W: np.ndarray
-    H: tuple[np.ndarray, ...]
-    G: tuple[np.ndarray, ...]
-    has_g: np.ndarray
-    start: tuple[np.ndarray, ...]
-    warm: bool
-    buffers: tuple[object, ...]
-    F_out: np.ndarray
-    thetas_out: tuple[np.ndarray, ...]
-
-    @classmethod
-    def of(
-        cls, W: np.ndarray, H: list[np.ndarray], G: list[np.ndarray | None], start: list[np.ndarray] | None
-    ) -> Workspace:
-        R, K, M = W.shape
-        sizes = [h.shape[1] for h in H]
-        G_full = tuple(
-            np.zeros((R, K, n), W.dtype) if g is None else np.ascontiguousarray(g)
-            for g, n in zip(G, sizes, strict=True)
-        )
-        has_g = np.array([g is not None for g in G])
-        c = W.dtype  # every buffer in the channels' precision, as the numpy path computes
-        buffers = (
-            tuple(np.ones(n, c) for n in sizes),  # thetas
-            tuple(np.zeros((n, M), c) for n in sizes),  # U
-            tuple(np.zeros((n, M), c) for n in sizes),  # reached
-            tuple(np.zeros((K, n), c) for n in sizes),  # D
-            tuple(np.zeros((K, n), c) for n in sizes),  # D ⊙ theta
-            tuple(np.zeros((K, n), c) for n in sizes),  # conj(dh) U^T
-            tuple(np.zeros(n, c) for n in sizes),  # gradients
-            np.zeros(len(sizes), np.bool_),  # known
-            np.zeros((K, M), c),  # h
-            np.zeros((K, M), c),  # dh
-            np.zeros((K, M), c),  # conj(dh)
-            np.zeros((K, M), c),  # a [K, M] product
-            np.zeros((M, K), c),  # F
-            np.zeros((M, K), c),  # conj(F)
-            np.zeros((M, M), c),  # F F^H
-            np.zeros((K, K), c),  # gains
-            np.zeros(K, c),  # a
-            np.zeros(K, c),  # b
-            np.zeros((M, M), c),  # A + mu I
-            np.zeros((M, M), c),  # its Cholesky factor
-            np.zeros((M, K), c),  # the forward solve
-        )
-        warm = start is not None
-        starts = (
-            tuple(np.ascontiguousarray(t, c) for t in start)
-            if start is not None
-            else tuple(np.ones((1, n), c) for n in sizes)
-        )
-        return cls(
-            W=np.ascontiguousarray(W),
-            H=tuple(np.ascontiguousarray(h) for h in H),
-            G=G_full,
-            has_g=has_g,
-            start=starts,
-            warm=warm,
-            buffers=buffers,
-            F_out=np.zeros((R, M, K), W.dtype),
-            thetas_out=tuple(np.zeros((R, n), W.dtype) for n in sizes),
-        )
+            out.thetas[i][r, n] = thetas[i][n]
 
 
 def compiled_decisions(
@@ -370,17 +231,40 @@ def compiled_decisions(
     start_sweeps: int,
     start: list[np.ndarray] | None = None,
 ) -> Callable[[int], Decision[np.ndarray]]:
-    """decide(r): channel r's decision by the compiled ascent, written into the workspace's row r and returned as
+    """decide(r): channel r's decision by the compiled ascent, written into row r of the outputs and returned as
     views of it (so the decisions of every r stand side by side); W [R, K, M], H[i] [R, N_i, N_(i-1)], G[i]
-    [R, K, N_i] | None, start[i] [R, N_i] (a warm start's phases) | None. Nothing is allocated per decision."""
-    space = Workspace.of(W, H, G, start)
-    c = np.ascontiguousarray(coefficients, np.float64)
-    args = (space.W, space.H, space.G, space.has_g)
-    tail = (pt_w, noise_w, c, start_sweeps, space.start, space.warm, *space.buffers, space.F_out, space.thetas_out)
+    [R, K, N_i] | None, start[i] [R, N_i] (a warm start's phases) | None. Every buffer is allocated once, in the
+    channels' precision (as the numpy path computes), none per decision."""
+    R, K, M = W.shape
+    sizes = [h.shape[1] for h in H]
+    c = W.dtype
+    chain = chain_of(W, H, G, noise_w)
+    shared = chain_buffers(K, M, sizes, c)
+    own = PolicyBuffers(
+        thetas=tuple(np.ones(n, c) for n in sizes),
+        dh=np.zeros((K, M), c),
+        F=np.zeros((M, K), c),
+        F_conj=np.zeros((M, K), c),
+        FF=np.zeros((M, M), c),
+        gains=np.zeros((K, K), c),
+        a=np.zeros(K, c),
+        b=np.zeros(K, c),
+        A=np.zeros((M, M), c),
+        L=np.zeros((M, M), c),
+        Y=np.zeros((M, K), c),
+    )
+    begin = Start(
+        thetas=tuple(np.ascontiguousarray(t, c) for t in start)
+        if start is not None
+        else tuple(np.ones((1, n), c) for n in sizes),
+        warm=start is not None,
+    )
+    out = Decisions(F=np.zeros((R, M, K), c), thetas=tuple(np.zeros((R, n), c) for n in sizes))
+    layers = np.ascontiguousarray(coefficients, np.float64)
 
     def one(r: int) -> Decision[np.ndarray]:
-        _decide(*args, r, *tail)
-        return Decision(space.F_out[r], [t[r] for t in space.thetas_out])
+        _decide(chain, r, pt_w, layers, start_sweeps, begin, shared, own, out)
+        return Decision(out.F[r], [t[r] for t in out.thetas])
 
     return one
 
@@ -414,10 +298,10 @@ def decision_macs(
     return start + layers * (wmmse + 2 * M * M * K + gradients(0) + cascade) + wmmse
 
 
-def warm_cache() -> list[str]:
+def warm_cache(dtypes: tuple[type, ...] = (np.complex64, np.complex128)) -> list[str]:
     """Compile the kernel for the channels' two precisions and one and two RISs on a tiny chain, so that the
-    first decision of a process loads it from numba's on-disk cache instead of compiling (`make install` runs
-    this once; a chain of three or more RISs compiles on its first use). Returns what was compiled."""
+    first decision of a process loads it from numba's on-disk cache instead of compiling (`python -m
+    ristool.beamforming.kernel_cache`, which `make install` runs; a chain of three or more RISs compiles on its first use). Returns what was compiled."""
     rng = np.random.default_rng(0)
 
     def draw(dtype: type, *shape: int) -> np.ndarray:
@@ -425,7 +309,7 @@ def warm_cache() -> list[str]:
 
     done = []
     K, M, N = 2, 2, 3
-    for dtype in (np.complex64, np.complex128):
+    for dtype in dtypes:
         for hops in (1, 2):
             sizes = [M, *[N] * hops]
             W = draw(dtype, 1, K, M)
@@ -434,7 +318,3 @@ def warm_cache() -> list[str]:
             compiled_decisions(W, H, G, 1.0, 1.0, np.zeros((2, 4, 2)), 1)(0)
             done.append(f"{np.dtype(dtype).name}, {hops} RIS")
     return done
-
-
-if __name__ == "__main__":
-    print("compiled:", "; ".join(warm_cache()))

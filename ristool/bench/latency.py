@@ -30,6 +30,8 @@ Parts (`--part`), each writing `<part>.csv` and `<part>.md` under `--out` as its
               manifold's (why a cross-model draw fails)
     floor     the untrained policy's compiled and numpy decision times at 2-12 layers beside the arithmetic floor
               of one decision: its complex multiply-adds at this machine's one-thread rate on its largest product
+    compiled  manifold compiled against its torch reference in the same run: a decision's median and worst, one
+              iteration beside its arithmetic floor, the rate ratio, and 256 draws solved at once on every core
 
 Times are the decision timer's (`evaluation.timer`): the solver on one realization, one thread, warm (for
 method=unfolded its own per-decision time, `decision_s`, which leaves out the untrained comparison the solver
@@ -45,6 +47,7 @@ and are reused when they are there (a finished training run is resumed as finish
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 import statistics
@@ -277,7 +280,7 @@ def one_decision(overrides: list[str], channels: Channels, r: int) -> Callable[[
     `decision_s` times)."""
     cfg = load_config(overrides).method
     if cfg.name == "unfolded":
-        return partial(single_decisions(channels, parameters(cfg), compiled=cfg.compiled), r)
+        return partial(single_decisions(channels, parameters(cfg), compiled=cfg.compiled is not False), r)
     solver, one = get_method(cfg.name), channels.realization(r)
     return lambda: solver(cfg, one, torch.Generator().manual_seed(TEST_SEED + r))
 
@@ -579,7 +582,73 @@ def part_floor(rows: Rows, out: Path, copies: Copies) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-PARTS = ("latency", "policy", "warm", "training", "channels", "floor")
+BATCH_DRAWS = 256  # `ristool evaluate method=manifold system=fig3 pt=20 profile.realizations=256`'s solve
+CUT_ITERATIONS = 50  # one iteration's time: one restart cut at this many iterations, over this many
+
+
+def iteration_macs(antennas: int, users: int, elements: list[int], phase_steps: int) -> int:
+    """The complex multiply-adds of one manifold iteration (one restart): per RIS i its affine form, what reaches
+    it, sum_(1 <= j <= i) N_j N_(j-1) M, and how it reaches the users, sum_(j > i) K N_j N_(j-1); per phase step
+    the rate, its gradient and one trial, 3 K N_i M; the WMMSE step's A and solve, K M^2 + M^3. The floor of an
+    iteration is 8 flops a multiply-add times this over the machine's rate."""
+    M, K = antennas, users
+    sizes = [M, *elements]
+    total = K * M * M + M**3
+    for i in range(len(elements)):
+        total += sum(sizes[j + 1] * sizes[j] * M for j in range(1, i + 1))
+        total += sum(K * sizes[j + 1] * sizes[j] for j in range(i + 1, len(elements)))
+        total += phase_steps * 3 * K * sizes[i + 1] * M
+    return total
+
+
+def part_compiled(rows: Rows, out: Path, copies: Copies) -> pd.DataFrame:
+    """manifold compiled (`method.compiled`, the default on the CPU) against its torch reference
+    (`method.compiled=false`) in the same run, per setting: one decision at the defaults (median and worst over
+    the draws, one thread, warm), one iteration (one restart cut at CUT_ITERATIONS, its time over them) beside its
+    arithmetic floor (`iteration_macs` at this machine's one-thread rate), the compiled rate over the reference's
+    (mean and worst draw), and BATCH_DRAWS draws solved at once on every core (the solve alone, no process start)."""
+    for setting, (overrides, draws) in SETTINGS.items():
+        channels = test_draws(overrides, draws)
+        M, K = channels.W.shape[-1], channels.W.shape[-2]
+        elements = [h.shape[-2] for h in channels.H]
+        sizes = [M, *elements]
+        largest = max(((sizes[i + 1], sizes[i], M) for i in range(1, len(elements))), default=(K, sizes[1], M))
+        rate_gflops = machine_gflops(largest)
+        defaults = load_config([*overrides, "method=manifold"]).method
+        row: dict[str, object] = {"setting": setting, "draws": draws}
+        rates = {}
+        batch = test_draws(overrides, BATCH_DRAWS)
+        for label, compiled in (("compiled", True), ("reference", False)):
+            cfg = dataclasses.replace(defaults, compiled=compiled)
+            solutions, seconds = time_method(cfg, channels, lambda r: TEST_SEED + r)
+            rates[label] = np.array(
+                [float(channels.realization(r).sum_rates(s.F, s.thetas)[0]) for r, s in enumerate(solutions)]
+            )
+            cut = dataclasses.replace(cfg, restarts=1, tolerance=0.0, max_iterations=CUT_ITERATIONS)
+            _, cut_seconds = time_method(cut, channels, lambda r: TEST_SEED + r)
+            solve = partial(get_method("manifold"), cfg, batch, torch.Generator().manual_seed(TEST_SEED))
+            _, batch_s = timed(solve, CPU)
+            row |= {
+                f"{label} ms median": float(np.median(seconds)) * 1e3,
+                f"{label} ms worst": float(np.max(seconds)) * 1e3,
+                f"{label} ms / iteration": float(np.median(cut_seconds)) * 1e3 / CUT_ITERATIONS,
+                f"{label} {BATCH_DRAWS} draws s": batch_s,
+            }
+        macs = iteration_macs(M, K, elements, defaults.phase_steps)
+        ratio = rates["compiled"] / rates["reference"]
+        row |= {
+            "speed-up (median)": row["reference ms median"] / row["compiled ms median"],  # type: ignore[operator]
+            f"speed-up ({BATCH_DRAWS} draws)": row[f"reference {BATCH_DRAWS} draws s"]
+            / row[f"compiled {BATCH_DRAWS} draws s"],  # type: ignore[operator]
+            "iteration floor ms": 8 * macs / rate_gflops / 1e6,
+            "rate / reference (mean)": float(ratio.mean()),
+            "rate / reference (worst)": float(ratio.min()),
+        }
+        rows.append(row)
+    return pd.DataFrame(rows)
+
+
+PARTS = ("latency", "policy", "warm", "training", "channels", "floor", "compiled")
 RUNNERS = {
     "latency": part_latency,
     "policy": part_policy,
@@ -587,6 +656,7 @@ RUNNERS = {
     "training": part_training,
     "channels": part_channels,
     "floor": part_floor,
+    "compiled": part_compiled,
 }
 
 

@@ -279,6 +279,11 @@ class ManifoldConfig:
         "a phase step along the Riemannian gradient (Guo et al.), or turning each element a share of its way to"
         " alignment with its gradient (faster at large N)",
     )
+    compiled: bool | None = key(
+        None,
+        "the ascent compiled (numba), each draw alone on every core; None: compiled on the CPU, torch on a GPU;"
+        " false: the torch batched reference (true with a GPU is refused)",
+    )
 
 
 @dataclass
@@ -466,8 +471,10 @@ class UnfoldedConfig:
     start_sweeps: int = key(
         2, "total-gain phase-alignment passes over the RISs before the first layer", at_least(0, "passes")
     )
-    compiled: bool = key(
-        True, "CPU: decide each channel by the compiled ascent (numba); false: by the numpy reference, the same steps"
+    compiled: bool | None = key(
+        None,
+        "decide each channel by the compiled ascent (numba); None: compiled on the CPU, torch batches on a GPU;"
+        " false: by the numpy reference, the same steps (true with a GPU is refused)",
     )
     checkpoint: str | None = key(
         None, "evaluate: the learned parameters of this training run; None: untrained", path=True

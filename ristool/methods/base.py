@@ -111,3 +111,15 @@ def reference_sum_rates(name: str, channels: Channels, generator: torch.Generato
     (`method.reference`) that a learner's rows and summaries are set against."""
     solution = get_method(name)(METHODS[name].schema(), channels, generator)
     return channels.sum_rates(solution.F, solution.thetas)
+
+
+def runs_compiled(compiled: bool | None, channels: Channels) -> bool:
+    """Whether a method with a `compiled` key (`method.compiled`) decides by its compiled CPU kernel: None picks it
+    on the CPU and torch on a GPU; true on a GPU is refused rather than run slowly on the CPU's kernel."""
+    on_cpu = channels.W.device.type == "cpu"
+    if compiled and not on_cpu:
+        raise RistoolError(
+            f"method.compiled=true: the compiled kernel runs on the CPU, and these channels are on "
+            f"{channels.W.device.type}; use method.compiled=null (torch on the GPU) or device=cpu"
+        )
+    return on_cpu if compiled is None else compiled

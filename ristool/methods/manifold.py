@@ -20,7 +20,11 @@ One outer iteration:
 `beamforming.unfolded_layers.align` (a = 1) made monotone. Each element moves by its own angle rather than in proportion
 to |g_n|, which preconditions the many weak elements of a large surface (docs/model.md, "Large surfaces").
 
-Batched over realizations x restarts, on the CPU or a GPU. Restart 0 starts from spectral phases: RIS by RIS,
+On the CPU by default (`method.compiled`), each draw and restart alone by the compiled ascent
+(`beamforming.manifold_compiled`: the same steps in closed form, numba, the draws spread over torch's thread
+count), so that a draw's result is the same to the bit in any batch; with `method.compiled=false` or on a GPU,
+batched over realizations x restarts in torch (the reference, equal to 1e-9 over the first iterations in
+complex128: tests/test_manifold_compiled.py). Restart 0 starts from spectral phases: RIS by RIS,
 the principal eigenvector of the homogenised total channel gain sum_k ||h_k||^2 = z^H Psi z + 2 Re(b^H z) + const,
 
     Psi = (D^H D) ⊙ conj(U U^H),   b_n = sum_k conj(D_kn) (c U^H)_kn,   P = [[Psi, b], [b^H, 0]]
@@ -34,14 +38,16 @@ of the random start with ZF water-filling is returned, so the result is never be
 
 from __future__ import annotations
 
+import numpy as np
 import torch
 
-from ristool.beamforming.precoding import best_closed_form_precoder, keep_better_precoder, rzf_precoder
+from ristool.beamforming.precoding import INSEPARABLE, best_closed_form_precoder, keep_better_precoder, rzf_precoder
 from ristool.beamforming.spectral import spectral_phases
 from ristool.beamforming.wmmse import wmmse
 from ristool.channels.channel_set import Channels
 from ristool.config.schema import ManifoldConfig
-from ristool.methods.base import Solution, realization_generators
+from ristool.errors import RistoolError
+from ristool.methods.base import Solution, realization_generators, runs_compiled
 from ristool.methods.random import random_phases
 from ristool.system_model import affine_channel, effective_channel, ris_linear_form, sum_rate
 
@@ -135,18 +141,88 @@ def solve_manifold(
     cfg: ManifoldConfig, channels: Channels, generator: torch.Generator, start: Solution | None = None
 ) -> Solution:
     """The ascent from every restart's phases; `start` (a previous decision, a warm start) replaces restart 0's
-    spectral phases by its phases and restart 0's first precoder by its F."""
+    spectral phases by its phases and restart 0's first precoder by its F. On the CPU by the compiled ascent
+    (`method.compiled`, each draw alone on every core), else (or with method.compiled=false) batched in torch."""
+    check_start(channels, start)
+    generators = realization_generators(generator, channels)  # realization r's draws from its own stream
+    elements = [h.shape[1] for h in channels.H]
+    S = max(1, cfg.restarts)
+    drawn = [random_phases(generators, elements, channels.W) for _ in range(max(S, 2) - 1)]  # restarts 1..
+    if runs_compiled(cfg.compiled, channels):
+        return compiled_solution(cfg, channels, drawn, start)
+    return batched_solution(cfg, channels, drawn, start)
+
+
+def check_start(channels: Channels, start: Solution | None) -> None:
+    """A warm start must be a decision on these channels: F [R, M, K] and thetas[i] [R, N_i]."""
+    if start is None:
+        return
+    R, K, M = channels.shape
+    expected = [(R, M, K), *[(R, h.shape[1]) for h in channels.H]]
+    got = [tuple(start.F.shape), *[tuple(t.shape) for t in start.thetas]]
+    if got != expected:
+        raise RistoolError(f"manifold's warm start (start=): expected F and thetas of shapes {expected}, got {got}")
+
+
+def compiled_solution(
+    cfg: ManifoldConfig, channels: Channels, drawn: list[list[torch.Tensor]], start: Solution | None
+) -> Solution:
+    """`solve_manifold` by the compiled ascent (`beamforming.manifold_compiled`), each draw alone, over torch's
+    thread count of workers (one under `timing.one_thread`)."""
+    from ristool.beamforming.compiled_chain import chain_of  # numba imported by a process that solves
+    from ristool.beamforming.manifold_compiled import Settings, Starts, solve_draws
+
+    R, K, M = channels.shape
+    dtype = channels.W.numpy().dtype
+    chain = chain_of(
+        channels.W.numpy(),
+        [h.numpy() for h in channels.H],
+        [None if g is None else g.numpy() for g in channels.G],
+        channels.noise_w,
+    )
+    S = max(1, cfg.restarts)
+    first = [torch.ones_like(t) for t in drawn[0]] if start is None else [t.cpu() for t in start.thetas]
+    slots = [first, *drawn]  # slot 0 the warm start's phases, 1.. the random draws (`Starts`)
+    thetas = tuple(
+        np.ascontiguousarray(torch.stack([slot[i] for slot in slots], 1).numpy(), dtype) for i in range(channels.hop)
+    )
+    F0 = np.zeros((1, M, K)) if start is None else start.F.cpu().numpy()
+    settings = Settings(
+        pt_w=channels.pt_w,
+        restarts=S,
+        max_iterations=cfg.max_iterations,
+        tolerance=cfg.tolerance,
+        phase_steps=cfg.phase_steps,
+        wmmse_steps=cfg.wmmse_steps,
+        step_rad=cfg.step_rad,
+        aligned=cfg.phase_step.value == "aligned",
+    )
+    starts = Starts(thetas=thetas, F=np.ascontiguousarray(F0, dtype), warm=start is not None)
+    try:
+        out = solve_draws(chain, settings, starts, torch.get_num_threads())
+    except (ValueError, np.linalg.LinAlgError):
+        raise RistoolError(INSEPARABLE) from None
+    length = int(out.lengths.max())
+    return Solution(
+        F=torch.from_numpy(out.F),
+        thetas=[torch.from_numpy(t) for t in out.thetas],
+        history=torch.from_numpy(out.history[:, :length]).to(channels.W.real.dtype),
+        extras={"iterations": out.iterations.astype(float)},
+    )
+
+
+def batched_solution(
+    cfg: ManifoldConfig, channels: Channels, drawn: list[list[torch.Tensor]], start: Solution | None
+) -> Solution:
+    """`solve_manifold` batched over realizations x restarts in torch (the reference, and a GPU's path)."""
     R, K, M = channels.shape
     S = max(1, cfg.restarts)
     batch = _repeat(channels, S)
     pt_w, noise_w = channels.pt_w, channels.noise_w
     elements = [h.shape[1] for h in channels.H]
-    generators = realization_generators(generator, channels)  # realization r's draws from its own stream
-    drawn = random_phases(generators, elements, channels.W)  # method=random's phases
-    inits = [spectral_phases(channels, drawn) if start is None else [t.to(drawn[0]) for t in start.thetas]]
-    if S > 1:
-        inits.append(drawn)  # restart 1
-    inits += [random_phases(generators, elements, channels.W) for _ in range(S - 2)]  # restarts 2..S-1
+    inits = [spectral_phases(channels, drawn[0]) if start is None else [t.to(drawn[0][0]) for t in start.thetas]]
+    inits += drawn[: S - 1]  # restart 1 from method=random's phases, restarts 2..S-1 from further draws
+    floor = drawn[0]  # method=random's phases
     thetas = [torch.cat([init[i] for init in inits]) for i in range(len(elements))]
 
     h = effective_channel(batch.W, batch.H, batch.G, thetas)
@@ -181,7 +257,7 @@ def solve_manifold(
     F = keep_better_precoder(h, F, pt_w, noise_w)
     rate = sum_rate(h, F, noise_w)
     # the random start with ZF water-filling, so that manifold is never below method=random
-    h0 = effective_channel(channels.W, channels.H, channels.G, drawn)
+    h0 = effective_channel(channels.W, channels.H, channels.G, floor)
     F0 = best_closed_form_precoder(h0, pt_w, noise_w)
     rate0 = sum_rate(h0, F0, noise_w)
 
@@ -191,7 +267,7 @@ def solve_manifold(
     F_best, thetas_best = F[pick], [t[pick] for t in thetas]
     use_start = (rate0 > rate_rs.max(0).values)[:, None]
     F_best = torch.where(use_start[..., None], F0, F_best)
-    thetas_best = [torch.where(use_start, s, t) for s, t in zip(drawn, thetas_best, strict=True)]
+    thetas_best = [torch.where(use_start, s, t) for s, t in zip(floor, thetas_best, strict=True)]
     trace = torch.stack(history, -1)[pick]
     return Solution(
         F=F_best,

@@ -23,7 +23,7 @@ from ristool.beamforming.unfolded_layers import Decision, decide, neutral
 from ristool.channels.channel_set import Channels
 from ristool.config.schema import UnfoldedConfig
 from ristool.errors import RistoolError
-from ristool.methods.base import Solution
+from ristool.methods.base import Solution, runs_compiled
 from ristool.rl.unfolded_training import Parameters, read_parameters
 from ristool.timing import time_each, timed
 
@@ -108,8 +108,9 @@ def solve_unfolded(
     theta = 1 (a warm start)."""
     chosen = parameters(cfg)
     initial = None if start is None else start.thetas
+    compiled = runs_compiled(cfg.compiled, channels)  # refuses method.compiled=true on a GPU
     if channels.W.device.type == "cpu":
-        decision, seconds = decide_singly(channels, chosen, initial, cfg.compiled)
+        decision, seconds = decide_singly(channels, chosen, initial, compiled)
     else:
         decision, seconds = decide_batch(channels, chosen, initial)
     F = decision.F.to(channels.W.device)

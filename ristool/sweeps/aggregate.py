@@ -69,7 +69,7 @@ def _with_params(table: pd.DataFrame, result: dict, name: str) -> pd.DataFrame:
 
 SAME_DRAW_RTOL = 1e-4
 """How closely two folders' rows of one draw must agree to be one draw: a draw solved among other realizations
-keeps its rate to 1e-4 of itself (manifold's and es's restarts and stopping are per realization;
+keeps its rate to 1e-4 of itself (es's perturbations and stopping are per realization, in torch's batched kernels;
 tests/test_draws.py), and a draw solved alone or in the same batch is the same to the bit."""
 
 
