@@ -96,13 +96,15 @@ TIMED = start=$$SECONDS; done=0; set -e; stage() { echo "$$1,$$((SECONDS - start
 	if [ -t 2 ]; then echo "make reproduce: stage $$done of $(REPRODUCE_STAGES), $$1, done in $$((SECONDS - start)) s" >&2; fi; \
 	start=$$SECONDS; }
 POLICY := results/models/unfolded_hop
+# the policy's decision alone: method=unfolded's default climbs from it (docs/model.md, "The fast method")
+PLAIN := method.climb_iterations=0
 # the policy of hop count $(1) (its layers $(2)): trained over Fig. 2's distances, then swept over them; its
 # fraction is read against manifold's rows on the same draws, so it solves no reference of its own
 FIG2_POLICY_TRAIN = $(BIN)/ristool train profile=$(PROFILE) method=unfolded hop=$(1) method.layers=$(2) \
 	$(POLICY_DISTANCES) $(POLICY_RUN) resume=true output_dir=$(POLICY)$(1)
 FIG2_POLICY = $(call FIG2_POLICY_TRAIN,$(1),$(2)); \
 	$(SWEEP) method=unfolded hop=$(1) method.layers=$(2) method.checkpoint=$(POLICY)$(1)/checkpoint.pt \
-	method.reference=null distance=1:20 output_dir=results/fig2
+	method.reference=null $(PLAIN) distance=1:20 output_dir=results/fig2
 
 reproduce: $(STAMP) ## both figures from nothing (PROFILE=quick|paper): sweeps into results/fig2 and results/fig3, then plots
 	@mkdir -p results && echo "stage,wall_s" > $(TIMES)
@@ -167,9 +169,10 @@ MOTION_SWEEP := $(BIN)/ristool sweep profile=quick profile.realizations=8 motion
 MOTION_BOTH := system=fig2,fig3 hop=2 distance=10
 MOTION_ES := method=es method.evaluations=2000 method.reference=null
 MOTION_MODELS := results/models/motion
-MOTION_FIG3_POLICY := method=unfolded method.layers=4 method.checkpoint=$(MOTION_MODELS)/fig3/checkpoint.pt method.reference=null
+MOTION_FIG3_POLICY := method=unfolded method.layers=4 method.checkpoint=$(MOTION_MODELS)/fig3/checkpoint.pt method.reference=null \
+	$(PLAIN)
 MOTION_FIG2_POLICY := method=unfolded method.layers=$(POLICY_LAYERS_HOP2) method.checkpoint=$(POLICY)2/checkpoint.pt \
-	method.reference=null
+	method.reference=null $(PLAIN)
 MOTION_TABLE1 := method=ddpg method.checkpoint='$(MOTION_MODELS)/table1_$${system.name}/checkpoint.pt' \
 	method.online=false method.steps_per_episode=1
 MOTION_TRAIN := $(BIN)/ristool train profile=quick resume=true hop=2 distance=10
@@ -194,9 +197,9 @@ SCENE_POLICY := results/models/unfolded_scene_hop
 SCENE_POLICY_TRAIN = $(BIN)/ristool train profile=quick method=unfolded hop=$(1) method.layers=$(2) channel=raytraced \
 	$(POLICY_DISTANCES) $(POLICY_RUN) resume=true output_dir=$(SCENE_POLICY)$(1)
 RAYTRACE_POLICY = $(call FIG2_POLICY_TRAIN,$(1),$(2)); $(call SCENE_POLICY_TRAIN,$(1),$(2)); \
-	$(RAYTRACE_SWEEP) method=unfolded hop=$(1) method.layers=$(2) method.reference=null $(RAYTRACE_BOTH) \
+	$(RAYTRACE_SWEEP) method=unfolded hop=$(1) method.layers=$(2) method.reference=null $(PLAIN) $(RAYTRACE_BOTH) \
 	method.checkpoint=$(POLICY)$(1)/checkpoint.pt; \
-	$(RAYTRACE_SWEEP) method=unfolded hop=$(1) method.layers=$(2) method.reference=null channel=raytraced \
+	$(RAYTRACE_SWEEP) method=unfolded hop=$(1) method.layers=$(2) method.reference=null $(PLAIN) channel=raytraced \
 	profile.realizations=8 method.checkpoint=$(SCENE_POLICY)$(1)/checkpoint.pt
 
 raytrace: $(STAMP) ## Fig. 2's schemes in a ray-traced street canyon beside Rayleigh on the same placements: results/raytrace, docs/raytrace.png, the tracing cost, claim 9 (about 15 min)

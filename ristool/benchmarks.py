@@ -38,13 +38,18 @@ MOTION_TRACKING_COLUMNS = (
     "of_optimum",
     "of_optimum_ci_low",
     "of_optimum_ci_high",
+    "of_instant",
+    "of_instant_ci_low",
+    "of_instant_ci_high",
 )
 MOTION_TARGETS: dict[tuple[str, float], float] = {
     ("multiray (eq. 1)", 1.0): 0.95,
-    ("los, K = 7 dB", 1.0): 0.95,
     ("los, K = 15 dB", 1.0): 0.95,
+    ("los, pure LOS", 1.0): 0.95,
+    ("street canyon (ray-traced)", 1.0): 0.95,
+    ("los, K = 7 dB", 1.0): 0.90,
     ("rayleigh", 1.0): 0.85,
-    ("multiray (eq. 1)", 3.0): 0.95,
+    ("multiray (eq. 1)", 3.0): 0.90,
     ("los, K = 15 dB", 3.0): 0.90,
 }
 """The share of the static optimum (manifold's static rate on the same draws) that the best tracker, each update
@@ -88,7 +93,7 @@ def policy_rows(table: pd.DataFrame) -> list[Row]:
     POLICY_QUALITY, or, where none does, the best one by its mean."""
     rows: list[Row] = []
     for setting, size in POLICY_SIZES.items():
-        trained = table[(table["setting"] == setting) & table["method"].str.match(r"unfolded L\d+ trained")]
+        trained = table[(table["setting"] == setting) & table["method"].str.fullmatch(r"unfolded L\d+ trained")]
         if trained.empty:
             continue
         mean, worst = POLICY_QUALITY

@@ -371,12 +371,13 @@ def test_the_trackers_table_writes_each_share_beside_its_interval():
     from ristool.bench.motion import tracking_table
 
     shares = pd.DataFrame(
-        [["rayleigh", 1.0, "zf (no RIS)", False, 0.346, 8, 0.5, 0.4, 0.6, 0.25, 0.2, 0.3]],
+        [["rayleigh", 1.0, "zf (no RIS)", False, 0.346, 8, 0.5, 0.4, 0.6, 0.25, 0.2, 0.3, 0.9, 0.8, 1.0]],
         columns=list(MOTION_TRACKING_COLUMNS),
     )
     row = tracking_table(shares).iloc[0]
     assert (row["speed (m/s)"], row["start"], row["update ms (measured)"]) == ("1", "cold", "0.346")
     assert (row["kept"], row["of optimum"]) == ("0.500 [0.400, 0.600]", "0.250 [0.200, 0.300]")
+    assert row["of instant oracle"] == "0.900 [0.800, 1.000]"
 
 
 def test_a_traced_model_takes_a_few_frames_a_latency_and_the_others_the_study_s_frame():

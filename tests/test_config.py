@@ -355,7 +355,7 @@ def test_a_repeated_value_is_caught(tmp_path):
     """The check above on files written to fail it: options that restate a schema default or their parent's."""
     (tmp_path / "method").mkdir()
     mine = tmp_path / "method" / "mine.yaml"
-    mine.write_text("defaults:\n  - base_manifold\n  - _self_\nrestarts: 2\ntolerance: 1.0e-4\n")
+    mine.write_text("defaults:\n  - base_manifold\n  - _self_\nrestarts: 8\ntolerance: 1.0e-4\n")
     assert _repeated(mine) == ["restarts"]
     derived = tmp_path / "method" / "derived.yaml"
     derived.write_text("defaults:\n  - mine\n  - _self_\ntolerance: 1.0e-4\nstep_rad: 0.25\n")

@@ -18,7 +18,7 @@ from ristool.config.compose import load_config
 from ristool.config.schema import PhaseStep
 from ristool.errors import RistoolError
 from ristool.methods.base import Solution, runs_compiled
-from ristool.methods.manifold import solve_manifold
+from ristool.methods.manifold import restart_rates, solve_manifold
 
 SETTINGS = {
     "fig3, two hops": ["system=fig3", "pt=20"],
@@ -155,6 +155,37 @@ def test_compiled_true_off_the_cpu_is_refused():
 def test_a_negative_count_is_refused():
     from ristool.config.compose import check_values
 
-    for key in ("restarts", "max_iterations", "phase_steps", "wmmse_steps"):
+    for key in ("restarts", "max_iterations", "phase_steps", "wmmse_steps", "warm_restarts", "warm_iterations"):
         with pytest.raises(RistoolError, match=rf"method.{key}"):
             check_values(load_config(["method=manifold", f"method.{key}=-1"]))
+
+
+def test_every_restarts_rate_is_what_fewer_restarts_return():
+    """Restart s starts from the same draw whatever the count after it, so the best of restart_rates' first S
+    columns (and the floor, its last) is the rate `method.restarts=S` returns, to the bit."""
+    channels = channels_of(SETTINGS["fig3, two hops"], realizations=3)
+    cfg = load_config(["method=manifold", "method.max_iterations=15"]).method
+    each = restart_rates(dataclasses.replace(cfg, restarts=4), channels, torch.Generator().manual_seed(SEED))
+    assert each.shape == (3, 5)
+    for count in (1, 2, 3):
+        fewer = solve_manifold(dataclasses.replace(cfg, restarts=count), channels, torch.Generator().manual_seed(SEED))
+        rate = channels.sum_rates(fewer.F, fewer.thetas).double().numpy()
+        best = np.maximum(each[:, :count].max(1), each[:, -1])
+        np.testing.assert_allclose(rate, best, rtol=1e-12)
+
+
+def test_a_warm_decision_takes_the_warm_keys():
+    """`warm_restarts` and `warm_iterations` replace `restarts` and `max_iterations` from a previous decision (a
+    tracker's update), and the update does not lower the previous decision's rate; a cold decision ignores them."""
+    channels = channels_of(SETTINGS["fig3, two hops"], realizations=3)
+    keys = ["method=manifold", "method.warm_restarts=1", "method.warm_iterations=2", "method.max_iterations=30"]
+    cfg = load_config(keys).method
+    cold = solve_manifold(cfg, channels, torch.Generator().manual_seed(SEED))
+    assert cold.history is not None and cold.history.shape[-1] > 3
+    previous = solve_manifold(dataclasses.replace(cfg, max_iterations=3), channels, torch.Generator().manual_seed(SEED))
+    warm = solve_manifold(cfg, channels, torch.Generator().manual_seed(SEED), previous)
+    assert warm.history is not None and warm.history.shape[-1] <= 3
+    assert (warm.extras["iterations"] <= 2).all()
+    before = channels.sum_rates(previous.F, previous.thetas).double()
+    after = channels.sum_rates(warm.F, warm.thetas).double()
+    assert bool((after >= before * (1 - 1e-12)).all())

@@ -203,7 +203,7 @@ def test_each_warm_start_starts_from_the_phases_it_is_given():
     assert _rate(channels, es_warm) > 1.01 * _rate(channels, es_cold)  # its F is its own precoder's, not manifold's
     assert int(es_warm.extras["evaluations"][0]) == int(es_cold.extras["evaluations"][0]) + 1
 
-    policy = METHODS["unfolded"].schema(layers=1, start_sweeps=0, reference=None)
+    policy = METHODS["unfolded"].schema(layers=1, start_sweeps=0, reference=None, climb_iterations=0)
     decided = get_method("unfolded")(policy, channels, torch.Generator().manual_seed(0), start=optimum)
     plain = get_method("unfolded")(policy, channels, torch.Generator().manual_seed(0))
     assert _rate(channels, decided) > 1.05 * _rate(channels, plain)
@@ -237,3 +237,22 @@ def test_generate_writes_the_time_axis_and_step_0_is_the_static_file(tmp_path):
     np.testing.assert_array_equal(data["W"], plain["W"])
     np.testing.assert_array_equal(data["G2_t"][5], draw_sequence(load_config(keys)).at(5).G[1])
     assert moving.channel_set.realizations == static.channel_set.realizations
+
+
+def test_the_instant_oracle_decides_each_frame_on_its_own_channel(tmp_path):
+    """`instant_rates`: standing still, every frame's own decision is the static one; walking, ZF decided on each
+    scored frame's own channel keeps at least what ZF decided 0.5 ms earlier keeps there (ZF nulls the
+    interference of the channel it is given)."""
+    from ristool.evaluation.moving import instant_rates
+
+    keys = [*SMALL, "method=zf"]
+    static = api.evaluate(*keys, output_dir=str(tmp_path / "static")).metrics["sum_rate_bps_hz"].to_numpy()
+    keys.append("latency_ms=0.5")
+    still = instant_rates(load_config([*keys, "speed_m_s=0"]), np.array([0, 3]), torch.device("cpu"))
+    np.testing.assert_allclose(still, np.stack([static, static], -1), rtol=1e-6)
+    late = api.evaluate(*keys, "speed_m_s=1", output_dir=str(tmp_path / "late"))
+    arrays = np.load(late.run_dir / "solution.npz")
+    steps = arrays["scored_steps"][:3]
+    oracle = instant_rates(load_config([*keys, "speed_m_s=1"]), steps, torch.device("cpu"))
+    assert oracle.shape == (6, 3)
+    assert oracle.mean() > arrays["rates_bps_hz"][:, :3].mean() * 1.05

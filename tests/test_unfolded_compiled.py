@@ -73,3 +73,30 @@ def test_an_evaluation_is_the_same_compiled_or_not():
     fast = api.evaluate(*keys, "method.compiled=true").metrics["sum_rate_bps_hz"].to_numpy()
     reference = api.evaluate(*keys, "method.compiled=false").metrics["sum_rate_bps_hz"].to_numpy()
     assert np.allclose(fast, reference, rtol=1e-9), (fast, reference)
+
+
+def test_the_climbs_never_lower_the_policy_and_keep_the_constraints():
+    """`method.climb_iterations`: the policy's decision, then manifold's monotone ascent from it and from the
+    other starts, the best kept: never below the policy's rate, every phase of unit modulus, tr(F F^H) = P_t, and
+    a draw decided alone the same to the bit as among others."""
+    from ristool.config.compose import load_config
+    from ristool.methods.unfolded import solve_unfolded
+
+    _, _, _, channels = arrays(SETTINGS["fig3, two hops"], "complex128")
+    plain = load_config(
+        ["method=unfolded", "method.reference=null", "method.layers=2", "method.climb_iterations=0"]
+    ).method
+    cfg = load_config(
+        ["method=unfolded", "method.reference=null", "method.layers=2", "method.climb_iterations=4"]
+    ).method
+    solve = lambda ch, c: solve_unfolded(c, ch, torch.Generator().manual_seed(3))  # noqa: E731
+    policy, climbed = solve(channels, plain), solve(channels, cfg)
+    before = channels.sum_rates(policy.F, policy.thetas).double()
+    after = channels.sum_rates(climbed.F, climbed.thetas).double()
+    assert bool((after >= before * (1 - 1e-12)).all()), (before, after)
+    assert float((after / before).max()) > 1.0 + 1e-6  # the climbs do move
+    assert float((torch.cat(climbed.thetas, -1).abs() - 1).abs().amax()) < 1e-12
+    power = climbed.F.abs().square().sum((-2, -1))
+    np.testing.assert_allclose(power.numpy(), channels.pt_w, rtol=1e-9)
+    alone = solve(channels.realization(1), cfg)
+    torch.testing.assert_close(alone.F, climbed.F[1:2], rtol=0, atol=0)

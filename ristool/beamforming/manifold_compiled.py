@@ -6,8 +6,8 @@ products are the compiled policy's (`compiled_chain`); the arrays travel in name
 
 In units of the noise (W, G scaled by 1 / sigma, noise power 1), for restart s of draw r:
 
-    theta  = spectral phases (s = 0; RIS by RIS from method=random's, `_spectral`), a warm start's (s = 0 with
-             `start=`), method=random's (s = 1) or further random draws (s >= 2)
+    theta  = by `Starts.kinds[s]`: spectral phases (manifold's s = 0; RIS by RIS from method=random's,
+             `_spectral`), a warm start's (s = 0 with `start=`), method=random's (s = 1) or further random draws
     F      = RZF on h(theta) (`_rzf`), or the warm start's F
     repeat `max_iterations` times, until an iteration raises the rate by less than `tolerance` of itself:
         F <- exact WMMSE step(s) (`_wmmse_step`: eigh of A, Newton on the multiplier's secular equation)
@@ -28,8 +28,10 @@ The precoders and the spectral eigenvectors are computed in complex128, the asce
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import math
+from collections.abc import Callable
 from concurrent.futures import ThreadPoolExecutor
 from typing import NamedTuple
 
@@ -68,14 +70,26 @@ class Settings(NamedTuple):
     aligned: bool
 
 
+WARM, SPECTRAL, DRAWN = 0, 1, 2
+"""How a restart starts (`Starts.kinds`): from slot 0's phases and the warm F; from the spectral phases (built RIS by
+RIS over slot 1's, with RZF); from its own slot's random draw (slot s for restart s >= 1, with RZF)."""
+
+
 class Starts(NamedTuple):
-    """Each restart's phases: thetas[i] [R, S', N_i] with slot 0 a warm start's phases (where `warm`), slot 1
-    method=random's (the spectral start's beginning, restart 1 and the floor) and slots 2.. the further random
-    draws (S' = max(S, 2)); F [R, M, K] the warm start's precoder (restart 0's first F where `warm`)."""
+    """Each restart's phases: thetas[i] [R, S', N_i] with slot 0 a warm start's phases, slot 1 method=random's (the
+    spectral start's beginning, restart 1 and the floor) and slots 2.. the further random draws (S' = max(S, 2));
+    F [R, M, K] the warm start's precoder; kinds [S] how restart s starts (`WARM`, `SPECTRAL` or `DRAWN`):
+    manifold's own are [SPECTRAL, DRAWN, ...], or [WARM, DRAWN, ...] from a previous decision."""
 
     thetas: tuple[np.ndarray, ...]
     F: np.ndarray
-    warm: bool
+    kinds: np.ndarray
+
+
+def start_kinds(restarts: int, first: int = SPECTRAL) -> np.ndarray:
+    """`Starts.kinds` of `restarts` restarts: `first` (manifold's SPECTRAL, or WARM from a previous decision),
+    then random draws."""
+    return np.array([first] + [DRAWN] * (max(restarts, 1) - 1), np.int64)
 
 
 class AscentBuffers(NamedTuple):
@@ -101,14 +115,17 @@ class AscentBuffers(NamedTuple):
 
 class Outputs(NamedTuple):
     """Where draw r's result goes: F [R, M, K], thetas[i] [R, N_i], the kept restart's rate after each iteration
-    history [R, max_iterations + 1] (padded with its last value), its iterations [R] and the draw's longest trace
-    lengths [R] (1 + the most iterations of any restart)."""
+    history [R, max_iterations + 1] (padded with its last value), its iterations [R], the draw's longest trace
+    lengths [R] (1 + the most iterations of any restart), every restart's final rate restart_rates [R, S] (after
+    its closed-form refit) and the floor's, method=random's phases with the better closed form, floor_rates [R]."""
 
     F: np.ndarray
     thetas: tuple[np.ndarray, ...]
     history: np.ndarray
     iterations: np.ndarray
     lengths: np.ndarray
+    restart_rates: np.ndarray
+    floor_rates: np.ndarray
 
 
 @compiled
@@ -471,13 +488,14 @@ def solve_draw(chain, r, settings, starts, shared, own, out):
     longest = 0
     best_s = 0
     for s in range(S):
+        kind = starts.kinds[s]
+        slot = 0 if kind == WARM else (max(s, 1) if kind == SPECTRAL else s)
         for i in range(hops):
-            slot = 0 if (s == 0 and starts.warm) else (1 if s == 0 else s)
             own.thetas[i][:] = starts.thetas[i][r, slot]
-        if s == 0 and not starts.warm:
+        if kind == SPECTRAL:
             _spectral(chain, r, own.thetas, shared, own.c)
         cascade(chain, r, own.thetas, shared)
-        if s == 0 and starts.warm:
+        if kind == WARM:
             own.F[:, :] = starts.F[r]
         else:
             own.F[:, :] = _rzf(shared.h.astype(np.complex128), settings.pt_w)
@@ -485,6 +503,7 @@ def solve_draw(chain, r, settings, starts, shared, own, out):
         longest = max(longest, iterations + 1)
         cascade(chain, r, own.thetas, shared)  # afresh: h was updated RIS by RIS in the loop
         rate = _keep_better(shared.h, own.F, settings.pt_w, own.gains)
+        out.restart_rates[r, s] = rate
         if s == 0 or rate > best_rate:
             best_rate, best_iterations, best_s = rate, iterations, s
             own.F_best[:, :] = own.F
@@ -496,6 +515,7 @@ def solve_draw(chain, r, settings, starts, shared, own, out):
     cascade(chain, r, own.thetas, shared)
     own.F[:, :] = _rzf(shared.h.astype(np.complex128), settings.pt_w)
     floor = _keep_better(shared.h, own.F, settings.pt_w, own.gains)
+    out.floor_rates[r] = floor
     if floor > best_rate:
         own.F_best[:, :] = own.F
         for i in range(hops):
@@ -547,6 +567,8 @@ def outputs(chain: Chain, settings: Settings) -> Outputs:
         history=np.zeros((R, settings.max_iterations + 1)),
         iterations=np.zeros(R, np.int64),
         lengths=np.zeros(R, np.int64),
+        restart_rates=np.zeros((R, max(settings.restarts, 1))),
+        floor_rates=np.zeros(R),
     )
 
 
@@ -556,8 +578,19 @@ def _blas() -> ThreadpoolController:
     return ThreadpoolController()
 
 
+def draw_solver(chain: Chain, settings: Settings, starts: Starts, out: Outputs) -> Callable[[int], None]:
+    """solve(r): draw r solved alone (`solve_draw`) into row r of `out`, in buffers of its own (allocated once
+    here): what one worker of `solve_draws` calls, and a single decision's whole compiled work."""
+    shared, own = workspace(chain, settings)
+
+    def solve(r: int) -> None:
+        solve_draw(chain, r, settings, starts, shared, own, out)
+
+    return solve
+
+
 def solve_draws(chain: Chain, settings: Settings, starts: Starts, workers: int = 1) -> Outputs:
-    """Every draw of the chain solved alone (`solve_draw`), spread over `workers` threads (the kernel releases
+    """Every draw of the chain solved alone (`draw_solver`), spread over `workers` threads (the kernel releases
     the GIL), each with buffers of its own: a draw's result does not depend on the others or on `workers`.
     BLAS runs on one thread meanwhile: its own threads, woken for each of the kernels' small products, held two
     workers to the speed of one (64 Fig. 3 draws: 0.72 s on two workers, 0.70 s on one; 0.40 s with BLAS on one
@@ -567,17 +600,22 @@ def solve_draws(chain: Chain, settings: Settings, starts: Starts, workers: int =
     workers = max(1, min(workers, R))
 
     def share(w: int) -> None:
-        shared, own = workspace(chain, settings)
+        solve = draw_solver(chain, settings, starts, out)
         for r in range(w, R, workers):
-            solve_draw(chain, r, settings, starts, shared, own, out)
+            solve(r)
 
-    with _blas().limit(limits=1, user_api="blas"):
+    with one_blas_thread():
         if workers == 1:
             share(0)
         else:
             with ThreadPoolExecutor(workers) as pool:
                 list(pool.map(share, range(workers)))
     return out
+
+
+def one_blas_thread() -> contextlib.AbstractContextManager[object]:
+    """BLAS held to one thread (`solve_draws`: the kernels' products are small)."""
+    return _blas().limit(limits=1, user_api="blas")
 
 
 def warm_cache(dtypes: tuple[type, ...] = (np.complex64, np.complex128)) -> list[str]:
@@ -602,6 +640,6 @@ def warm_cache(dtypes: tuple[type, ...] = (np.complex64, np.complex128)) -> list
             G: list[np.ndarray | None] = [None] * (hops - 1) + [draw(dtype, 1, K, N)]
             chain = chain_of(draw(dtype, 1, K, M), H, G, 1.0)
             phases = tuple(np.exp(1j * rng.uniform(0, 6, (1, 2, N))).astype(dtype) for _ in range(hops))
-            solve_draws(chain, settings, Starts(phases, np.zeros((1, M, K), dtype), False))
+            solve_draws(chain, settings, Starts(phases, np.zeros((1, M, K), dtype), start_kinds(2)))
             done.append(f"{np.dtype(dtype).name}, {hops} RIS")
     return done

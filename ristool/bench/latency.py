@@ -32,6 +32,12 @@ Parts (`--part`), each writing `<part>.csv` and `<part>.md` under `--out` as its
               of one decision: its complex multiply-adds at this machine's one-thread rate on its largest product
     compiled  manifold compiled against its torch reference in the same run: a decision's median and worst, one
               iteration beside its arithmetic floor, the rate ratio, and 256 draws solved at once on every core
+    fast      the fast method (method=unfolded's default: the trained policy, then short climbs of manifold from
+              its decision, the spectral and a random start) beside the policy alone, on unseen draws of every
+              channel model (Fig. 3 20 W) and of Fig. 2's two hops at 2-20 m: fraction of manifold and time
+    restarts  manifold's restarts (1-16), WMMSE steps (1, 4) and tolerance (1e-5, 1e-6) on 64 unseen draws of
+              every channel model of the motion study, per setting: the share of draws within 1 % of the best
+              found (32 restarts, each converged to 1e-8), the worst and mean ratio, and one decision's time
 
 Times are the decision timer's (`evaluation.timer`): the solver on one realization, one thread, warm (for
 method=unfolded its own per-decision time, `decision_s`, which leaves out the untrained comparison the solver
@@ -63,7 +69,7 @@ import torch
 from ristool import intervals
 from ristool.beamforming.unfolded_compiled import decision_macs
 from ristool.beamforming.unfolded_layers import neutral
-from ristool.bench.timing import channels_for, trained, write_png
+from ristool.bench.timing import PLAIN, PLAIN_POLICY, channels_for, trained, write_png
 from ristool.benchmarks import policy_rows, write_rows
 from ristool.channels.channel_set import Channels
 from ristool.config.compose import load_config
@@ -72,7 +78,7 @@ from ristool.figures import latency as latency_figure
 from ristool.figures import policy_training
 from ristool.methods.base import Solution, get_method, reference_sum_rates
 from ristool.methods.ddpg import frozen_decisions
-from ristool.methods.unfolded import decide_all, parameters, single_decisions
+from ristool.methods.unfolded import climbed_decisions, decide_all, parameters, single_decisions
 from ristool.rl.learners import PopulationLearner
 from ristool.rl.loop import run_episode
 from ristool.rl.unfolded_training import Parameters, read_parameters
@@ -140,6 +146,7 @@ MODELS: dict[str, Model] = {
     "fig2 1 hop 2-20 m L6": Model(["system=fig2", "hop=1", FIG2_DISTANCES], 6, _fig2(1)),
     "fig2 2 hops 2-20 m L8": Model(["system=fig2", "hop=2", FIG2_DISTANCES], 8, _fig2(2)),
     "fig2 2 hops 2-20 m L12": Model(["system=fig2", "hop=2", FIG2_DISTANCES], 12, _fig2(2)),
+    "fig3 default": Model(["system=fig3"], 4, steps=500, episodes=4),  # `ristool train method=unfolded system=fig3`
     "fig3 los L4": Model(
         ["system=fig3", "pt=20", "channel=los"], 4, {"los": (["system=fig3", "pt=20", "channel=los"], 16)}
     ),
@@ -207,22 +214,23 @@ ENTRIES: list[Entry] = [
         ["method=ddpg", "method.online=false", "method.steps_per_episode=1"],
         "table1",
     ),
+    *[Entry(f"unfolded L{L} untrained", [*PLAIN_POLICY, f"method.layers={L}"], batch=1024) for L in (2, 4, 6, 8, 12)],
     *[
-        Entry(f"unfolded L{L} untrained", ["method=unfolded", f"method.layers={L}"], batch=1024)
-        for L in (2, 4, 6, 8, 12)
-    ],
-    *[
-        Entry(f"unfolded L{L} trained", ["method=unfolded", f"method.layers={L}"], f"L{L}", batch=1024)
+        Entry(f"unfolded L{L} trained", [*PLAIN_POLICY, f"method.layers={L}"], f"L{L}", batch=1024)
         for L in (2, 4, 6, 8, 12)
     ],
     *[  # the numpy reference of the same decisions, beside the compiled ascent above (the default)
         Entry(
             f"unfolded L{L} trained, numpy",
-            ["method=unfolded", f"method.layers={L}", "method.compiled=false"],
+            [*PLAIN_POLICY, f"method.layers={L}", "method.compiled=false"],
             f"L{L}",
             batch=1024,
         )
         for L in (2, 4, 8)
+    ],
+    *[  # method=unfolded's default: the policy, then the climbs from it, the spectral and a random start
+        Entry(f"unfolded L{L} trained, climbs (the default)", ["method=unfolded", f"method.layers={L}"], f"L{L}")
+        for L in (4, 8)
     ],
 ]
 
@@ -258,7 +266,7 @@ def batched_rate(entry: Entry, overrides: list[str]) -> float:
     best of REPEATS more where a call takes under BATCH_REPEAT_S)."""
     cfg = load_config(overrides).method
     channels = test_draws(overrides, entry.batch)
-    if cfg.name == "unfolded":  # the batched path of a policy is the torch one, not the per-channel numpy one
+    if cfg.name == "unfolded" and cfg.climb_iterations == 0:  # a policy's batched path: torch, not per channel
 
         def call() -> object:
             return decide_all(channels, parameters(cfg))
@@ -279,6 +287,8 @@ def one_decision(overrides: list[str], channels: Channels, r: int) -> Callable[[
     """A call that decides draw r as the method's solver does; method=unfolded: its numpy decision alone (what
     `decision_s` times)."""
     cfg = load_config(overrides).method
+    if cfg.name == "unfolded" and cfg.climb_iterations > 0:
+        return partial(climbed_decisions(cfg, channels, parameters(cfg), torch.Generator().manual_seed(TEST_SEED)), r)
     if cfg.name == "unfolded":
         return partial(single_decisions(channels, parameters(cfg), compiled=cfg.compiled is not False), r)
     solver, one = get_method(cfg.name), channels.realization(r)
@@ -648,7 +658,120 @@ def part_compiled(rows: Rows, out: Path, copies: Copies) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-PARTS = ("latency", "policy", "warm", "training", "channels", "floor", "compiled")
+RESTART_COUNTS = (1, 2, 4, 8, 16)  # restarts read against the yardstick
+RESTART_STOPS = ((1, 1e-5), (1, 1e-6), (4, 1e-5), (4, 1e-6))  # (wmmse_steps, tolerance), each with these counts
+YARDSTICK = {"restarts": 32, "wmmse_steps": 4, "tolerance": 1e-8, "max_iterations": 2000}  # the best found
+RESTART_DRAWS, RESTART_TIMED = 64, 4  # draws a channel model, and the first of them timed at each count
+NEAR_BEST = 0.99  # a draw is at the best when within 1 % of the yardstick's rate
+
+
+def part_restarts(rows: Rows, out: Path, copies: Copies) -> pd.DataFrame:
+    """manifold's restarts, WMMSE steps and tolerance against the best it finds (`YARDSTICK`: 32 restarts of 4
+    WMMSE steps an iteration, each to a tolerance of 1e-8), per setting and channel model of the motion study.
+    One compiled solve at each of `RESTART_STOPS` returns
+    every restart's final rate (`methods.manifold.restart_rates`), and restart s's start is the same draw at any
+    count, so the best of the first S columns is `method.restarts=S`'s result. Per stop and count: the share of
+    RESTART_DRAWS draws within NEAR_BEST of the yardstick, the worst and mean draw's ratio, and one decision's
+    median time (one thread, the first RESTART_TIMED draws)."""
+    from ristool.bench.motion import CHANNEL_MODELS
+    from ristool.methods.manifold import restart_rates
+
+    for setting, (overrides, _) in SETTINGS.items():
+        for model, given in CHANNEL_MODELS.items():
+            channels = test_draws([*overrides, *given], RESTART_DRAWS)
+            defaults = load_config([*overrides, *given, "method=manifold"]).method
+            generator = partial(torch.Generator().manual_seed, TEST_SEED)
+            best = restart_rates(dataclasses.replace(defaults, **YARDSTICK), channels, generator()).max(1)
+            timed_draws = channels.map(lambda x: x[:RESTART_TIMED])
+            for wmmse_steps, tolerance in RESTART_STOPS:
+                cfg = dataclasses.replace(
+                    defaults,
+                    wmmse_steps=wmmse_steps,
+                    tolerance=tolerance,
+                    max_iterations=YARDSTICK["max_iterations"],
+                    restarts=RESTART_COUNTS[-1],
+                )
+                outcomes = restart_rates(cfg, channels, generator())
+                floor, each = outcomes[:, -1], outcomes[:, :-1]
+                for count in RESTART_COUNTS:
+                    ratio = np.maximum(each[:, :count].max(1), floor) / best
+                    _, seconds = time_method(
+                        dataclasses.replace(cfg, restarts=count), timed_draws, lambda r: TEST_SEED + r
+                    )
+                    rows.append(
+                        {
+                            "setting": setting,
+                            "channel": model,
+                            "wmmse steps": wmmse_steps,
+                            "tolerance": f"{tolerance:g}",
+                            "restarts": count,
+                            "draws": len(ratio),
+                            f"share within {1 - NEAR_BEST:.0%} of the best": float((ratio >= NEAR_BEST).mean()),
+                            "worst / best": float(ratio.min()),
+                            "mean / best": float(ratio.mean()),
+                            "decision ms median": float(np.median(seconds)) * 1e3,
+                        }
+                    )
+    return pd.DataFrame(rows)
+
+
+FAST_POLICIES = {
+    "fig3 20 W": ("fig3 default", None),
+    "fig2 2 hops 2-20 m": ("fig2 2 hops 2-20 m L8", _fig2(2)),
+}
+"""The fast method's settings: the policy `ristool train method=unfolded system=fig3` writes (MODELS' "fig3
+default") tested on every channel model of the motion study at 20 W, and Fig. 2's two-hop policy at each distance."""
+FAST_DRAWS = 16
+
+
+def fast_tests(setting: str) -> dict[str, list[str]]:
+    """The fast part's test points of `setting`: {label: overrides}."""
+    from ristool.bench.motion import CHANNEL_MODELS
+
+    _, distances = FAST_POLICIES[setting]
+    if distances is None:
+        return {model: ["system=fig3", "pt=20", *given] for model, given in CHANNEL_MODELS.items()}
+    return {label: ["system=fig2", *given] for label, (given, _) in distances.items()}
+
+
+def part_fast(rows: Rows, out: Path, copies: Copies) -> pd.DataFrame:
+    """The fast method (method=unfolded's default: the trained policy, then `climb_iterations` of manifold from
+    its decision, the spectral phases and a random draw, the best kept) beside the policy's decision alone, on
+    unseen draws of each test point of `FAST_POLICIES`: the fraction of manifold (mean, interval, worst) and one
+    decision's median and worst time (one thread, warm: the method's own `decision_s`)."""
+    for setting, (name, _) in FAST_POLICIES.items():
+        checkpoint = train_model(name, out)
+        layers = MODELS[name].layers
+        for test, overrides in fast_tests(setting).items():
+            channels = test_draws(overrides, FAST_DRAWS)
+            reference = reference_rates(channels)
+            for label, plain in (("policy alone", [PLAIN]), ("policy + climbs (the default)", [])):
+                given = [*overrides, "method=unfolded", f"method.layers={layers}", f"method.checkpoint={checkpoint}"]
+                cfg = load_config([*given, "method.reference=null", *plain]).method
+                solutions, seconds = time_method(cfg, channels, lambda r: TEST_SEED + r)
+                share = (
+                    np.array(
+                        [float(channels.realization(r).sum_rates(x.F, x.thetas)[0]) for r, x in enumerate(solutions)]
+                    )
+                    / reference.numpy()
+                )
+                rows.append(
+                    {
+                        "setting": setting,
+                        "test": test,
+                        "decision": label,
+                        "draws": len(share),
+                        "fraction mean": float(share.mean()),
+                        **fraction_interval(share),
+                        "fraction worst": float(share.min()),
+                        "decision ms median": float(np.median(seconds)) * 1e3,
+                        "decision ms worst": float(np.max(seconds)) * 1e3,
+                    }
+                )
+    return pd.DataFrame(rows)
+
+
+PARTS = ("latency", "policy", "warm", "training", "channels", "floor", "compiled", "restarts", "fast")
 RUNNERS = {
     "latency": part_latency,
     "policy": part_policy,
@@ -657,6 +780,8 @@ RUNNERS = {
     "channels": part_channels,
     "floor": part_floor,
     "compiled": part_compiled,
+    "restarts": part_restarts,
+    "fast": part_fast,
 }
 
 

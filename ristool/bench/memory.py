@@ -23,6 +23,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from ristool.bench.timing import PLAIN
 from ristool.errors import RistoolError
 from ristool.tables import Rows, write_table
 
@@ -52,7 +53,7 @@ COMMANDS = (
         ("method=ddpg", f"method.checkpoint={DDPG_CHECKPOINT}", "method.steps_per_episode=50"),
     ),
     Command("evaluate_manifold", "evaluate", ("method=manifold",)),
-    Command("evaluate_unfolded", "evaluate", ("method=unfolded", f"method.checkpoint={POLICY_CHECKPOINT}")),
+    Command("evaluate_unfolded", "evaluate", ("method=unfolded", f"method.checkpoint={POLICY_CHECKPOINT}", PLAIN)),
 )
 
 

@@ -13,10 +13,12 @@ rate kept (results/bench/motion/channels.csv, with its interval), the latency at
 speed (channels_latency.md, beside the fading's coherence time), and the figure (channels.png, kept share against
 latency, a line per channel model).
 
-`--tracking`: warm-started updates as trackers on Rayleigh, los K = 7 and 15 dB and multiray: manifold cut at 3
-iterations and the plain 2-layer policy, cold and warm (`motion.warm_start`), and the trained policy of
-`--policy` where it is there, each update after its latency measured here, at 0.3, 1 and 3 m/s (tracking.md; in
-numbers tracking_shares.csv, which claim 8's rows per channel model read).
+`--tracking`: warm-started updates as trackers on Rayleigh, los K = 7 and 15 dB, pure LOS, multiray and the
+street canyon, 32 draws: the manifold tracker (one restart from the previous decision, its iterations capped at
+1, 3 or 10 or run to its tolerance), the plain 2-layer policy cold and warm (`motion.warm_start`), and the trained
+policy of `--policy` where it is there, each update after its latency measured here, at 0.3, 1 and 3 m/s (the
+street canyon, each frame a trace, at 1 m/s); each beside manifold's static optimum and an instant oracle's rate
+on the same frames (tracking.md; in numbers tracking_shares.csv, which claim 8's rows per channel model read).
 
 Writes results/bench/motion/latency.csv and .md.
 """
@@ -28,9 +30,10 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+import torch
 
 from ristool import api, benchmarks, intervals
-from ristool.bench.timing import write_png
+from ristool.bench.timing import PLAIN_POLICY, write_png
 from ristool.config.compose import load_config
 from ristool.errors import RistoolError
 from ristool.evaluation.timeline import lag_steps
@@ -45,6 +48,7 @@ SPEEDS_M_S = (0.3, 1.0, 3.0)
 LATENCIES_MS = (0.05, 0.1, 0.2, 0.3, 0.5, 0.85)
 POLICY = Path("results/models/motion/fig3/checkpoint.pt")
 FAMILY, PART = "motion", "latency"
+CPU = torch.device("cpu")
 
 
 def share(metrics: pd.DataFrame, reference: pd.Series | None = None) -> tuple[float, intervals.Interval]:
@@ -71,7 +75,7 @@ def run(out: Path, policy: Path = POLICY) -> pd.DataFrame:
         "sum_rate_bps_hz"
     ]
     keys = [*SETTING, *MOTION]
-    trained = ["method=unfolded", "method.layers=4", f"method.checkpoint={policy}", "method.reference=null"]
+    trained = [*PLAIN_POLICY, "method.layers=4", f"method.checkpoint={policy}", "method.reference=null"]
     rows = Rows(out, PART)
     for speed in SPEEDS_M_S:
         for latency in LATENCIES_MS:
@@ -203,26 +207,56 @@ def run_channels(out: Path, figure: Path | None = None) -> pd.DataFrame:
     return table
 
 
-TRACKING_CHANNELS = ("rayleigh", "los, K = 7 dB", "los, K = 15 dB", "multiray (eq. 1)")
+TRACKING_CHANNELS = (
+    "rayleigh",
+    "los, K = 7 dB",
+    "los, K = 15 dB",
+    "los, pure LOS",
+    "multiray (eq. 1)",
+    TRACED_MODEL,
+)
+TRACKING_DRAWS = 32
+TRACKER_ITERATIONS = (1, 3, 10, None)  # the manifold tracker's cap on an update's iterations; None: its tolerance
 TRACKERS: dict[str, list[str]] = {
-    "manifold, 3 iterations": ["method=manifold", "method.restarts=1", "method.tolerance=0", "method.max_iterations=3"],
-    "unfolded L2, untrained": ["method=unfolded", "method.layers=2"],
+    **{
+        f"manifold tracker, {'to tolerance' if n is None else f'{n} iterations'} an update": [
+            "method=manifold",
+            "method.warm_restarts=1",
+            f"method.warm_iterations={'null' if n is None else n}",
+        ]
+        for n in TRACKER_ITERATIONS
+    },
+    "unfolded L2, untrained": [*PLAIN_POLICY, "method.layers=2"],
     "zf (no RIS)": ["method=zf"],
 }
-"""The trackers of `run_tracking`: manifold cut at 3 iterations and the plain 2-layer policy, each cold (from
-its own start) and warm (from the previous decision: a tracker's update), and ZF, which has no phases to track;
-with `policy`, the trained policy of `make motion` (`TRAINED`) beside them."""
+"""The trackers of `run_tracking`: the manifold tracker (its defaults for the first decision, then each update
+one restart from the previous decision, cut at `TRACKER_ITERATIONS`: warm only), the plain 2-layer policy cold
+(from its own start) and warm (from the previous decision: a tracker's update), and ZF, which has no phases to
+track; with `policy`, the trained policy of `make motion` (`TRAINED`) beside them, cold and warm."""
+WARM_ONLY = "manifold tracker"  # trackers only warm: cold, the first is manifold's static decision itself
 TRAINED = "unfolded L4, trained (make motion)"
 TRACKING_PART = "tracking"
 TRACKING_SHARES = benchmarks.MOTION_TRACKING_CSV.stem  # the same rows in numbers, which `ristool report` reads
+TRACED_SPEEDS_M_S = (1.0,)  # the traced model's speeds: its frames are traces, each about 0.1 s a draw
+ORACLE_FRAMES = 4  # scored frames of a tracker on which the instant oracle decides afresh
 
 
 def trackers(policy: Path | None) -> dict[str, list[str]]:
     """`TRACKERS`, and the trained policy at `policy` where it is there."""
     if policy is None or not policy.is_file():
         return TRACKERS
-    trained = ["method=unfolded", "method.layers=4", f"method.checkpoint={policy}", "method.reference=null"]
+    trained = [*PLAIN_POLICY, "method.layers=4", f"method.checkpoint={policy}", "method.reference=null"]
     return {**TRACKERS, TRAINED: trained}
+
+
+def tracking_runs(name: str, policy: Path | None) -> list[tuple[str, list[str], bool]]:
+    """(label, overrides, warm start) of every tracker run on channel model `name`: the manifold trackers warm
+    only, ZF cold only, the others both; on the traced model (each frame a trace) only the warm ones."""
+    runs = []
+    for label, tracker in trackers(policy).items():
+        starts = (True,) if label.startswith(WARM_ONLY) else (False,) if label.startswith("zf") else (False, True)
+        runs += [(label, tracker, warm) for warm in starts if warm or name != TRACED_MODEL]
+    return runs
 
 
 def tracking_table(shares: pd.DataFrame) -> pd.DataFrame:
@@ -242,21 +276,43 @@ def tracking_table(shares: pd.DataFrame) -> pd.DataFrame:
             "update ms (measured)": shares["update_ms"].map("{:.3g}".format),
             "kept": [text(r, "kept") for _, r in shares.iterrows()],
             "of optimum": [text(r, "of_optimum") for _, r in shares.iterrows()],
+            "of instant oracle": [text(r, "of_instant") for _, r in shares.iterrows()],
         }
     )
+
+
+def oracle_share(
+    given: list[str], run_dir: Path, cache: dict[tuple[int, ...], np.ndarray]
+) -> tuple[float, intervals.Interval]:
+    """A tracker's rate over the instant oracle's (`evaluation.moving.instant_rates`: manifold's decision on each
+    frame's own channel, landing at once) on `ORACLE_FRAMES` of its scored frames evenly spaced, with its
+    interval on the same draws; `cache`: the oracle's rates by frames, shared by the trackers of one channel
+    model and speed."""
+    from ristool.evaluation.moving import instant_rates
+
+    arrays = np.load(run_dir / "solution.npz")
+    rates, steps = arrays["rates_bps_hz"], arrays["scored_steps"]
+    pick = np.unique(np.round(np.linspace(0, len(steps) - 1, ORACLE_FRAMES)).astype(int))
+    frames = tuple(int(n) for n in steps[pick])
+    if frames not in cache:
+        cache[frames] = instant_rates(load_config([*given, "method=manifold"]), np.array(frames), CPU).mean(1)
+    held = rates[:, pick].mean(1)
+    return held.mean() / cache[frames].mean(), intervals.ratio_interval(held, cache[frames], np.random.default_rng(0))
 
 
 def run_tracking(out: Path, policy: Path | None = None) -> pd.DataFrame:
     """Warm-started updates as trackers: each of `trackers(policy)` on each of `TRACKING_CHANNELS` at
     `SPEEDS_M_S`, cold and warm (`motion.warm_start`), each decision after its own latency measured here (an
-    update's time, one thread), four decisions scored per draw on frames of 0.05 ms; the share of its static rate
-    it keeps and its rate over manifold's static optimum on the same draws, each with its interval. Writes
-    `out`/tracking_shares.csv (numbers, which claim 8's rows per channel model read) and `out`/tracking.csv/.md
-    (the document's table) after every row."""
+    update's time, one thread), four decisions scored per draw on frames of 0.05 ms (`TRACKING_DRAWS` draws); the
+    share of its static rate it keeps, its rate over manifold's static optimum on the same draws and over the
+    instant oracle's on its frames (`oracle_share`), each with its interval. Writes `out`/tracking_shares.csv
+    (numbers, which claim 8's rows per channel model read) and `out`/tracking.csv/.md (the document's table)
+    after every row."""
     numbers: list[dict[str, object]] = []
     runs = out / "runs" / "tracking"
     setting = [
         *CHANNELS_SYSTEM,
+        f"profile.realizations={TRACKING_DRAWS}",
         f"motion.interval_ms={FRAME_MS:g}",
         "motion.decisions=4",
         "motion.duration_ms=2000",
@@ -267,29 +323,30 @@ def run_tracking(out: Path, policy: Path | None = None) -> pd.DataFrame:
         optimum = api.evaluate(
             "overwrite=true", *setting, *model, "method=manifold", output_dir=str(runs / f"{slug}_optimum")
         )
-        for speed in SPEEDS_M_S:
-            for label, tracker in trackers(policy).items():
-                for warm in (False, True) if not label.startswith("zf") else (False,):
-                    moving = [f"speed_m_s={speed:g}", f"motion.warm_start={str(warm).lower()}"]
-                    folder = runs / f"{slug}_{speed:g}_{re.sub('[^a-z0-9]+', '_', label)}_{warm}"
-                    metrics = api.evaluate(
-                        "overwrite=true", *setting, *model, *tracker, *moving, output_dir=str(folder)
-                    ).metrics
-                    row: dict[str, object] = {
-                        "channel": name,
-                        "speed_m_s": speed,
-                        "tracker": label,
-                        "warm_start": warm,
-                        "update_ms": float(metrics["latency_ms"].median()),
-                        "draws": len(metrics),
-                    }
-                    for column, reference in (("kept", None), ("of_optimum", optimum.metrics["sum_rate_bps_hz"])):
-                        value, span = share(metrics, reference)
-                        row.update({column: value, f"{column}_ci_low": span.low, f"{column}_ci_high": span.high})
-                    numbers.append(row)
-                    shares = pd.DataFrame(numbers, columns=list(benchmarks.MOTION_TRACKING_COLUMNS))
-                    write_table(shares, out, TRACKING_SHARES)
-                    write_table(tracking_table(shares), out, TRACKING_PART)
+        for speed in SPEEDS_M_S if name != TRACED_MODEL else TRACED_SPEEDS_M_S:
+            oracle: dict[tuple[int, ...], np.ndarray] = {}
+            for label, tracker, warm in tracking_runs(name, policy):
+                moving = [f"speed_m_s={speed:g}", f"motion.warm_start={str(warm).lower()}"]
+                folder = runs / f"{slug}_{speed:g}_{re.sub('[^a-z0-9]+', '_', label)}_{warm}"
+                evaluation = api.evaluate("overwrite=true", *setting, *model, *tracker, *moving, output_dir=str(folder))
+                metrics = evaluation.metrics
+                row: dict[str, object] = {
+                    "channel": name,
+                    "speed_m_s": speed,
+                    "tracker": label,
+                    "warm_start": warm,
+                    "update_ms": float(metrics["latency_ms"].median()),
+                    "draws": len(metrics),
+                }
+                for column, reference in (("kept", None), ("of_optimum", optimum.metrics["sum_rate_bps_hz"])):
+                    value, span = share(metrics, reference)
+                    row.update({column: value, f"{column}_ci_low": span.low, f"{column}_ci_high": span.high})
+                value, span = oracle_share([*setting, *model, *moving], evaluation.run_dir, oracle)
+                row.update({"of_instant": value, "of_instant_ci_low": span.low, "of_instant_ci_high": span.high})
+                numbers.append(row)
+                shares = pd.DataFrame(numbers, columns=list(benchmarks.MOTION_TRACKING_COLUMNS))
+                write_table(shares, out, TRACKING_SHARES)
+                write_table(tracking_table(shares), out, TRACKING_PART)
     return tracking_table(pd.DataFrame(numbers, columns=list(benchmarks.MOTION_TRACKING_COLUMNS)))
 
 

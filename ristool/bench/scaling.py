@@ -20,7 +20,7 @@ import pandas as pd
 import torch
 
 from ristool import api, intervals
-from ristool.bench.timing import channels_for, in_fresh_process
+from ristool.bench.timing import PLAIN, channels_for, in_fresh_process
 from ristool.channels.channel_set import Channels
 from ristool.config.compose import load_config
 from ristool.evaluation.scoring import solution_metrics
@@ -54,7 +54,7 @@ CASES = (
     Case("manifold (defaults)", ("method=manifold",), 1024),
     Case("manifold (large-N)", ("method=manifold", *LARGE_N)),
     Case("es (2,000 evaluations)", ("method=es", "method.evaluations=2000", "method.reference=null")),
-    Case("unfolded (untrained, 4 layers)", ("method=unfolded", "method.layers=4", "method.reference=null")),
+    Case("unfolded (untrained, 4 layers)", ("method=unfolded", "method.layers=4", "method.reference=null", PLAIN)),
 )
 ELEMENTS = (64, 128, 256, 512, 1024, 2048, 4096)
 Decided = tuple[list[float], list[float], list[float]]  # `decide_each`'s seconds, sum rates and iterations

@@ -23,6 +23,10 @@ from ristool.system_model import DTYPES
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
+PLAIN = "method.climb_iterations=0"
+"""The unfolded policy's decision alone: without it method=unfolded climbs from the decision (`methods.unfolded`)."""
+PLAIN_POLICY = ["method=unfolded", PLAIN]
+
 
 def channels_for(overrides: list[str], device: torch.device) -> Channels:
     """The realizations `ristool generate` would draw for `overrides`, on `device`."""

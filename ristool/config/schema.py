@@ -63,6 +63,12 @@ class PhaseStep(str, Enum):
     aligned = "aligned"
 
 
+class ClimbStart(str, Enum):
+    policy = "policy"
+    spectral = "spectral"
+    random = "random"
+
+
 class Scheduling(str, Enum):
     round_robin = "round_robin"
     none = "none"
@@ -270,9 +276,15 @@ class ManifoldConfig:
     tolerance: float = key(
         1e-5, "stop when an outer iteration raises the sum rate by less than this fraction", TOLERANCE
     )
-    restarts: int = key(2, "starts per realization (spectral, random, more random); the best is kept", COUNT)
+    restarts: int = key(8, "starts per realization (spectral, random, more random); the best is kept", COUNT)
+    warm_restarts: int | None = key(
+        None, "starts of a warm-started decision (the previous decision's, then random); None: `restarts`", COUNT
+    )
+    warm_iterations: int | None = key(
+        None, "outer iterations of a warm-started decision (a tracker's update); None: `max_iterations`", COUNT
+    )
     phase_steps: int = key(2, "Riemannian gradient steps per RIS per outer iteration", COUNT)
-    wmmse_steps: int = key(1, "WMMSE updates of F per outer iteration", COUNT)
+    wmmse_steps: int = key(4, "WMMSE updates of F per outer iteration", COUNT)
     step_rad: float = key(0.5, "initial largest per-element phase move of a gradient step (rad)", RADIANS)
     phase_step: PhaseStep = key(
         PhaseStep.tangent,
@@ -478,6 +490,19 @@ class UnfoldedConfig:
     )
     checkpoint: str | None = key(
         None, "evaluate: the learned parameters of this training run; None: untrained", path=True
+    )
+    climb_iterations: int = key(
+        10,
+        "evaluate: after the policy, manifold's iterations from each of `climb_starts`, the best kept (the basin"
+        " chosen as well as climbed); 0: the policy's decision alone",
+        at_least(0, "iterations"),
+    )
+    climb_wmmse_steps: int = key(
+        8, "evaluate: the climbs' WMMSE updates of F per iteration (on LOS channels F is what converges slowest)", COUNT
+    )
+    climb_starts: list[ClimbStart] = key(
+        factory=lambda: [ClimbStart.policy, ClimbStart.spectral, ClimbStart.random],
+        meaning="evaluate: where the climbs start: the policy's decision, the spectral phases, a random draw",
     )
     lr: float = key(0.02, "Adam's step size on the per-layer coefficients", LEARNING_RATE)
     batch_size: int = key(32, "train: channels per gradient step, drawn from the episode's pool", COUNT)

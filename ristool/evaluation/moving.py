@@ -162,3 +162,17 @@ def evaluate_moving(cfg: RootConfig, device: torch.device) -> MovingScore:
     )
     modulus = max(float(modulus_errors(s.thetas).max(initial=0.0)) for s in made)
     return MovingScore(metrics, arrays, static_solution, static_channels, latency_s, measured, plan, modulus)
+
+
+def instant_rates(cfg: RootConfig, steps: np.ndarray, device: torch.device) -> np.ndarray:
+    """The instant oracle's rates [R, S]: at each of `steps` of the moving sequence (`draw_sequence`, the one
+    `evaluate_moving` scores), the configured method's decision on that step's own channel, landing at once and
+    scored on it, so that beside a tracker's rates on the same steps it separates what latency costs from what
+    the walk and the optimiser's choice of basin cost."""
+    sequence = draw_sequence(cfg)
+    rates = []
+    for step in steps:
+        channels = on_device(cfg, sequence.at(int(step)), device)
+        solution = decide(cfg, known_channels(cfg, channels, 0))
+        rates.append(rates_bps_hz(achieved_sinr(channels, solution), torch.ones(channels.shape[1])))
+    return np.stack(rates, -1)

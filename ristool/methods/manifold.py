@@ -38,6 +38,9 @@ of the random start with ZF water-filling is returned, so the result is never be
 
 from __future__ import annotations
 
+from dataclasses import replace
+from typing import TYPE_CHECKING
+
 import numpy as np
 import torch
 
@@ -50,6 +53,10 @@ from ristool.errors import RistoolError
 from ristool.methods.base import Solution, realization_generators, runs_compiled
 from ristool.methods.random import random_phases
 from ristool.system_model import affine_channel, effective_channel, ris_linear_form, sum_rate
+
+if TYPE_CHECKING:
+    from ristool.beamforming.compiled_chain import Chain
+    from ristool.beamforming.manifold_compiled import Outputs, Settings, Starts
 
 ARMIJO = 1e-4
 BACKTRACKS = 8
@@ -141,16 +148,32 @@ def solve_manifold(
     cfg: ManifoldConfig, channels: Channels, generator: torch.Generator, start: Solution | None = None
 ) -> Solution:
     """The ascent from every restart's phases; `start` (a previous decision, a warm start) replaces restart 0's
-    spectral phases by its phases and restart 0's first precoder by its F. On the CPU by the compiled ascent
-    (`method.compiled`, each draw alone on every core), else (or with method.compiled=false) batched in torch."""
+    spectral phases by its phases and restart 0's first precoder by its F, with `warm_restarts` restarts of
+    `warm_iterations` iterations where set. On the CPU by the compiled ascent (`method.compiled`, each draw alone on
+    every core), else (or with method.compiled=false) batched in torch."""
     check_start(channels, start)
-    generators = realization_generators(generator, channels)  # realization r's draws from its own stream
-    elements = [h.shape[1] for h in channels.H]
-    S = max(1, cfg.restarts)
-    drawn = [random_phases(generators, elements, channels.W) for _ in range(max(S, 2) - 1)]  # restarts 1..
+    if start is not None:
+        cfg = warm_config(cfg)
+    drawn = drawn_phases(cfg.restarts, channels, generator)
     if runs_compiled(cfg.compiled, channels):
         return compiled_solution(cfg, channels, drawn, start)
     return batched_solution(cfg, channels, drawn, start)
+
+
+def warm_config(cfg: ManifoldConfig) -> ManifoldConfig:
+    """The keys of a warm-started decision: `warm_restarts` and `warm_iterations` in place of `restarts` and
+    `max_iterations` where set."""
+    restarts = cfg.restarts if cfg.warm_restarts is None else cfg.warm_restarts
+    iterations = cfg.max_iterations if cfg.warm_iterations is None else cfg.warm_iterations
+    return replace(cfg, restarts=restarts, max_iterations=iterations)
+
+
+def drawn_phases(restarts: int, channels: Channels, generator: torch.Generator) -> list[list[torch.Tensor]]:
+    """The random starts of restarts 1.. (at least one: method=random's, also the floor), realization r's from its
+    own stream (`realization_generators`): draw s is the same whatever the count of restarts after it."""
+    generators = realization_generators(generator, channels)
+    elements = [h.shape[1] for h in channels.H]
+    return [random_phases(generators, elements, channels.W) for _ in range(max(restarts, 2) - 1)]
 
 
 def check_start(channels: Channels, start: Solution | None) -> None:
@@ -164,13 +187,19 @@ def check_start(channels: Channels, start: Solution | None) -> None:
         raise RistoolError(f"manifold's warm start (start=): expected F and thetas of shapes {expected}, got {got}")
 
 
-def compiled_solution(
-    cfg: ManifoldConfig, channels: Channels, drawn: list[list[torch.Tensor]], start: Solution | None
-) -> Solution:
-    """`solve_manifold` by the compiled ascent (`beamforming.manifold_compiled`), each draw alone, over torch's
-    thread count of workers (one under `timing.one_thread`)."""
+def compiled_problem(
+    cfg: ManifoldConfig,
+    channels: Channels,
+    drawn: list[list[torch.Tensor]],
+    start: Solution | None,
+    kinds: np.ndarray | None = None,
+) -> tuple[Chain, Settings, Starts]:
+    """The compiled ascent's inputs (`beamforming.manifold_compiled`): the chain in units of the noise, the keys
+    and every restart's start; `kinds`: how each restart starts (`Starts.kinds`; None: manifold's, spectral or
+    the warm start first, then the random draws). Without `start`, slot 0 holds theta = 1 and F = 0, for a caller
+    that writes a draw's warm start there before solving it."""
     from ristool.beamforming.compiled_chain import chain_of  # numba imported by a process that solves
-    from ristool.beamforming.manifold_compiled import Settings, Starts, solve_draws
+    from ristool.beamforming.manifold_compiled import SPECTRAL, WARM, Settings, Starts, start_kinds
 
     R, K, M = channels.shape
     dtype = channels.W.numpy().dtype
@@ -186,7 +215,7 @@ def compiled_solution(
     thetas = tuple(
         np.ascontiguousarray(torch.stack([slot[i] for slot in slots], 1).numpy(), dtype) for i in range(channels.hop)
     )
-    F0 = np.zeros((1, M, K)) if start is None else start.F.cpu().numpy()
+    F0 = np.zeros((R, M, K)) if start is None else start.F.cpu().numpy()
     settings = Settings(
         pt_w=channels.pt_w,
         restarts=S,
@@ -197,11 +226,38 @@ def compiled_solution(
         step_rad=cfg.step_rad,
         aligned=cfg.phase_step.value == "aligned",
     )
-    starts = Starts(thetas=thetas, F=np.ascontiguousarray(F0, dtype), warm=start is not None)
+    if kinds is None:
+        kinds = start_kinds(S, SPECTRAL if start is None else WARM)
+    return chain, settings, Starts(thetas=thetas, F=np.ascontiguousarray(F0, dtype), kinds=kinds)
+
+
+def compiled_outputs(
+    cfg: ManifoldConfig,
+    channels: Channels,
+    drawn: list[list[torch.Tensor]],
+    start: Solution | None,
+    kinds: np.ndarray | None = None,
+) -> Outputs:
+    """The compiled ascent's outputs (`beamforming.manifold_compiled.Outputs`: the kept point, every restart's
+    final rate and the floor's) on `compiled_problem`'s inputs, each draw alone, over torch's thread count of
+    workers (one under `timing.one_thread`)."""
+    from ristool.beamforming.manifold_compiled import solve_draws
+
     try:
-        out = solve_draws(chain, settings, starts, torch.get_num_threads())
+        return solve_draws(*compiled_problem(cfg, channels, drawn, start, kinds), torch.get_num_threads())
     except (ValueError, np.linalg.LinAlgError):
         raise RistoolError(INSEPARABLE) from None
+
+
+def compiled_solution(
+    cfg: ManifoldConfig,
+    channels: Channels,
+    drawn: list[list[torch.Tensor]],
+    start: Solution | None,
+    kinds: np.ndarray | None = None,
+) -> Solution:
+    """`solve_manifold` by the compiled ascent (`compiled_outputs`), as a Solution."""
+    out = compiled_outputs(cfg, channels, drawn, start, kinds)
     length = int(out.lengths.max())
     return Solution(
         F=torch.from_numpy(out.F),
@@ -209,6 +265,15 @@ def compiled_solution(
         history=torch.from_numpy(out.history[:, :length]).to(channels.W.real.dtype),
         extras={"iterations": out.iterations.astype(float)},
     )
+
+
+def restart_rates(cfg: ManifoldConfig, channels: Channels, generator: torch.Generator) -> np.ndarray:
+    """The rate every restart of `solve_manifold` ends at, compiled, [R, S + 1]: restart 0 (spectral), 1
+    (method=random's phases), 2.. (further draws), and last the floor (method=random's phases with the better
+    closed form). Restart s's draw is the same for any S > s, so the best of the first S' columns (and the floor)
+    is what `method.restarts=S'` returns."""
+    out = compiled_outputs(cfg, channels, drawn_phases(cfg.restarts, channels, generator), None)
+    return np.concatenate([out.restart_rates, out.floor_rates[:, None]], 1)
 
 
 def batched_solution(

@@ -15,15 +15,17 @@ size and modification time) takes the parameters from memory (`rl.unfolded_train
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import replace
 
 import numpy as np
 import torch
 
 from ristool.beamforming.unfolded_layers import Decision, decide, neutral
 from ristool.channels.channel_set import Channels
-from ristool.config.schema import UnfoldedConfig
+from ristool.config.schema import ManifoldConfig, UnfoldedConfig
 from ristool.errors import RistoolError
 from ristool.methods.base import Solution, runs_compiled
+from ristool.methods.manifold import compiled_problem, drawn_phases
 from ristool.rl.unfolded_training import Parameters, read_parameters
 from ristool.timing import time_each, timed
 
@@ -69,14 +71,86 @@ def single_decisions(
     return one
 
 
+CLIMB_KINDS = {"policy": "WARM", "spectral": "SPECTRAL", "random": "DRAWN"}  # `manifold_compiled.Starts.kinds`
+
+
+def climb_config(cfg: UnfoldedConfig) -> ManifoldConfig:
+    """The climbs' keys: manifold's defaults, one restart for each of `climb_starts`, cut at `climb_iterations`
+    (each also stops at manifold's tolerance), with `climb_wmmse_steps` WMMSE updates an iteration."""
+    return replace(
+        ManifoldConfig(),
+        restarts=len(cfg.climb_starts),
+        max_iterations=cfg.climb_iterations,
+        wmmse_steps=cfg.climb_wmmse_steps,
+    )
+
+
+def climbed_decisions(
+    cfg: UnfoldedConfig,
+    channels: Channels,
+    parameters: Parameters,
+    generator: torch.Generator,
+    start: list[torch.Tensor] | None = None,
+) -> Callable[[int], Decision[np.ndarray]]:
+    """decide(r): realization r's policy decision (`single_decisions`, compiled), then the compiled manifold
+    ascent (`beamforming.manifold_compiled.solve_draw`) from each of `cfg.climb_starts` for `climb_iterations`
+    iterations, the best of them (and of method=random's phases with the better closed form) kept: the policy
+    proposes a basin, the spectral and random starts offer others, and a short climb picks the highest. The random
+    starts are realization r's own draws (`manifold.drawn_phases`), so a decision does not depend on the batch."""
+    from ristool.beamforming import manifold_compiled
+
+    policy = single_decisions(channels, parameters, start)
+    climb = climb_config(cfg)
+    kinds = np.array([getattr(manifold_compiled, CLIMB_KINDS[s.value]) for s in cfg.climb_starts], np.int64)
+    chain, settings, starts = compiled_problem(
+        climb, channels, drawn_phases(climb.restarts, channels, generator), None, kinds
+    )
+    out = manifold_compiled.outputs(chain, settings)
+    solve = manifold_compiled.draw_solver(chain, settings, starts, out)
+
+    def one(r: int) -> Decision[np.ndarray]:
+        proposed = policy(r)
+        starts.F[r] = proposed.F
+        for i, theta in enumerate(proposed.thetas):
+            starts.thetas[i][r, 0] = theta
+        solve(r)
+        return Decision(out.F[r].copy(), [t[r].copy() for t in out.thetas])
+
+    return one
+
+
+def decide_climbing(
+    cfg: UnfoldedConfig,
+    channels: Channels,
+    parameters: Parameters,
+    generator: torch.Generator,
+    start: list[torch.Tensor] | None = None,
+) -> tuple[Decision[torch.Tensor], np.ndarray]:
+    """Every realization decided on its own by `climbed_decisions` on the CPU (a GPU's channels are copied there:
+    the climbs are compiled for the CPU), each timed alone after a warm one, BLAS on one thread."""
+    from ristool.beamforming.manifold_compiled import one_blas_thread
+
+    on_cpu = channels.map(lambda x: x.cpu())
+    initial = None if start is None else [t.cpu() for t in start]
+    with one_blas_thread():
+        return stacked(time_each(climbed_decisions(cfg, on_cpu, parameters, generator, initial), channels.shape[0]))
+
+
 def decide_singly(
     channels: Channels, parameters: Parameters, start: list[torch.Tensor] | None = None, compiled: bool = True
 ) -> tuple[Decision[torch.Tensor], np.ndarray]:
     """Every realization decided on its own (`single_decisions`), each decision timed alone after a warm one
     (`timing.time_each`): (the decisions stacked as tensors, seconds [R])."""
-    decisions, seconds = time_each(single_decisions(channels, parameters, start, compiled), channels.shape[0])
+    return stacked(time_each(single_decisions(channels, parameters, start, compiled), channels.shape[0]))
+
+
+def stacked(
+    timed_decisions: tuple[list[Decision[np.ndarray]], np.ndarray],
+) -> tuple[Decision[torch.Tensor], np.ndarray]:
+    """(decisions one a realization, seconds [R]) as (one Decision of stacked tensors, seconds)."""
+    decisions, seconds = timed_decisions
     F = torch.from_numpy(np.stack([d.F for d in decisions]))
-    thetas = [torch.from_numpy(np.stack([d.thetas[i] for d in decisions])) for i in range(len(channels.H))]
+    thetas = [torch.from_numpy(np.stack([d.thetas[i] for d in decisions])) for i in range(len(decisions[0].thetas))]
     return Decision(F, thetas), seconds
 
 
@@ -109,7 +183,9 @@ def solve_unfolded(
     chosen = parameters(cfg)
     initial = None if start is None else start.thetas
     compiled = runs_compiled(cfg.compiled, channels)  # refuses method.compiled=true on a GPU
-    if channels.W.device.type == "cpu":
+    if cfg.climb_iterations > 0:
+        decision, seconds = decide_climbing(cfg, channels, chosen, generator, initial)
+    elif channels.W.device.type == "cpu":
         decision, seconds = decide_singly(channels, chosen, initial, compiled)
     else:
         decision, seconds = decide_batch(channels, chosen, initial)
