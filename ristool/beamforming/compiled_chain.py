@@ -170,3 +170,56 @@ def phase_gradients(dh, chain, r, thetas, last, buffers):
         have = downstream(chain, r, thetas, i, have, buffers)
         if have:
             ris_gradient(i, buffers)
+
+
+@compiled
+def users_cascade(chain, r, thetas, buffers):
+    """The cascade from the users' side, for K < M: every D_i (`downstream`, from the last RIS back), then
+    h = W / sigma + (D_1 ⊙ theta_1) H_1 into buffers.h. Each RIS-to-RIS product is then K x N_i by N_i x N_(i-1)
+    where `cascade`'s is N_i x N_(i-1) by N_(i-1) x M: h is the same sum in another order (a floor of about two
+    thirds of the multiply-adds on Fig. 3). Leaves no U_i: `users_gradients` works without them."""
+    h, product, scale = buffers.h, buffers.product, chain.scale
+    K, M = h.shape
+    have = False
+    for i in range(len(chain.H) - 1, -1, -1):
+        have = downstream(chain, r, thetas, i, have, buffers)
+    for k in range(K):
+        for m in range(M):
+            h[k, m] = chain.W[r, k, m] * scale
+    if have:
+        held, D, theta = buffers.held[0], buffers.D[0], thetas[0]
+        for k in range(K):
+            for n in range(D.shape[1]):
+                held[k, n] = D[k, n] * theta[n]
+        np.dot(held, chain.H[0][r], product)
+        for k in range(K):
+            for m in range(M):
+                h[k, m] += product[k, m]
+
+
+@compiled
+def users_gradients(dh, chain, r, thetas, last, buffers):
+    """`phase_gradients` for i = last..I-1 from the D_i that `users_cascade` left at these thetas: conj(dh) U_i^T
+    carried up the chain, through_1 = conj(dh) H_1^T and through_i = (through_(i-1) ⊙ theta_(i-1)) H_i^T
+    (K x N_(i-1) by N_(i-1) x N_i, no N x M product)."""
+    K, M = dh.shape
+    for k in range(K):
+        for m in range(M):
+            buffers.dh_conj[k, m] = np.conj(dh[k, m])
+    for i in range(len(chain.H)):
+        through = buffers.through[i]
+        if i == 0:
+            np.dot(buffers.dh_conj, chain.H[0][r].T, through)
+        else:
+            held, before, theta = buffers.held[i - 1], buffers.through[i - 1], thetas[i - 1]
+            for k in range(K):
+                for n in range(before.shape[1]):
+                    held[k, n] = before[k, n] * theta[n]
+            np.dot(held, chain.H[i][r].T, through)
+        if i >= last and buffers.known[i]:
+            Di, gi = buffers.D[i], buffers.gradients[i]
+            for n in range(Di.shape[1]):
+                s = 0.0j
+                for k in range(K):
+                    s += Di[k, n] * through[k, n]
+                gi[n] = np.conj(s)

@@ -26,7 +26,15 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ristool.beamforming.compiled_chain import cascade, chain_buffers, chain_of, compiled, phase_gradients
+from ristool.beamforming.compiled_chain import (
+    cascade,
+    chain_buffers,
+    chain_of,
+    compiled,
+    phase_gradients,
+    users_cascade,
+    users_gradients,
+)
 from ristool.beamforming.unfolded_layers import LOG_BOUND, Decision
 
 
@@ -152,22 +160,41 @@ def _wmmse_step(h, F, pt_w, kappa, plain, gamma, gains, a, b, A, L, Y):
 
 
 @compiled
+def _cascade(chain, r, thetas, shared, users_side):
+    """h at `thetas`, from the users' side where `users_side` (K < M: `compiled_chain.users_cascade`)."""
+    if users_side:
+        users_cascade(chain, r, thetas, shared)
+    else:
+        cascade(chain, r, thetas, shared)
+
+
+@compiled
+def _gradients(dh, chain, r, thetas, last, shared, users_side):
+    """The phase gradients of RIS last..I-1 after `_cascade` at the same thetas, from the same side."""
+    if users_side:
+        users_gradients(dh, chain, r, thetas, last, shared)
+    else:
+        phase_gradients(dh, chain, r, thetas, last, shared)
+
+
+@compiled
 def _decide(chain, r, pt_w, coefficients, sweeps, start, shared, own, out):
     """Channel r's decision into out.F[r] and out.thetas[i][r] (the module docstring's steps)."""
     thetas, h, dh, F, F_conj = own.thetas, shared.h, own.dh, own.F, own.F_conj
     K, M = h.shape
+    users_side = K < M  # the cascade's RIS-to-RIS products K x N rather than N x M (`compiled_chain`)
     for i in range(len(thetas)):
         for n in range(thetas[i].shape[0]):
             thetas[i][n] = start.thetas[i][r, n] if start.warm else 1.0
     for _ in range(sweeps):
         for i in range(len(thetas)):
-            cascade(chain, r, thetas, shared)
-            phase_gradients(h, chain, r, thetas, i, shared)
+            _cascade(chain, r, thetas, shared, users_side)
+            _gradients(h, chain, r, thetas, i, shared, users_side)
             theta, g = thetas[i], shared.gradients[i]
             if shared.known[i]:
                 for n in range(theta.shape[0]):
                     theta[n] = g[n] / abs(g[n])
-    cascade(chain, r, thetas, shared)
+    _cascade(chain, r, thetas, shared, users_side)
     energy = 0.0
     for k in range(K):
         for m in range(M):
@@ -209,10 +236,10 @@ def _decide(chain, r, pt_w, coefficients, sweeps, start, shared, own, out):
             for k in range(K):
                 for m in range(M):
                     dh[k, m] += mix * h[k, m]
-        phase_gradients(dh, chain, r, thetas, 0, shared)
+        _gradients(dh, chain, r, thetas, 0, shared, users_side)
         inertia = 0.0 if n0 == 0.0 and n1 == 0.0 else n0 + n1 * z
         _align(thetas, shared.gradients, shared.known, inertia)
-        cascade(chain, r, thetas, shared)
+        _cascade(chain, r, thetas, shared, users_side)
     for m in range(M):
         for k in range(K):
             out.F[r, m, k] = F[m, k]
@@ -273,28 +300,37 @@ def decision_macs(
     antennas: int, users: int, elements: list[int], reaches_users: list[bool], layers: int, sweeps: int
 ) -> int:
     """The complex multiply-adds of one compiled decision (`_decide`'s products, the elementwise steps left out):
-    per cascade sum_i (N_i N_(i-1) M [i > 1] + K N_i M [G_i]), per phase-gradient pass from RIS `last` back
-    K N_(i+1) N_i (D_i) + K M N_i (conj(dh) U_i^T), per WMMSE step K^2 M + M^2 K (A) + M^3 / 6 (Cholesky) +
-    M^2 K (the two solves), and per layer M^2 K (F F^H) + K M^2 (h F F^H). The arithmetic floor of a decision
-    is 8 flops a multiply-add times this over the machine's rate."""
+    per WMMSE step K^2 M + M^2 K (A) + M^3 / 6 (Cholesky) + M^2 K (the two solves), per layer M^2 K (F F^H) +
+    K M^2 (h F F^H), and the cascade and phase gradients from the side `_decide` takes. From the BS's side (K >=
+    M): per cascade sum_i (N_i N_(i-1) M [i > 1] + K N_i M [G_i]), per phase-gradient pass from RIS `last` back
+    K N_(i+1) N_i (D_i) + K M N_i (conj(dh) U_i^T). From the users' side (K < M): per cascade sum_(i > 1) K N_i
+    N_(i-1) (D_(i-1)) + K N_1 M, per gradient pass K M N_1 + sum_(i > 1) K N_(i-1) N_i (conj(dh) U_i^T carried
+    up). The arithmetic floor of a decision is 8 flops a multiply-add times this over the machine's rate."""
     M, K = antennas, users
     sizes = [M, *elements]
-    cascade = sum(
-        (sizes[i + 1] * sizes[i] * M if i > 0 else 0) + (K * sizes[i + 1] * M if reaches_users[i] else 0)
-        for i in range(len(elements))
-    )
+    I = len(elements)  # noqa: E741
+    if K < M:
+        cascade = sum(K * sizes[i + 1] * sizes[i] for i in range(1, I)) + K * sizes[1] * M
 
-    def gradients(last: int) -> int:
-        total, have = 0, False
-        for i in range(len(elements) - 1, last - 1, -1):
-            if i < len(elements) - 1 and have:
-                total += K * sizes[i + 2] * sizes[i + 1]
-            have = have or reaches_users[i]
-            total += K * M * sizes[i + 1] if have else 0
-        return total
+        def gradients(last: int) -> int:
+            return K * M * sizes[1] + sum(K * sizes[i] * sizes[i + 1] for i in range(1, I))
+    else:
+        cascade = sum(
+            (sizes[i + 1] * sizes[i] * M if i > 0 else 0) + (K * sizes[i + 1] * M if reaches_users[i] else 0)
+            for i in range(I)
+        )
+
+        def gradients(last: int) -> int:
+            total, have = 0, False
+            for i in range(I - 1, last - 1, -1):
+                if i < I - 1 and have:
+                    total += K * sizes[i + 2] * sizes[i + 1]
+                have = have or reaches_users[i]
+                total += K * M * sizes[i + 1] if have else 0
+            return total
 
     wmmse = K * K * M + 2 * M * M * K + M**3 // 6
-    start = sweeps * sum(cascade + gradients(i) for i in range(len(elements))) + cascade
+    start = sweeps * sum(cascade + gradients(i) for i in range(I)) + cascade
     return start + layers * (wmmse + 2 * M * M * K + gradients(0) + cascade) + wmmse
 
 

@@ -712,7 +712,32 @@ def part_restarts(rows: Rows, out: Path, copies: Copies) -> pd.DataFrame:
                             "decision ms median": float(np.median(seconds)) * 1e3,
                         }
                     )
-    return pd.DataFrame(rows)
+    table = pd.DataFrame(rows)
+    write_table(restarts_summary(table), out, RESTARTS_SUMMARY)
+    return table
+
+
+RESTARTS_SUMMARY = "restarts_summary"
+
+
+def restarts_summary(table: pd.DataFrame) -> pd.DataFrame:
+    """The restarts part as one line per setting, channel model and stop, a column per count: the share of draws
+    within NEAR_BEST of the best and, in brackets, the worst draw's ratio ('0.98 (0.88)'); and per setting and
+    stop a line of the median decision time at each count."""
+    share = next(c for c in table.columns if c.startswith("share within"))
+    names = ["setting", "channel", "wmmse steps", "tolerance"]
+    lines: list[dict[str, object]] = []
+    for keys, group in table.groupby(names, sort=False):
+        line: dict[str, object] = dict(zip(names, keys, strict=True))
+        for _, r in group.iterrows():
+            line[f"{r['restarts']} restarts"] = f"{r[share]:.2f} ({r['worst / best']:.2f})"
+        lines.append(line)
+    for (setting, steps, tolerance), group in table.groupby(["setting", "wmmse steps", "tolerance"], sort=False):
+        line = {"setting": setting, "channel": "decision ms (median)", "wmmse steps": steps, "tolerance": tolerance}
+        for count, times in group.groupby("restarts")["decision ms median"]:
+            line[f"{count} restarts"] = f"{times.median():.3g}"
+        lines.append(line)
+    return pd.DataFrame(lines)
 
 
 FAST_POLICIES = {
@@ -796,4 +821,4 @@ def run(part: str, out: Path, copies: Copies | None = None) -> pd.DataFrame:
 
 def assemble(out: Path, documents: list[Path]) -> list[str]:
     """Fill the `latency/PART` blocks of `documents` from `out/PART.md`."""
-    return fill_blocks(documents, "latency", out, PARTS)
+    return fill_blocks(documents, "latency", out, (*PARTS, RESTARTS_SUMMARY))
