@@ -46,8 +46,8 @@ bench: $(STAMP) ## speed of the batched paths (about 5 min on 2 cores): prints a
 bench-quality: $(STAMP) ## the learners' time to 0.90 / 0.95 of manifold at the long budgets (about 13 min): results/bench/quality.csv
 	$(BIN)/python -m ristool.bench quality
 
-bench-latency: $(STAMP) ## every method's decision time against its quality, the unfolded policy trained and tested (about 40 min)
-	@set -e; for part in policy latency warm training channels floor; do $(BIN)/python -m ristool.bench latency --part $$part \
+bench-latency: $(STAMP) ## every method's decision time against its quality, the unfolded policy trained and tested, manifold compiled and its restarts, the fast method (about 70 min)
+	@set -e; for part in policy latency warm training channels floor compiled restarts fast; do $(BIN)/python -m ristool.bench latency --part $$part \
 		--figure docs/latency.png --training-figure docs/policy_training.png --bench-csv results/bench/latency.csv; done
 	$(BIN)/python -m ristool.bench latency --assemble BENCHMARKS.md --assemble docs/ablation.md
 
@@ -214,7 +214,7 @@ raytrace: $(STAMP) ## Fig. 2's schemes in a ray-traced street canyon beside Rayl
 	$(BIN)/ristool report --update docs/model.md; \
 	echo "make raytrace: $$((SECONDS - start)) s"
 
-motion: $(STAMP) ## sum rate against user speed, each decision after its measured latency, cold and warm: results/motion, ristool plot motion, the latency a moving user needs, on every channel model (about 13 min)
+motion: $(STAMP) ## sum rate against user speed, each decision after its measured latency, cold and warm: results/motion, ristool plot motion, the latency a moving user needs, on every channel model, and the trackers (about 30 min)
 	@set -e; $(call FIG2_POLICY_TRAIN,2,$(POLICY_LAYERS_HOP2)); $(MOTION_COLD); $(MOTION_WARM); $(BIN)/ristool plot motion; \
 	$(BIN)/python -m ristool.bench motion --policy $(MOTION_MODELS)/fig3/checkpoint.pt; \
 	$(BIN)/python -m ristool.bench motion --channels --figure docs/motion_channels.png; \

@@ -10,6 +10,10 @@ batch's time over R). A checkpoint is read once per process: a second solve with
 size and modification time) takes the parameters from memory (`rl.unfolded_training.read_parameters`).
 `initial_bps_hz` is the untrained policy's rate on the same draw (learning off), so a summary's
 `sum_rate_over_initial` is the learning's share; `evaluations` is 0 (a decision evaluates no reward).
+
+By default a decision then climbs (`method.climb_iterations`, `climbed_decisions`): manifold's compiled ascent
+from the policy's decision, the spectral phases and a random draw, the best kept, timed with the policy in
+`decision_s`; `method.climb_iterations=0` is the policy's decision alone (docs/model.md, "The fast method").
 """
 
 from __future__ import annotations
@@ -22,7 +26,7 @@ import torch
 
 from ristool.beamforming.unfolded_layers import Decision, decide, neutral
 from ristool.channels.channel_set import Channels
-from ristool.config.schema import ManifoldConfig, UnfoldedConfig
+from ristool.config.schema import ClimbStart, ManifoldConfig, UnfoldedConfig
 from ristool.errors import RistoolError
 from ristool.methods.base import Solution, runs_compiled
 from ristool.methods.manifold import compiled_problem, drawn_phases
@@ -71,9 +75,6 @@ def single_decisions(
     return one
 
 
-CLIMB_KINDS = {"policy": "WARM", "spectral": "SPECTRAL", "random": "DRAWN"}  # `manifold_compiled.Starts.kinds`
-
-
 def climb_config(cfg: UnfoldedConfig) -> ManifoldConfig:
     """The climbs' keys: manifold's defaults, one restart for each of `climb_starts`, cut at `climb_iterations`
     (each also stops at manifold's tolerance), with `climb_wmmse_steps` WMMSE updates an iteration."""
@@ -91,22 +92,23 @@ def climbed_decisions(
     parameters: Parameters,
     generator: torch.Generator,
     start: list[torch.Tensor] | None = None,
+    compiled: bool = True,
 ) -> Callable[[int], Decision[np.ndarray]]:
-    """decide(r): realization r's policy decision (`single_decisions`, compiled), then the compiled manifold
+    """decide(r): realization r's policy decision (`single_decisions`, compiled or not), then the compiled manifold
     ascent (`beamforming.manifold_compiled.solve_draw`) from each of `cfg.climb_starts` for `climb_iterations`
     iterations, the best of them (and of method=random's phases with the better closed form) kept: the policy
     proposes a basin, the spectral and random starts offer others, and a short climb picks the highest. The random
     starts are realization r's own draws (`manifold.drawn_phases`), so a decision does not depend on the batch."""
-    from ristool.beamforming import manifold_compiled
+    from ristool.beamforming.manifold_compiled import DRAWN, SPECTRAL, WARM, draw_solver, outputs
 
-    policy = single_decisions(channels, parameters, start)
+    policy = single_decisions(channels, parameters, start, compiled)
     climb = climb_config(cfg)
-    kinds = np.array([getattr(manifold_compiled, CLIMB_KINDS[s.value]) for s in cfg.climb_starts], np.int64)
-    chain, settings, starts = compiled_problem(
-        climb, channels, drawn_phases(climb.restarts, channels, generator), None, kinds
-    )
-    out = manifold_compiled.outputs(chain, settings)
-    solve = manifold_compiled.draw_solver(chain, settings, starts, out)
+    kind = {ClimbStart.policy: WARM, ClimbStart.spectral: SPECTRAL, ClimbStart.random: DRAWN}
+    kinds = np.array([kind[s] for s in cfg.climb_starts], np.int64)  # `manifold_compiled.Starts.kinds`
+    drawn = drawn_phases(climb.restarts, channels, generator)
+    chain, settings, starts = compiled_problem(climb, channels, drawn, None, kinds)
+    out = outputs(chain, settings)
+    solve = draw_solver(chain, settings, starts, out)
 
     def one(r: int) -> Decision[np.ndarray]:
         proposed = policy(r)
@@ -125,6 +127,7 @@ def decide_climbing(
     parameters: Parameters,
     generator: torch.Generator,
     start: list[torch.Tensor] | None = None,
+    compiled: bool = True,
 ) -> tuple[Decision[torch.Tensor], np.ndarray]:
     """Every realization decided on its own by `climbed_decisions` on the CPU (a GPU's channels are copied there:
     the climbs are compiled for the CPU), each timed alone after a warm one, BLAS on one thread."""
@@ -132,8 +135,9 @@ def decide_climbing(
 
     on_cpu = channels.map(lambda x: x.cpu())
     initial = None if start is None else [t.cpu() for t in start]
+    decide = climbed_decisions(cfg, on_cpu, parameters, generator, initial, compiled)
     with one_blas_thread():
-        return stacked(time_each(climbed_decisions(cfg, on_cpu, parameters, generator, initial), channels.shape[0]))
+        return stacked(time_each(decide, channels.shape[0]))
 
 
 def decide_singly(
@@ -184,7 +188,7 @@ def solve_unfolded(
     initial = None if start is None else start.thetas
     compiled = runs_compiled(cfg.compiled, channels)  # refuses method.compiled=true on a GPU
     if cfg.climb_iterations > 0:
-        decision, seconds = decide_climbing(cfg, channels, chosen, generator, initial)
+        decision, seconds = decide_climbing(cfg, channels, chosen, generator, initial, compiled)
     elif channels.W.device.type == "cpu":
         decision, seconds = decide_singly(channels, chosen, initial, compiled)
     else:
