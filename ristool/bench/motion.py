@@ -219,7 +219,7 @@ TRACKING_DRAWS = 32
 TRACKER_ITERATIONS = (1, 3, 10, None)  # the manifold tracker's cap on an update's iterations; None: its tolerance
 TRACKERS: dict[str, list[str]] = {
     **{
-        f"manifold tracker, {'to tolerance' if n is None else f'{n} iterations'} an update": [
+        f"manifold tracker, {'to tolerance' if n is None else f'{n} iteration' + 's' * (n > 1)} an update": [
             "method=manifold",
             "method.warm_restarts=1",
             f"method.warm_iterations={'null' if n is None else n}",
