@@ -261,6 +261,14 @@ def decided(entry: Entry, overrides: list[str], channels: Channels) -> tuple[Sol
     return Solution.concatenate(solutions), seconds
 
 
+def timed_rates(cfg: object, channels: Channels) -> tuple[np.ndarray, np.ndarray]:
+    """The method of `cfg` (a method's config) on each draw alone by the decision timer (`time_method`, draw r
+    from a generator seeded TEST_SEED + r): the sum rate of each draw's decision [R] and its seconds [R]."""
+    solutions, seconds = time_method(cfg, channels, lambda r: TEST_SEED + r)
+    solution = Solution.concatenate(solutions)
+    return channels.sum_rates(solution.F, solution.thetas).double().numpy(), seconds
+
+
 def batched_rate(entry: Entry, overrides: list[str]) -> float:
     """Decisions per second of one batched call on `entry.batch` draws, every core (after a warm-up call; the
     best of REPEATS more where a call takes under BATCH_REPEAT_S)."""
@@ -630,10 +638,7 @@ def part_compiled(rows: Rows, out: Path, copies: Copies) -> pd.DataFrame:
         batch = test_draws(overrides, BATCH_DRAWS)
         for label, compiled in (("compiled", True), ("reference", False)):
             cfg = dataclasses.replace(defaults, compiled=compiled)
-            solutions, seconds = time_method(cfg, channels, lambda r: TEST_SEED + r)
-            rates[label] = np.array(
-                [float(channels.realization(r).sum_rates(s.F, s.thetas)[0]) for r, s in enumerate(solutions)]
-            )
+            rates[label], seconds = timed_rates(cfg, channels)
             cut = dataclasses.replace(cfg, restarts=1, tolerance=0.0, max_iterations=CUT_ITERATIONS)
             _, cut_seconds = time_method(cut, channels, lambda r: TEST_SEED + r)
             solve = partial(get_method("manifold"), cfg, batch, torch.Generator().manual_seed(TEST_SEED))
@@ -773,13 +778,8 @@ def part_fast(rows: Rows, out: Path, copies: Copies) -> pd.DataFrame:
             for label, plain in (("policy alone", [PLAIN]), ("policy + climbs (the default)", [])):
                 given = [*overrides, "method=unfolded", f"method.layers={layers}", f"method.checkpoint={checkpoint}"]
                 cfg = load_config([*given, "method.reference=null", *plain]).method
-                solutions, seconds = time_method(cfg, channels, lambda r: TEST_SEED + r)
-                share = (
-                    np.array(
-                        [float(channels.realization(r).sum_rates(x.F, x.thetas)[0]) for r, x in enumerate(solutions)]
-                    )
-                    / reference.numpy()
-                )
+                rates, seconds = timed_rates(cfg, channels)
+                share = rates / reference.numpy()
                 rows.append(
                     {
                         "setting": setting,
